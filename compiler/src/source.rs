@@ -9,22 +9,32 @@ use codespan_reporting::files::{Error, Files, line_starts};
 /// Index of a file in its [`SourceDb`].
 pub type FileId = u32;
 
-/// One source file: its display name and its text (invalid UTF-8 replaced by U+FFFD
-/// after the lexer has reported it).
+/// One source file: its display name and its text (invalid UTF-8 replaced by U+FFFD, so
+/// that the rest of the file still gets lexed and checked).
 #[derive(Debug)]
 pub struct SourceFile {
     pub name: String,
     pub text: String,
+    /// Byte offset of the first invalid UTF-8 sequence, if any. The text before it is the
+    /// file's own, so the offset is the same in the bytes and in `text`, where the bad
+    /// sequence is now one U+FFFD (3 bytes).
+    pub invalid_utf8: Option<usize>,
     line_starts: Vec<usize>,
 }
 
 impl SourceFile {
     /// 1-based line and column (in characters) of a byte offset.
     pub fn line_col(&self, byte: usize) -> (usize, usize) {
-        let line = self.line_starts.partition_point(|&s| s <= byte).saturating_sub(1);
+        let line = self
+            .line_starts
+            .partition_point(|&s| s <= byte)
+            .saturating_sub(1);
         let start = self.line_starts[line];
         let end = byte.min(self.text.len());
-        let col = self.text.get(start..end).map_or(end - start, |s| s.chars().count());
+        let col = self
+            .text
+            .get(start..end)
+            .map_or(end - start, |s| s.chars().count());
         (line + 1, col + 1)
     }
 }
@@ -40,14 +50,16 @@ impl SourceDb {
         Self::default()
     }
 
-    /// Adds a file; returns its id. Invalid UTF-8 is replaced, and the lexer is expected
-    /// to report it from [`SourceDb::invalid_utf8`].
+    /// Adds a file; returns its id. Invalid UTF-8 is replaced and remembered in
+    /// [`SourceFile::invalid_utf8`], for the driver to report (E0001).
     pub fn add(&mut self, name: impl Into<String>, bytes: &[u8]) -> FileId {
+        let invalid_utf8 = std::str::from_utf8(bytes).err().map(|e| e.valid_up_to());
         let text = String::from_utf8_lossy(bytes).into_owned();
         let line_starts = line_starts(&text).collect();
         self.files.push(SourceFile {
             name: name.into(),
             text,
+            invalid_utf8,
             line_starts,
         });
         (self.files.len() - 1) as FileId
@@ -71,7 +83,10 @@ impl SourceDb {
 
     /// The id of a file already loaded under that name.
     pub fn find(&self, name: &str) -> Option<FileId> {
-        self.files.iter().position(|f| f.name == name).map(|i| i as FileId)
+        self.files
+            .iter()
+            .position(|f| f.name == name)
+            .map(|i| i as FileId)
     }
 }
 
@@ -81,26 +96,45 @@ impl<'a> Files<'a> for SourceDb {
     type Source = &'a str;
 
     fn name(&'a self, id: FileId) -> Result<&'a str, Error> {
-        self.files.get(id as usize).map(|f| f.name.as_str()).ok_or(Error::FileMissing)
+        self.files
+            .get(id as usize)
+            .map(|f| f.name.as_str())
+            .ok_or(Error::FileMissing)
     }
 
     fn source(&'a self, id: FileId) -> Result<&'a str, Error> {
-        self.files.get(id as usize).map(|f| f.text.as_str()).ok_or(Error::FileMissing)
+        self.files
+            .get(id as usize)
+            .map(|f| f.text.as_str())
+            .ok_or(Error::FileMissing)
     }
 
     fn line_index(&'a self, id: FileId, byte_index: usize) -> Result<usize, Error> {
         let file = self.files.get(id as usize).ok_or(Error::FileMissing)?;
-        Ok(file.line_starts.partition_point(|&s| s <= byte_index).saturating_sub(1))
+        Ok(file
+            .line_starts
+            .partition_point(|&s| s <= byte_index)
+            .saturating_sub(1))
     }
 
-    fn line_range(&'a self, id: FileId, line_index: usize) -> Result<std::ops::Range<usize>, Error> {
+    fn line_range(
+        &'a self,
+        id: FileId,
+        line_index: usize,
+    ) -> Result<std::ops::Range<usize>, Error> {
         let file = self.files.get(id as usize).ok_or(Error::FileMissing)?;
-        let start = *file.line_starts.get(line_index).ok_or(Error::LineTooLarge {
-            given: line_index,
-            max: file.line_starts.len() - 1,
-        })?;
-        let end = file.line_starts.get(line_index + 1).copied().unwrap_or(file.text.len());
+        let start = *file
+            .line_starts
+            .get(line_index)
+            .ok_or(Error::LineTooLarge {
+                given: line_index,
+                max: file.line_starts.len() - 1,
+            })?;
+        let end = file
+            .line_starts
+            .get(line_index + 1)
+            .copied()
+            .unwrap_or(file.text.len());
         Ok(start..end)
     }
 }
-

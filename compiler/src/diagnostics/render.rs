@@ -54,37 +54,123 @@ pub fn to_terminal(
         .map_err(|e| std::io::Error::other(e.to_string()))
 }
 
-/// The machine-readable form: one JSON object, no newline.
+/// One position range of a label, 1-based, columns counted in characters.
+#[derive(serde::Serialize)]
+struct JsonLabel<'a> {
+    file: &'a str,
+    line: usize,
+    column: usize,
+    end_line: usize,
+    end_column: usize,
+    message: &'a str,
+    primary: bool,
+}
+
+impl<'a> JsonLabel<'a> {
+    fn new(db: &'a SourceDb, label: &'a super::Label, primary: bool) -> Self {
+        let file = db.get(label.span.file);
+        let (line, column) = file.line_col(label.span.start as usize);
+        let (end_line, end_column) = file.line_col(label.span.end as usize);
+        JsonLabel {
+            file: &file.name,
+            line,
+            column,
+            end_line,
+            end_column,
+            message: &label.message,
+            primary,
+        }
+    }
+}
+
+/// The JSON object of one diagnostic: the primary location flattened at the top, the way
+/// tools want it, and every label (primary first) for those that draw them.
+#[derive(serde::Serialize)]
+struct JsonDiagnostic<'a> {
+    code: &'static str,
+    severity: Severity,
+    message: &'a str,
+    #[serde(flatten)]
+    location: JsonLabel<'a>,
+    labels: Vec<JsonLabel<'a>>,
+    hint: Option<&'a str>,
+    notes: &'a [String],
+}
+
+/// The machine-readable form: one JSON object, no newline. Lines and columns are 1-based;
+/// columns count characters (Unicode scalar values), end positions are exclusive.
 pub fn to_json(db: &SourceDb, d: &Diagnostic) -> String {
-    let file = db.get(d.primary.span.file);
-    let (line, column) = file.line_col(d.primary.span.start as usize);
-    let (end_line, end_column) = file.line_col(d.primary.span.end as usize);
-    let labels: Vec<_> = d
-        .secondary
-        .iter()
-        .map(|l| {
-            let f = db.get(l.span.file);
-            let (line, column) = f.line_col(l.span.start as usize);
-            serde_json::json!({
-                "file": f.name, "line": line, "column": column, "message": l.message,
-            })
-        })
-        .collect();
-    serde_json::json!({
-        "code": d.code.as_str(),
-        "severity": d.severity(),
-        "message": d.message,
-        "label": d.primary.message,
-        "file": file.name,
-        "line": line,
-        "column": column,
-        "end_line": end_line,
-        "end_column": end_column,
-        "secondary": labels,
-        "hint": d.hint,
-        "notes": d.notes,
-    })
-    .to_string()
+    let mut labels = vec![JsonLabel::new(db, &d.primary, true)];
+    labels.extend(d.secondary.iter().map(|l| JsonLabel::new(db, l, false)));
+    let json = JsonDiagnostic {
+        code: d.code.as_str(),
+        severity: d.severity(),
+        message: &d.message,
+        location: JsonLabel::new(db, &d.primary, true),
+        labels,
+        hint: d.hint.as_deref(),
+        notes: &d.notes,
+    };
+    // Serialising plain strings and numbers into a String cannot fail.
+    serde_json::to_string(&json).unwrap_or_default()
+}
+
+/// The closing line, rustc style: `error: 3 errors, 1 warning`, `warning: 2 warnings`,
+/// nothing when there is nothing to say.
+pub fn summary(errors: usize, warnings: usize) -> Option<String> {
+    let plural = |n: usize, word: &str| format!("{n} {word}{}", if n == 1 { "" } else { "s" });
+    match (errors, warnings) {
+        (0, 0) => None,
+        (0, w) => Some(format!("warning: {}", plural(w, "warning"))),
+        (e, 0) => Some(format!("error: {}", plural(e, "error"))),
+        (e, w) => Some(format!(
+            "error: {}, {}",
+            plural(e, "error"),
+            plural(w, "warning")
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnostics::{Code, Span};
+
+    #[test]
+    fn summary_reads_like_rustc() {
+        assert_eq!(summary(0, 0), None);
+        assert_eq!(summary(1, 0).as_deref(), Some("error: 1 error"));
+        assert_eq!(summary(3, 1).as_deref(), Some("error: 3 errors, 1 warning"));
+        assert_eq!(summary(0, 2).as_deref(), Some("warning: 2 warnings"));
+    }
+
+    #[test]
+    fn json_carries_positions_in_characters() {
+        let mut db = SourceDb::new();
+        let file = db.add("nav.roar", "// map\nset é xy\n".as_bytes());
+        let start = "// map\nset é ".len();
+        let d = Diagnostic::new(
+            Code::UnknownName,
+            "unknown name `xy`",
+            Span::new(file, start, start + 2),
+            "here",
+        )
+        .with_hint("did you mean `x`?");
+        let v: serde_json::Value = serde_json::from_str(&to_json(&db, &d)).unwrap();
+        assert_eq!(v["code"], "E0300");
+        assert_eq!(v["severity"], "error");
+        assert_eq!(v["file"], "nav.roar");
+        assert_eq!(
+            (v["line"].as_u64(), v["column"].as_u64()),
+            (Some(2), Some(7))
+        );
+        assert_eq!(
+            (v["end_line"].as_u64(), v["end_column"].as_u64()),
+            (Some(2), Some(9))
+        );
+        assert_eq!(v["labels"][0]["primary"], true);
+        assert_eq!(v["hint"], "did you mean `x`?");
+    }
 }
 
 impl Diagnostic {
