@@ -1,0 +1,3 @@
+//! The syntax layer: `.roar` text to an [`ast::File`].
+
+pub mod ast;
