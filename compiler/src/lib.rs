@@ -9,3 +9,4 @@
 
 pub mod diagnostics;
 pub mod source;
+pub mod syntax;
