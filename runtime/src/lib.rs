@@ -1,6 +1,33 @@
 //! `roar-runtime`: what ROAR agents run on.
 //!
-//! `logic` is the logic engine of every agent (facts, rules, consistency, planning over
-//! tasks). It knows nothing of agents, messages or tokio.
+//! - [`logic`]: the logic engine of every agent (facts, rules, consistency, planning
+//!   over tasks). It knows nothing of agents, messages or tokio.
+//! - [`model`]: an agent's static model, the shape generated code emits.
+//! - [`context`]: the recipe context, one method per body statement.
+//! - [`System`]: agents running in one process, and the mission's requests.
+//! - [`failure`], [`record`]: failure trees and error contexts; decision events, their
+//!   JSON-lines recording and the constraint graph rebuilt from them.
+//!
+//! The actor itself (`agent`) and the reasoning it asks of the logic (`reasoner`) are
+//! internal: generated code only sees models, contexts and the system.
 
+mod agent;
+pub mod constraint;
+pub mod context;
+pub mod expr;
+pub mod failure;
 pub mod logic;
+pub mod model;
+pub mod reasoner;
+pub mod record;
+pub mod system;
+pub mod value;
+
+pub use constraint::{ConstraintId, ConstraintKind, LifeState, LiveConstraint, Update};
+pub use context::{AgentError, RecipeContext};
+pub use expr::{Domain, Expr, VarRef};
+pub use failure::{ErrorContext, Failure, FailureKind};
+pub use model::{AgentModel, Condition, RecipeDecl, TaskDecl, VarKind, recipe};
+pub use record::{ConstraintGraph, Event, Record, Recorder};
+pub use system::{MISSION, MissionConstraint, System};
+pub use value::{Opaque, Value};

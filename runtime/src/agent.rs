@@ -1,0 +1,1537 @@
+//! The agent actor: one tokio task per agent that owns its variables, its constraints
+//! and the recipes running for them (DESIGN.md §3–§5).
+//!
+//! The loop handles one message at a time and never awaits anything but its inbox and
+//! the completion of its recipe tasks, so pause, resume, abort and negotiation are
+//! always answered. Everything that must wait (a recipe body, the acknowledgements of
+//! a teardown, a negotiation walk) runs in a task of its own and reports back by
+//! message. The state is split by role:
+//!
+//! - `served`: constraints this agent serves, each with its plan, current task and run
+//!   (the logic layer, §3.1, and the execution layer, §3.2);
+//! - `runs`: recipe runs, each with the constraints it sent in order (causality, §3.3),
+//!   its assertions and its gate;
+//! - `sent`: constraints this agent's recipes sent, with their last known state.
+//!
+//! A run ends in three phases: body, `end` block, teardown (every constraint it sent
+//! released, and the releases acknowledged); only then is its outcome used, so a
+//! constraint never outlives its recipe and a negotiation's "yes" means the blocking
+//! constraint is gone.
+
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
+use std::sync::Arc;
+
+use tokio::sync::{mpsc, oneshot, watch};
+use tokio::task::{AbortHandle, JoinError, JoinSet};
+
+use crate::constraint::{ConstraintId, ConstraintKind, LifeState, LiveConstraint, Update};
+use crate::context::{ContextParts, RecipeContext};
+use crate::expr::{Expr, Scope, VarRef};
+use crate::failure::{ErrorContext, Failure, FailureKind, ProvenanceLink};
+use crate::model::{AgentModel, VarKind};
+use crate::reasoner::{self, Step};
+use crate::record::Event;
+use crate::system::Shared;
+use crate::value::{EvalError, Value};
+
+/// The values an agent sees: its own variables and the remote ones it subscribed to.
+pub(crate) type View = BTreeMap<VarRef, Value>;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct RunId(u64);
+
+/// Where to send an agent (or the mission) a message.
+#[derive(Clone)]
+pub(crate) struct Inbox {
+    pub name: Arc<str>,
+    pub tx: mpsc::UnboundedSender<Msg>,
+}
+
+impl Inbox {
+    /// False when the receiver is gone.
+    pub fn send(&self, msg: Msg) -> bool {
+        self.tx.send(msg).is_ok()
+    }
+}
+
+/// A constraint as its target receives it.
+pub(crate) struct Request {
+    pub id: ConstraintId,
+    pub kind: ConstraintKind,
+    pub goal: Expr,
+    pub from: Inbox,
+    /// Who asked, nearest first, up to the mission.
+    pub provenance: Vec<ProvenanceLink>,
+    pub context: ErrorContext,
+}
+
+pub(crate) enum Msg {
+    Constrain(Request),
+    Release {
+        id: ConstraintId,
+        ack: Option<oneshot::Sender<()>>,
+    },
+    Pause {
+        id: ConstraintId,
+    },
+    Resume {
+        id: ConstraintId,
+    },
+    /// From a target, about a constraint this agent sent.
+    Update {
+        id: ConstraintId,
+        update: Update,
+    },
+    Subscribe {
+        var: Arc<str>,
+        subscriber: Inbox,
+    },
+    VarChanged {
+        var: VarRef,
+        value: Value,
+    },
+    /// Can you keep `serving` without constraining `avoid`? Answers the recipe switched
+    /// to, after the switch.
+    Negotiate {
+        serving: ConstraintId,
+        avoid: String,
+        blocked: ConstraintId,
+        reply: oneshot::Sender<Option<String>>,
+    },
+    Live {
+        reply: oneshot::Sender<Vec<LiveConstraint>>,
+    },
+    Read {
+        var: Arc<str>,
+        reply: oneshot::Sender<Option<Value>>,
+    },
+    FromRecipe(RecipeMsg),
+    TornDown {
+        run: RunId,
+    },
+    NegotiationDone {
+        id: ConstraintId,
+        switched: bool,
+    },
+    TargetDown {
+        agent: Arc<str>,
+    },
+    Stop,
+}
+
+pub(crate) enum RecipeMsg {
+    Post {
+        run: RunId,
+        id: ConstraintId,
+        kind: ConstraintKind,
+        goal: Expr,
+        reply: oneshot::Sender<Result<ConstraintId, Failure>>,
+    },
+    Abort {
+        run: RunId,
+        id: ConstraintId,
+    },
+    Assert {
+        run: RunId,
+        id: ConstraintId,
+        cond: Expr,
+    },
+    Watch {
+        vars: Vec<VarRef>,
+    },
+    Changed {
+        var: Arc<str>,
+    },
+}
+
+/// A task of the plan being carried out, and what it has tried.
+struct TaskExec {
+    task: usize,
+    context: ErrorContext,
+    tried: BTreeSet<usize>,
+}
+
+struct Served {
+    req: Request,
+    state: LifeState,
+    /// The state to go back to on resume.
+    before_pause: Option<LifeState>,
+    excluded: BTreeSet<usize>,
+    failures: Vec<Failure>,
+    plan: VecDeque<Step>,
+    exec: Option<TaskExec>,
+    run: Option<RunId>,
+    waiting_values: bool,
+    release_acks: Vec<oneshot::Sender<()>>,
+    releasing: bool,
+}
+
+enum Cancel {
+    Released,
+    Failed(Failure),
+    Switch {
+        to: usize,
+        reply: oneshot::Sender<Option<String>>,
+    },
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    Body,
+    End,
+    Teardown,
+}
+
+struct Run {
+    recipe: usize,
+    task: usize,
+    serving: ConstraintId,
+    context: ErrorContext,
+    ctx: RecipeContext,
+    gate: watch::Sender<bool>,
+    sent: Vec<ConstraintId>,
+    asserts: Vec<(ConstraintId, Expr)>,
+    paused_by: BTreeSet<ConstraintId>,
+    paused_above: bool,
+    phase: Phase,
+    abort: Option<AbortHandle>,
+    cancel: Option<Cancel>,
+    outcome: Option<Result<(), Failure>>,
+}
+
+struct Sent {
+    target: Arc<str>,
+    kind: ConstraintKind,
+    goal: Expr,
+    run: RunId,
+    state: LifeState,
+    paused: bool,
+    waiter: Option<oneshot::Sender<Result<ConstraintId, Failure>>>,
+    negotiated: bool,
+    provenance: Vec<ProvenanceLink>,
+    context: ErrorContext,
+}
+
+struct Agent {
+    name: Arc<str>,
+    model: Arc<AgentModel>,
+    shared: Arc<Shared>,
+    inbox: Inbox,
+    view: Arc<watch::Sender<View>>,
+    subscribers: BTreeMap<Arc<str>, Vec<Inbox>>,
+    subscribed: BTreeSet<VarRef>,
+    peers: BTreeMap<Arc<str>, Inbox>,
+    served: BTreeMap<ConstraintId, Served>,
+    runs: BTreeMap<RunId, Run>,
+    sent: BTreeMap<ConstraintId, Sent>,
+    recipes: JoinSet<Result<(), Failure>>,
+    phases: BTreeMap<tokio::task::Id, RunId>,
+    /// Conflicts being negotiated, by the constraint they blocked.
+    pending_conflicts: BTreeMap<ConstraintId, Failure>,
+    next_run: u64,
+}
+
+/// Spawns the actor of `model`; returns its inbox.
+pub(crate) fn start(model: AgentModel, shared: Arc<Shared>) -> Inbox {
+    let (tx, rx) = mpsc::unbounded_channel();
+    let name = model.name.clone();
+    let inbox = Inbox {
+        name: name.clone(),
+        tx,
+    };
+    let view: View = model
+        .variables
+        .iter()
+        .map(|v| {
+            (
+                VarRef {
+                    agent: name.clone(),
+                    var: v.name.clone(),
+                },
+                v.initial.clone(),
+            )
+        })
+        .collect();
+    let agent = Agent {
+        name,
+        model: Arc::new(model),
+        shared,
+        inbox: inbox.clone(),
+        view: Arc::new(watch::Sender::new(view)),
+        subscribers: BTreeMap::new(),
+        subscribed: BTreeSet::new(),
+        peers: BTreeMap::new(),
+        served: BTreeMap::new(),
+        runs: BTreeMap::new(),
+        sent: BTreeMap::new(),
+        recipes: JoinSet::new(),
+        phases: BTreeMap::new(),
+        pending_conflicts: BTreeMap::new(),
+        next_run: 0,
+    };
+    tokio::spawn(agent.run(rx));
+    inbox
+}
+
+/// The error context as recipe `Pre` reads it, over the agent's values.
+struct PreScope<'a> {
+    view: &'a View,
+    context: &'a ErrorContext,
+}
+
+impl Scope for PreScope<'_> {
+    fn value(&self, var: &VarRef) -> Option<&Value> {
+        self.view.get(var)
+    }
+    fn failure_is(&self, error: Option<&str>) -> bool {
+        self.context.failure_is(error)
+    }
+}
+
+fn panic_message(e: JoinError) -> String {
+    match e.try_into_panic() {
+        Ok(payload) => payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "non-string panic payload".to_string()),
+        Err(e) => e.to_string(),
+    }
+}
+
+impl Agent {
+    async fn run(mut self, mut rx: mpsc::UnboundedReceiver<Msg>) {
+        loop {
+            tokio::select! {
+                biased;
+                Some(done) = self.recipes.join_next_with_id(), if !self.recipes.is_empty() => {
+                    self.on_task_done(done);
+                }
+                msg = rx.recv() => match msg {
+                    None | Some(Msg::Stop) => break,
+                    Some(msg) => self.handle(msg),
+                },
+            }
+        }
+        self.recipes.abort_all();
+    }
+
+    fn record(&self, event: Event) {
+        self.shared.recorder.record(&self.name, event);
+    }
+
+    fn handle(&mut self, msg: Msg) {
+        match msg {
+            Msg::Constrain(req) => self.on_constrain(req),
+            Msg::Release { id, ack } => self.on_release(id, ack),
+            Msg::Pause { id } => self.on_pause(id),
+            Msg::Resume { id } => self.on_resume(id),
+            Msg::Update { id, update } => self.on_update(id, update),
+            Msg::Subscribe { var, subscriber } => self.on_subscribe(var, subscriber),
+            Msg::VarChanged { var, value } => {
+                self.view.send_modify(|v| {
+                    v.insert(var, value);
+                });
+                self.monitor();
+            }
+            Msg::Negotiate {
+                serving,
+                avoid,
+                blocked,
+                reply,
+            } => self.on_negotiate(serving, &avoid, blocked, reply),
+            Msg::Live { reply } => {
+                let _ = reply.send(self.live());
+            }
+            Msg::Read { var, reply } => {
+                let key = VarRef {
+                    agent: self.name.clone(),
+                    var,
+                };
+                let visible = self
+                    .model
+                    .var_kind(&key.var)
+                    .is_some_and(|k| k != VarKind::Private);
+                let _ = reply.send(
+                    visible
+                        .then(|| self.view.borrow().get(&key).cloned())
+                        .flatten(),
+                );
+            }
+            Msg::FromRecipe(m) => self.on_recipe_msg(m),
+            Msg::TornDown { run } => self.on_torn_down(run),
+            Msg::NegotiationDone { id, switched } => self.on_negotiation_done(id, switched),
+            Msg::TargetDown { agent } => self.on_target_down(agent),
+            Msg::Stop => {}
+        }
+    }
+
+    // ----- peers and subscriptions -------------------------------------------------
+
+    fn peer(&mut self, agent: &Arc<str>) -> Option<Inbox> {
+        if let Some(p) = self.peers.get(agent) {
+            return Some(p.clone());
+        }
+        let inbox = self.shared.inbox(agent)?;
+        self.peers.insert(agent.clone(), inbox.clone());
+        if *agent != self.name {
+            // An agent that disappears turns what depends on it into "agent down".
+            let (watched, me, name) = (inbox.tx.clone(), self.inbox.clone(), agent.clone());
+            tokio::spawn(async move {
+                watched.closed().await;
+                me.send(Msg::TargetDown { agent: name });
+            });
+        }
+        Some(inbox)
+    }
+
+    /// Subscribes to the remote variables among `vars`; false if an agent is unknown.
+    fn subscribe(&mut self, vars: &[VarRef]) -> bool {
+        let mut ok = true;
+        for var in vars {
+            if var.agent == self.name || self.subscribed.contains(var) {
+                continue;
+            }
+            match self.peer(&var.agent) {
+                Some(p) => {
+                    p.send(Msg::Subscribe {
+                        var: var.var.clone(),
+                        subscriber: self.inbox.clone(),
+                    });
+                    self.subscribed.insert(var.clone());
+                }
+                None => ok = false,
+            }
+        }
+        ok
+    }
+
+    fn on_subscribe(&mut self, var: Arc<str>, subscriber: Inbox) {
+        if !matches!(
+            self.model.var_kind(&var),
+            Some(VarKind::Readable | VarKind::Controllable)
+        ) {
+            return;
+        }
+        let key = VarRef {
+            agent: self.name.clone(),
+            var: var.clone(),
+        };
+        if let Some(value) = self.view.borrow().get(&key).cloned() {
+            subscriber.send(Msg::VarChanged { var: key, value });
+        }
+        let subs = self.subscribers.entry(var).or_default();
+        if !subs.iter().any(|s| s.name == subscriber.name) {
+            subs.push(subscriber);
+        }
+    }
+
+    /// Tells subscribers, then re-checks what depends on values.
+    fn changed(&mut self, var: &Arc<str>) {
+        let key = VarRef {
+            agent: self.name.clone(),
+            var: var.clone(),
+        };
+        let value = self.view.borrow().get(&key).cloned();
+        if let Some(value) = value {
+            self.record(Event::VariableSet {
+                var: key.to_string(),
+                value: value.to_string(),
+            });
+            if let Some(subs) = self.subscribers.get(var) {
+                for s in subs {
+                    s.send(Msg::VarChanged {
+                        var: key.clone(),
+                        value: value.clone(),
+                    });
+                }
+            }
+        }
+        self.monitor();
+    }
+
+    fn set_own(&mut self, var: &VarRef, value: Value) {
+        self.view.send_modify(|v| {
+            v.insert(var.clone(), value);
+        });
+        self.changed(&var.var);
+    }
+
+    fn holds(&self, e: &Expr) -> Result<bool, EvalError> {
+        e.holds(&*self.view.borrow(), &self.shared.domain)
+    }
+
+    // ----- the logic layer (§3.1) -------------------------------------------------
+
+    fn on_constrain(&mut self, req: Request) {
+        let id = req.id;
+        let reads = req.goal.reads();
+        let known = self.subscribe(&reads);
+        self.served.insert(
+            id,
+            Served {
+                req,
+                state: LifeState::Pending,
+                before_pause: None,
+                excluded: BTreeSet::new(),
+                failures: Vec::new(),
+                plan: VecDeque::new(),
+                exec: None,
+                run: None,
+                waiting_values: false,
+                release_acks: Vec::new(),
+                releasing: false,
+            },
+        );
+        self.record(Event::Transition {
+            id,
+            state: LifeState::Pending,
+            failure: None,
+        });
+        if !known {
+            let unknown: Vec<String> = reads
+                .iter()
+                .filter(|r| self.shared.inbox(&r.agent).is_none())
+                .map(|r| r.to_string())
+                .collect();
+            return self.fail(
+                id,
+                FailureKind::Unsatisfiable {
+                    reasons: vec![format!("unknown agent for {}", unknown.join(", "))],
+                },
+                Vec::new(),
+            );
+        }
+        self.decide(id);
+    }
+
+    fn decide(&mut self, id: ConstraintId) {
+        let Some(s) = self.served.get(&id) else {
+            return;
+        };
+        let holds = self.holds(&s.req.goal);
+        match holds {
+            Err(EvalError::NotKnown(_)) => {
+                // A subscription has not answered yet; `monitor` comes back here.
+                if let Some(s) = self.served.get_mut(&id) {
+                    s.waiting_values = true;
+                }
+                return;
+            }
+            Err(e) => {
+                return self.fail(
+                    id,
+                    FailureKind::Unsatisfiable {
+                        reasons: vec![e.to_string()],
+                    },
+                    Vec::new(),
+                );
+            }
+            Ok(true) => return self.reached(id),
+            Ok(false) => {}
+        }
+        let goal = &s.req.goal;
+        let clash = self.served.iter().find_map(|(other, o)| {
+            if *other == id || !o.state.is_live() || o.releasing {
+                return None;
+            }
+            reasoner::conflict(goal, &o.req.goal)
+                .map(|_| (*other, o.req.goal.to_string(), o.req.provenance.clone()))
+        });
+        if let Some((with, with_goal, provenance)) = clash {
+            return self.fail(
+                id,
+                FailureKind::Conflict {
+                    with,
+                    with_goal,
+                    provenance,
+                },
+                Vec::new(),
+            );
+        }
+        self.replan(id);
+    }
+
+    fn replan(&mut self, id: ConstraintId) {
+        let Some(s) = self.served.get_mut(&id) else {
+            return;
+        };
+        let planned = reasoner::plan(
+            &self.model,
+            &*self.view.borrow(),
+            &self.shared.domain,
+            &s.req.goal,
+            &s.excluded,
+        );
+        match planned {
+            Err(no) => {
+                let causes = s.failures.clone();
+                self.fail(
+                    id,
+                    FailureKind::Unsatisfiable {
+                        reasons: no.reasons,
+                    },
+                    causes,
+                )
+            }
+            Ok(steps) => {
+                let names = steps.iter().map(|st| st.describe(&self.model)).collect();
+                s.plan = steps.into();
+                self.record(Event::Planned { id, steps: names });
+                self.advance(id);
+            }
+        }
+    }
+
+    fn advance(&mut self, id: ConstraintId) {
+        loop {
+            let Some(s) = self.served.get_mut(&id) else {
+                return;
+            };
+            if s.state == LifeState::Paused || s.run.is_some() {
+                return;
+            }
+            match s.plan.pop_front() {
+                None => return self.plan_done(id),
+                Some(Step::Assign(var, value)) => self.set_own(&var, value),
+                Some(Step::Task(task)) => {
+                    let mut context = s.req.context.clone();
+                    for f in &s.failures {
+                        context.push(f.clone());
+                    }
+                    s.exec = Some(TaskExec {
+                        task,
+                        context,
+                        tried: BTreeSet::new(),
+                    });
+                    return self.choose_and_run(id);
+                }
+            }
+        }
+    }
+
+    fn plan_done(&mut self, id: ConstraintId) {
+        let Some(s) = self.served.get(&id) else {
+            return;
+        };
+        match self.holds(&s.req.goal) {
+            Ok(true) => self.reached(id),
+            _ => {
+                let reason = format!("the plan ran but `{}` does not hold", s.req.goal);
+                let causes = s.failures.clone();
+                self.fail(
+                    id,
+                    FailureKind::Unsatisfiable {
+                        reasons: vec![reason],
+                    },
+                    causes,
+                )
+            }
+        }
+    }
+
+    /// The goal holds: a make succeeds, an ensure (again) holds.
+    fn reached(&mut self, id: ConstraintId) {
+        let Some(s) = self.served.get(&id) else {
+            return;
+        };
+        match (s.req.kind, s.state) {
+            (ConstraintKind::Make, _) => {
+                self.transition(id, LifeState::Succeeded, None);
+                self.notify(id, Update::Succeeded);
+                self.served.remove(&id);
+            }
+            (ConstraintKind::Ensure, LifeState::Pending) => {
+                self.transition(id, LifeState::Holding, None);
+                self.notify(id, Update::Holding);
+            }
+            (ConstraintKind::Ensure, LifeState::TemporarilyFailed) => {
+                self.transition(id, LifeState::HoldingAgain, None);
+                self.notify(id, Update::HoldingAgain);
+            }
+            _ => {}
+        }
+    }
+
+    fn transition(&mut self, id: ConstraintId, state: LifeState, failure: Option<Failure>) {
+        if let Some(s) = self.served.get_mut(&id) {
+            s.state = state;
+        }
+        self.record(Event::Transition { id, state, failure });
+    }
+
+    fn notify(&self, id: ConstraintId, update: Update) {
+        if let Some(s) = self.served.get(&id) {
+            s.req.from.send(Msg::Update { id, update });
+        }
+    }
+
+    fn fail(&mut self, id: ConstraintId, kind: FailureKind, causes: Vec<Failure>) {
+        let Some(s) = self.served.get(&id) else {
+            return;
+        };
+        let failure = Failure::new(&self.name, kind)
+            .on(id, &s.req.goal)
+            .with_causes(causes);
+        self.transition(id, LifeState::Failed, Some(failure.clone()));
+        self.notify(id, Update::Failed(failure));
+        if let Some(s) = self.served.remove(&id)
+            && let Some(run) = s.run
+        {
+            self.cancel_run(run, Cancel::Released);
+        }
+    }
+
+    fn on_release(&mut self, id: ConstraintId, ack: Option<oneshot::Sender<()>>) {
+        let Some(s) = self.served.get_mut(&id) else {
+            if let Some(ack) = ack {
+                let _ = ack.send(());
+            }
+            return;
+        };
+        s.release_acks.extend(ack);
+        if s.releasing {
+            return;
+        }
+        s.releasing = true;
+        s.plan.clear();
+        let run = s.run;
+        self.transition(id, LifeState::Released, None);
+        match run {
+            Some(run) => self.cancel_run(run, Cancel::Released),
+            None => self.finish_release(id),
+        }
+    }
+
+    fn finish_release(&mut self, id: ConstraintId) {
+        if let Some(s) = self.served.remove(&id) {
+            for ack in s.release_acks {
+                let _ = ack.send(());
+            }
+        }
+    }
+
+    fn on_pause(&mut self, id: ConstraintId) {
+        let Some(s) = self.served.get_mut(&id) else {
+            return;
+        };
+        if s.state == LifeState::Paused || s.releasing {
+            return;
+        }
+        s.before_pause = Some(s.state);
+        let run = s.run;
+        self.transition(id, LifeState::Paused, None);
+        if let Some(run) = run
+            && let Some(r) = self.runs.get_mut(&run)
+        {
+            r.paused_above = true;
+            self.refresh_pauses(run);
+        }
+    }
+
+    fn on_resume(&mut self, id: ConstraintId) {
+        let Some(s) = self.served.get_mut(&id) else {
+            return;
+        };
+        if s.state != LifeState::Paused {
+            return;
+        }
+        let back = s.before_pause.take().unwrap_or(LifeState::Pending);
+        let run = s.run;
+        self.transition(id, back, None);
+        match run.and_then(|run| self.runs.get_mut(&run).map(|r| (run, r))) {
+            Some((run, r)) => {
+                r.paused_above = false;
+                self.refresh_pauses(run);
+            }
+            None => self.advance(id),
+        }
+        self.monitor();
+    }
+
+    /// Ensures are monitored; values waited for are re-checked; assertions enforced.
+    fn monitor(&mut self) {
+        let waiting: Vec<ConstraintId> = self
+            .served
+            .iter()
+            .filter(|(_, s)| s.waiting_values)
+            .map(|(id, _)| *id)
+            .collect();
+        for id in waiting {
+            if let Some(s) = self.served.get_mut(&id) {
+                s.waiting_values = false;
+            }
+            self.decide(id);
+        }
+        let ensures: Vec<(ConstraintId, LifeState, bool)> = self
+            .served
+            .iter()
+            .filter(|(_, s)| {
+                s.req.kind == ConstraintKind::Ensure && !s.waiting_values && !s.releasing
+            })
+            .map(|(id, s)| (*id, s.state, s.run.is_none() && s.plan.is_empty()))
+            .collect();
+        for (id, state, idle) in ensures {
+            let Some(s) = self.served.get(&id) else {
+                continue;
+            };
+            let holds = self.holds(&s.req.goal) == Ok(true);
+            match (state, holds) {
+                (LifeState::Holding | LifeState::HoldingAgain, false) => {
+                    self.transition(id, LifeState::TemporarilyFailed, None);
+                    self.notify(id, Update::TemporarilyFailed);
+                    if idle {
+                        self.replan(id);
+                    }
+                }
+                (LifeState::Pending | LifeState::TemporarilyFailed, true) => self.reached(id),
+                _ => {}
+            }
+        }
+        let violated: Vec<(RunId, String)> = self
+            .runs
+            .iter()
+            .filter(|(_, r)| r.phase == Phase::Body && r.cancel.is_none())
+            .filter_map(|(run, r)| {
+                r.asserts
+                    .iter()
+                    .find(|(_, c)| self.holds(c) == Ok(false))
+                    .map(|(_, c)| (*run, c.to_string()))
+            })
+            .collect();
+        for (run, assertion) in violated {
+            let Some(r) = self.runs.get(&run) else {
+                continue;
+            };
+            let f = r.ctx.failure(FailureKind::AssertionViolated { assertion });
+            self.cancel_run(run, Cancel::Failed(f));
+        }
+    }
+
+    // ----- the execution layer (§3.2) ---------------------------------------------
+
+    /// The best applicable recipe for the task, and why the others were not taken.
+    fn choose(
+        &self,
+        task: usize,
+        context: &ErrorContext,
+        skip: &BTreeSet<usize>,
+        avoid: Option<&str>,
+    ) -> (Option<usize>, Vec<(String, String)>) {
+        let view = self.view.borrow();
+        let scope = PreScope {
+            view: &view,
+            context,
+        };
+        let failing = context.failing_agents();
+        let mut rejected = Vec::new();
+        let mut best: Option<(usize, i64, usize)> = None;
+        for r in self.model.recipes_of(task) {
+            let recipe = &self.model.recipes[r];
+            let name = recipe.name.to_string();
+            if skip.contains(&r) {
+                rejected.push((name, "already tried for this task".to_string()));
+                continue;
+            }
+            if let Some(pre) = recipe
+                .pre
+                .iter()
+                .find(|c| c.holds(&scope, &self.shared.domain) != Ok(true))
+            {
+                rejected.push((name, format!("Pre `{}` does not hold", pre.term)));
+                continue;
+            }
+            if let Some(agent) = recipe
+                .constrains
+                .iter()
+                .find(|a| failing.iter().any(|f| f == &***a))
+            {
+                rejected.push((name, format!("constrains failing agent {agent}")));
+                continue;
+            }
+            if let Some(agent) = avoid.filter(|a| recipe.constrains.iter().any(|c| &**c == *a)) {
+                rejected.push((
+                    name,
+                    format!("constrains {agent}, which the negotiation avoids"),
+                ));
+                continue;
+            }
+            let key = (recipe.pre.len(), recipe.prefer, r);
+            let better = match best {
+                None => true,
+                Some((n, p, _)) => (key.0, key.1) > (n, p),
+            };
+            if better {
+                if let Some((_, _, loser)) = best {
+                    let lost = &self.model.recipes[loser];
+                    rejected.push((
+                        lost.name.to_string(),
+                        format!("{} is preferred", recipe.name),
+                    ));
+                }
+                best = Some(key);
+            } else if let Some((_, _, winner)) = best {
+                let won = &self.model.recipes[winner];
+                rejected.push((name, format!("{} is preferred", won.name)));
+            }
+        }
+        (best.map(|(_, _, r)| r), rejected)
+    }
+
+    fn choose_and_run(&mut self, id: ConstraintId) {
+        let Some(s) = self.served.get(&id) else {
+            return;
+        };
+        let Some(exec) = &s.exec else { return };
+        let task = exec.task;
+        let (chosen, rejected) = self.choose(task, &exec.context, &exec.tried, None);
+        let task_name = self.model.tasks[task].name.to_string();
+        match chosen {
+            Some(r) => {
+                self.record(Event::RecipeChosen {
+                    serving: Some(id),
+                    task: task_name,
+                    recipe: self.model.recipes[r].name.to_string(),
+                    rejected,
+                });
+                let context = exec.context.clone();
+                self.start_run(id, task, r, context);
+            }
+            None => {
+                let Some(s) = self.served.get_mut(&id) else {
+                    return;
+                };
+                let Some(exec) = s.exec.take() else { return };
+                let inherited = s.req.context.failures.len() + s.failures.len();
+                let mut reasons = vec![format!("no recipe left for task {task_name}")];
+                reasons.extend(rejected.iter().map(|(r, why)| format!("{r}: {why}")));
+                let failure = Failure::new(&self.name, FailureKind::Unsatisfiable { reasons })
+                    .in_task(Some(&task_name))
+                    .with_causes(exec.context.failures.into_iter().skip(inherited));
+                s.failures.push(failure);
+                s.excluded.insert(task);
+                s.plan.clear();
+                self.replan(id);
+            }
+        }
+    }
+
+    fn start_run(&mut self, id: ConstraintId, task: usize, recipe: usize, context: ErrorContext) {
+        let paused = self
+            .served
+            .get(&id)
+            .is_some_and(|s| s.state == LifeState::Paused);
+        self.next_run += 1;
+        let run = RunId(self.next_run);
+        let gate = watch::Sender::new(!paused);
+        let decl = &self.model.recipes[recipe];
+        let ctx = RecipeContext::new(ContextParts {
+            agent: self.name.clone(),
+            task: self.model.tasks[task].name.clone(),
+            recipe: decl.name.clone(),
+            run,
+            inbox: self.inbox.clone(),
+            view: self.view.clone(),
+            gate: gate.subscribe(),
+            shared: self.shared.clone(),
+            model: self.model.clone(),
+        });
+        let handle = self.recipes.spawn((decl.body)(ctx.clone()));
+        self.phases.insert(handle.id(), run);
+        self.runs.insert(
+            run,
+            Run {
+                recipe,
+                task,
+                serving: id,
+                context,
+                ctx,
+                gate,
+                sent: Vec::new(),
+                asserts: Vec::new(),
+                paused_by: BTreeSet::new(),
+                paused_above: paused,
+                phase: Phase::Body,
+                abort: Some(handle),
+                cancel: None,
+                outcome: None,
+            },
+        );
+        if let Some(s) = self.served.get_mut(&id) {
+            s.run = Some(run);
+        }
+    }
+
+    fn cancel_run(&mut self, run: RunId, cancel: Cancel) {
+        let Some(r) = self.runs.get_mut(&run) else {
+            return;
+        };
+        match (&r.cancel, &cancel) {
+            (Some(Cancel::Released), _) => return,
+            (Some(Cancel::Switch { .. }), Cancel::Failed(_)) => return,
+            _ => {}
+        }
+        if let Some(Cancel::Switch { reply, .. }) = r.cancel.replace(cancel) {
+            let _ = reply.send(None);
+        }
+        if r.phase == Phase::Body
+            && let Some(handle) = &r.abort
+        {
+            handle.abort();
+        }
+    }
+
+    fn on_task_done(&mut self, done: Result<(tokio::task::Id, Result<(), Failure>), JoinError>) {
+        let (task_id, result) = match done {
+            Ok((task_id, out)) => (task_id, Ok(out)),
+            Err(e) => (e.id(), Err(e)),
+        };
+        let Some(run) = self.phases.remove(&task_id) else {
+            return;
+        };
+        let Some(r) = self.runs.get_mut(&run) else {
+            return;
+        };
+        let outcome = match result {
+            Ok(out) => out,
+            Err(e) if e.is_panic() => Err(r.ctx.failure(FailureKind::Panic {
+                message: panic_message(e),
+            })),
+            // Cancelled by us: the reason is in `cancel`.
+            Err(_) => Ok(()),
+        };
+        match r.phase {
+            Phase::Body => {
+                r.outcome = Some(match &r.cancel {
+                    Some(Cancel::Failed(f)) => Err(f.clone()),
+                    _ => outcome,
+                });
+                r.abort = None;
+                match self.model.recipes[r.recipe].end.clone() {
+                    Some(end) => {
+                        r.phase = Phase::End;
+                        // `end` runs however the body ended, paused or not.
+                        let ctx = r.ctx.with_gate(watch::Sender::new(true).subscribe());
+                        let handle = self.recipes.spawn(end(ctx));
+                        self.phases.insert(handle.id(), run);
+                    }
+                    None => self.teardown(run),
+                }
+            }
+            Phase::End => {
+                if let (Err(f), Some(Ok(()))) = (outcome, &r.outcome) {
+                    r.outcome = Some(Err(f));
+                }
+                self.teardown(run);
+            }
+            Phase::Teardown => {}
+        }
+    }
+
+    /// Releases everything the run sent; `TornDown` follows once all is acknowledged.
+    fn teardown(&mut self, run: RunId) {
+        let Some(r) = self.runs.get_mut(&run) else {
+            return;
+        };
+        r.phase = Phase::Teardown;
+        r.asserts.clear();
+        let ids = r.sent.clone();
+        let mut acks = Vec::new();
+        for id in ids {
+            if let Some(ack) = self.release_sent(id) {
+                acks.push(ack);
+            }
+        }
+        if acks.is_empty() {
+            return self.on_torn_down(run);
+        }
+        let me = self.inbox.clone();
+        tokio::spawn(async move {
+            for ack in acks {
+                let _ = ack.await;
+            }
+            me.send(Msg::TornDown { run });
+        });
+    }
+
+    fn release_sent(&mut self, id: ConstraintId) -> Option<oneshot::Receiver<()>> {
+        let sent = self.sent.remove(&id)?;
+        if !sent.state.is_live() {
+            return None;
+        }
+        let (tx, rx) = oneshot::channel();
+        let peer = self.peer(&sent.target)?;
+        peer.send(Msg::Release { id, ack: Some(tx) }).then_some(rx)
+    }
+
+    fn on_torn_down(&mut self, run: RunId) {
+        let Some(r) = self.runs.remove(&run) else {
+            return;
+        };
+        let recipe = self.model.recipes[r.recipe].name.to_string();
+        let task = self.model.tasks[r.task].name.to_string();
+        let outcome = match r.cancel {
+            None => r
+                .outcome
+                .unwrap_or(Ok(()))
+                .and_then(|()| self.check_post(r.task, r.recipe)),
+            _ => r.outcome.unwrap_or(Ok(())),
+        };
+        self.record(Event::RecipeEnded {
+            task: task.clone(),
+            recipe: recipe.clone(),
+            failure: outcome.clone().err(),
+        });
+        if let Some(s) = self.served.get_mut(&r.serving) {
+            s.run = None;
+        }
+        match r.cancel {
+            Some(Cancel::Released) => self.finish_release(r.serving),
+            Some(Cancel::Switch { to, reply }) => {
+                let Some(s) = self.served.get_mut(&r.serving) else {
+                    let _ = reply.send(None);
+                    return;
+                };
+                if let Some(exec) = &mut s.exec {
+                    exec.tried.insert(r.recipe);
+                }
+                self.record(Event::RecipeChosen {
+                    serving: Some(r.serving),
+                    task,
+                    recipe: self.model.recipes[to].name.to_string(),
+                    rejected: vec![(recipe, "negotiation: switched away".to_string())],
+                });
+                self.start_run(r.serving, r.task, to, r.context);
+                let _ = reply.send(Some(self.model.recipes[to].name.to_string()));
+            }
+            _ => self.task_result(r.serving, r.recipe, outcome),
+        }
+    }
+
+    /// A body that ended without making its task's post true has failed (§3.2).
+    fn check_post(&self, task: usize, recipe: usize) -> Result<(), Failure> {
+        let decl = &self.model.tasks[task];
+        let view = self.view.borrow();
+        match decl
+            .post
+            .iter()
+            .find(|p| p.holds(&*view, &self.shared.domain) != Ok(true))
+        {
+            None => Ok(()),
+            Some(p) => Err(Failure::new(
+                &self.name,
+                FailureKind::PostConditionNotReached {
+                    post: p.term.to_string(),
+                },
+            )
+            .in_task(Some(&decl.name))
+            .in_recipe(Some(&self.model.recipes[recipe].name))),
+        }
+    }
+
+    fn task_result(&mut self, id: ConstraintId, recipe: usize, outcome: Result<(), Failure>) {
+        let Some(s) = self.served.get_mut(&id) else {
+            return;
+        };
+        if s.releasing {
+            return self.finish_release(id);
+        }
+        match outcome {
+            Ok(()) => {
+                s.exec = None;
+                self.advance(id);
+            }
+            Err(f) => {
+                if let Some(exec) = &mut s.exec {
+                    exec.context.push(f);
+                    exec.tried.insert(recipe);
+                }
+                self.choose_and_run(id);
+            }
+        }
+    }
+
+    // ----- constraints this agent sends, and their causality (§3.3) ---------------
+
+    fn on_recipe_msg(&mut self, msg: RecipeMsg) {
+        match msg {
+            RecipeMsg::Post {
+                run,
+                id,
+                kind,
+                goal,
+                reply,
+            } => self.post(run, id, kind, goal, reply),
+            RecipeMsg::Abort { run, id } => {
+                if let Some(rx) = self.release_sent(id) {
+                    drop(rx);
+                }
+                if let Some(r) = self.runs.get_mut(&run) {
+                    r.asserts.retain(|(a, _)| *a != id);
+                    r.paused_by.remove(&id);
+                    self.refresh_pauses(run);
+                }
+            }
+            RecipeMsg::Assert { run, id, cond } => {
+                self.subscribe(&cond.reads());
+                if let Some(r) = self.runs.get_mut(&run) {
+                    r.asserts.push((id, cond));
+                }
+                self.monitor();
+            }
+            RecipeMsg::Watch { vars } => {
+                self.subscribe(&vars);
+            }
+            RecipeMsg::Changed { var } => self.changed(&var),
+        }
+    }
+
+    fn post(
+        &mut self,
+        run: RunId,
+        id: ConstraintId,
+        kind: ConstraintKind,
+        goal: Expr,
+        reply: oneshot::Sender<Result<ConstraintId, Failure>>,
+    ) {
+        let Some(r) = self.runs.get_mut(&run) else {
+            return;
+        };
+        if r.phase == Phase::Teardown {
+            return;
+        }
+        let target = goal.target(&self.name).unwrap_or_else(|| self.name.clone());
+        let mut provenance = vec![ProvenanceLink {
+            agent: self.name.to_string(),
+            serving: Some(r.serving),
+        }];
+        if let Some(s) = self.served.get(&r.serving) {
+            provenance.extend(s.req.provenance.iter().cloned());
+        }
+        r.sent.push(id);
+        let context = r.context.clone();
+        let recipe = self.model.recipes[r.recipe].name.to_string();
+        let serving = r.serving;
+        self.sent.insert(
+            id,
+            Sent {
+                target: target.clone(),
+                kind,
+                goal: goal.clone(),
+                run,
+                state: LifeState::Pending,
+                paused: false,
+                waiter: Some(reply),
+                negotiated: false,
+                provenance: provenance.clone(),
+                context: context.clone(),
+            },
+        );
+        self.record(Event::ConstraintSent {
+            id,
+            kind,
+            to: target.to_string(),
+            goal: goal.to_string(),
+            recipe: Some(recipe),
+            serving: Some(serving),
+            avoid: context.failing_agents(),
+        });
+        self.deliver(id, target, goal, kind, provenance, context);
+    }
+
+    fn deliver(
+        &mut self,
+        id: ConstraintId,
+        target: Arc<str>,
+        goal: Expr,
+        kind: ConstraintKind,
+        provenance: Vec<ProvenanceLink>,
+        context: ErrorContext,
+    ) {
+        let req = Request {
+            id,
+            kind,
+            goal,
+            from: self.inbox.clone(),
+            provenance,
+            context,
+        };
+        let delivered = self
+            .peer(&target)
+            .is_some_and(|p| p.send(Msg::Constrain(req)));
+        if !delivered {
+            let f = Failure::new(
+                &target,
+                FailureKind::AgentDown {
+                    agent: target.to_string(),
+                },
+            );
+            self.on_update(id, Update::Failed(f));
+        }
+    }
+
+    /// Pauses what comes after a temporarily failed ensure (or everything, when the
+    /// constraint served is paused), resumes the rest, and sets the gate.
+    fn refresh_pauses(&mut self, run: RunId) {
+        let Some(r) = self.runs.get(&run) else { return };
+        let first_blocked = r.sent.iter().position(|id| r.paused_by.contains(id));
+        let mut changes = Vec::new();
+        for (i, id) in r.sent.iter().enumerate() {
+            let Some(sent) = self.sent.get(id) else {
+                continue;
+            };
+            let pause = r.paused_above || first_blocked.is_some_and(|k| i > k);
+            if pause != sent.paused && sent.state.is_live() {
+                changes.push((*id, pause));
+            }
+        }
+        let open = !r.paused_above && r.paused_by.is_empty();
+        r.gate.send_replace(open);
+        for (id, pause) in changes {
+            let Some(sent) = self.sent.get_mut(&id) else {
+                continue;
+            };
+            sent.paused = pause;
+            let target = sent.target.clone();
+            if let Some(p) = self.peer(&target) {
+                p.send(if pause {
+                    Msg::Pause { id }
+                } else {
+                    Msg::Resume { id }
+                });
+            }
+        }
+    }
+
+    fn on_update(&mut self, id: ConstraintId, update: Update) {
+        let Some(sent) = self.sent.get_mut(&id) else {
+            return;
+        };
+        let run = sent.run;
+        match update {
+            Update::Holding | Update::Succeeded => {
+                sent.state = if update == Update::Holding {
+                    LifeState::Holding
+                } else {
+                    LifeState::Succeeded
+                };
+                if let Some(w) = sent.waiter.take() {
+                    let _ = w.send(Ok(id));
+                }
+                if sent.state == LifeState::Succeeded {
+                    self.sent.remove(&id);
+                }
+            }
+            Update::TemporarilyFailed => {
+                sent.state = LifeState::TemporarilyFailed;
+                if sent.kind == ConstraintKind::Ensure
+                    && sent.waiter.is_none()
+                    && let Some(r) = self.runs.get_mut(&run)
+                {
+                    r.paused_by.insert(id);
+                    self.refresh_pauses(run);
+                }
+            }
+            Update::HoldingAgain => {
+                sent.state = LifeState::HoldingAgain;
+                if let Some(r) = self.runs.get_mut(&run) {
+                    r.paused_by.remove(&id);
+                    self.refresh_pauses(run);
+                }
+            }
+            Update::Failed(f) => {
+                let conflict = matches!(f.kind, FailureKind::Conflict { .. });
+                if conflict && sent.waiter.is_some() && !sent.negotiated {
+                    sent.negotiated = true;
+                    return self.negotiate(id, &f);
+                }
+                self.sent_failed(id, f);
+            }
+        }
+    }
+
+    fn sent_failed(&mut self, id: ConstraintId, cause: Failure) {
+        let Some(mut sent) = self.sent.remove(&id) else {
+            return;
+        };
+        let Some(r) = self.runs.get_mut(&sent.run) else {
+            return;
+        };
+        r.paused_by.remove(&id);
+        let failure = r
+            .ctx
+            .failure(FailureKind::ConstraintFailed)
+            .on(id, &sent.goal)
+            .caused_by(cause);
+        let run = sent.run;
+        match sent.waiter.take() {
+            Some(w) => {
+                let _ = w.send(Err(failure));
+                self.refresh_pauses(run);
+            }
+            // An ensure that held and failed: the recipe fails (§3.3).
+            None => self.cancel_run(run, Cancel::Failed(failure)),
+        }
+    }
+
+    fn on_target_down(&mut self, agent: Arc<str>) {
+        self.record(Event::AgentDown {
+            agent: agent.to_string(),
+        });
+        self.peers.remove(&agent);
+        self.subscribed.retain(|v| v.agent != agent);
+        let ids: Vec<ConstraintId> = self
+            .sent
+            .iter()
+            .filter(|(_, s)| s.target == agent)
+            .map(|(id, _)| *id)
+            .collect();
+        for id in ids {
+            let f = Failure::new(
+                &agent,
+                FailureKind::AgentDown {
+                    agent: agent.to_string(),
+                },
+            );
+            self.sent_failed(id, f);
+        }
+        let orphans: Vec<ConstraintId> = self
+            .served
+            .iter()
+            .filter(|(_, s)| s.req.from.name == agent)
+            .map(|(id, _)| *id)
+            .collect();
+        for id in orphans {
+            self.on_release(id, None);
+        }
+    }
+
+    // ----- negotiation (§5) --------------------------------------------------------
+
+    /// Walks up the provenance of the blocking constraint, nearest first.
+    fn negotiate(&mut self, id: ConstraintId, conflict: &Failure) {
+        let FailureKind::Conflict { provenance, .. } = &conflict.kind else {
+            return;
+        };
+        let mut asks = Vec::new();
+        let mut avoid = conflict.agent.clone();
+        for link in provenance {
+            let Some(serving) = link.serving else { break };
+            let Some(peer) = self.shared.inbox(&link.agent) else {
+                break;
+            };
+            asks.push((peer, serving, avoid.clone()));
+            avoid = link.agent.clone();
+        }
+        let (me, recorder, name) = (
+            self.inbox.clone(),
+            self.shared.recorder.clone(),
+            self.name.clone(),
+        );
+        tokio::spawn(async move {
+            for (peer, serving, avoid) in asks {
+                recorder.record(
+                    &name,
+                    Event::NegotiationAsked {
+                        blocked: id,
+                        asked: peer.name.to_string(),
+                        serving,
+                    },
+                );
+                let (tx, rx) = oneshot::channel();
+                if !peer.send(Msg::Negotiate {
+                    serving,
+                    avoid,
+                    blocked: id,
+                    reply: tx,
+                }) {
+                    continue;
+                }
+                if let Ok(Some(_)) = rx.await {
+                    me.send(Msg::NegotiationDone { id, switched: true });
+                    return;
+                }
+            }
+            me.send(Msg::NegotiationDone {
+                id,
+                switched: false,
+            });
+        });
+        self.pending_conflicts.insert(id, conflict.clone());
+    }
+
+    fn on_negotiation_done(&mut self, id: ConstraintId, switched: bool) {
+        let Some(conflict) = self.pending_conflicts.remove(&id) else {
+            return;
+        };
+        let Some(sent) = self.sent.get(&id) else {
+            return;
+        };
+        if !switched {
+            return self.sent_failed(id, conflict);
+        }
+        let (target, goal, kind) = (sent.target.clone(), sent.goal.clone(), sent.kind);
+        let (provenance, context) = (sent.provenance.clone(), sent.context.clone());
+        self.record(Event::ConstraintSent {
+            id,
+            kind,
+            to: target.to_string(),
+            goal: goal.to_string(),
+            recipe: self
+                .runs
+                .get(&sent.run)
+                .map(|r| self.model.recipes[r.recipe].name.to_string()),
+            serving: self.runs.get(&sent.run).map(|r| r.serving),
+            avoid: context.failing_agents(),
+        });
+        self.deliver(id, target, goal, kind, provenance, context);
+    }
+
+    /// A dry run: another recipe for the task that serves `serving` and does not
+    /// constrain `avoid`. Nothing running is disturbed unless the answer is yes.
+    fn on_negotiate(
+        &mut self,
+        serving: ConstraintId,
+        avoid: &str,
+        blocked: ConstraintId,
+        reply: oneshot::Sender<Option<String>>,
+    ) {
+        let found = self.served.get(&serving).and_then(|s| {
+            let run = s.run?;
+            let r = self.runs.get(&run)?;
+            let exec = s.exec.as_ref()?;
+            let mut skip = exec.tried.clone();
+            skip.insert(r.recipe);
+            let (alt, _) = self.choose(exec.task, &exec.context, &skip, Some(avoid));
+            alt.map(|alt| (run, alt))
+        });
+        let asker = self.name.to_string();
+        self.record(Event::NegotiationAnswered {
+            blocked,
+            asked: asker,
+            serving,
+            switched_to: found.map(|(_, alt)| self.model.recipes[alt].name.to_string()),
+        });
+        match found {
+            Some((run, to)) => self.cancel_run(run, Cancel::Switch { to, reply }),
+            None => {
+                let _ = reply.send(None);
+            }
+        }
+    }
+
+    fn live(&self) -> Vec<LiveConstraint> {
+        self.served
+            .iter()
+            .filter(|(_, s)| s.state.is_live())
+            .map(|(id, s)| LiveConstraint {
+                id: *id,
+                kind: s.req.kind,
+                from: s.req.from.name.to_string(),
+                to: self.name.to_string(),
+                goal: s.req.goal.to_string(),
+                state: s.state,
+            })
+            .collect()
+    }
+}

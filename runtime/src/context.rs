@@ -1,0 +1,328 @@
+//! The recipe context: every body statement of LANGUAGE.md §7 as an async method.
+//!
+//! A recipe body runs as its own tokio task; the context is its only handle on the
+//! world. It talks to its agent's loop by message (the loop owns constraints and
+//! decides pauses) and reads the agent's values from a `watch` channel that the loop
+//! and `set` update, which makes `wait` event-driven: it wakes on a change, never
+//! polls. Every statement first passes the run's *gate*, which the loop closes while
+//! an earlier `ensure` is temporarily failed or the constraint served is paused
+//! (DESIGN.md §3.3). Cancelling the task (abort, release, negotiation) drops whatever
+//! the body was awaiting, actions included.
+//!
+//! Generated code maps statements one to one:
+//!
+//! | spec                 | generated                                         |
+//! |----------------------|---------------------------------------------------|
+//! | `make (p)`           | `ctx.make(p).await?`                              |
+//! | `let ok = make (p)`  | `let ok = ctx.make(p).await.is_ok();`             |
+//! | `let x = ensure (p)` | `let x = ctx.ensure(p).await?;`                   |
+//! | `wait (p)`           | `ctx.wait(p).await?`                              |
+//! | `assert (p)`         | `ctx.assert(p).await?`                            |
+//! | `abort x`            | `ctx.abort(x).await`                              |
+//! | `set v e`            | `ctx.set("v", e).await?`                          |
+//! | `let p = plan(a, b)` | `let p = ctx.action(actions.plan(a, b)).await?;`  |
+//! | `r()`                | `ctx.call_recipe("r").await?`                     |
+//! | `fail(E)`            | `return Err(ctx.fail("E"))`                       |
+
+use std::future::Future;
+use std::sync::Arc;
+use std::time::Duration;
+
+use tokio::sync::{oneshot, watch};
+
+use crate::agent::{Inbox, Msg, RecipeMsg, RunId, View};
+use crate::constraint::{ConstraintId, ConstraintKind};
+use crate::expr::{Expr, VarRef};
+use crate::failure::{Failure, FailureKind};
+use crate::model::AgentModel;
+use crate::system::Shared;
+use crate::value::{EvalError, Value};
+
+/// An error of an agent's functional layer (the generated error enum implements it).
+pub trait AgentError {
+    /// The error's name in the spec, without the agent: `Path_not_found`.
+    fn name(&self) -> &str;
+}
+
+impl AgentError for &str {
+    fn name(&self) -> &str {
+        self
+    }
+}
+
+impl AgentError for String {
+    fn name(&self) -> &str {
+        self
+    }
+}
+
+/// What a recipe body works with. Cheap to clone.
+#[derive(Clone)]
+pub struct RecipeContext {
+    inner: Arc<Inner>,
+}
+
+struct Inner {
+    agent: Arc<str>,
+    task: Arc<str>,
+    recipe: Arc<str>,
+    run: RunId,
+    inbox: Inbox,
+    view: Arc<watch::Sender<View>>,
+    gate: watch::Receiver<bool>,
+    shared: Arc<Shared>,
+    model: Arc<AgentModel>,
+}
+
+pub(crate) struct ContextParts {
+    pub agent: Arc<str>,
+    pub task: Arc<str>,
+    pub recipe: Arc<str>,
+    pub run: RunId,
+    pub inbox: Inbox,
+    pub view: Arc<watch::Sender<View>>,
+    pub gate: watch::Receiver<bool>,
+    pub shared: Arc<Shared>,
+    pub model: Arc<AgentModel>,
+}
+
+impl RecipeContext {
+    pub(crate) fn new(p: ContextParts) -> Self {
+        RecipeContext {
+            inner: Arc::new(Inner {
+                agent: p.agent,
+                task: p.task,
+                recipe: p.recipe,
+                run: p.run,
+                inbox: p.inbox,
+                view: p.view,
+                gate: p.gate,
+                shared: p.shared,
+                model: p.model,
+            }),
+        }
+    }
+
+    /// The same run with another gate (the `end` block runs even when paused).
+    pub(crate) fn with_gate(&self, gate: watch::Receiver<bool>) -> Self {
+        let i = &self.inner;
+        RecipeContext::new(ContextParts {
+            agent: i.agent.clone(),
+            task: i.task.clone(),
+            recipe: i.recipe.clone(),
+            run: i.run,
+            inbox: i.inbox.clone(),
+            view: i.view.clone(),
+            gate,
+            shared: i.shared.clone(),
+            model: i.model.clone(),
+        })
+    }
+
+    pub fn agent(&self) -> &str {
+        &self.inner.agent
+    }
+
+    pub fn task(&self) -> &str {
+        &self.inner.task
+    }
+
+    pub fn recipe(&self) -> &str {
+        &self.inner.recipe
+    }
+
+    /// A failure located at this recipe.
+    pub fn failure(&self, kind: FailureKind) -> Failure {
+        Failure::new(&self.inner.agent, kind)
+            .in_task(Some(&self.inner.task))
+            .in_recipe(Some(&self.inner.recipe))
+    }
+
+    /// `fail(E)`: the failure to return from the body.
+    pub fn fail(&self, error: &str) -> Failure {
+        self.failure(FailureKind::ActionError {
+            error: format!("{}::{error}", self.inner.agent),
+        })
+    }
+
+    /// The current value of one of this agent's variables.
+    pub fn get(&self, var: &str) -> Option<Value> {
+        self.read(&VarRef {
+            agent: self.inner.agent.clone(),
+            var: var.into(),
+        })
+    }
+
+    /// The last known value of any variable this agent sees.
+    pub fn read(&self, var: &VarRef) -> Option<Value> {
+        self.inner.view.borrow().get(var).cloned()
+    }
+
+    /// Evaluates a term on the current values (for `let x = e` over variables).
+    pub fn eval(&self, e: &Expr) -> Result<Value, Failure> {
+        e.eval(&*self.inner.view.borrow(), &self.inner.shared.domain)
+            .map_err(|e| self.eval_failure(e))
+    }
+
+    fn eval_failure(&self, e: EvalError) -> Failure {
+        self.failure(FailureKind::Unsatisfiable {
+            reasons: vec![e.to_string()],
+        })
+    }
+
+    fn down(&self) -> Failure {
+        self.failure(FailureKind::AgentDown {
+            agent: self.inner.agent.to_string(),
+        })
+    }
+
+    /// Waits while the run is suspended (DESIGN.md §3.3).
+    async fn gated(&self) -> Result<(), Failure> {
+        let mut gate = self.inner.gate.clone();
+        gate.wait_for(|open| *open)
+            .await
+            .map(|_| ())
+            .map_err(|_| self.down())
+    }
+
+    fn send(&self, msg: RecipeMsg) -> Result<(), Failure> {
+        if self.inner.inbox.send(Msg::FromRecipe(msg)) {
+            Ok(())
+        } else {
+            Err(self.down())
+        }
+    }
+
+    async fn post(&self, kind: ConstraintKind, goal: Expr) -> Result<ConstraintId, Failure> {
+        self.gated().await?;
+        let goal = goal
+            .snapshot(&self.inner.agent, &*self.inner.view.borrow())
+            .map_err(|e| self.eval_failure(e))?;
+        let id = self.inner.shared.next_id();
+        let (tx, rx) = oneshot::channel();
+        self.send(RecipeMsg::Post {
+            run: self.inner.run,
+            id,
+            kind,
+            goal,
+            reply: tx,
+        })?;
+        rx.await.map_err(|_| self.down())?
+    }
+
+    /// `make (p)`: ask for `p` and wait until it holds (or fails).
+    pub async fn make(&self, goal: Expr) -> Result<(), Failure> {
+        self.post(ConstraintKind::Make, goal).await.map(|_| ())
+    }
+
+    /// `ensure (p)`: ask for `p` for as long as this recipe runs; returns when it first
+    /// holds.
+    pub async fn ensure(&self, goal: Expr) -> Result<ConstraintId, Failure> {
+        self.post(ConstraintKind::Ensure, goal).await
+    }
+
+    /// `abort x`: release the constraint or assertion `x`.
+    pub async fn abort(&self, id: ConstraintId) {
+        let _ = self.send(RecipeMsg::Abort {
+            run: self.inner.run,
+            id,
+        });
+    }
+
+    /// `assert (p)`: from now on `p` must stay true, or the recipe fails.
+    pub async fn assert(&self, cond: Expr) -> Result<ConstraintId, Failure> {
+        self.gated().await?;
+        let id = self.inner.shared.next_id();
+        self.send(RecipeMsg::Assert {
+            run: self.inner.run,
+            id,
+            cond,
+        })?;
+        Ok(id)
+    }
+
+    /// `wait (p)`: until `p` is true; wakes on every change of a value it reads.
+    pub async fn wait(&self, cond: Expr) -> Result<(), Failure> {
+        self.gated().await?;
+        let remote: Vec<VarRef> = cond
+            .reads()
+            .into_iter()
+            .filter(|r| *r.agent != *self.inner.agent)
+            .collect();
+        if !remote.is_empty() {
+            self.send(RecipeMsg::Watch { vars: remote })?;
+        }
+        let mut rx = self.inner.view.subscribe();
+        loop {
+            {
+                let view = rx.borrow_and_update();
+                match cond.holds(&*view, &self.inner.shared.domain) {
+                    Ok(true) => return Ok(()),
+                    Ok(false) | Err(EvalError::NotKnown(_)) => {}
+                    Err(e) => return Err(self.eval_failure(e)),
+                }
+            }
+            rx.changed().await.map_err(|_| self.down())?;
+        }
+    }
+
+    /// `wait (p)` bounded in time (tokio's clock): fails with a timeout.
+    pub async fn wait_within(&self, cond: Expr, limit: Duration) -> Result<(), Failure> {
+        match tokio::time::timeout(limit, self.wait(cond)).await {
+            Ok(r) => r,
+            Err(_) => Err(self.failure(FailureKind::Timeout)),
+        }
+    }
+
+    /// `set v e`: assign one of this agent's variables.
+    pub async fn set(&self, var: &str, value: impl Into<Value>) -> Result<(), Failure> {
+        self.gated().await?;
+        if self.inner.model.var_kind(var).is_none() {
+            return Err(self.failure(FailureKind::Unsatisfiable {
+                reasons: vec![format!("`{}` has no variable `{var}`", self.inner.agent)],
+            }));
+        }
+        let key = VarRef {
+            agent: self.inner.agent.clone(),
+            var: var.into(),
+        };
+        let value = value.into();
+        self.inner.view.send_modify(|v| {
+            v.insert(key, value);
+        });
+        self.send(RecipeMsg::Changed { var: var.into() })
+    }
+
+    /// Calls one of the agent's actions; its error `E` becomes the failure `A::E`.
+    pub async fn action<T, E: AgentError>(
+        &self,
+        action: impl Future<Output = Result<T, E>>,
+    ) -> Result<T, Failure> {
+        self.gated().await?;
+        action.await.map_err(|e| self.fail(e.name()))
+    }
+
+    /// Sleeps on the runtime's clock (simulated functional layers use it).
+    pub async fn sleep(&self, d: Duration) -> Result<(), Failure> {
+        self.gated().await?;
+        tokio::time::sleep(d).await;
+        Ok(())
+    }
+
+    /// `r()`: runs recipe `r` of this agent inline; its constraints live as long as
+    /// the calling recipe.
+    pub async fn call_recipe(&self, name: &str) -> Result<(), Failure> {
+        self.gated().await?;
+        let Some(recipe) = self.inner.model.recipes.iter().find(|r| &*r.name == name) else {
+            return Err(self.failure(FailureKind::Unsatisfiable {
+                reasons: vec![format!("`{}` has no recipe `{name}`", self.inner.agent)],
+            }));
+        };
+        let (body, end) = (recipe.body.clone(), recipe.end.clone());
+        let result = Box::pin(body(self.clone())).await;
+        if let Some(end) = end {
+            Box::pin(end(self.clone())).await?;
+        }
+        result
+    }
+}

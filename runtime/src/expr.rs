@@ -1,0 +1,496 @@
+//! Terms of conditions and constraints: one tree both evaluated and reasoned about.
+//!
+//! A constraint travels between agents, so it must be data, not a closure: the sender
+//! snapshots its own variables into constants ([`Expr::snapshot`]), the target reads
+//! its variables symbolically, and a third agent's variables stay [`Expr::Var`]
+//! references that the target subscribes to. The same tree is what the reasoner
+//! matches against task post-conditions. Compiled evaluators (closures) are an
+//! optional fast path on [`crate::model::Condition`]; this interpreter is the reference.
+//!
+//! Builders live in [`build`] as free functions (`eq(var("3DMap", "isEmpty"),
+//! val(true))`) so generated code reads like the spec.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::sync::Arc;
+
+use crate::value::{EvalError, Value};
+
+/// `agent::variable`. Every variable in a term is qualified by its agent.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct VarRef {
+    pub agent: Arc<str>,
+    pub var: Arc<str>,
+}
+
+impl VarRef {
+    pub fn new(agent: &str, var: &str) -> Self {
+        VarRef {
+            agent: agent.into(),
+            var: var.into(),
+        }
+    }
+}
+
+impl fmt::Display for VarRef {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}::{}", self.agent, self.var)
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UnOp {
+    Not,
+    Neg,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BinOp {
+    Or,
+    And,
+    Eq,
+    Ne,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+    Add,
+    Sub,
+    Mul,
+    Div,
+}
+
+impl BinOp {
+    fn symbol(self) -> &'static str {
+        match self {
+            BinOp::Or => "||",
+            BinOp::And => "&&",
+            BinOp::Eq => "==",
+            BinOp::Ne => "!=",
+            BinOp::Lt => "<",
+            BinOp::Le => "<=",
+            BinOp::Gt => ">",
+            BinOp::Ge => ">=",
+            BinOp::Add => "+",
+            BinOp::Sub => "-",
+            BinOp::Mul => "*",
+            BinOp::Div => "/",
+        }
+    }
+
+    fn precedence(self) -> u8 {
+        match self {
+            BinOp::Or => 1,
+            BinOp::And => 2,
+            BinOp::Eq | BinOp::Ne => 3,
+            BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge => 4,
+            BinOp::Add | BinOp::Sub => 5,
+            BinOp::Mul | BinOp::Div => 6,
+        }
+    }
+}
+
+/// A term of the language (LANGUAGE.md §8).
+#[derive(Clone, Debug)]
+pub enum Expr {
+    Const(Value),
+    Var(VarRef),
+    /// A pure function of the domain.
+    Call(Arc<str>, Vec<Expr>),
+    Field(Box<Expr>, Arc<str>),
+    Unary(UnOp, Box<Expr>),
+    Binary(BinOp, Box<Expr>, Box<Expr>),
+    /// `failure == none` (`None`) or `failure == A::E` (`Some("A::E")`): only meaningful in
+    /// a recipe's `Pre`, where it reads the task's error context.
+    Failure(Option<Arc<str>>),
+}
+
+impl PartialEq for Expr {
+    fn eq(&self, other: &Expr) -> bool {
+        use Expr::*;
+        match (self, other) {
+            (Const(a), Const(b)) => a.same(b),
+            (Var(a), Var(b)) => a == b,
+            (Call(f, a), Call(g, b)) => f == g && a == b,
+            (Field(a, f), Field(b, g)) => f == g && a == b,
+            (Unary(o, a), Unary(p, b)) => o == p && a == b,
+            (Binary(o, a1, a2), Binary(p, b1, b2)) => o == p && a1 == b1 && a2 == b2,
+            (Failure(a), Failure(b)) => a == b,
+            _ => false,
+        }
+    }
+}
+
+/// A pure function of the logic domain, written by the user.
+pub type PureFn = Arc<dyn Fn(&[Value]) -> Result<Value, String> + Send + Sync>;
+
+/// The pure functions shared by all agents of a spec set (LANGUAGE.md §4).
+#[derive(Clone, Default)]
+pub struct Domain {
+    functions: BTreeMap<Arc<str>, PureFn>,
+}
+
+impl Domain {
+    pub fn new() -> Self {
+        Domain::default()
+    }
+
+    pub fn with_function(
+        mut self,
+        name: &str,
+        f: impl Fn(&[Value]) -> Result<Value, String> + Send + Sync + 'static,
+    ) -> Self {
+        self.functions.insert(name.into(), Arc::new(f));
+        self
+    }
+
+    pub fn call(&self, name: &str, args: &[Value]) -> Result<Value, EvalError> {
+        let f = self
+            .functions
+            .get(name)
+            .ok_or_else(|| EvalError::UnknownFunction(name.to_string()))?;
+        f(args).map_err(|reason| EvalError::FunctionFailed {
+            name: name.to_string(),
+            reason,
+        })
+    }
+}
+
+/// What an evaluation reads: variable values and, for recipe `Pre`, the error context.
+pub trait Scope {
+    fn value(&self, var: &VarRef) -> Option<&Value>;
+    /// Whether `failure == error` holds (`None`: no failure at all).
+    fn failure_is(&self, _error: Option<&str>) -> bool {
+        false
+    }
+}
+
+impl Scope for BTreeMap<VarRef, Value> {
+    fn value(&self, var: &VarRef) -> Option<&Value> {
+        self.get(var)
+    }
+}
+
+impl Expr {
+    pub fn eval(&self, scope: &dyn Scope, domain: &Domain) -> Result<Value, EvalError> {
+        match self {
+            Expr::Const(v) => Ok(v.clone()),
+            Expr::Var(r) => scope
+                .value(r)
+                .cloned()
+                .ok_or_else(|| EvalError::NotKnown(r.to_string())),
+            Expr::Call(name, args) => {
+                let args = args
+                    .iter()
+                    .map(|a| a.eval(scope, domain))
+                    .collect::<Result<Vec<_>, _>>()?;
+                domain.call(name, &args)
+            }
+            Expr::Field(e, name) => Ok(e.eval(scope, domain)?.field(name)?.clone()),
+            Expr::Unary(UnOp::Not, e) => Ok(Value::Bool(!e.eval(scope, domain)?.as_bool()?)),
+            Expr::Unary(UnOp::Neg, e) => match e.eval(scope, domain)? {
+                Value::Int(i) => Ok(Value::Int(i.wrapping_neg())),
+                v => Ok(Value::Double(-v.as_f64()?)),
+            },
+            Expr::Binary(op, a, b) => eval_binary(*op, a, b, scope, domain),
+            Expr::Failure(error) => Ok(Value::Bool(scope.failure_is(error.as_deref()))),
+        }
+    }
+
+    /// Evaluates a condition; anything but `true` (including an error) does not hold.
+    pub fn holds(&self, scope: &dyn Scope, domain: &Domain) -> Result<bool, EvalError> {
+        self.eval(scope, domain)?.as_bool()
+    }
+
+    /// Every variable read, left to right, each once.
+    pub fn reads(&self) -> Vec<VarRef> {
+        let mut out = Vec::new();
+        self.walk(&mut |e| {
+            if let Expr::Var(r) = e
+                && !out.contains(r)
+            {
+                out.push(r.clone());
+            }
+        });
+        out
+    }
+
+    /// The first agent other than `current` named in the term (LANGUAGE.md §8).
+    pub fn target(&self, current: &str) -> Option<Arc<str>> {
+        self.reads()
+            .into_iter()
+            .find(|r| &*r.agent != current)
+            .map(|r| r.agent)
+    }
+
+    /// Replaces `agent`'s variables by their current values (the sender's snapshot).
+    pub fn snapshot(&self, agent: &str, scope: &dyn Scope) -> Result<Expr, EvalError> {
+        Ok(match self {
+            Expr::Var(r) if &*r.agent == agent => Expr::Const(
+                scope
+                    .value(r)
+                    .cloned()
+                    .ok_or_else(|| EvalError::UnknownVariable(r.to_string()))?,
+            ),
+            Expr::Const(_) | Expr::Var(_) | Expr::Failure(_) => self.clone(),
+            Expr::Call(f, args) => Expr::Call(
+                f.clone(),
+                args.iter()
+                    .map(|a| a.snapshot(agent, scope))
+                    .collect::<Result<_, _>>()?,
+            ),
+            Expr::Field(e, n) => Expr::Field(Box::new(e.snapshot(agent, scope)?), n.clone()),
+            Expr::Unary(o, e) => Expr::Unary(*o, Box::new(e.snapshot(agent, scope)?)),
+            Expr::Binary(o, a, b) => Expr::Binary(
+                *o,
+                Box::new(a.snapshot(agent, scope)?),
+                Box::new(b.snapshot(agent, scope)?),
+            ),
+        })
+    }
+
+    /// The conjuncts of a top-level `&&` chain.
+    pub fn conjuncts(&self) -> Vec<&Expr> {
+        match self {
+            Expr::Binary(BinOp::And, a, b) => {
+                let mut out = a.conjuncts();
+                out.extend(b.conjuncts());
+                out
+            }
+            e => vec![e],
+        }
+    }
+
+    /// `v == c` or `c == v`: the variable and the constant.
+    pub fn as_binding(&self) -> Option<(&VarRef, &Value)> {
+        match self {
+            Expr::Binary(BinOp::Eq, a, b) => match (&**a, &**b) {
+                (Expr::Var(r), Expr::Const(c)) | (Expr::Const(c), Expr::Var(r)) => Some((r, c)),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
+
+    fn walk(&self, f: &mut dyn FnMut(&Expr)) {
+        f(self);
+        match self {
+            Expr::Call(_, args) => args.iter().for_each(|a| a.walk(f)),
+            Expr::Field(e, _) | Expr::Unary(_, e) => e.walk(f),
+            Expr::Binary(_, a, b) => {
+                a.walk(f);
+                b.walk(f);
+            }
+            Expr::Const(_) | Expr::Var(_) | Expr::Failure(_) => {}
+        }
+    }
+
+    fn fmt_prec(&self, f: &mut fmt::Formatter<'_>, outer: u8) -> fmt::Result {
+        match self {
+            Expr::Const(v) => write!(f, "{v}"),
+            Expr::Var(r) => write!(f, "{r}"),
+            Expr::Call(name, args) => {
+                write!(f, "{name}(")?;
+                for (i, a) in args.iter().enumerate() {
+                    if i > 0 {
+                        write!(f, ", ")?;
+                    }
+                    a.fmt_prec(f, 0)?;
+                }
+                write!(f, ")")
+            }
+            Expr::Field(e, n) => {
+                e.fmt_prec(f, 9)?;
+                write!(f, ".{n}")
+            }
+            Expr::Unary(op, e) => {
+                write!(f, "{}", if *op == UnOp::Not { "!" } else { "-" })?;
+                e.fmt_prec(f, 8)
+            }
+            Expr::Binary(op, a, b) => {
+                let p = op.precedence();
+                if p < outer {
+                    write!(f, "(")?;
+                }
+                a.fmt_prec(f, p)?;
+                write!(f, " {} ", op.symbol())?;
+                b.fmt_prec(f, p + 1)?;
+                if p < outer {
+                    write!(f, ")")?;
+                }
+                Ok(())
+            }
+            Expr::Failure(None) => write!(f, "failure == none"),
+            Expr::Failure(Some(e)) => write!(f, "failure == {e}"),
+        }
+    }
+}
+
+fn eval_binary(
+    op: BinOp,
+    a: &Expr,
+    b: &Expr,
+    scope: &dyn Scope,
+    domain: &Domain,
+) -> Result<Value, EvalError> {
+    // `&&` and `||` short-circuit, so a guard can protect an unknown value.
+    match op {
+        BinOp::And => {
+            return Ok(Value::Bool(
+                a.holds(scope, domain)? && b.holds(scope, domain)?,
+            ));
+        }
+        BinOp::Or => {
+            return Ok(Value::Bool(
+                a.holds(scope, domain)? || b.holds(scope, domain)?,
+            ));
+        }
+        _ => {}
+    }
+    let (x, y) = (a.eval(scope, domain)?, b.eval(scope, domain)?);
+    use std::cmp::Ordering::*;
+    Ok(match op {
+        BinOp::Eq => Value::Bool(x.try_eq(&y)?),
+        BinOp::Ne => Value::Bool(!x.try_eq(&y)?),
+        BinOp::Lt => Value::Bool(x.try_cmp(&y)? == Less),
+        BinOp::Le => Value::Bool(x.try_cmp(&y)? != Greater),
+        BinOp::Gt => Value::Bool(x.try_cmp(&y)? == Greater),
+        BinOp::Ge => Value::Bool(x.try_cmp(&y)? != Less),
+        // Already short-circuited above; kept total so that no input can panic.
+        BinOp::And => Value::Bool(x.as_bool()? && y.as_bool()?),
+        BinOp::Or => Value::Bool(x.as_bool()? || y.as_bool()?),
+        BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div => arithmetic(op, &x, &y)?,
+    })
+}
+
+fn arithmetic(op: BinOp, x: &Value, y: &Value) -> Result<Value, EvalError> {
+    if let (Value::Int(a), Value::Int(b)) = (x, y) {
+        return match op {
+            BinOp::Add => Ok(Value::Int(a.wrapping_add(*b))),
+            BinOp::Sub => Ok(Value::Int(a.wrapping_sub(*b))),
+            BinOp::Mul => Ok(Value::Int(a.wrapping_mul(*b))),
+            _ if *b == 0 => Err(EvalError::DivisionByZero),
+            _ => Ok(Value::Int(a.wrapping_div(*b))),
+        };
+    }
+    let (a, b) = (x.as_f64()?, y.as_f64()?);
+    Ok(Value::Double(match op {
+        BinOp::Add => a + b,
+        BinOp::Sub => a - b,
+        BinOp::Mul => a * b,
+        _ => a / b,
+    }))
+}
+
+impl fmt::Display for Expr {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.fmt_prec(f, 0)
+    }
+}
+
+/// Builders for terms, the vocabulary of generated code.
+pub mod build {
+    use super::*;
+
+    pub fn var(agent: &str, name: &str) -> Expr {
+        Expr::Var(VarRef::new(agent, name))
+    }
+    pub fn val(v: impl Into<Value>) -> Expr {
+        Expr::Const(v.into())
+    }
+    pub fn call(f: &str, args: Vec<Expr>) -> Expr {
+        Expr::Call(f.into(), args)
+    }
+    pub fn field(e: Expr, name: &str) -> Expr {
+        Expr::Field(Box::new(e), name.into())
+    }
+    pub fn not(e: Expr) -> Expr {
+        Expr::Unary(UnOp::Not, Box::new(e))
+    }
+    pub fn neg(e: Expr) -> Expr {
+        Expr::Unary(UnOp::Neg, Box::new(e))
+    }
+    /// `failure == none`.
+    pub fn no_failure() -> Expr {
+        Expr::Failure(None)
+    }
+    /// `failure == A::E`.
+    pub fn failure_is(error: &str) -> Expr {
+        Expr::Failure(Some(error.into()))
+    }
+
+    macro_rules! binary {
+        ($($name:ident => $op:ident),* $(,)?) => {$(
+            pub fn $name(a: Expr, b: Expr) -> Expr {
+                Expr::Binary(BinOp::$op, Box::new(a), Box::new(b))
+            }
+        )*};
+    }
+    binary!(or => Or, and => And, eq => Eq, ne => Ne, lt => Lt, le => Le, gt => Gt, ge => Ge,
+        add => Add, sub => Sub, mul => Mul, div => Div);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::build::*;
+    use super::*;
+
+    fn domain() -> Domain {
+        Domain::new().with_function("distance", |args| match args {
+            [a, b] => Ok(Value::Double(
+                (a.as_f64().map_err(|e| e.to_string())? - b.as_f64().map_err(|e| e.to_string())?)
+                    .abs(),
+            )),
+            _ => Err("distance takes two arguments".into()),
+        })
+    }
+
+    #[test]
+    fn evaluates_prints_and_finds_the_target_left_to_right() {
+        let goal = lt(
+            call(
+                "distance",
+                vec![var("3DMap", "lastMerged"), var("pos", "current")],
+            ),
+            var("3DMap", "threshold"),
+        );
+        assert_eq!(
+            goal.to_string(),
+            "distance(3DMap::lastMerged, pos::current) < 3DMap::threshold"
+        );
+        assert_eq!(goal.target("pos").as_deref(), Some("3DMap"));
+        assert_eq!(goal.target("3DMap").as_deref(), Some("pos"));
+        let mut scope = BTreeMap::new();
+        scope.insert(VarRef::new("3DMap", "lastMerged"), Value::Double(1.0));
+        scope.insert(VarRef::new("pos", "current"), Value::Double(1.2));
+        scope.insert(VarRef::new("3DMap", "threshold"), Value::Double(0.5));
+        assert_eq!(goal.holds(&scope, &domain()), Ok(true));
+        let snap = goal.snapshot("pos", &scope).expect("pos::current is known");
+        assert_eq!(
+            snap.to_string(),
+            "distance(3DMap::lastMerged, 1.2) < 3DMap::threshold"
+        );
+        assert_eq!(snap.reads().len(), 2);
+    }
+
+    #[test]
+    fn errors_instead_of_panics_and_prints_parentheses_only_when_needed() {
+        let scope = BTreeMap::new();
+        assert!(matches!(
+            div(val(1), val(0)).eval(&scope, &Domain::new()),
+            Err(EvalError::DivisionByZero)
+        ));
+        assert!(matches!(
+            var("a", "x").eval(&scope, &Domain::new()),
+            Err(EvalError::NotKnown(_))
+        ));
+        assert!(call("nope", vec![]).eval(&scope, &Domain::new()).is_err());
+        let e = and(
+            or(val(true), val(false)),
+            eq(add(val(1), mul(val(2), val(3))), val(7)),
+        );
+        assert_eq!(e.to_string(), "(true || false) && 1 + 2 * 3 == 7");
+        assert_eq!(e.holds(&scope, &Domain::new()), Ok(true));
+        assert_eq!(e.conjuncts().len(), 2);
+    }
+}

@@ -1,0 +1,307 @@
+//! Failures as trees, and the error context that grows from them (DESIGN.md §4).
+//!
+//! A failure names where it happened (agent, task, recipe, constraint), what happened
+//! (its [`FailureKind`]) and the failures that caused it. Each agent that cannot
+//! recover wraps the failure it received in a node of its own before passing it up, so
+//! the tree that reaches the mission reads top-down from the mission to the root cause.
+//! The [`ErrorContext`] is the set of failures a task has seen: recipe `Pre` reads it
+//! (`failure == 3DPath::Path_not_found`) and recipe choice avoids the agents at its
+//! leaves (the root causes).
+
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+
+use crate::constraint::ConstraintId;
+
+/// One step of a provenance stack: `agent` sent the constraint while serving `serving`
+/// (`None`: the mission asked).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ProvenanceLink {
+    pub agent: String,
+    pub serving: Option<ConstraintId>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum FailureKind {
+    /// No plan reaches the goal, or no recipe is left for a task.
+    Unsatisfiable {
+        reasons: Vec<String>,
+    },
+    /// The constraint contradicts `with`, which the target holds for `provenance`.
+    Conflict {
+        with: ConstraintId,
+        with_goal: String,
+        provenance: Vec<ProvenanceLink>,
+    },
+    /// An action failed, or the recipe ran `fail(E)`: `error` is `A::E`.
+    ActionError {
+        error: String,
+    },
+    AssertionViolated {
+        assertion: String,
+    },
+    PostConditionNotReached {
+        post: String,
+    },
+    /// A constraint the recipe needed failed (the cause says why).
+    ConstraintFailed,
+    AgentDown {
+        agent: String,
+    },
+    Timeout,
+    Panic {
+        message: String,
+    },
+}
+
+impl fmt::Display for FailureKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FailureKind::Unsatisfiable { reasons } => {
+                write!(f, "unsatisfiable")?;
+                if !reasons.is_empty() {
+                    write!(f, ": {}", reasons.join("; "))?;
+                }
+                Ok(())
+            }
+            FailureKind::Conflict {
+                with,
+                with_goal,
+                provenance,
+            } => {
+                write!(f, "conflict with {with} `{with_goal}`, held for ")?;
+                let chain: Vec<&str> = provenance.iter().map(|l| l.agent.as_str()).collect();
+                write!(f, "{}", chain.join(" <- "))
+            }
+            FailureKind::ActionError { error } => write!(f, "error {error}"),
+            FailureKind::AssertionViolated { assertion } => {
+                write!(f, "assertion violated: `{assertion}`")
+            }
+            FailureKind::PostConditionNotReached { post } => {
+                write!(f, "post-condition not reached: `{post}`")
+            }
+            FailureKind::ConstraintFailed => write!(f, "a constraint it needs failed"),
+            FailureKind::AgentDown { agent } => write!(f, "agent `{agent}` is down"),
+            FailureKind::Timeout => write!(f, "timeout"),
+            FailureKind::Panic { message } => write!(f, "panic: {message}"),
+        }
+    }
+}
+
+/// Where a failure happened on the constraint it concerns.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ConstraintRef {
+    pub id: ConstraintId,
+    pub goal: String,
+}
+
+/// A failure and its causes (boxed: failures travel in `Result`s and messages).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct Failure(Box<FailureNode>);
+
+/// One node of a failure tree.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FailureNode {
+    pub agent: String,
+    pub task: Option<String>,
+    pub recipe: Option<String>,
+    pub constraint: Option<ConstraintRef>,
+    pub kind: FailureKind,
+    pub causes: Vec<Failure>,
+}
+
+impl std::ops::Deref for Failure {
+    type Target = FailureNode;
+    fn deref(&self) -> &FailureNode {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for Failure {
+    fn deref_mut(&mut self) -> &mut FailureNode {
+        &mut self.0
+    }
+}
+
+impl Failure {
+    pub fn new(agent: &str, kind: FailureKind) -> Self {
+        Failure(Box::new(FailureNode {
+            agent: agent.to_string(),
+            task: None,
+            recipe: None,
+            constraint: None,
+            kind,
+            causes: Vec::new(),
+        }))
+    }
+
+    pub fn in_task(mut self, task: Option<&str>) -> Self {
+        self.task = task.map(str::to_string);
+        self
+    }
+
+    pub fn in_recipe(mut self, recipe: Option<&str>) -> Self {
+        self.recipe = recipe.map(str::to_string);
+        self
+    }
+
+    pub fn on(mut self, id: ConstraintId, goal: impl fmt::Display) -> Self {
+        self.constraint = Some(ConstraintRef {
+            id,
+            goal: goal.to_string(),
+        });
+        self
+    }
+
+    pub fn caused_by(mut self, cause: Failure) -> Self {
+        self.causes.push(cause);
+        self
+    }
+
+    pub fn with_causes(mut self, causes: impl IntoIterator<Item = Failure>) -> Self {
+        self.causes.extend(causes);
+        self
+    }
+
+    /// Every node of the tree, depth first, this one first.
+    pub fn nodes(&self) -> Vec<&Failure> {
+        let mut out: Vec<&Failure> = vec![self];
+        for c in &self.causes {
+            out.extend(c.nodes());
+        }
+        out
+    }
+
+    /// The nodes without causes: where the trouble started.
+    pub fn root_causes(&self) -> Vec<&Failure> {
+        self.nodes()
+            .into_iter()
+            .filter(|n| n.causes.is_empty())
+            .collect()
+    }
+
+    /// Whether `A::E` (or `E` raised by agent `A`) appears anywhere in the tree.
+    pub fn mentions_error(&self, error: &str) -> bool {
+        self.nodes().iter().any(|n| match &n.kind {
+            FailureKind::ActionError { error: e } => e == error,
+            _ => false,
+        })
+    }
+
+    fn fmt_tree(&self, f: &mut fmt::Formatter<'_>, depth: usize) -> fmt::Result {
+        if depth > 0 {
+            write!(f, "\n{:indent$}caused by: ", "", indent = 2 * depth)?;
+        }
+        write!(f, "{}", self.agent)?;
+        if let Some(task) = &self.task {
+            write!(f, " task {task}")?;
+        }
+        if let Some(recipe) = &self.recipe {
+            write!(f, " recipe {recipe}")?;
+        }
+        if let Some(c) = &self.constraint {
+            write!(f, " {} `{}`", c.id, c.goal)?;
+        }
+        write!(f, ": {}", self.kind)?;
+        for c in &self.causes {
+            c.fmt_tree(f, depth + 1)?;
+        }
+        Ok(())
+    }
+}
+
+/// Printed as an indented tree, the root first.
+impl fmt::Display for Failure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.fmt_tree(f, 0)
+    }
+}
+
+impl std::error::Error for Failure {}
+
+/// The failures seen so far while serving a task; sent along with every constraint
+/// made during recovery so that the receivers avoid what already failed.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ErrorContext {
+    pub failures: Vec<Failure>,
+}
+
+impl ErrorContext {
+    pub fn is_empty(&self) -> bool {
+        self.failures.is_empty()
+    }
+
+    pub fn push(&mut self, failure: Failure) {
+        self.failures.push(failure);
+    }
+
+    pub fn extend(&mut self, other: &ErrorContext) {
+        for f in &other.failures {
+            if !self.failures.contains(f) {
+                self.failures.push(f.clone());
+            }
+        }
+    }
+
+    /// `failure == error` (`None`: `failure == none`).
+    pub fn failure_is(&self, error: Option<&str>) -> bool {
+        match error {
+            None => self.failures.is_empty(),
+            Some(e) => self.failures.iter().any(|f| f.mentions_error(e)),
+        }
+    }
+
+    /// The agents where the failures started; recipe choice avoids constraining them.
+    pub fn failing_agents(&self) -> Vec<String> {
+        let mut out: Vec<String> = self
+            .failures
+            .iter()
+            .flat_map(|f| f.root_causes())
+            .map(|n| n.agent.clone())
+            .collect();
+        out.sort();
+        out.dedup();
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn prints_as_an_indented_tree_and_exposes_root_causes() {
+        let leaf = Failure::new(
+            "stereo",
+            FailureKind::ActionError {
+                error: "stereo::Overexposed".into(),
+            },
+        )
+        .in_task(Some("acquire"))
+        .in_recipe(Some("capture"));
+        let mid = Failure::new("3DMap", FailureKind::ConstraintFailed)
+            .on(ConstraintId(2), "stereo::producing == true")
+            .caused_by(leaf);
+        let top = Failure::new(
+            "pos",
+            FailureKind::Unsatisfiable {
+                reasons: vec!["no recipe left".into()],
+            },
+        )
+        .caused_by(mid);
+        assert_eq!(
+            top.to_string(),
+            "pos: unsatisfiable: no recipe left\n  caused by: 3DMap #2 `stereo::producing == true`: \
+             a constraint it needs failed\n    caused by: stereo task acquire recipe capture: error stereo::Overexposed"
+        );
+        let mut ctx = ErrorContext::default();
+        assert!(ctx.failure_is(None));
+        ctx.push(top);
+        assert!(ctx.failure_is(Some("stereo::Overexposed")));
+        assert!(!ctx.failure_is(Some("3DPath::Path_not_found")));
+        assert_eq!(ctx.failing_agents(), vec!["stereo".to_string()]);
+    }
+}

@@ -1,0 +1,312 @@
+//! The static model of an agent: what the code generator emits for each `.roar` agent.
+//!
+//! The model is plain data plus closures: variables with their kind and initial value;
+//! tasks with pre/post [`Condition`]s; recipes with their `Pre`/`Post`, `prefer`,
+//! declaration order (their index), the tasks they implement, the agents they
+//! constrain, and a body (and optional `end`) as an async function over a
+//! [`RecipeContext`]. Actions are not part of the model: the generated constructor
+//! captures the user's implementation in the recipe bodies that call them.
+//!
+//! ```ignore
+//! let map = AgentModel::new("3DMap")
+//!     .controllable("isEmpty", true)
+//!     .task(TaskDecl::new("clear").pre(eq(var("3DMap", "isEmpty"), val(false)))
+//!                                 .post(eq(var("3DMap", "isEmpty"), val(true))))
+//!     .recipe(RecipeDecl::new("clear_map", recipe(|ctx: RecipeContext| async move {
+//!         ctx.set("isEmpty", true).await
+//!     })).implements("clear"));
+//! ```
+
+use std::future::Future;
+use std::pin::Pin;
+use std::sync::Arc;
+
+use crate::context::RecipeContext;
+use crate::expr::{Domain, Expr, Scope};
+use crate::failure::Failure;
+use crate::value::{EvalError, Value};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VarKind {
+    Controllable,
+    Readable,
+    Private,
+}
+
+#[derive(Clone, Debug)]
+pub struct VariableDecl {
+    pub name: Arc<str>,
+    pub kind: VarKind,
+    pub initial: Value,
+}
+
+/// A compiled evaluator: what generated code emits next to the term.
+pub type Evaluator = Arc<dyn Fn(&dyn Scope, &Domain) -> Result<bool, EvalError> + Send + Sync>;
+
+/// A condition: its logic term (for the reasoner) and, optionally, a compiled
+/// evaluator (the fast path; it must agree with the term).
+#[derive(Clone)]
+pub struct Condition {
+    pub term: Expr,
+    pub eval: Option<Evaluator>,
+}
+
+impl Condition {
+    pub fn compiled(
+        term: Expr,
+        eval: impl Fn(&dyn Scope, &Domain) -> Result<bool, EvalError> + Send + Sync + 'static,
+    ) -> Self {
+        Condition {
+            term,
+            eval: Some(Arc::new(eval)),
+        }
+    }
+
+    pub fn holds(&self, scope: &dyn Scope, domain: &Domain) -> Result<bool, EvalError> {
+        match &self.eval {
+            Some(f) => f(scope, domain),
+            None => self.term.holds(scope, domain),
+        }
+    }
+}
+
+impl From<Expr> for Condition {
+    fn from(term: Expr) -> Self {
+        Condition { term, eval: None }
+    }
+}
+
+impl std::fmt::Debug for Condition {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{{{}}}", self.term)
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct TaskDecl {
+    pub name: Arc<str>,
+    pub pre: Vec<Condition>,
+    pub post: Vec<Condition>,
+}
+
+impl TaskDecl {
+    pub fn new(name: &str) -> Self {
+        TaskDecl {
+            name: name.into(),
+            pre: Vec::new(),
+            post: Vec::new(),
+        }
+    }
+    pub fn pre(mut self, c: impl Into<Condition>) -> Self {
+        self.pre.push(c.into());
+        self
+    }
+    pub fn post(mut self, c: impl Into<Condition>) -> Self {
+        self.post.push(c.into());
+        self
+    }
+}
+
+/// The future a recipe body (or `end` block) returns.
+pub type RecipeFuture = Pin<Box<dyn Future<Output = Result<(), Failure>> + Send>>;
+/// A recipe body or `end` block.
+pub type RecipeFn = Arc<dyn Fn(RecipeContext) -> RecipeFuture + Send + Sync>;
+
+/// Wraps an `async` closure or `async fn` as a [`RecipeFn`].
+pub fn recipe<F, Fut>(f: F) -> RecipeFn
+where
+    F: Fn(RecipeContext) -> Fut + Send + Sync + 'static,
+    Fut: Future<Output = Result<(), Failure>> + Send + 'static,
+{
+    Arc::new(move |ctx| Box::pin(f(ctx)))
+}
+
+#[derive(Clone)]
+pub struct RecipeDecl {
+    pub name: Arc<str>,
+    /// Explicit `task = name`; when empty, the tasks whose posts all appear in `post`.
+    pub tasks: Vec<Arc<str>>,
+    pub pre: Vec<Condition>,
+    pub post: Vec<Condition>,
+    pub prefer: i64,
+    /// The agents its body constrains (from the spec, statically).
+    pub constrains: Vec<Arc<str>>,
+    pub body: RecipeFn,
+    pub end: Option<RecipeFn>,
+}
+
+impl RecipeDecl {
+    pub fn new(name: &str, body: RecipeFn) -> Self {
+        RecipeDecl {
+            name: name.into(),
+            tasks: Vec::new(),
+            pre: Vec::new(),
+            post: Vec::new(),
+            prefer: 0,
+            constrains: Vec::new(),
+            body,
+            end: None,
+        }
+    }
+    pub fn implements(mut self, task: &str) -> Self {
+        self.tasks.push(task.into());
+        self
+    }
+    pub fn pre(mut self, c: impl Into<Condition>) -> Self {
+        self.pre.push(c.into());
+        self
+    }
+    pub fn post(mut self, c: impl Into<Condition>) -> Self {
+        self.post.push(c.into());
+        self
+    }
+    pub fn prefer(mut self, prefer: i64) -> Self {
+        self.prefer = prefer;
+        self
+    }
+    pub fn constrains(mut self, agent: &str) -> Self {
+        self.constrains.push(agent.into());
+        self
+    }
+    pub fn end(mut self, end: RecipeFn) -> Self {
+        self.end = Some(end);
+        self
+    }
+}
+
+impl std::fmt::Debug for RecipeDecl {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RecipeDecl")
+            .field("name", &self.name)
+            .field("tasks", &self.tasks)
+            .field("pre", &self.pre)
+            .field("prefer", &self.prefer)
+            .field("constrains", &self.constrains)
+            .finish_non_exhaustive()
+    }
+}
+
+/// A model that cannot be run, found when the agent is spawned.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ModelError {
+    #[error("agent `{agent}` declares variable `{var}` twice")]
+    DuplicateVariable { agent: String, var: String },
+    #[error("recipe `{recipe}` of `{agent}` implements unknown task `{task}`")]
+    UnknownTask {
+        agent: String,
+        recipe: String,
+        task: String,
+    },
+    #[error("recipe `{recipe}` of `{agent}` implements no task")]
+    RecipeWithoutTask { agent: String, recipe: String },
+    #[error("agent `{0}` is already running")]
+    DuplicateAgent(String),
+}
+
+#[derive(Clone, Debug)]
+pub struct AgentModel {
+    pub name: Arc<str>,
+    pub variables: Vec<VariableDecl>,
+    pub tasks: Vec<TaskDecl>,
+    pub recipes: Vec<RecipeDecl>,
+}
+
+impl AgentModel {
+    pub fn new(name: &str) -> Self {
+        AgentModel {
+            name: name.into(),
+            variables: Vec::new(),
+            tasks: Vec::new(),
+            recipes: Vec::new(),
+        }
+    }
+
+    pub fn variable(mut self, name: &str, kind: VarKind, initial: impl Into<Value>) -> Self {
+        self.variables.push(VariableDecl {
+            name: name.into(),
+            kind,
+            initial: initial.into(),
+        });
+        self
+    }
+    pub fn controllable(self, name: &str, initial: impl Into<Value>) -> Self {
+        self.variable(name, VarKind::Controllable, initial)
+    }
+    pub fn readable(self, name: &str, initial: impl Into<Value>) -> Self {
+        self.variable(name, VarKind::Readable, initial)
+    }
+    pub fn private(self, name: &str, initial: impl Into<Value>) -> Self {
+        self.variable(name, VarKind::Private, initial)
+    }
+    pub fn task(mut self, task: TaskDecl) -> Self {
+        self.tasks.push(task);
+        self
+    }
+    pub fn recipe(mut self, recipe: RecipeDecl) -> Self {
+        self.recipes.push(recipe);
+        self
+    }
+
+    pub fn var_kind(&self, name: &str) -> Option<VarKind> {
+        self.variables
+            .iter()
+            .find(|v| &*v.name == name)
+            .map(|v| v.kind)
+    }
+
+    pub fn task_index(&self, name: &str) -> Option<usize> {
+        self.tasks.iter().position(|t| &*t.name == name)
+    }
+
+    /// Whether recipe `r` implements task `t` (explicitly, or by its `Post`).
+    pub fn implements(&self, r: usize, t: usize) -> bool {
+        let (Some(recipe), Some(task)) = (self.recipes.get(r), self.tasks.get(t)) else {
+            return false;
+        };
+        if !recipe.tasks.is_empty() {
+            return recipe.tasks.contains(&task.name);
+        }
+        !task.post.is_empty()
+            && task
+                .post
+                .iter()
+                .all(|p| recipe.post.iter().any(|q| q.term == p.term))
+    }
+
+    /// The recipes of task `t`, in declaration order.
+    pub fn recipes_of(&self, t: usize) -> Vec<usize> {
+        (0..self.recipes.len())
+            .filter(|&r| self.implements(r, t))
+            .collect()
+    }
+
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let agent = self.name.to_string();
+        for (i, v) in self.variables.iter().enumerate() {
+            if self.variables[..i].iter().any(|w| w.name == v.name) {
+                return Err(ModelError::DuplicateVariable {
+                    agent,
+                    var: v.name.to_string(),
+                });
+            }
+        }
+        for (r, recipe) in self.recipes.iter().enumerate() {
+            for t in &recipe.tasks {
+                if self.task_index(t).is_none() {
+                    return Err(ModelError::UnknownTask {
+                        agent,
+                        recipe: recipe.name.to_string(),
+                        task: t.to_string(),
+                    });
+                }
+            }
+            if !(0..self.tasks.len()).any(|t| self.implements(r, t)) {
+                return Err(ModelError::RecipeWithoutTask {
+                    agent,
+                    recipe: recipe.name.to_string(),
+                });
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,256 @@
+//! Decision events, their JSON-lines recording, and the constraint graph rebuilt from
+//! them (DESIGN.md §7).
+//!
+//! Every decision of the runtime goes through [`Recorder::record`], which both emits a
+//! `tracing` event (target `roar`) and appends a [`Record`] in memory. The in-memory
+//! log is what the tests assert on and what [`ConstraintGraph::at`] replays: the
+//! graph at sequence number `n` is the set of constraints sent and not yet terminal
+//! after the first `n` records. Timestamps come from tokio's clock, so they are
+//! deterministic on a paused clock.
+
+use std::collections::BTreeMap;
+use std::io::{self, Write};
+use std::sync::{Arc, Mutex, PoisonError};
+
+use serde::{Deserialize, Serialize};
+use tokio::time::Instant;
+
+use crate::constraint::{ConstraintId, ConstraintKind, LifeState};
+use crate::failure::Failure;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum Event {
+    /// `agent` (or the mission) sent a constraint; `serving` is what it was serving.
+    ConstraintSent {
+        id: ConstraintId,
+        kind: ConstraintKind,
+        to: String,
+        goal: String,
+        recipe: Option<String>,
+        serving: Option<ConstraintId>,
+        /// The agents the error context tells the receiver to avoid.
+        avoid: Vec<String>,
+    },
+    /// The target moved the constraint to `state`.
+    Transition {
+        id: ConstraintId,
+        state: LifeState,
+        failure: Option<Failure>,
+    },
+    Planned {
+        id: ConstraintId,
+        steps: Vec<String>,
+    },
+    RecipeChosen {
+        serving: Option<ConstraintId>,
+        task: String,
+        recipe: String,
+        /// The recipes not chosen, and why.
+        rejected: Vec<(String, String)>,
+    },
+    RecipeEnded {
+        task: String,
+        recipe: String,
+        failure: Option<Failure>,
+    },
+    NegotiationAsked {
+        blocked: ConstraintId,
+        asked: String,
+        serving: ConstraintId,
+    },
+    NegotiationAnswered {
+        blocked: ConstraintId,
+        asked: String,
+        serving: ConstraintId,
+        switched_to: Option<String>,
+    },
+    VariableSet {
+        var: String,
+        value: String,
+    },
+    AgentDown {
+        agent: String,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Record {
+    pub seq: u64,
+    /// Microseconds since the system started, on tokio's clock.
+    pub at_us: u64,
+    pub agent: String,
+    #[serde(flatten)]
+    pub event: Event,
+}
+
+/// The shared event log of a system.
+#[derive(Clone)]
+pub struct Recorder {
+    inner: Arc<Mutex<Vec<Record>>>,
+    start: Instant,
+}
+
+impl Default for Recorder {
+    fn default() -> Self {
+        Recorder::new()
+    }
+}
+
+impl Recorder {
+    pub fn new() -> Self {
+        Recorder {
+            inner: Arc::default(),
+            start: Instant::now(),
+        }
+    }
+
+    pub fn record(&self, agent: &str, event: Event) {
+        tracing::info!(target: "roar", agent, ?event);
+        let at_us = u64::try_from(self.start.elapsed().as_micros()).unwrap_or(u64::MAX);
+        let mut log = self.inner.lock().unwrap_or_else(PoisonError::into_inner);
+        let seq = log.len() as u64;
+        log.push(Record {
+            seq,
+            at_us,
+            agent: agent.to_string(),
+            event,
+        });
+    }
+
+    pub fn records(&self) -> Vec<Record> {
+        self.inner
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+
+    pub fn write_json_lines(&self, out: &mut dyn Write) -> io::Result<()> {
+        for r in self.records() {
+            serde_json::to_writer(&mut *out, &r)?;
+            out.write_all(b"\n")?;
+        }
+        Ok(())
+    }
+
+    /// Reads back what [`Recorder::write_json_lines`] wrote.
+    pub fn read_json_lines(text: &str) -> Result<Vec<Record>, serde_json::Error> {
+        text.lines()
+            .filter(|l| !l.trim().is_empty())
+            .map(serde_json::from_str)
+            .collect()
+    }
+
+    /// The life-cycle transitions of constraint `id`, in order.
+    pub fn states_of(&self, id: ConstraintId) -> Vec<LifeState> {
+        self.records()
+            .iter()
+            .filter_map(|r| match &r.event {
+                Event::Transition { id: i, state, .. } if *i == id => Some(*state),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// The constraints sent with exactly this goal text, in order.
+    pub fn sent_with_goal(&self, goal: &str) -> Vec<ConstraintId> {
+        self.records()
+            .iter()
+            .filter_map(|r| match &r.event {
+                Event::ConstraintSent { id, goal: g, .. } if g == goal => Some(*id),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// `(agent, task, recipe)` of every recipe chosen, in order.
+    pub fn recipes_chosen(&self) -> Vec<(String, String, String)> {
+        self.records()
+            .iter()
+            .filter_map(|r| match &r.event {
+                Event::RecipeChosen { task, recipe, .. } => {
+                    Some((r.agent.clone(), task.clone(), recipe.clone()))
+                }
+                _ => None,
+            })
+            .collect()
+    }
+}
+
+/// An edge of the constraint graph: `from` constrains `to`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Edge {
+    pub id: ConstraintId,
+    pub from: String,
+    pub to: String,
+    pub kind: ConstraintKind,
+    pub goal: String,
+    pub state: LifeState,
+}
+
+/// The constraints alive at one instant, rebuilt from a recording.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ConstraintGraph {
+    pub edges: BTreeMap<ConstraintId, Edge>,
+}
+
+impl ConstraintGraph {
+    /// The graph after the records with `seq < upto`.
+    pub fn at(records: &[Record], upto: u64) -> ConstraintGraph {
+        let mut edges = BTreeMap::new();
+        for r in records.iter().take_while(|r| r.seq < upto) {
+            match &r.event {
+                Event::ConstraintSent {
+                    id, kind, to, goal, ..
+                } => {
+                    edges.insert(
+                        *id,
+                        Edge {
+                            id: *id,
+                            from: r.agent.clone(),
+                            to: to.clone(),
+                            kind: *kind,
+                            goal: goal.clone(),
+                            state: LifeState::Pending,
+                        },
+                    );
+                }
+                Event::Transition { id, state, .. } if state.is_live() => {
+                    if let Some(e) = edges.get_mut(id) {
+                        e.state = *state;
+                    }
+                }
+                Event::Transition { id, .. } => {
+                    edges.remove(id);
+                }
+                _ => {}
+            }
+        }
+        ConstraintGraph { edges }
+    }
+
+    /// `(from, to)` pairs, sorted, for assertions.
+    pub fn arrows(&self) -> Vec<(String, String)> {
+        let mut out: Vec<_> = self
+            .edges
+            .values()
+            .map(|e| (e.from.clone(), e.to.clone()))
+            .collect();
+        out.sort();
+        out
+    }
+
+    /// Graphviz DOT, edges labelled by goal and state.
+    pub fn to_dot(&self) -> String {
+        let mut out = String::from("digraph constraints {\n");
+        for e in self.edges.values() {
+            let label = format!("{} {} ({:?})", e.id, e.goal, e.state).replace('"', "\\\"");
+            out.push_str(&format!(
+                "  \"{}\" -> \"{}\" [label=\"{}\"];\n",
+                e.from, e.to, label
+            ));
+        }
+        out.push_str("}\n");
+        out
+    }
+}
