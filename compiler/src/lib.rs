@@ -7,6 +7,8 @@
 //! keeps going; a later phase runs on whatever the earlier one could recover. The CLI
 //! (`main.rs`) and the tests are thin shells that read files and print diagnostics.
 
+pub mod check;
 pub mod diagnostics;
+pub mod model;
 pub mod source;
 pub mod syntax;

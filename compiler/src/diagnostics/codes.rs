@@ -73,6 +73,7 @@ codes! {
     OpaqueComparison = "E0404", "opaque values cannot be compared";
     RecursiveType = "E0405", "a type that contains itself";
     InvalidNewtypeBase = "E0406", "a newtype over a type that cannot be its base";
+    NonConstantInit = "E0407", "a variable's initial value that is not a constant";
     // Statements, constraints and recipes (LANGUAGE.md §5 to §8).
     SetForeignVariable = "E0500", "`set` on another agent's variable or on a local";
     ConstraintWithoutTarget = "E0501", "a constraint that names no agent variable";

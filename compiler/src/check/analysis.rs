@@ -1,0 +1,204 @@
+//! Whole-agent analyses that run on typed expressions once names are resolved: constant
+//! folding (for recipes that can never be selected, W0003), cycles of recipe calls
+//! (E0509). They work on the model's types so that they see exactly what the code
+//! generator will.
+
+use crate::model::{BinaryOp, Expr, ExprKind, UnaryOp};
+
+/// A value known at compile time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Constant {
+    Bool(bool),
+    Int(i64),
+    Double(f64),
+}
+
+/// The value of a ground expression made of literals and operators, if it has one
+/// (division by zero and overflow have none: they are left to run time).
+fn fold(expr: &Expr) -> Option<Constant> {
+    use Constant as C;
+    match &expr.kind {
+        ExprKind::Bool(b) => Some(C::Bool(*b)),
+        ExprKind::Int(i) => Some(match expr.ty {
+            crate::model::Type::Int => C::Int(*i),
+            // An int literal typed as a double (or a newtype over one) is that double.
+            _ => C::Double(*i as f64),
+        }),
+        ExprKind::Double(d) => Some(C::Double(*d)),
+        ExprKind::Unary { op, operand } => match (op, fold(operand)?) {
+            (UnaryOp::Not, C::Bool(b)) => Some(C::Bool(!b)),
+            (UnaryOp::Neg, C::Int(i)) => i.checked_neg().map(C::Int),
+            (UnaryOp::Neg, C::Double(d)) => Some(C::Double(-d)),
+            _ => None,
+        },
+        ExprKind::Binary { op, lhs, rhs } => fold_binary(*op, fold(lhs)?, fold(rhs)?),
+        _ => None,
+    }
+}
+
+fn fold_binary(op: BinaryOp, a: Constant, b: Constant) -> Option<Constant> {
+    use BinaryOp as B;
+    use Constant as C;
+    Some(match (a, b) {
+        (C::Bool(a), C::Bool(b)) => C::Bool(match op {
+            B::Or => a || b,
+            B::And => a && b,
+            B::Eq => a == b,
+            B::Ne => a != b,
+            _ => return None,
+        }),
+        (C::Int(a), C::Int(b)) => match op {
+            B::Add => C::Int(a.checked_add(b)?),
+            B::Sub => C::Int(a.checked_sub(b)?),
+            B::Mul => C::Int(a.checked_mul(b)?),
+            B::Div => C::Int(a.checked_div(b)?),
+            _ => C::Bool(compare(op, a.cmp(&b))?),
+        },
+        (C::Double(a), C::Double(b)) => match op {
+            B::Add => C::Double(a + b),
+            B::Sub => C::Double(a - b),
+            B::Mul => C::Double(a * b),
+            B::Div if b != 0.0 => C::Double(a / b),
+            _ => C::Bool(compare(op, a.partial_cmp(&b)?)?),
+        },
+        _ => return None,
+    })
+}
+
+fn compare(op: BinaryOp, ord: std::cmp::Ordering) -> Option<bool> {
+    use std::cmp::Ordering as O;
+    Some(match op {
+        BinaryOp::Eq => ord == O::Equal,
+        BinaryOp::Ne => ord != O::Equal,
+        BinaryOp::Lt => ord == O::Less,
+        BinaryOp::Le => ord != O::Greater,
+        BinaryOp::Gt => ord == O::Greater,
+        BinaryOp::Ge => ord != O::Less,
+        _ => return None,
+    })
+}
+
+/// Whether a condition is false whatever the state (`false`, `1 > 2`).
+pub(super) fn always_false(cond: &Expr) -> bool {
+    fold(cond) == Some(Constant::Bool(false))
+}
+
+/// What a `Pre` condition says about the task's error context, when it is one of the
+/// `failure` tests of LANGUAGE.md §7.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum FailureTest {
+    /// `failure == none` (`holds`) or `failure != none` (`!holds`).
+    NoFailure { holds: bool },
+    /// `failure == A::E` (`holds`) or `failure != A::E` (`!holds`).
+    Error {
+        agent: crate::model::AgentId,
+        error: crate::model::ErrorId,
+        holds: bool,
+    },
+}
+
+pub(super) fn failure_test(cond: &Expr) -> Option<FailureTest> {
+    let ExprKind::Binary { op, lhs, rhs } = &cond.kind else {
+        return None;
+    };
+    let holds = match op {
+        BinaryOp::Eq => true,
+        BinaryOp::Ne => false,
+        _ => return None,
+    };
+    let other = match (&lhs.kind, &rhs.kind) {
+        (ExprKind::Failure, other) | (other, ExprKind::Failure) => other,
+        _ => return None,
+    };
+    match other {
+        ExprKind::NoFailure => Some(FailureTest::NoFailure { holds }),
+        ExprKind::Error { agent, error } => Some(FailureTest::Error {
+            agent: *agent,
+            error: *error,
+            holds,
+        }),
+        _ => None,
+    }
+}
+
+/// The first pair of `failure` tests (indices into `tests`) that cannot hold together:
+/// `failure == none` with `failure == A::E` or `failure != none`, and `failure == A::E`
+/// with `failure != A::E`.
+pub(super) fn contradictory_failure_tests(
+    tests: &[(usize, FailureTest)],
+) -> Option<(usize, usize)> {
+    use FailureTest as F;
+    let clash = |a: FailureTest, b: FailureTest| match (a, b) {
+        (F::NoFailure { holds: x }, F::NoFailure { holds: y }) => x != y,
+        (F::NoFailure { holds: true }, F::Error { holds: true, .. })
+        | (F::Error { holds: true, .. }, F::NoFailure { holds: true }) => true,
+        (
+            F::Error {
+                agent: a,
+                error: e,
+                holds: x,
+            },
+            F::Error {
+                agent: b,
+                error: f,
+                holds: y,
+            },
+        ) => a == b && e == f && x != y,
+        _ => false,
+    };
+    // Recipes have a handful of `failure` tests: the pairwise scan is cheap.
+    for (i, &(ia, a)) in tests.iter().enumerate() {
+        for &(ib, b) in &tests[i + 1..] {
+            if clash(a, b) {
+                return Some((ia, ib));
+            }
+        }
+    }
+    None
+}
+
+/// An edge of a graph over indices: a recipe calling another (E0509), a type holding
+/// another (E0405); `span` is where the source says so.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Edge {
+    pub target: usize,
+    pub span: crate::diagnostics::Span,
+}
+
+/// Every edge that closes a cycle (a back edge of a depth-first walk in index order),
+/// with the node it leaves: each cycle is reported once. Iterative, so that a long
+/// chain of recipes or types cannot overflow the stack.
+pub(super) fn back_edges(calls: &[Vec<Edge>]) -> Vec<(usize, Edge)> {
+    #[derive(Clone, Copy, PartialEq)]
+    enum Mark {
+        New,
+        OnPath,
+        Done,
+    }
+    let mut mark = vec![Mark::New; calls.len()];
+    let mut back_edges = Vec::new();
+    for root in 0..calls.len() {
+        if mark[root] != Mark::New {
+            continue;
+        }
+        let mut path = vec![(root, 0usize)];
+        mark[root] = Mark::OnPath;
+        while let Some(&mut (node, ref mut next)) = path.last_mut() {
+            let Some(&site) = calls[node].get(*next) else {
+                mark[node] = Mark::Done;
+                path.pop();
+                continue;
+            };
+            *next += 1;
+            match mark.get(site.target) {
+                Some(Mark::New) => {
+                    mark[site.target] = Mark::OnPath;
+                    path.push((site.target, 0));
+                }
+                Some(Mark::OnPath) => back_edges.push((node, site)),
+                _ => {}
+            }
+        }
+    }
+    back_edges
+}
