@@ -1,0 +1,1390 @@
+//! The reasoning over one fact set: congruence closure, ground evaluation, order
+//! bounds, clauses and rule saturation, built from scratch per fact set.
+//!
+//! Why from scratch: fact sets are small (an agent's values and constraints, a
+//! planning state) and change by replacement (a new value retracts the old one), so a
+//! rebuild of a few dozen nodes costs less than the bookkeeping of retraction in a
+//! backtrackable union-find, and it keeps every query a pure function of its facts.
+//!
+//! Nodes are the closure's own hash-consed terms: a store term becomes a node, and so
+//! does a rule's instantiated conclusion, which is never interned in the
+//! [`TermStore`]: queries take the logic by shared reference and the store does not
+//! grow with what is derived.
+
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::hash::{BuildHasherDefault, Hasher};
+
+use super::Logic;
+use super::facts::Facts;
+use super::query::Truth;
+use super::term::{BinOp, Symbol, Term, TermId, UnOp, Value};
+
+/// FxHash: the keys here are small integers and short vectors of them; SipHash's
+/// resistance to collisions chosen by an attacker buys nothing inside one query.
+#[derive(Default, Clone, Copy)]
+pub(crate) struct FxHasher(u64);
+
+impl Hasher for FxHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &byte in bytes {
+            self.write_u64(u64::from(byte));
+        }
+    }
+
+    fn write_u8(&mut self, i: u8) {
+        self.write_u64(u64::from(i));
+    }
+
+    fn write_u32(&mut self, i: u32) {
+        self.write_u64(u64::from(i));
+    }
+
+    fn write_usize(&mut self, i: usize) {
+        self.write_u64(i as u64);
+    }
+
+    fn write_u64(&mut self, i: u64) {
+        self.0 = (self.0.rotate_left(5) ^ i).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+pub(crate) type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
+
+pub(crate) type NodeId = u32;
+
+/// The operator of a compound node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(crate) enum OpKey {
+    App(Symbol),
+    Field(Symbol),
+    Bin(BinOp),
+    Un(UnOp),
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+enum NodeKey {
+    Var(Symbol),
+    Const(Value),
+    /// A term that names nothing known (a hole leaking into a fact): equal only to
+    /// itself.
+    Opaque(TermId),
+    Op(OpKey, Box<[NodeId]>),
+}
+
+/// An atomic relation between two nodes, after normalisation (`a > b` is `b < a`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(crate) enum Rel {
+    Eq,
+    Ne,
+    Lt,
+    Le,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Lit {
+    rel: Rel,
+    a: NodeId,
+    b: NodeId,
+}
+
+/// A numeric bound: `value`, excluded when `strict`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Bound {
+    value: f64,
+    strict: bool,
+}
+
+/// The class and the value a term denotes in a closure, when known.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Resolved {
+    pub(crate) class: Option<NodeId>,
+    pub(crate) value: Option<Value>,
+}
+
+/// Bindings of a rule's holes.
+pub(crate) type Env = Vec<(Symbol, Resolved)>;
+
+fn env_get(env: &Env, hole: Symbol) -> Option<&Resolved> {
+    env.iter().find(|(h, _)| *h == hole).map(|(_, r)| r)
+}
+
+/// What went wrong, for people.
+#[derive(Clone, Debug)]
+pub(crate) struct RawConflict {
+    pub(crate) reason: String,
+}
+
+/// Which facts of a [`Facts`] a closure is built from.
+pub(crate) struct Inputs<'a> {
+    pub(crate) facts: &'a Facts,
+    /// Value facts then atoms, in order; `None`: all.
+    pub(crate) keep: Option<&'a [bool]>,
+    /// Extra atoms with their polarity (the query's condition, or its negation).
+    pub(crate) extra: &'a [(TermId, bool)],
+}
+
+/// A clause `s1 || s2 || …` of store terms with polarities.
+#[derive(Clone, Debug)]
+struct Clause {
+    sides: Vec<(TermId, bool)>,
+    done: bool,
+}
+
+#[derive(Clone, Debug)]
+pub(crate) struct Closure<'l> {
+    logic: &'l Logic,
+    nodes: Vec<NodeKey>,
+    node_ids: FxMap<NodeKey, NodeId>,
+    term_nodes: FxMap<TermId, NodeId>,
+    parent: Vec<NodeId>,
+    /// Per root: its value.
+    value: Vec<Option<Value>>,
+    /// Per node: its compound value was computed (so user functions run once).
+    evaluated: Vec<bool>,
+    lits: Vec<Lit>,
+    applied_eqs: usize,
+    lit_seen: FxMap<(Rel, NodeId, NodeId), ()>,
+    clauses: Vec<Clause>,
+    /// Signatures of compound nodes over roots, canonical after `propagate`.
+    sig: FxMap<(OpKey, Box<[NodeId]>), NodeId>,
+    /// Per root: bounds, order successors, members.
+    lower: Vec<Option<Bound>>,
+    upper: Vec<Option<Bound>>,
+    succ: Vec<Vec<(NodeId, bool)>>,
+    members: Vec<Vec<NodeId>>,
+    diseqs: Vec<(NodeId, NodeId)>,
+    derived: Vec<String>,
+    pub(crate) conflict: Option<RawConflict>,
+}
+
+impl<'l> Closure<'l> {
+    pub(crate) fn build(logic: &'l Logic, inputs: &Inputs<'_>) -> Closure<'l> {
+        let mut closure = Closure {
+            logic,
+            nodes: Vec::new(),
+            node_ids: FxMap::default(),
+            term_nodes: FxMap::default(),
+            parent: Vec::new(),
+            value: Vec::new(),
+            evaluated: Vec::new(),
+            lits: Vec::new(),
+            applied_eqs: 0,
+            lit_seen: FxMap::default(),
+            clauses: Vec::new(),
+            sig: FxMap::default(),
+            lower: Vec::new(),
+            upper: Vec::new(),
+            succ: Vec::new(),
+            members: Vec::new(),
+            diseqs: Vec::new(),
+            derived: Vec::new(),
+            conflict: None,
+        };
+        let keep = |i: usize| {
+            inputs
+                .keep
+                .is_none_or(|keep| keep.get(i).copied().unwrap_or(true))
+        };
+        let values = inputs.facts.values();
+        for (i, fact) in values.iter().enumerate() {
+            if keep(i) {
+                let var = closure.intern(NodeKey::Var(fact.var));
+                let value = closure.intern(NodeKey::Const(fact.value.clone()));
+                closure.push_lit(Rel::Eq, var, value);
+            }
+        }
+        for (i, fact) in inputs.facts.atoms().iter().enumerate() {
+            if keep(values.len() + i) {
+                closure.add_atom(fact.atom, true);
+            }
+        }
+        for &(atom, polarity) in inputs.extra {
+            closure.add_atom(atom, polarity);
+        }
+        closure.propagate();
+        if !logic.rules().is_empty() {
+            for _ in 0..logic.limits().saturation_rounds {
+                if closure.conflict.is_some() || closure.saturate() == 0 {
+                    break;
+                }
+                closure.propagate();
+            }
+        }
+        closure
+    }
+
+    /// The derivations made by rules, for proofs.
+    pub(crate) fn derivations(&self) -> &[String] {
+        &self.derived
+    }
+
+    pub(crate) fn has_clauses(&self) -> bool {
+        !self.clauses.is_empty()
+    }
+
+    // ---- nodes and union-find -------------------------------------------------
+
+    fn intern(&mut self, key: NodeKey) -> NodeId {
+        if let Some(&id) = self.node_ids.get(&key) {
+            return id;
+        }
+        let id = self.nodes.len() as NodeId;
+        let value = match &key {
+            NodeKey::Const(value) => Some(value.clone()),
+            _ => None,
+        };
+        self.nodes.push(key.clone());
+        self.node_ids.insert(key, id);
+        self.parent.push(id);
+        self.value.push(value);
+        self.evaluated.push(false);
+        id
+    }
+
+    fn find(&self, mut node: NodeId) -> NodeId {
+        while let Some(&parent) = self.parent.get(node as usize) {
+            if parent == node {
+                break;
+            }
+            node = parent;
+        }
+        node
+    }
+
+    fn find_compress(&mut self, node: NodeId) -> NodeId {
+        let root = self.find(node);
+        let mut current = node;
+        while current != root {
+            let next = self.parent[current as usize];
+            self.parent[current as usize] = root;
+            current = next;
+        }
+        root
+    }
+
+    fn set_conflict(&mut self, reason: String) {
+        if self.conflict.is_none() {
+            self.conflict = Some(RawConflict { reason });
+        }
+    }
+
+    /// Merges the classes of `a` and `b`; `true` when they were apart.
+    fn union(&mut self, a: NodeId, b: NodeId) -> bool {
+        let ra = self.find_compress(a);
+        let rb = self.find_compress(b);
+        if ra == rb {
+            return false;
+        }
+        // The smaller id stays the root: roots are then stable across rebuilds.
+        let (root, child) = if ra < rb { (ra, rb) } else { (rb, ra) };
+        let child_value = self.value[child as usize].take();
+        match (&self.value[root as usize], child_value) {
+            (Some(kept), Some(other)) if kept.same(&other) != Some(true) => {
+                let (value_a, value_b) = if ra == root {
+                    (kept, &other)
+                } else {
+                    (&other, kept)
+                };
+                let reason = format!(
+                    "`{}` is {value_a} and `{}` is {value_b}, yet they must be equal",
+                    self.node_text(a),
+                    self.node_text(b),
+                );
+                self.set_conflict(reason);
+            }
+            (None, Some(other)) => self.value[root as usize] = Some(other),
+            _ => {}
+        }
+        self.parent[child as usize] = root;
+        true
+    }
+
+    // ---- terms to nodes --------------------------------------------------------
+
+    fn node_of_term(&mut self, term: TermId) -> NodeId {
+        if let Some(&node) = self.term_nodes.get(&term) {
+            return node;
+        }
+        let store = self.logic.terms();
+        let key = match store.get(term) {
+            Some(Term::Const(value)) => NodeKey::Const(value.clone()),
+            Some(Term::Var(symbol)) => NodeKey::Var(*symbol),
+            Some(Term::Hole(_)) | None => NodeKey::Opaque(term),
+            Some(Term::App(f, args)) => {
+                let (f, args) = (*f, args.clone());
+                let nodes = args.iter().map(|&arg| self.node_of_term(arg)).collect();
+                NodeKey::Op(OpKey::App(f), nodes)
+            }
+            Some(Term::Field(base, field)) => {
+                let (base, field) = (*base, *field);
+                NodeKey::Op(OpKey::Field(field), Box::new([self.node_of_term(base)]))
+            }
+            Some(Term::Unary(op, a)) => {
+                let (op, a) = (*op, *a);
+                NodeKey::Op(OpKey::Un(op), Box::new([self.node_of_term(a)]))
+            }
+            Some(Term::Binary(op, a, b)) => {
+                let (op, a, b) = (*op, *a, *b);
+                let nodes = Box::new([self.node_of_term(a), self.node_of_term(b)]);
+                NodeKey::Op(OpKey::Bin(op), nodes)
+            }
+        };
+        let node = self.intern(key);
+        self.term_nodes.insert(term, node);
+        node
+    }
+
+    /// The node of a rule pattern under bindings.
+    fn node_of_pattern(&mut self, pattern: TermId, env: &Env) -> NodeId {
+        let store = self.logic.terms();
+        match store.get(pattern) {
+            Some(Term::Hole(hole)) => match env_get(env, *hole) {
+                Some(Resolved {
+                    class: Some(class), ..
+                }) => *class,
+                Some(Resolved {
+                    value: Some(value), ..
+                }) => {
+                    let value = value.clone();
+                    self.intern(NodeKey::Const(value))
+                }
+                _ => self.intern(NodeKey::Opaque(pattern)),
+            },
+            Some(Term::App(f, args)) => {
+                let (f, args) = (*f, args.clone());
+                let nodes = args
+                    .iter()
+                    .map(|&arg| self.node_of_pattern(arg, env))
+                    .collect();
+                self.intern(NodeKey::Op(OpKey::App(f), nodes))
+            }
+            Some(Term::Field(base, field)) => {
+                let (base, field) = (*base, *field);
+                let base = self.node_of_pattern(base, env);
+                self.intern(NodeKey::Op(OpKey::Field(field), Box::new([base])))
+            }
+            Some(Term::Unary(op, a)) => {
+                let (op, a) = (*op, *a);
+                let a = self.node_of_pattern(a, env);
+                self.intern(NodeKey::Op(OpKey::Un(op), Box::new([a])))
+            }
+            Some(Term::Binary(op, a, b)) => {
+                let (op, a, b) = (*op, *a, *b);
+                let a = self.node_of_pattern(a, env);
+                let b = self.node_of_pattern(b, env);
+                self.intern(NodeKey::Op(OpKey::Bin(op), Box::new([a, b])))
+            }
+            Some(Term::Const(_)) | Some(Term::Var(_)) | None => self.node_of_term(pattern),
+        }
+    }
+
+    fn push_lit(&mut self, rel: Rel, a: NodeId, b: NodeId) -> bool {
+        let key = (rel, self.find(a), self.find(b));
+        if self.lit_seen.contains_key(&key) {
+            return false;
+        }
+        self.lit_seen.insert(key, ());
+        self.lits.push(Lit { rel, a, b });
+        true
+    }
+
+    /// Adds a store atom as true (`polarity`) or false.
+    fn add_atom(&mut self, atom: TermId, polarity: bool) {
+        let store = self.logic.terms();
+        match store.get(atom) {
+            Some(Term::Unary(UnOp::Not, a)) => self.add_atom(*a, !polarity),
+            Some(Term::Binary(BinOp::And, a, b)) if polarity => {
+                let (a, b) = (*a, *b);
+                self.add_atom(a, true);
+                self.add_atom(b, true);
+            }
+            Some(Term::Binary(BinOp::Or, a, b)) if !polarity => {
+                let (a, b) = (*a, *b);
+                self.add_atom(a, false);
+                self.add_atom(b, false);
+            }
+            Some(Term::Binary(BinOp::Or, a, b)) => {
+                let sides = vec![(*a, true), (*b, true)];
+                self.clauses.push(Clause { sides, done: false });
+            }
+            Some(Term::Binary(BinOp::And, a, b)) => {
+                let sides = vec![(*a, false), (*b, false)];
+                self.clauses.push(Clause { sides, done: false });
+            }
+            Some(Term::Binary(op, a, b)) if op.is_comparison() => {
+                let (op, a, b) = (*op, *a, *b);
+                let (rel, a, b) = normalise(op, a, b, polarity);
+                let (a, b) = (self.node_of_term(a), self.node_of_term(b));
+                self.push_lit(rel, a, b);
+            }
+            Some(Term::Const(Value::Bool(b))) => {
+                if *b != polarity {
+                    self.set_conflict("`false` is asserted".to_owned());
+                }
+            }
+            Some(_) => {
+                let node = self.node_of_term(atom);
+                let truth = self.intern(NodeKey::Const(Value::Bool(polarity)));
+                self.push_lit(Rel::Eq, node, truth);
+            }
+            None => self.set_conflict(format!("term #{} is not of this logic", atom.index())),
+        }
+    }
+
+    /// Adds a rule conclusion under bindings; `true` when it is new.
+    fn add_pattern_atom(&mut self, pattern: TermId, env: &Env, polarity: bool) -> bool {
+        let store = self.logic.terms();
+        match store.get(pattern) {
+            Some(Term::Unary(UnOp::Not, a)) => self.add_pattern_atom(*a, env, !polarity),
+            Some(Term::Binary(BinOp::And, a, b)) if polarity => {
+                let (a, b) = (*a, *b);
+                let first = self.add_pattern_atom(a, env, true);
+                self.add_pattern_atom(b, env, true) || first
+            }
+            Some(Term::Binary(op, a, b)) if op.is_comparison() => {
+                let (rel, a, b) = normalise(*op, *a, *b, polarity);
+                let (a, b) = (self.node_of_pattern(a, env), self.node_of_pattern(b, env));
+                self.push_lit(rel, a, b)
+            }
+            _ => {
+                let node = self.node_of_pattern(pattern, env);
+                let truth = self.intern(NodeKey::Const(Value::Bool(polarity)));
+                self.push_lit(Rel::Eq, node, truth)
+            }
+        }
+    }
+
+    // ---- propagation -----------------------------------------------------------
+
+    fn propagate(&mut self) {
+        for _ in 0..64 {
+            let mut changed = false;
+            while self.applied_eqs < self.lits.len() {
+                let lit = self.lits[self.applied_eqs];
+                self.applied_eqs += 1;
+                if lit.rel == Rel::Eq {
+                    changed |= self.union(lit.a, lit.b);
+                }
+            }
+            changed |= self.congruence();
+            if self.conflict.is_some() {
+                return;
+            }
+            self.finalise_classes();
+            self.check_order();
+            self.check_disequalities();
+            if self.conflict.is_some() {
+                return;
+            }
+            changed |= self.propagate_clauses();
+            if self.conflict.is_some() || (!changed && self.applied_eqs == self.lits.len()) {
+                return;
+            }
+        }
+    }
+
+    /// Congruence and ground evaluation to a fixpoint; `true` when a class changed.
+    fn congruence(&mut self) -> bool {
+        let mut any = false;
+        loop {
+            let mut changed = false;
+            self.sig.clear();
+            for node in 0..self.nodes.len() as NodeId {
+                let NodeKey::Op(op, args) = &self.nodes[node as usize] else {
+                    continue;
+                };
+                let op = *op;
+                let roots: Box<[NodeId]> = args.iter().map(|&arg| self.find(arg)).collect();
+                if let Some(&other) = self.sig.get(&(op, roots.clone())) {
+                    if self.union(other, node) {
+                        changed = true;
+                    }
+                } else {
+                    self.sig.insert((op, roots.clone()), node);
+                }
+                if !self.evaluated[node as usize] {
+                    let values: Option<Vec<Value>> = roots
+                        .iter()
+                        .map(|&root| self.value[root as usize].clone())
+                        .collect();
+                    if let Some(values) = values {
+                        self.evaluated[node as usize] = true;
+                        if let Some(result) = self.eval_op(op, &values) {
+                            changed |= self.set_value(node, result);
+                        }
+                    }
+                }
+                if self.conflict.is_some() {
+                    return true;
+                }
+            }
+            any |= changed;
+            if !changed {
+                return any;
+            }
+        }
+    }
+
+    fn set_value(&mut self, node: NodeId, value: Value) -> bool {
+        let root = self.find_compress(node);
+        match &self.value[root as usize] {
+            None => {
+                self.value[root as usize] = Some(value);
+                true
+            }
+            Some(known) => {
+                if known.same(&value) != Some(true) {
+                    let reason = format!(
+                        "`{}` evaluates to {value}, yet it must be {known}",
+                        self.node_text(node)
+                    );
+                    self.set_conflict(reason);
+                }
+                false
+            }
+        }
+    }
+
+    fn eval_op(&self, op: OpKey, values: &[Value]) -> Option<Value> {
+        match op {
+            OpKey::App(f) => (self.logic.function(f)?)(values),
+            OpKey::Field(field) => values
+                .first()?
+                .field(self.logic.terms().name(field))
+                .cloned(),
+            OpKey::Un(UnOp::Neg) => match values.first()? {
+                Value::Int(i) => i.checked_neg().map(Value::Int),
+                Value::Double(d) => Some(Value::Double(-d)),
+                _ => None,
+            },
+            OpKey::Un(UnOp::Not) => Some(Value::Bool(!values.first()?.as_bool()?)),
+            OpKey::Bin(op) => {
+                let [a, b] = values else { return None };
+                eval_binary(op, a, b)
+            }
+        }
+    }
+
+    /// Rebuilds per-root tables: members, order edges and bounds, disequalities.
+    fn finalise_classes(&mut self) {
+        let n = self.nodes.len();
+        for node in 0..n as NodeId {
+            self.find_compress(node);
+        }
+        self.members = vec![Vec::new(); n];
+        for node in 0..n as NodeId {
+            let root = self.find(node);
+            self.members[root as usize].push(node);
+        }
+        self.succ = vec![Vec::new(); n];
+        self.diseqs.clear();
+        let mut edges = Vec::new();
+        for lit in &self.lits {
+            let (a, b) = (self.find(lit.a), self.find(lit.b));
+            match lit.rel {
+                Rel::Lt | Rel::Le => edges.push((a, b, lit.rel == Rel::Lt)),
+                Rel::Ne => self.diseqs.push((a.min(b), a.max(b))),
+                Rel::Eq => {}
+            }
+        }
+        for &(a, b, strict) in &edges {
+            self.succ[a as usize].push((b, strict));
+        }
+        self.lower = vec![None; n];
+        self.upper = vec![None; n];
+        for root in 0..n {
+            if let Some(number) = self.value[root].as_ref().and_then(Value::as_f64) {
+                let exact = Some(Bound {
+                    value: number,
+                    strict: false,
+                });
+                self.lower[root] = exact;
+                self.upper[root] = exact;
+            }
+        }
+        // Bellman-Ford: bounds only come from constants, so they settle within as
+        // many rounds as there are edges.
+        for _ in 0..=edges.len() {
+            let mut changed = false;
+            for &(a, b, strict) in &edges {
+                if let Some(up) = self.upper[b as usize] {
+                    let candidate = Bound {
+                        value: up.value,
+                        strict: up.strict || strict,
+                    };
+                    if tighter_upper(candidate, self.upper[a as usize]) {
+                        self.upper[a as usize] = Some(candidate);
+                        changed = true;
+                    }
+                }
+                if let Some(low) = self.lower[a as usize] {
+                    let candidate = Bound {
+                        value: low.value,
+                        strict: low.strict || strict,
+                    };
+                    if tighter_lower(candidate, self.lower[b as usize]) {
+                        self.lower[b as usize] = Some(candidate);
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+    }
+
+    fn check_order(&mut self) {
+        for root in 0..self.nodes.len() {
+            if let (Some(low), Some(up)) = (self.lower[root], self.upper[root])
+                && (low.value > up.value || (low.value == up.value && (low.strict || up.strict)))
+            {
+                {
+                    let reason = format!(
+                        "`{}` would be {} {} and {} {}",
+                        self.node_text(root as NodeId),
+                        if low.strict { "above" } else { "at least" },
+                        number_text(low.value),
+                        if up.strict { "below" } else { "at most" },
+                        number_text(up.value),
+                    );
+                    self.set_conflict(reason);
+                    return;
+                }
+            }
+        }
+        for root in 0..self.nodes.len() as NodeId {
+            for i in 0..self.succ[root as usize].len() {
+                let (next, strict) = self.succ[root as usize][i];
+                if strict && self.path(next, root).is_some() {
+                    let reason = format!(
+                        "`{}` would be below itself (a cycle of `<` through `{}`)",
+                        self.node_text(root),
+                        self.node_text(next)
+                    );
+                    self.set_conflict(reason);
+                    return;
+                }
+            }
+        }
+    }
+
+    fn check_disequalities(&mut self) {
+        for i in 0..self.diseqs.len() {
+            let (a, b) = self.diseqs[i];
+            let same_value = match (&self.value[a as usize], &self.value[b as usize]) {
+                (Some(x), Some(y)) => x.same(y) == Some(true),
+                _ => false,
+            };
+            if a == b || same_value {
+                let reason = format!(
+                    "`{}` and `{}` are equal, yet they must differ",
+                    self.node_text(a),
+                    self.node_text(b)
+                );
+                self.set_conflict(reason);
+                return;
+            }
+        }
+    }
+
+    fn propagate_clauses(&mut self) -> bool {
+        let mut changed = false;
+        for i in 0..self.clauses.len() {
+            if self.clauses[i].done {
+                continue;
+            }
+            let sides = self.clauses[i].sides.clone();
+            let truths: Vec<Truth> = sides
+                .iter()
+                .map(|&(term, polarity)| {
+                    let truth = self.truth(term, &Env::new());
+                    if polarity { truth } else { truth.negate() }
+                })
+                .collect();
+            if truths.contains(&Truth::True) {
+                self.clauses[i].done = true;
+            } else if truths.iter().all(|&t| t == Truth::False) {
+                let text: Vec<String> = sides
+                    .iter()
+                    .map(|&(term, polarity)| {
+                        let term = self.logic.terms().display(term).to_string();
+                        if polarity { term } else { format!("!({term})") }
+                    })
+                    .collect();
+                self.set_conflict(format!("none of {} holds", text.join(" || ")));
+                return changed;
+            } else if truths.iter().filter(|&&t| t == Truth::Unknown).count() == 1 {
+                let Some(k) = truths.iter().position(|&t| t == Truth::Unknown) else {
+                    continue;
+                };
+                self.clauses[i].done = true;
+                let (term, polarity) = sides[k];
+                self.add_atom(term, polarity);
+                changed = true;
+            }
+        }
+        changed
+    }
+
+    /// A path along the order graph from `from` to `to` (roots): `Some(strict)`, where
+    /// `strict` says whether some path has a strict edge.
+    fn path(&self, from: NodeId, to: NodeId) -> Option<bool> {
+        if self.succ.is_empty() {
+            return None;
+        }
+        // States: (node, strict so far); each visited at most twice.
+        let n = self.nodes.len();
+        let mut seen = vec![[false; 2]; n];
+        let mut stack = vec![(from, false)];
+        let mut found: Option<bool> = None;
+        while let Some((node, strict)) = stack.pop() {
+            let slot = &mut seen[node as usize][usize::from(strict)];
+            if *slot {
+                continue;
+            }
+            *slot = true;
+            for &(next, edge_strict) in &self.succ[node as usize] {
+                let strict = strict || edge_strict;
+                if next == to {
+                    if strict {
+                        return Some(true);
+                    }
+                    found = Some(false);
+                }
+                stack.push((next, strict));
+            }
+        }
+        found
+    }
+
+    // ---- evaluation --------------------------------------------------------------
+
+    /// The class and value of a term (store term, rule holes bound by `env`), without
+    /// adding it to the closure.
+    pub(crate) fn resolve(&self, term: TermId, env: &Env) -> Resolved {
+        if let Some(&node) = self.term_nodes.get(&term) {
+            let class = self.find(node);
+            return Resolved {
+                class: Some(class),
+                value: self.value[class as usize].clone(),
+            };
+        }
+        let store = self.logic.terms();
+        let (key_op, args): (OpKey, Vec<TermId>) = match store.get(term) {
+            Some(Term::Const(value)) => {
+                let class = self
+                    .node_ids
+                    .get(&NodeKey::Const(value.clone()))
+                    .map(|&n| self.find(n));
+                return Resolved {
+                    class,
+                    value: Some(value.clone()),
+                };
+            }
+            Some(Term::Var(symbol)) => {
+                let Some(&node) = self.node_ids.get(&NodeKey::Var(*symbol)) else {
+                    return Resolved::default();
+                };
+                let class = self.find(node);
+                return Resolved {
+                    class: Some(class),
+                    value: self.value[class as usize].clone(),
+                };
+            }
+            Some(Term::Hole(hole)) => return env_get(env, *hole).cloned().unwrap_or_default(),
+            None => return Resolved::default(),
+            Some(Term::App(f, args)) => (OpKey::App(*f), args.to_vec()),
+            Some(Term::Field(base, field)) => (OpKey::Field(*field), vec![*base]),
+            Some(Term::Unary(op, a)) => (OpKey::Un(*op), vec![*a]),
+            Some(Term::Binary(op, a, b)) => (OpKey::Bin(*op), vec![*a, *b]),
+        };
+        let resolved: Vec<Resolved> = args.iter().map(|&arg| self.resolve(arg, env)).collect();
+        let roots: Option<Box<[NodeId]>> = resolved.iter().map(|r| r.class).collect();
+        let class =
+            roots.and_then(|roots| self.sig.get(&(key_op, roots)).map(|&node| self.find(node)));
+        if let Some(class) = class
+            && let Some(value) = &self.value[class as usize]
+        {
+            return Resolved {
+                class: Some(class),
+                value: Some(value.clone()),
+            };
+        }
+        let values: Option<Vec<Value>> = resolved.into_iter().map(|r| r.value).collect();
+        let value = values.and_then(|values| self.eval_op(key_op, &values));
+        Resolved { class, value }
+    }
+
+    /// The truth of a boolean term (rule holes bound by `env`).
+    pub(crate) fn truth(&self, term: TermId, env: &Env) -> Truth {
+        let store = self.logic.terms();
+        match store.get(term) {
+            Some(Term::Unary(UnOp::Not, a)) => self.truth(*a, env).negate(),
+            Some(Term::Binary(BinOp::And, a, b)) => self.truth(*a, env).and(self.truth(*b, env)),
+            Some(Term::Binary(BinOp::Or, a, b)) => self.truth(*a, env).or(self.truth(*b, env)),
+            Some(Term::Binary(op, a, b)) if op.is_comparison() => {
+                let (rel, a, b) = normalise(*op, *a, *b, true);
+                self.relation(rel, &self.resolve(a, env), &self.resolve(b, env))
+            }
+            Some(Term::Const(Value::Bool(b))) => Truth::from_bool(*b),
+            Some(_) => {
+                let resolved = self.resolve(term, env);
+                if let Some(Value::Bool(b)) = resolved.value {
+                    return Truth::from_bool(b);
+                }
+                Truth::Unknown
+            }
+            None => Truth::Unknown,
+        }
+    }
+
+    fn relation(&self, rel: Rel, a: &Resolved, b: &Resolved) -> Truth {
+        match rel {
+            Rel::Eq => self.equal(a, b),
+            Rel::Ne => self.equal(a, b).negate(),
+            Rel::Lt => self.less(a, b, true),
+            Rel::Le => self.less(a, b, false),
+        }
+    }
+
+    fn equal(&self, a: &Resolved, b: &Resolved) -> Truth {
+        if a.class.is_some() && a.class == b.class {
+            return Truth::True;
+        }
+        if let (Some(x), Some(y)) = (&a.value, &b.value) {
+            return x.same(y).map_or(Truth::Unknown, Truth::from_bool);
+        }
+        if let (Some(ca), Some(cb)) = (a.class, b.class)
+            && self.diseqs.contains(&(ca.min(cb), ca.max(cb)))
+        {
+            return Truth::False;
+        }
+        if self.less(a, b, true) == Truth::True || self.less(b, a, true) == Truth::True {
+            return Truth::False;
+        }
+        Truth::Unknown
+    }
+
+    fn bounds(&self, r: &Resolved) -> (Option<Bound>, Option<Bound>) {
+        if let Some(number) = r.value.as_ref().and_then(Value::as_f64) {
+            let exact = Some(Bound {
+                value: number,
+                strict: false,
+            });
+            return (exact, exact);
+        }
+        match r.class {
+            Some(class) => (
+                self.lower.get(class as usize).copied().flatten(),
+                self.upper.get(class as usize).copied().flatten(),
+            ),
+            None => (None, None),
+        }
+    }
+
+    /// `a < b` (`strict`) or `a <= b`.
+    fn less(&self, a: &Resolved, b: &Resolved, strict: bool) -> Truth {
+        if let (Some(x), Some(y)) = (&a.value, &b.value) {
+            return match x.compare(y) {
+                Some(ordering) => Truth::from_bool(if strict {
+                    ordering.is_lt()
+                } else {
+                    ordering.is_le()
+                }),
+                None => Truth::Unknown,
+            };
+        }
+        if a.class.is_some() && a.class == b.class {
+            return Truth::from_bool(!strict);
+        }
+        let (low_a, up_a) = self.bounds(a);
+        let (low_b, up_b) = self.bounds(b);
+        if let (Some(up), Some(low)) = (up_a, low_b) {
+            let proved = if strict {
+                up.value < low.value || (up.value == low.value && (up.strict || low.strict))
+            } else {
+                up.value <= low.value
+            };
+            if proved {
+                return Truth::True;
+            }
+        }
+        if let (Some(low), Some(up)) = (low_a, up_b) {
+            // `a < b` is false when `a >= b`; `a <= b` is false when `a > b`.
+            let refuted = if strict {
+                low.value >= up.value
+            } else {
+                low.value > up.value || (low.value == up.value && (low.strict || up.strict))
+            };
+            if refuted {
+                return Truth::False;
+            }
+        }
+        if let (Some(ca), Some(cb)) = (a.class, b.class) {
+            if let Some(path_strict) = self.path(ca, cb)
+                && (path_strict || !strict)
+            {
+                return Truth::True;
+            }
+            if let Some(path_strict) = self.path(cb, ca)
+                && (!strict || path_strict)
+            {
+                // b <= a refutes a < b; b < a refutes a <= b.
+                return Truth::False;
+            }
+        }
+        Truth::Unknown
+    }
+
+    // ---- rules -------------------------------------------------------------------
+
+    /// One round of forward saturation; returns how many atoms were derived.
+    fn saturate(&mut self) -> usize {
+        let logic = self.logic;
+        let mut matches: Vec<(usize, Env)> = Vec::new();
+        for (index, rule) in logic.rules().iter().enumerate() {
+            let mut found = Vec::new();
+            self.match_premises(&rule.premises, Env::new(), 0, &mut found);
+            matches.extend(found.into_iter().map(|env| (index, env)));
+        }
+        let mut derived = 0;
+        for (index, env) in matches {
+            let rule = &logic.rules()[index];
+            if rule.is_inconsistency() {
+                let premises: Vec<String> = rule
+                    .premises
+                    .iter()
+                    .map(|&p| self.pattern_text(p, &env))
+                    .collect();
+                self.set_conflict(format!(
+                    "rule `{}` forbids {} together",
+                    rule.name,
+                    premises.join(", ")
+                ));
+                return derived;
+            }
+            for &conclusion in &rule.conclusions {
+                if self.derived.len() >= logic.limits().max_derived {
+                    return derived;
+                }
+                if self.add_pattern_atom(conclusion, &env, true) {
+                    derived += 1;
+                    let text = self.pattern_text(conclusion, &env);
+                    self.derived.push(format!("{text}  (rule `{}`)", rule.name));
+                }
+            }
+        }
+        derived
+    }
+
+    const MAX_MATCHES: usize = 256;
+
+    /// Every binding of the holes that makes all `premises` (from `index` on) true:
+    /// unbound premises match the closure's atoms, bound ones are evaluated.
+    pub(crate) fn match_premises(
+        &self,
+        premises: &[TermId],
+        env: Env,
+        index: usize,
+        out: &mut Vec<Env>,
+    ) {
+        if out.len() >= Self::MAX_MATCHES {
+            return;
+        }
+        let Some(&premise) = premises.get(index) else {
+            out.push(env);
+            return;
+        };
+        if self.pattern_bound(premise, &env) {
+            if self.truth(premise, &env) == Truth::True {
+                self.match_premises(premises, env, index + 1, out);
+            }
+            return;
+        }
+        let Some((rel, pa, pb)) = self.pattern_relation(premise) else {
+            return;
+        };
+        for lit in &self.lits {
+            if lit.rel != rel {
+                continue;
+            }
+            let (a, b) = (self.find(lit.a), self.find(lit.b));
+            let mut orientations = vec![(a, b)];
+            if matches!(rel, Rel::Eq | Rel::Ne) && a != b {
+                orientations.push((b, a));
+            }
+            for (a, b) in orientations {
+                let mut first = Vec::new();
+                self.match_class(pa, a, env.clone(), &mut first);
+                for env in first {
+                    let mut second = Vec::new();
+                    self.match_class(pb, b, env, &mut second);
+                    for env in second {
+                        self.match_premises(premises, env, index + 1, out);
+                    }
+                }
+            }
+        }
+    }
+
+    /// A premise as a relation between two patterns.
+    fn pattern_relation(&self, premise: TermId) -> Option<(Rel, TermId, TermId)> {
+        let store = self.logic.terms();
+        let mut polarity = true;
+        let mut term = premise;
+        while let Some(Term::Unary(UnOp::Not, inner)) = store.get(term) {
+            polarity = !polarity;
+            term = *inner;
+        }
+        match store.get(term)? {
+            Term::Binary(op, a, b) if op.is_comparison() => Some(normalise(*op, *a, *b, polarity)),
+            _ => None,
+        }
+    }
+
+    /// Whether every hole of a pattern is bound.
+    fn pattern_bound(&self, pattern: TermId, env: &Env) -> bool {
+        let mut holes = Vec::new();
+        super::rules::collect_holes(self.logic.terms(), pattern, &mut holes);
+        holes.iter().all(|&hole| env_get(env, hole).is_some())
+    }
+
+    /// Matches a pattern against the members of a class (modulo equality).
+    fn match_class(&self, pattern: TermId, class: NodeId, env: Env, out: &mut Vec<Env>) {
+        let store = self.logic.terms();
+        let class = self.find(class);
+        let class_value = self.value.get(class as usize).cloned().flatten();
+        match store.get(pattern) {
+            Some(Term::Hole(hole)) => match env_get(&env, *hole) {
+                Some(bound) => {
+                    let same_class = bound.class == Some(class);
+                    let same_value = matches!((&bound.value, &class_value),
+                        (Some(x), Some(y)) if x.same(y) == Some(true));
+                    if same_class || same_value {
+                        out.push(env);
+                    }
+                }
+                None => {
+                    let mut env = env;
+                    env.push((
+                        *hole,
+                        Resolved {
+                            class: Some(class),
+                            value: class_value,
+                        },
+                    ));
+                    out.push(env);
+                }
+            },
+            Some(Term::Const(value))
+                if class_value.is_some_and(|known| known.same(value) == Some(true)) =>
+            {
+                out.push(env);
+            }
+            Some(Term::Const(_)) => {}
+            Some(Term::Var(symbol)) => {
+                if let Some(&node) = self.node_ids.get(&NodeKey::Var(*symbol))
+                    && self.find(node) == class
+                {
+                    out.push(env);
+                }
+            }
+            Some(term) => {
+                let (op, args): (OpKey, Vec<TermId>) = match term {
+                    Term::App(f, args) => (OpKey::App(*f), args.to_vec()),
+                    Term::Field(base, field) => (OpKey::Field(*field), vec![*base]),
+                    Term::Unary(op, a) => (OpKey::Un(*op), vec![*a]),
+                    Term::Binary(op, a, b) => (OpKey::Bin(*op), vec![*a, *b]),
+                    _ => return,
+                };
+                let Some(members) = self.members.get(class as usize) else {
+                    return;
+                };
+                for &member in members {
+                    let NodeKey::Op(member_op, member_args) = &self.nodes[member as usize] else {
+                        continue;
+                    };
+                    if *member_op != op || member_args.len() != args.len() {
+                        continue;
+                    }
+                    let mut envs = vec![env.clone()];
+                    for (&pattern_arg, &node_arg) in args.iter().zip(member_args.iter()) {
+                        let mut next = Vec::new();
+                        for env in envs {
+                            self.match_class(pattern_arg, node_arg, env, &mut next);
+                        }
+                        envs = next;
+                    }
+                    out.extend(envs);
+                }
+            }
+            None => {}
+        }
+    }
+
+    /// Matches a rule conclusion against a query term (backward chaining): holes bind
+    /// to what the query's subterms denote.
+    pub(crate) fn match_query(&self, pattern: TermId, query: TermId, env: Env, out: &mut Vec<Env>) {
+        let store = self.logic.terms();
+        match (store.get(pattern), store.get(query)) {
+            (Some(Term::Hole(hole)), _) => {
+                let resolved = self.resolve(query, &Env::new());
+                match env_get(&env, *hole) {
+                    Some(bound) => {
+                        if self.equal(bound, &resolved) == Truth::True {
+                            out.push(env);
+                        }
+                    }
+                    None => {
+                        let mut env = env;
+                        env.push((*hole, resolved));
+                        out.push(env);
+                    }
+                }
+            }
+            (Some(Term::App(f, pargs)), Some(Term::App(g, qargs)))
+                if f == g && pargs.len() == qargs.len() =>
+            {
+                self.match_args(pargs, qargs, env, out);
+            }
+            (Some(Term::Binary(op, pa, pb)), Some(Term::Binary(oq, qa, qb))) if op == oq => {
+                self.match_args(&[*pa, *pb], &[*qa, *qb], env, out);
+            }
+            (Some(Term::Unary(op, pa)), Some(Term::Unary(oq, qa))) if op == oq => {
+                self.match_query(*pa, *qa, env, out);
+            }
+            (Some(Term::Field(pa, pf)), Some(Term::Field(qa, qf))) if pf == qf => {
+                self.match_query(*pa, *qa, env, out);
+            }
+            _ => {
+                let (p, q) = (
+                    self.resolve(pattern, &env),
+                    self.resolve(query, &Env::new()),
+                );
+                if self.equal(&p, &q) == Truth::True {
+                    out.push(env);
+                }
+            }
+        }
+    }
+
+    fn match_args(&self, patterns: &[TermId], queries: &[TermId], env: Env, out: &mut Vec<Env>) {
+        let mut envs = vec![env];
+        for (&pattern, &query) in patterns.iter().zip(queries) {
+            let mut next = Vec::new();
+            for env in envs {
+                self.match_query(pattern, query, env, &mut next);
+            }
+            envs = next;
+        }
+        out.extend(envs);
+    }
+
+    // ---- text ----------------------------------------------------------------------
+
+    pub(crate) fn node_text(&self, node: NodeId) -> String {
+        let mut out = String::new();
+        self.write_node(node, &mut out, 0);
+        out
+    }
+
+    fn write_node(&self, node: NodeId, out: &mut String, depth: usize) {
+        let store = self.logic.terms();
+        let Some(key) = self.nodes.get(node as usize) else {
+            return;
+        };
+        if depth > 8 {
+            out.push('…');
+            return;
+        }
+        match key {
+            NodeKey::Var(symbol) => out.push_str(store.name(*symbol)),
+            NodeKey::Const(value) => {
+                let _ = write!(out, "{value}");
+            }
+            NodeKey::Opaque(term) => {
+                let _ = write!(out, "{}", store.display(*term));
+            }
+            NodeKey::Op(OpKey::App(f), args) => {
+                out.push_str(store.name(*f));
+                out.push('(');
+                for (i, &arg) in args.iter().enumerate() {
+                    if i > 0 {
+                        out.push_str(", ");
+                    }
+                    self.write_node(arg, out, depth + 1);
+                }
+                out.push(')');
+            }
+            NodeKey::Op(OpKey::Field(field), args) => {
+                if let Some(&base) = args.first() {
+                    self.write_node(base, out, depth + 1);
+                }
+                out.push('.');
+                out.push_str(store.name(*field));
+            }
+            NodeKey::Op(OpKey::Un(op), args) => {
+                out.push_str(if *op == UnOp::Neg { "-(" } else { "!(" });
+                if let Some(&a) = args.first() {
+                    self.write_node(a, out, depth + 1);
+                }
+                out.push(')');
+            }
+            NodeKey::Op(OpKey::Bin(op), args) => {
+                out.push('(');
+                if let [a, b] = **args {
+                    self.write_node(a, out, depth + 1);
+                    let _ = write!(out, " {} ", op.as_str());
+                    self.write_node(b, out, depth + 1);
+                }
+                out.push(')');
+            }
+        }
+    }
+
+    /// A rule pattern printed with its holes replaced by what they are bound to.
+    fn pattern_text(&self, pattern: TermId, env: &Env) -> String {
+        let store = self.logic.terms();
+        match store.get(pattern) {
+            Some(Term::Hole(hole)) => match env_get(env, *hole) {
+                Some(Resolved {
+                    class: Some(class), ..
+                }) => self.representative_text(*class),
+                Some(Resolved {
+                    value: Some(value), ..
+                }) => value.to_string(),
+                _ => store.name(*hole).to_owned(),
+            },
+            Some(Term::App(f, args)) => {
+                let args: Vec<String> = args.iter().map(|&a| self.pattern_text(a, env)).collect();
+                format!("{}({})", store.name(*f), args.join(", "))
+            }
+            Some(Term::Field(base, field)) => {
+                format!("{}.{}", self.pattern_text(*base, env), store.name(*field))
+            }
+            Some(Term::Unary(UnOp::Not, a)) => format!("!({})", self.pattern_text(*a, env)),
+            Some(Term::Unary(UnOp::Neg, a)) => format!("-({})", self.pattern_text(*a, env)),
+            Some(Term::Binary(op, a, b)) => format!(
+                "{} {} {}",
+                self.pattern_text(*a, env),
+                op.as_str(),
+                self.pattern_text(*b, env)
+            ),
+            Some(Term::Const(_)) | Some(Term::Var(_)) | None => store.display(pattern).to_string(),
+        }
+    }
+
+    /// The simplest member of a class, to name it: a variable, else a constant, else
+    /// the first member.
+    fn representative_text(&self, class: NodeId) -> String {
+        let members = self
+            .members
+            .get(class as usize)
+            .map_or(&[][..], Vec::as_slice);
+        let pick = members
+            .iter()
+            .find(|&&m| matches!(self.nodes[m as usize], NodeKey::Var(_)))
+            .or_else(|| {
+                members
+                    .iter()
+                    .find(|&&m| matches!(self.nodes[m as usize], NodeKey::Const(_)))
+            })
+            .or(members.first())
+            .copied()
+            .unwrap_or(class);
+        self.node_text(pick)
+    }
+}
+
+/// Normalises `a op b` (negated unless `polarity`) to a relation: `>` and `>=` swap
+/// their operands, negation flips `==`/`!=` and `<`/`>=`.
+fn normalise(op: BinOp, a: TermId, b: TermId, polarity: bool) -> (Rel, TermId, TermId) {
+    let op = if polarity {
+        op
+    } else {
+        match op {
+            BinOp::Eq => BinOp::Ne,
+            BinOp::Ne => BinOp::Eq,
+            BinOp::Lt => BinOp::Ge,
+            BinOp::Le => BinOp::Gt,
+            BinOp::Gt => BinOp::Le,
+            BinOp::Ge => BinOp::Lt,
+            other => other,
+        }
+    };
+    match op {
+        BinOp::Eq => (Rel::Eq, a, b),
+        BinOp::Ne => (Rel::Ne, a, b),
+        BinOp::Lt => (Rel::Lt, a, b),
+        BinOp::Le => (Rel::Le, a, b),
+        BinOp::Gt => (Rel::Lt, b, a),
+        _ => (Rel::Le, b, a),
+    }
+}
+
+fn tighter_upper(candidate: Bound, current: Option<Bound>) -> bool {
+    match current {
+        None => true,
+        Some(current) => {
+            candidate.value < current.value
+                || (candidate.value == current.value && candidate.strict && !current.strict)
+        }
+    }
+}
+
+fn tighter_lower(candidate: Bound, current: Option<Bound>) -> bool {
+    match current {
+        None => true,
+        Some(current) => {
+            candidate.value > current.value
+                || (candidate.value == current.value && candidate.strict && !current.strict)
+        }
+    }
+}
+
+fn number_text(value: f64) -> String {
+    if value.fract() == 0.0 && value.abs() < 1e15 {
+        format!("{}", value as i64)
+    } else {
+        format!("{value}")
+    }
+}
+
+/// Ground evaluation of a binary operator.
+pub(crate) fn eval_binary(op: BinOp, a: &Value, b: &Value) -> Option<Value> {
+    match op {
+        BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div => {
+            if let (Value::Int(x), Value::Int(y)) = (a, b) {
+                let result = match op {
+                    BinOp::Add => x.checked_add(*y),
+                    BinOp::Sub => x.checked_sub(*y),
+                    BinOp::Mul => x.checked_mul(*y),
+                    _ => x.checked_div(*y),
+                };
+                return result.map(Value::Int);
+            }
+            let (x, y) = (a.as_f64()?, b.as_f64()?);
+            let result = match op {
+                BinOp::Add => x + y,
+                BinOp::Sub => x - y,
+                BinOp::Mul => x * y,
+                _ => x / y,
+            };
+            result.is_finite().then_some(Value::Double(result))
+        }
+        BinOp::Eq => a.same(b).map(Value::Bool),
+        BinOp::Ne => a.same(b).map(|same| Value::Bool(!same)),
+        BinOp::Lt => a.compare(b).map(|o| Value::Bool(o.is_lt())),
+        BinOp::Le => a.compare(b).map(|o| Value::Bool(o.is_le())),
+        BinOp::Gt => a.compare(b).map(|o| Value::Bool(o.is_gt())),
+        BinOp::Ge => a.compare(b).map(|o| Value::Bool(o.is_ge())),
+        BinOp::And => Some(Value::Bool(a.as_bool()? && b.as_bool()?)),
+        BinOp::Or => Some(Value::Bool(a.as_bool()? || b.as_bool()?)),
+    }
+}

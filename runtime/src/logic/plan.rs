@@ -1,0 +1,570 @@
+//! Planning: the shortest sequence of tasks (and assignments of controllable
+//! variables) after which a goal holds.
+//!
+//! # Semantics
+//! A *state* is a [`Facts`]. A *step* is a task or the assignment of a controllable
+//! variable. Step `s` is *applicable* in state `S` when
+//! 1. (task) every atom of its pre holds in `S` ([`Truth::True`]);
+//! 2. its effect does not already hold in `S` (a task whose post holds is skipped; an
+//!    assignment `v := c` when `v == c` holds is skipped);
+//! 3. the next state is consistent.
+//!
+//! The next state is `forget(S, W) + E`, where `E` is the effect (the task's post
+//! atoms, or the value fact `v == c`), `W` the variables `E` mentions, and `forget`
+//! removes every fact (value or atom) that mentions a variable of `W`. This is the
+//! frame rule: the post is all that is known afterwards about the variables it
+//! mentions, and facts over other variables are kept unchanged. So a post replaces the
+//! facts it contradicts (they mention its variables), and never invalidates a fact it
+//! does not talk about.
+//!
+//! An assignment `v := c` exists for a controllable `v` that no task's post mentions
+//! (LANGUAGE.md §5: "when no task says otherwise"), for each value `c` that a goal or
+//! a reached pre asks of `v` (`v == c`, `c == v`, `v`, `!v`).
+//!
+//! A *plan* is a sequence of applicable steps after which every goal atom holds. The
+//! planner returns a shortest one (breadth first, steps tried in the order: tasks by
+//! id, then assignments), never using an excluded task, within a depth and a node
+//! budget (a node is one step tried).
+//!
+//! # Search
+//! Breadth first over states, with states already seen pruned (the future of a state
+//! does not depend on the path to it). Only *reached* steps are tried: starting from
+//! the goal's variables, a task is reached when its post mentions a reached variable
+//! (through an index from variables to tasks, so unrelated tasks are never looked
+//! at); the variables of its pre and post are then reached, and so are the variables
+//! of every current fact that mentions a reached variable. A step that is not reached
+//! only mentions variables unrelated to the goal, so (for conditions whose variables
+//! are linked only through facts, tasks and rules) it cannot change whether the goal
+//! or a reached pre holds: the search stays exact while touching only what is reached.
+//! Goal atoms whose own reach contains no step can never change; when one of them
+//! does not hold, the answer is [`NoPlanReason::Unproducible`] without any search.
+
+use std::collections::{BTreeSet, HashSet};
+use std::fmt;
+
+use super::Logic;
+use super::facts::{Facts, Provenance};
+use super::query::{Conflict, Knowledge, Truth};
+use super::term::{BinOp, Symbol, Term, TermId, TermStore, UnOp, Value};
+
+/// A task's id, given by [`Logic::add_task`] in registration order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct TaskId(pub u32);
+
+/// A transition of the agent's logical state: `pre` must hold before, `post` holds
+/// after.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Task {
+    pub id: TaskId,
+    pub name: String,
+    pub pre: Vec<TermId>,
+    pub post: Vec<TermId>,
+    /// The variables the post mentions, sorted.
+    touched: Vec<Symbol>,
+}
+
+impl Task {
+    pub(crate) fn new(
+        store: &TermStore,
+        id: TaskId,
+        name: &str,
+        pre: &[TermId],
+        post: &[TermId],
+    ) -> Result<Task, TaskError> {
+        let task = name.to_owned();
+        for &term in pre.iter().chain(post) {
+            if store.get(term).is_none() {
+                return Err(TaskError::ForeignTerm { task });
+            }
+            if store.has_holes(term) {
+                let condition = store.display(term).to_string();
+                return Err(TaskError::LogicVariable { task, condition });
+            }
+        }
+        let mut touched = Vec::new();
+        for &term in post {
+            store.collect_vars(term, &mut touched);
+        }
+        touched.sort_unstable();
+        touched.dedup();
+        Ok(Task {
+            id,
+            name: task,
+            pre: pre.to_vec(),
+            post: post.to_vec(),
+            touched,
+        })
+    }
+
+    /// The variables its post mentions (sorted): the ones it may change.
+    pub fn touched(&self) -> &[Symbol] {
+        &self.touched
+    }
+}
+
+/// Why a task was refused.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum TaskError {
+    #[error("task `{task}`: `{condition}` has a logic variable; task conditions must not")]
+    LogicVariable { task: String, condition: String },
+    #[error("task `{task}` uses a term of another store")]
+    ForeignTerm { task: String },
+}
+
+/// One step of a plan.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Step {
+    /// Run a task.
+    Task(TaskId),
+    /// Assign a controllable variable (a builtin step, no task).
+    Assign { var: Symbol, value: Value },
+}
+
+/// A plan: its steps in order, and the nodes explored to find it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Plan {
+    pub steps: Vec<Step>,
+    pub nodes: usize,
+}
+
+impl Plan {
+    /// The tasks of the plan, in order (assignments left out).
+    pub fn tasks(&self) -> Vec<TaskId> {
+        self.steps
+            .iter()
+            .filter_map(|step| match step {
+                Step::Task(id) => Some(*id),
+                Step::Assign { .. } => None,
+            })
+            .collect()
+    }
+}
+
+/// Bounds and exclusions of one planning request.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PlanOptions {
+    /// Longest plan considered.
+    pub max_depth: usize,
+    /// Steps tried at most.
+    pub max_nodes: usize,
+    /// Tasks never used (those that already failed for this goal).
+    pub excluded: Vec<TaskId>,
+}
+
+impl Default for PlanOptions {
+    fn default() -> Self {
+        PlanOptions {
+            max_depth: 8,
+            max_nodes: 20_000,
+            excluded: Vec::new(),
+        }
+    }
+}
+
+/// No plan, and why.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct NoPlan {
+    pub reasons: Vec<NoPlanReason>,
+    /// Nodes explored before giving up.
+    pub nodes: usize,
+}
+
+/// One reason for [`NoPlan`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum NoPlanReason {
+    /// These goal atoms do not hold and no usable task or assignment can change them
+    /// (their text alongside).
+    Unproducible {
+        atoms: Vec<TermId>,
+        text: Vec<String>,
+    },
+    /// Every sequence of reached steps up to the depth bound was tried.
+    DepthBound { max_depth: usize },
+    /// The node budget ran out.
+    NodeBound { max_nodes: usize },
+    /// Every reachable state was explored (shorter than the depth bound): the steps
+    /// that could produce the goal never become applicable.
+    Exhausted,
+    /// The current facts are inconsistent.
+    Inconsistent(Conflict),
+}
+
+impl fmt::Display for NoPlan {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "no plan ({} nodes explored)", self.nodes)?;
+        for reason in &self.reasons {
+            match reason {
+                NoPlanReason::Unproducible { text, .. } => {
+                    write!(f, "; no task can make true: {}", text.join(", "))?
+                }
+                NoPlanReason::DepthBound { max_depth } => {
+                    write!(f, "; none within {max_depth} steps")?
+                }
+                NoPlanReason::NodeBound { max_nodes } => {
+                    write!(f, "; node budget of {max_nodes} exhausted")?
+                }
+                NoPlanReason::Exhausted => {
+                    write!(f, "; every reachable state explored, the tasks never apply")?
+                }
+                NoPlanReason::Inconsistent(conflict) => write!(f, "; {conflict}")?,
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Why a step does not apply.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum StepError {
+    UnknownTask(TaskId),
+    /// This pre atom does not hold.
+    PreNotHolding(TermId),
+    /// The step's effect already holds (skipped by the planner).
+    AlreadyHolds,
+    /// The next state would be inconsistent.
+    Inconsistent(Conflict),
+}
+
+/// Why a replayed plan is not valid.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ReplayError {
+    Step { index: usize, error: StepError },
+    GoalNotReached { atoms: Vec<TermId> },
+}
+
+struct SearchNode {
+    facts: Facts,
+    parent: usize,
+    step: Option<Step>,
+}
+
+impl Logic {
+    /// A shortest plan after which every atom of `goal` holds; see [`super::plan`].
+    pub fn plan(
+        &self,
+        facts: &Facts,
+        goal: &[TermId],
+        options: &PlanOptions,
+    ) -> Result<Plan, NoPlan> {
+        let root = self.knowledge(facts);
+        if let Some(conflict) = root.conflict() {
+            return Err(NoPlan {
+                reasons: vec![NoPlanReason::Inconsistent(conflict)],
+                nodes: 0,
+            });
+        }
+        let open: Vec<TermId> = goal
+            .iter()
+            .copied()
+            .filter(|&atom| root.holds(atom) != Truth::True)
+            .collect();
+        if open.is_empty() {
+            return Ok(Plan {
+                steps: Vec::new(),
+                nodes: 0,
+            });
+        }
+        let unproducible: Vec<TermId> = open
+            .iter()
+            .copied()
+            .filter(|&atom| {
+                self.reached_steps(facts, &[atom], &options.excluded)
+                    .is_empty()
+            })
+            .collect();
+        if !unproducible.is_empty() {
+            let text = unproducible
+                .iter()
+                .map(|&a| self.terms().display(a).to_string())
+                .collect();
+            let reason = NoPlanReason::Unproducible {
+                atoms: unproducible,
+                text,
+            };
+            return Err(NoPlan {
+                reasons: vec![reason],
+                nodes: 0,
+            });
+        }
+        drop(root);
+        let steps = self.reached_steps(facts, goal, &options.excluded);
+        self.breadth_first(facts, goal, &steps, options)
+    }
+
+    fn breadth_first(
+        &self,
+        facts: &Facts,
+        goal: &[TermId],
+        steps: &[Step],
+        options: &PlanOptions,
+    ) -> Result<Plan, NoPlan> {
+        let mut arena = vec![SearchNode {
+            facts: facts.clone(),
+            parent: 0,
+            step: None,
+        }];
+        let mut seen = HashSet::new();
+        seen.insert(facts.state_key());
+        let mut frontier = vec![0usize];
+        let mut nodes = 0usize;
+        for _depth in 0..options.max_depth {
+            let mut next = Vec::new();
+            for &index in &frontier {
+                let state = arena[index].facts.clone();
+                let knowledge = self.knowledge(&state);
+                for step in steps {
+                    nodes += 1;
+                    if nodes > options.max_nodes {
+                        let reason = NoPlanReason::NodeBound {
+                            max_nodes: options.max_nodes,
+                        };
+                        return Err(NoPlan {
+                            reasons: vec![reason],
+                            nodes: nodes - 1,
+                        });
+                    }
+                    let Ok(successor) = self.successor(&knowledge, &state, step) else {
+                        continue;
+                    };
+                    let after = self.knowledge(&successor);
+                    if !after.is_consistent() {
+                        continue;
+                    }
+                    let reached = after.holds_all(goal);
+                    drop(after);
+                    if !seen.insert(successor.state_key()) && !reached {
+                        continue;
+                    }
+                    arena.push(SearchNode {
+                        facts: successor,
+                        parent: index,
+                        step: Some(step.clone()),
+                    });
+                    let id = arena.len() - 1;
+                    if reached {
+                        return Ok(Plan {
+                            steps: path_to(&arena, id),
+                            nodes,
+                        });
+                    }
+                    next.push(id);
+                }
+            }
+            if next.is_empty() {
+                return Err(NoPlan {
+                    reasons: vec![NoPlanReason::Exhausted],
+                    nodes,
+                });
+            }
+            frontier = next;
+        }
+        let reason = NoPlanReason::DepthBound {
+            max_depth: options.max_depth,
+        };
+        Err(NoPlan {
+            reasons: vec![reason],
+            nodes,
+        })
+    }
+
+    /// The state after `step`, or why it does not apply (see [`super::plan`]).
+    pub fn apply_step(&self, facts: &Facts, step: &Step) -> Result<Facts, StepError> {
+        let knowledge = self.knowledge(facts);
+        let successor = self.successor(&knowledge, facts, step)?;
+        if let Some(conflict) = self.knowledge(&successor).conflict() {
+            return Err(StepError::Inconsistent(conflict));
+        }
+        Ok(successor)
+    }
+
+    /// Replays `steps` from `facts` and checks the goal at the end; the final state.
+    pub fn replay(
+        &self,
+        facts: &Facts,
+        steps: &[Step],
+        goal: &[TermId],
+    ) -> Result<Facts, ReplayError> {
+        let mut state = facts.clone();
+        for (index, step) in steps.iter().enumerate() {
+            state = self
+                .apply_step(&state, step)
+                .map_err(|error| ReplayError::Step { index, error })?;
+        }
+        let knowledge = self.knowledge(&state);
+        let atoms: Vec<TermId> = goal
+            .iter()
+            .copied()
+            .filter(|&atom| knowledge.holds(atom) != Truth::True)
+            .collect();
+        if atoms.is_empty() {
+            drop(knowledge);
+            Ok(state)
+        } else {
+            Err(ReplayError::GoalNotReached { atoms })
+        }
+    }
+
+    /// Every step the semantics allows for `goal`, reached or not: the non-excluded
+    /// tasks, then the assignments asked by the goal or by any task's pre. A
+    /// brute-force search over these is the reference the planner is tested against.
+    pub fn all_steps(&self, goal: &[TermId], excluded: &[TaskId]) -> Vec<Step> {
+        let mut steps: Vec<Step> = self
+            .tasks()
+            .iter()
+            .filter(|task| !excluded.contains(&task.id))
+            .map(|task| Step::Task(task.id))
+            .collect();
+        let mut asked: Vec<TermId> = goal.to_vec();
+        for task in self.tasks() {
+            asked.extend_from_slice(&task.pre);
+        }
+        steps.extend(self.assignments(&asked, |_| true));
+        steps
+    }
+
+    fn successor(
+        &self,
+        knowledge: &Knowledge<'_>,
+        facts: &Facts,
+        step: &Step,
+    ) -> Result<Facts, StepError> {
+        match step {
+            Step::Task(id) => {
+                let task = self.task(*id).ok_or(StepError::UnknownTask(*id))?;
+                if let Some(&atom) = task
+                    .pre
+                    .iter()
+                    .find(|&&atom| knowledge.holds(atom) != Truth::True)
+                {
+                    return Err(StepError::PreNotHolding(atom));
+                }
+                if knowledge.holds_all(&task.post) {
+                    return Err(StepError::AlreadyHolds);
+                }
+                let mut next = facts.clone();
+                next.forget_vars(self.terms(), &task.touched);
+                for &atom in &task.post {
+                    next.assert(atom, Provenance::Task(*id));
+                }
+                Ok(next)
+            }
+            Step::Assign { var, value } => {
+                if facts
+                    .value(*var)
+                    .is_some_and(|known| known.same(value) == Some(true))
+                {
+                    return Err(StepError::AlreadyHolds);
+                }
+                let mut next = facts.clone();
+                next.forget_vars(self.terms(), &[*var]);
+                next.set_value(*var, value.clone(), Provenance::Assignment);
+                Ok(next)
+            }
+        }
+    }
+
+    /// The steps reached from `goal` (see the module doc), tasks by id then
+    /// assignments.
+    fn reached_steps(&self, facts: &Facts, goal: &[TermId], excluded: &[TaskId]) -> Vec<Step> {
+        let store = self.terms();
+        let mut vars: BTreeSet<Symbol> = BTreeSet::new();
+        let mut work: Vec<Symbol> = Vec::new();
+        for &atom in goal {
+            store.collect_vars(atom, &mut work);
+        }
+        let mut tasks: BTreeSet<TaskId> = BTreeSet::new();
+        let mut scratch = Vec::new();
+        while let Some(var) = work.pop() {
+            if !vars.insert(var) {
+                continue;
+            }
+            for &id in self.producers_of(var) {
+                if excluded.contains(&id) || !tasks.insert(id) {
+                    continue;
+                }
+                if let Some(task) = self.task(id) {
+                    for &atom in task.pre.iter().chain(&task.post) {
+                        store.collect_vars(atom, &mut work);
+                    }
+                }
+            }
+            for fact in facts.atoms() {
+                scratch.clear();
+                store.collect_vars(fact.atom, &mut scratch);
+                if scratch.len() > 1 && scratch.contains(&var) {
+                    work.extend_from_slice(&scratch);
+                }
+            }
+        }
+        let mut asked: Vec<TermId> = goal.to_vec();
+        for &id in &tasks {
+            if let Some(task) = self.task(id) {
+                asked.extend_from_slice(&task.pre);
+            }
+        }
+        let mut steps: Vec<Step> = tasks.into_iter().map(Step::Task).collect();
+        steps.extend(self.assignments(&asked, |var| vars.contains(&var)));
+        steps
+    }
+
+    /// The assignments asked by `conditions` of controllable variables that no task's
+    /// post mentions, in a deterministic order, without duplicates.
+    fn assignments(&self, conditions: &[TermId], reached: impl Fn(Symbol) -> bool) -> Vec<Step> {
+        let mut found: Vec<(Symbol, Value)> = Vec::new();
+        for &condition in conditions {
+            self.asked_values(condition, true, &mut found);
+        }
+        let mut steps: Vec<Step> = Vec::new();
+        for (var, value) in found {
+            let step = Step::Assign { var, value };
+            if self.is_controllable(var)
+                && self.producers_of(var).is_empty()
+                && reached(var)
+                && !steps.contains(&step)
+            {
+                steps.push(step);
+            }
+        }
+        steps
+    }
+
+    /// The `(variable, value)` pairs a condition asks for.
+    fn asked_values(&self, condition: TermId, polarity: bool, out: &mut Vec<(Symbol, Value)>) {
+        let store = self.terms();
+        match store.get(condition) {
+            Some(Term::Var(var)) => out.push((*var, Value::Bool(polarity))),
+            Some(Term::Unary(UnOp::Not, a)) => self.asked_values(*a, !polarity, out),
+            Some(Term::Binary(BinOp::And, a, b)) if polarity => {
+                self.asked_values(*a, true, out);
+                self.asked_values(*b, true, out);
+            }
+            Some(Term::Binary(op @ (BinOp::Eq | BinOp::Ne), a, b)) => {
+                let equal = (*op == BinOp::Eq) == polarity;
+                let pair = match (store.get(*a), store.get(*b)) {
+                    (Some(Term::Var(var)), Some(Term::Const(value)))
+                    | (Some(Term::Const(value)), Some(Term::Var(var))) => Some((*var, value)),
+                    _ => None,
+                };
+                match pair {
+                    Some((var, value)) if equal => out.push((var, value.clone())),
+                    Some((var, Value::Bool(b))) => out.push((var, Value::Bool(!b))),
+                    _ => {}
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+fn path_to(arena: &[SearchNode], mut index: usize) -> Vec<Step> {
+    let mut steps = Vec::new();
+    while index != 0 {
+        let node = &arena[index];
+        if let Some(step) = &node.step {
+            steps.push(step.clone());
+        }
+        index = node.parent;
+    }
+    steps.reverse();
+    steps
+}

@@ -1,0 +1,604 @@
+//! Terms: hash-consed trees over symbols, constants and operators.
+//!
+//! Every condition the engine sees is built once, by generated code or by the runtime,
+//! then compared and indexed many times while reasoning and planning. So terms are
+//! interned in a [`TermStore`]: a [`TermId`] is a `u32`, equal terms have equal ids,
+//! and equality, hashing and "have I seen this atom" are integer operations. Names
+//! (variables, functions, types) are interned the same way as [`Symbol`]s.
+//!
+//! Values ([`Value`]) are *not* interned by the reasoning core: a sensor pushes a new
+//! position many times a second, and interning each one would grow the store without
+//! bound. Values enter a [`TermStore`] only when code writes them as constants of a
+//! term (a condition's literal), which is a bounded set.
+
+use std::collections::HashMap;
+use std::fmt;
+use std::hash::{Hash, Hasher};
+use std::sync::Arc;
+
+/// An interned name: a state variable (`isEmpty`, `pos::current`), a domain function
+/// (`distance`), a rule hole (`X`) or a struct field (`x`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Symbol(pub(crate) u32);
+
+impl Symbol {
+    /// The symbol's index in its store (dense, in order of first interning).
+    pub fn index(self) -> u32 {
+        self.0
+    }
+}
+
+/// An interned term of one [`TermStore`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct TermId(pub(crate) u32);
+
+impl TermId {
+    /// The term's index in its store (dense, in order of first interning).
+    pub fn index(self) -> u32 {
+        self.0
+    }
+}
+
+/// A constant: the value of a variable, a literal, the result of a domain function.
+///
+/// Equality (`==`, `Hash`) is structural and exact, so that values can key tables
+/// (a double compares by its bits). Reasoning uses [`Value::same`] and
+/// [`Value::compare`] instead, where `3 == 3.0`.
+#[derive(Clone, Debug)]
+pub enum Value {
+    Bool(bool),
+    Int(i64),
+    Double(f64),
+    Str(Arc<str>),
+    /// `mode::flat`: the enum's type name and the variant.
+    Enum {
+        ty: Arc<str>,
+        variant: Arc<str>,
+    },
+    /// A struct value, its fields in declaration order.
+    Struct {
+        ty: Arc<str>,
+        fields: Arc<[(Arc<str>, Value)]>,
+    },
+}
+
+impl Value {
+    /// A string value.
+    pub fn str(s: &str) -> Value {
+        Value::Str(s.into())
+    }
+
+    /// An enum value `ty::variant`.
+    pub fn enumeration(ty: &str, variant: &str) -> Value {
+        Value::Enum {
+            ty: ty.into(),
+            variant: variant.into(),
+        }
+    }
+
+    /// A struct value with its fields in declaration order.
+    pub fn structure(ty: &str, fields: &[(&str, Value)]) -> Value {
+        let fields: Vec<(Arc<str>, Value)> = fields
+            .iter()
+            .map(|(name, value)| (Arc::from(*name), value.clone()))
+            .collect();
+        Value::Struct {
+            ty: ty.into(),
+            fields: fields.into(),
+        }
+    }
+
+    /// The value as a number, when it is one (`int` or `double`).
+    pub fn as_f64(&self) -> Option<f64> {
+        match self {
+            Value::Int(i) => Some(*i as f64),
+            Value::Double(d) => Some(*d),
+            _ => None,
+        }
+    }
+
+    /// The value as a boolean, when it is one.
+    pub fn as_bool(&self) -> Option<bool> {
+        match self {
+            Value::Bool(b) => Some(*b),
+            _ => None,
+        }
+    }
+
+    /// A struct field by name.
+    pub fn field(&self, name: &str) -> Option<&Value> {
+        match self {
+            Value::Struct { fields, .. } => fields
+                .iter()
+                .find(|(field, _)| &**field == name)
+                .map(|(_, value)| value),
+            _ => None,
+        }
+    }
+
+    /// Semantic equality: numbers compare by value across `int` and `double`; other
+    /// values structurally. `None` when the two cannot be compared (a bool and a string).
+    pub fn same(&self, other: &Value) -> Option<bool> {
+        match (self, other) {
+            (Value::Int(a), Value::Int(b)) => Some(a == b),
+            (a, b) if a.as_f64().is_some() && b.as_f64().is_some() => {
+                Some(a.as_f64() == b.as_f64())
+            }
+            (Value::Bool(a), Value::Bool(b)) => Some(a == b),
+            (Value::Str(a), Value::Str(b)) => Some(a == b),
+            (
+                Value::Enum {
+                    ty: ta,
+                    variant: va,
+                },
+                Value::Enum {
+                    ty: tb,
+                    variant: vb,
+                },
+            ) => Some(ta == tb && va == vb),
+            (Value::Struct { ty: ta, fields: fa }, Value::Struct { ty: tb, fields: fb }) => {
+                if ta != tb || fa.len() != fb.len() {
+                    return Some(false);
+                }
+                let mut all = true;
+                for ((na, va), (nb, vb)) in fa.iter().zip(fb.iter()) {
+                    if na != nb {
+                        return Some(false);
+                    }
+                    all &= va.same(vb)?;
+                }
+                Some(all)
+            }
+            _ => None,
+        }
+    }
+
+    /// Numeric order; `None` unless both are numbers (and not NaN).
+    pub fn compare(&self, other: &Value) -> Option<std::cmp::Ordering> {
+        if let (Value::Int(a), Value::Int(b)) = (self, other) {
+            return Some(a.cmp(b));
+        }
+        self.as_f64()?.partial_cmp(&other.as_f64()?)
+    }
+}
+
+impl PartialEq for Value {
+    fn eq(&self, other: &Value) -> bool {
+        match (self, other) {
+            (Value::Bool(a), Value::Bool(b)) => a == b,
+            (Value::Int(a), Value::Int(b)) => a == b,
+            (Value::Double(a), Value::Double(b)) => a.to_bits() == b.to_bits(),
+            (Value::Str(a), Value::Str(b)) => a == b,
+            (
+                Value::Enum {
+                    ty: ta,
+                    variant: va,
+                },
+                Value::Enum {
+                    ty: tb,
+                    variant: vb,
+                },
+            ) => ta == tb && va == vb,
+            (Value::Struct { ty: ta, fields: fa }, Value::Struct { ty: tb, fields: fb }) => {
+                ta == tb && fa == fb
+            }
+            _ => false,
+        }
+    }
+}
+
+impl Eq for Value {}
+
+impl Hash for Value {
+    fn hash<H: Hasher>(&self, state: &mut H) {
+        std::mem::discriminant(self).hash(state);
+        match self {
+            Value::Bool(b) => b.hash(state),
+            Value::Int(i) => i.hash(state),
+            Value::Double(d) => d.to_bits().hash(state),
+            Value::Str(s) => s.hash(state),
+            Value::Enum { ty, variant } => {
+                ty.hash(state);
+                variant.hash(state);
+            }
+            Value::Struct { ty, fields } => {
+                ty.hash(state);
+                fields.hash(state);
+            }
+        }
+    }
+}
+
+impl From<bool> for Value {
+    fn from(b: bool) -> Value {
+        Value::Bool(b)
+    }
+}
+
+impl From<i64> for Value {
+    fn from(i: i64) -> Value {
+        Value::Int(i)
+    }
+}
+
+impl From<f64> for Value {
+    fn from(d: f64) -> Value {
+        Value::Double(d)
+    }
+}
+
+impl From<&str> for Value {
+    fn from(s: &str) -> Value {
+        Value::str(s)
+    }
+}
+
+impl fmt::Display for Value {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Value::Bool(b) => write!(f, "{b}"),
+            Value::Int(i) => write!(f, "{i}"),
+            // `{:?}` keeps the `.0` of a whole double, so `3.0` reads as a double.
+            Value::Double(d) => write!(f, "{d:?}"),
+            Value::Str(s) => write!(f, "{s:?}"),
+            Value::Enum { ty, variant } => write!(f, "{ty}::{variant}"),
+            Value::Struct { ty, fields } => {
+                write!(f, "{ty} {{")?;
+                for (i, (name, value)) in fields.iter().enumerate() {
+                    let sep = if i == 0 { " " } else { ", " };
+                    write!(f, "{sep}{name}: {value}")?;
+                }
+                write!(f, " }}")
+            }
+        }
+    }
+}
+
+/// Binary operators of conditions (LANGUAGE.md §8).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum BinOp {
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Eq,
+    Ne,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+    And,
+    Or,
+}
+
+impl BinOp {
+    /// The operator as written in a spec.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BinOp::Add => "+",
+            BinOp::Sub => "-",
+            BinOp::Mul => "*",
+            BinOp::Div => "/",
+            BinOp::Eq => "==",
+            BinOp::Ne => "!=",
+            BinOp::Lt => "<",
+            BinOp::Le => "<=",
+            BinOp::Gt => ">",
+            BinOp::Ge => ">=",
+            BinOp::And => "&&",
+            BinOp::Or => "||",
+        }
+    }
+
+    /// `==`, `!=`, `<`, `<=`, `>`, `>=`.
+    pub fn is_comparison(self) -> bool {
+        matches!(
+            self,
+            BinOp::Eq | BinOp::Ne | BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge
+        )
+    }
+
+    /// `+`, `-`, `*`, `/`.
+    pub fn is_arithmetic(self) -> bool {
+        matches!(self, BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div)
+    }
+
+    fn precedence(self) -> u8 {
+        match self {
+            BinOp::Or => 1,
+            BinOp::And => 2,
+            BinOp::Eq | BinOp::Ne => 3,
+            BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge => 4,
+            BinOp::Add | BinOp::Sub => 5,
+            BinOp::Mul | BinOp::Div => 6,
+        }
+    }
+}
+
+/// Unary operators of conditions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum UnOp {
+    Neg,
+    Not,
+}
+
+/// One node of a term; its children are [`TermId`]s of the same store.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Term {
+    /// A literal.
+    Const(Value),
+    /// A state variable, known or not: `isEmpty`, `pos::current`. The engine treats
+    /// it as an unknown constant unless a fact gives its value.
+    Var(Symbol),
+    /// A logic variable of a rule (`X` in `X < Y, Y < Z |- X < Z`): it matches any
+    /// term. It never appears in facts.
+    Hole(Symbol),
+    /// A call of a domain (pure) function.
+    App(Symbol, Box<[TermId]>),
+    /// `p.x`: a struct field.
+    Field(TermId, Symbol),
+    Unary(UnOp, TermId),
+    Binary(BinOp, TermId, TermId),
+}
+
+/// The interner of terms and symbols of one agent's logic.
+///
+/// Constructors return the existing id when the term was built before, so building a
+/// condition twice costs two hash look-ups per node and no new memory.
+#[derive(Clone, Debug, Default)]
+pub struct TermStore {
+    symbols: Vec<Box<str>>,
+    symbol_ids: HashMap<Box<str>, Symbol>,
+    terms: Vec<Term>,
+    term_ids: HashMap<Term, TermId>,
+}
+
+impl TermStore {
+    /// An empty store.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Interns a name.
+    pub fn symbol(&mut self, name: &str) -> Symbol {
+        if let Some(&symbol) = self.symbol_ids.get(name) {
+            return symbol;
+        }
+        let symbol = Symbol(self.symbols.len() as u32);
+        self.symbols.push(name.into());
+        self.symbol_ids.insert(name.into(), symbol);
+        symbol
+    }
+
+    /// The symbol of a name already interned.
+    pub fn find_symbol(&self, name: &str) -> Option<Symbol> {
+        self.symbol_ids.get(name).copied()
+    }
+
+    /// The name of a symbol. A symbol of another store yields `"?"`.
+    pub fn name(&self, symbol: Symbol) -> &str {
+        self.symbols.get(symbol.0 as usize).map_or("?", |name| name)
+    }
+
+    /// Interns a term node.
+    pub fn intern(&mut self, term: Term) -> TermId {
+        if let Some(&id) = self.term_ids.get(&term) {
+            return id;
+        }
+        let id = TermId(self.terms.len() as u32);
+        self.terms.push(term.clone());
+        self.term_ids.insert(term, id);
+        id
+    }
+
+    /// The term of an id, `None` for an id of another store.
+    pub fn get(&self, id: TermId) -> Option<&Term> {
+        self.terms.get(id.0 as usize)
+    }
+
+    /// The id of a term already interned, without interning it.
+    pub fn find(&self, term: &Term) -> Option<TermId> {
+        self.term_ids.get(term).copied()
+    }
+
+    /// Number of distinct terms interned.
+    pub fn len(&self) -> usize {
+        self.terms.len()
+    }
+
+    /// Whether no term was interned yet.
+    pub fn is_empty(&self) -> bool {
+        self.terms.is_empty()
+    }
+
+    /// A literal.
+    pub fn constant(&mut self, value: impl Into<Value>) -> TermId {
+        self.intern(Term::Const(value.into()))
+    }
+
+    /// A state variable by name (`"isEmpty"`, `"pos::current"`).
+    pub fn var(&mut self, name: &str) -> TermId {
+        let symbol = self.symbol(name);
+        self.intern(Term::Var(symbol))
+    }
+
+    /// A rule's logic variable by name.
+    pub fn hole(&mut self, name: &str) -> TermId {
+        let symbol = self.symbol(name);
+        self.intern(Term::Hole(symbol))
+    }
+
+    /// A call of the domain function `function`.
+    pub fn app(&mut self, function: &str, args: &[TermId]) -> TermId {
+        let symbol = self.symbol(function);
+        self.intern(Term::App(symbol, args.into()))
+    }
+
+    /// `base.field`.
+    pub fn field(&mut self, base: TermId, field: &str) -> TermId {
+        let symbol = self.symbol(field);
+        self.intern(Term::Field(base, symbol))
+    }
+
+    /// `op a`.
+    pub fn unary(&mut self, op: UnOp, a: TermId) -> TermId {
+        self.intern(Term::Unary(op, a))
+    }
+
+    /// `a op b`.
+    pub fn binary(&mut self, op: BinOp, a: TermId, b: TermId) -> TermId {
+        self.intern(Term::Binary(op, a, b))
+    }
+
+    pub fn eq(&mut self, a: TermId, b: TermId) -> TermId {
+        self.binary(BinOp::Eq, a, b)
+    }
+
+    pub fn ne(&mut self, a: TermId, b: TermId) -> TermId {
+        self.binary(BinOp::Ne, a, b)
+    }
+
+    pub fn lt(&mut self, a: TermId, b: TermId) -> TermId {
+        self.binary(BinOp::Lt, a, b)
+    }
+
+    pub fn le(&mut self, a: TermId, b: TermId) -> TermId {
+        self.binary(BinOp::Le, a, b)
+    }
+
+    pub fn gt(&mut self, a: TermId, b: TermId) -> TermId {
+        self.binary(BinOp::Gt, a, b)
+    }
+
+    pub fn ge(&mut self, a: TermId, b: TermId) -> TermId {
+        self.binary(BinOp::Ge, a, b)
+    }
+
+    pub fn and(&mut self, a: TermId, b: TermId) -> TermId {
+        self.binary(BinOp::And, a, b)
+    }
+
+    pub fn or(&mut self, a: TermId, b: TermId) -> TermId {
+        self.binary(BinOp::Or, a, b)
+    }
+
+    pub fn not(&mut self, a: TermId) -> TermId {
+        self.unary(UnOp::Not, a)
+    }
+
+    pub fn neg(&mut self, a: TermId) -> TermId {
+        self.unary(UnOp::Neg, a)
+    }
+
+    pub fn add(&mut self, a: TermId, b: TermId) -> TermId {
+        self.binary(BinOp::Add, a, b)
+    }
+
+    pub fn sub(&mut self, a: TermId, b: TermId) -> TermId {
+        self.binary(BinOp::Sub, a, b)
+    }
+
+    pub fn mul(&mut self, a: TermId, b: TermId) -> TermId {
+        self.binary(BinOp::Mul, a, b)
+    }
+
+    pub fn div(&mut self, a: TermId, b: TermId) -> TermId {
+        self.binary(BinOp::Div, a, b)
+    }
+
+    /// The state variables a term mentions, sorted, without duplicates.
+    pub fn vars_of(&self, id: TermId) -> Vec<Symbol> {
+        let mut out = Vec::new();
+        self.collect_vars(id, &mut out);
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
+    pub(crate) fn collect_vars(&self, id: TermId, out: &mut Vec<Symbol>) {
+        match self.get(id) {
+            Some(Term::Var(symbol)) => out.push(*symbol),
+            Some(Term::App(_, args)) => args.iter().for_each(|&arg| self.collect_vars(arg, out)),
+            Some(Term::Field(base, _)) | Some(Term::Unary(_, base)) => {
+                self.collect_vars(*base, out)
+            }
+            Some(Term::Binary(_, a, b)) => {
+                self.collect_vars(*a, out);
+                self.collect_vars(*b, out);
+            }
+            Some(Term::Const(_)) | Some(Term::Hole(_)) | None => {}
+        }
+    }
+
+    /// Whether a term contains a rule hole.
+    pub fn has_holes(&self, id: TermId) -> bool {
+        match self.get(id) {
+            Some(Term::Hole(_)) => true,
+            Some(Term::App(_, args)) => args.iter().any(|&arg| self.has_holes(arg)),
+            Some(Term::Field(base, _)) | Some(Term::Unary(_, base)) => self.has_holes(*base),
+            Some(Term::Binary(_, a, b)) => self.has_holes(*a) || self.has_holes(*b),
+            Some(Term::Const(_)) | Some(Term::Var(_)) | None => false,
+        }
+    }
+
+    /// A printable form of a term, in the spec's syntax.
+    pub fn display(&self, id: TermId) -> TermDisplay<'_> {
+        TermDisplay { store: self, id }
+    }
+}
+
+/// A term printed in the spec's syntax; see [`TermStore::display`].
+pub struct TermDisplay<'a> {
+    store: &'a TermStore,
+    id: TermId,
+}
+
+impl TermDisplay<'_> {
+    fn write(&self, f: &mut fmt::Formatter<'_>, id: TermId, parent: u8) -> fmt::Result {
+        let store = self.store;
+        match store.get(id) {
+            None => write!(f, "<term {}>", id.0),
+            Some(Term::Const(value)) => write!(f, "{value}"),
+            Some(Term::Var(symbol)) | Some(Term::Hole(symbol)) => f.write_str(store.name(*symbol)),
+            Some(Term::App(function, args)) => {
+                write!(f, "{}(", store.name(*function))?;
+                for (i, &arg) in args.iter().enumerate() {
+                    if i > 0 {
+                        f.write_str(", ")?;
+                    }
+                    self.write(f, arg, 0)?;
+                }
+                f.write_str(")")
+            }
+            Some(Term::Field(base, field)) => {
+                self.write(f, *base, 10)?;
+                write!(f, ".{}", store.name(*field))
+            }
+            Some(Term::Unary(op, a)) => {
+                f.write_str(if *op == UnOp::Neg { "-" } else { "!" })?;
+                self.write(f, *a, 9)
+            }
+            Some(Term::Binary(op, a, b)) => {
+                let precedence = op.precedence();
+                let parens = precedence <= parent;
+                if parens {
+                    f.write_str("(")?;
+                }
+                // Left-associative: the left operand may share our precedence.
+                self.write(f, *a, precedence - 1)?;
+                write!(f, " {} ", op.as_str())?;
+                self.write(f, *b, precedence)?;
+                if parens {
+                    f.write_str(")")?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+impl fmt::Display for TermDisplay<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.write(f, self.id, 0)
+    }
+}
