@@ -829,10 +829,6 @@ impl Agent {
         for r in self.model.recipes_of(task) {
             let recipe = &self.model.recipes[r];
             let name = recipe.name.to_string();
-            if skip.contains(&r) {
-                rejected.push((name, "already tried for this task".to_string()));
-                continue;
-            }
             if let Some(pre) = recipe
                 .pre
                 .iter()
@@ -841,10 +837,20 @@ impl Agent {
                 rejected.push((name, format!("Pre `{}` does not hold", pre.term)));
                 continue;
             }
+            if skip.contains(&r) {
+                rejected.push((name, "already tried for this task".to_string()));
+                continue;
+            }
+            // A recipe that tests for a failure is its handler (Listing 3): it may
+            // constrain the agent that failed.
+            let handler = recipe
+                .pre
+                .iter()
+                .any(|c| matches!(c.term, Expr::Failure(Some(_))));
             if let Some(agent) = recipe
                 .constrains
                 .iter()
-                .find(|a| failing.iter().any(|f| f == &***a))
+                .find(|a| !handler && failing.iter().any(|f| f == &***a))
             {
                 rejected.push((name, format!("constrains failing agent {agent}")));
                 continue;
@@ -1145,6 +1151,12 @@ impl Agent {
                 if let Some(exec) = &mut s.exec {
                     exec.context.push(f);
                     exec.tried.insert(recipe);
+                }
+                // A held ensure whose recipe failed is in trouble while the agent
+                // looks for another way (§3.1 step 5).
+                if s.req.kind == ConstraintKind::Ensure && s.state.is_holding() {
+                    self.transition(id, LifeState::TemporarilyFailed, None);
+                    self.notify(id, Update::TemporarilyFailed);
                 }
                 self.choose_and_run(id);
             }

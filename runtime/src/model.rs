@@ -7,14 +7,22 @@
 //! [`RecipeContext`]. Actions are not part of the model: the generated constructor
 //! captures the user's implementation in the recipe bodies that call them.
 //!
-//! ```ignore
+//! ```
+//! use roar_runtime::expr::build::*;
+//! use roar_runtime::{AgentModel, RecipeContext, RecipeDecl, TaskDecl, recipe};
+//!
+//! let empty = |b: bool| eq(var("3DMap", "isEmpty"), val(b));
 //! let map = AgentModel::new("3DMap")
-//!     .controllable("isEmpty", true)
-//!     .task(TaskDecl::new("clear").pre(eq(var("3DMap", "isEmpty"), val(false)))
-//!                                 .post(eq(var("3DMap", "isEmpty"), val(true))))
-//!     .recipe(RecipeDecl::new("clear_map", recipe(|ctx: RecipeContext| async move {
-//!         ctx.set("isEmpty", true).await
-//!     })).implements("clear"));
+//!     .controllable("isEmpty", false)
+//!     .task(TaskDecl::new("clear").pre(empty(false)).post(empty(true)))
+//!     .recipe(
+//!         RecipeDecl::new(
+//!             "clear_map",
+//!             recipe(|ctx: RecipeContext| async move { ctx.set("isEmpty", true).await }),
+//!         )
+//!         .implements("clear"),
+//!     );
+//! assert!(map.validate().is_ok());
 //! ```
 
 use std::future::Future;

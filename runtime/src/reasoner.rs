@@ -194,6 +194,50 @@ impl<'a> Search<'a> {
         atoms.iter().all(|a| self.holds(a, scope, partial))
     }
 
+    /// `v == e` with `v` an own controllable and `e` known now (a constant, or a live
+    /// reference to another agent's variable): assign `v` directly.
+    fn assignment(
+        &self,
+        atom: &Expr,
+        scope: &dyn Scope,
+        partial: &Partial<'a>,
+    ) -> Option<(VarRef, Value)> {
+        let Expr::Binary(BinOp::Eq, a, b) = atom else {
+            return None;
+        };
+        // A task that makes the atom true says how it is done (LANGUAGE.md §5).
+        if self
+            .model
+            .tasks
+            .iter()
+            .any(|t| t.post.iter().any(|p| p.term == *atom))
+        {
+            return None;
+        }
+        let own = |e: &Expr| match e {
+            Expr::Var(v)
+                if *v.agent == *self.model.name
+                    && self.model.var_kind(&v.var) == Some(VarKind::Controllable) =>
+            {
+                Some(v.clone())
+            }
+            _ => None,
+        };
+        let (v, e) = match (own(a), own(b)) {
+            (Some(v), _) => (v, &**b),
+            (None, Some(v)) => (v, &**a),
+            (None, None) => return None,
+        };
+        if e.reads().contains(&v) {
+            return None;
+        }
+        let overlay = Overlay {
+            base: scope,
+            bindings: partial.bindings.clone(),
+        };
+        e.eval(&overlay, self.domain).ok().map(|value| (v, value))
+    }
+
     fn achieve_one(
         &mut self,
         atom: &'a Expr,
@@ -236,12 +280,9 @@ impl<'a> Search<'a> {
             }
             *partial = saved;
         }
-        if let Some((v, c)) = atom.as_binding()
-            && *v.agent == *model.name
-            && model.var_kind(&v.var) == Some(VarKind::Controllable)
-        {
+        if let Some((v, c)) = self.assignment(atom, scope, partial) {
             partial.steps.push(Step::Assign(v.clone(), c.clone()));
-            partial.bindings.insert(v.clone(), c.clone());
+            partial.bindings.insert(v, c);
             partial.made.retain(|m| conflict(m, atom).is_none());
             partial.made.push(atom);
             return true;

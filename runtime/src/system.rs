@@ -93,7 +93,7 @@ impl System {
 
     /// The mission asks for `goal` once and waits until it holds or fails.
     pub async fn make(&self, goal: Expr) -> Result<(), Failure> {
-        let mut request = self.request(ConstraintKind::Make, goal)?;
+        let mut request = self.constrain(ConstraintKind::Make, goal)?;
         loop {
             match request.next_update().await {
                 Some(Update::Succeeded) => return Ok(()),
@@ -107,7 +107,7 @@ impl System {
     /// The mission asks for `goal` to hold until it releases the returned handle; this
     /// returns when the goal first holds.
     pub async fn ensure(&self, goal: Expr) -> Result<MissionConstraint, Failure> {
-        let mut request = self.request(ConstraintKind::Ensure, goal)?;
+        let mut request = self.constrain(ConstraintKind::Ensure, goal)?;
         loop {
             match request.next_update().await {
                 Some(Update::Holding) | Some(Update::HoldingAgain) => return Ok(request),
@@ -118,7 +118,13 @@ impl System {
         }
     }
 
-    fn request(&self, kind: ConstraintKind, goal: Expr) -> Result<MissionConstraint, Failure> {
+    /// Sends a constraint without waiting: follow it with
+    /// [`MissionConstraint::next_update`], end it with [`MissionConstraint::release`].
+    pub fn constrain(
+        &self,
+        kind: ConstraintKind,
+        goal: Expr,
+    ) -> Result<MissionConstraint, Failure> {
         let id = self.shared.next_id();
         let goal_text = goal.to_string();
         let unsatisfiable = |reason: String| {

@@ -1,0 +1,356 @@
+//! Failures and cancellation: abort with its `end` block (and the actions it
+//! cancels), `abort x`, an assertion violated, panics in a recipe and in an action.
+
+mod support;
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use roar_runtime::expr::build::*;
+use roar_runtime::{
+    AgentModel, ConstraintKind, Domain, FailureKind, LifeState, RecipeContext, RecipeDecl, System,
+    TaskDecl, Update, Value, VarRef, recipe,
+};
+use support::*;
+
+fn is_true(agent: &str, v: &str) -> roar_runtime::Expr {
+    eq(var(agent, v), val(true))
+}
+
+/// Sets a flag when dropped: shows that a cancelled action's future was dropped.
+struct DropFlag(Arc<AtomicBool>);
+
+impl Drop for DropFlag {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+}
+
+/// The user's action implementation for the arm: a slow move.
+async fn slow_move(cancelled: Arc<AtomicBool>) -> Result<(), &'static str> {
+    let _guard = DropFlag(cancelled);
+    tokio::time::sleep(Duration::from_secs(10)).await;
+    Ok(())
+}
+
+#[tokio::test(start_paused = true)]
+async fn abort_cancels_the_recipe_and_its_action_and_runs_the_end_block() {
+    let cancelled = Arc::new(AtomicBool::new(false));
+    let action_state = cancelled.clone();
+    let arm = AgentModel::new("arm")
+        .readable("busy", false)
+        .readable("holding", false)
+        .task(TaskDecl::new("grip").post(is_true("arm", "holding")))
+        .recipe(
+            RecipeDecl::new(
+                "grip_r",
+                recipe(move |ctx: RecipeContext| {
+                    let cancelled = action_state.clone();
+                    async move {
+                        ctx.set("busy", true).await?;
+                        ctx.ensure(is_true("gripper", "closed")).await?;
+                        ctx.action(slow_move(cancelled)).await?;
+                        ctx.set("holding", true).await
+                    }
+                }),
+            )
+            .implements("grip")
+            .constrains("gripper")
+            .end(recipe(|ctx: RecipeContext| async move {
+                ctx.set("busy", false).await
+            })),
+        );
+    let system = System::new(Domain::new());
+    system.spawn(arm).expect("valid");
+    system
+        .spawn(AgentModel::new("gripper").controllable("closed", false))
+        .expect("valid");
+    let grip = system
+        .constrain(ConstraintKind::Ensure, is_true("arm", "holding"))
+        .expect("sent");
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    assert_eq!(
+        system.value(&VarRef::new("arm", "busy")).await,
+        Some(Value::Bool(true))
+    );
+    assert_eq!(
+        system.live_constraints().await.len(),
+        2,
+        "mission -> arm -> gripper"
+    );
+    let id = grip.id();
+    grip.release().await;
+    assert!(
+        cancelled.load(Ordering::SeqCst),
+        "the action in flight was cancelled"
+    );
+    assert_eq!(
+        system.value(&VarRef::new("arm", "busy")).await,
+        Some(Value::Bool(false)),
+        "end ran"
+    );
+    assert_eq!(
+        system.value(&VarRef::new("arm", "holding")).await,
+        Some(Value::Bool(false))
+    );
+    use LifeState::*;
+    assert_eq!(system.recorder().states_of(id), vec![Pending, Released]);
+    assert_eq!(
+        states(&system, "gripper::closed == true"),
+        vec![Pending, Holding, Released]
+    );
+    // Released before the release of the mission's constraint was acknowledged.
+    assert_eq!(system.live_constraints().await, vec![]);
+    assert_no_leak(&system).await;
+}
+
+#[tokio::test(start_paused = true)]
+async fn abort_x_releases_one_constraint_at_once() {
+    let worker = AgentModel::new("worker")
+        .readable("done", false)
+        .task(TaskDecl::new("work").post(is_true("worker", "done")))
+        .recipe(
+            RecipeDecl::new(
+                "work_r",
+                recipe(|ctx: RecipeContext| async move {
+                    let light = ctx.ensure(is_true("lamp", "on")).await?;
+                    ctx.sleep(Duration::from_millis(10)).await?;
+                    ctx.abort(light).await;
+                    ctx.sleep(Duration::from_millis(10)).await?;
+                    ctx.set("done", true).await
+                }),
+            )
+            .implements("work")
+            .constrains("lamp"),
+        );
+    let system = System::new(Domain::new());
+    system.spawn(worker).expect("valid");
+    system
+        .spawn(AgentModel::new("lamp").controllable("on", false))
+        .expect("valid");
+    system.make(is_true("worker", "done")).await.expect("done");
+    let lamp = sent(&system, "lamp::on == true");
+    assert_eq!(
+        system.recorder().states_of(lamp),
+        vec![LifeState::Pending, LifeState::Holding, LifeState::Released]
+    );
+    let released_at = system
+        .recorder()
+        .records()
+        .iter()
+        .find(|r| r.seq == seq_of(&system, lamp, LifeState::Released))
+        .map(|r| r.at_us);
+    assert_eq!(
+        released_at,
+        Some(10_000),
+        "released by `abort`, not at the end of the recipe (20 ms)"
+    );
+    assert_no_leak(&system).await;
+}
+
+#[tokio::test(start_paused = true)]
+async fn a_violated_assertion_fails_the_recipe_and_the_failure_reaches_the_mission() {
+    let oven = AgentModel::new("oven")
+        .readable("baking", false)
+        .controllable("temperature", 20)
+        .task(TaskDecl::new("bake").post(is_true("oven", "baking")))
+        .recipe(
+            RecipeDecl::new(
+                "bake_r",
+                recipe(|ctx: RecipeContext| async move {
+                    ctx.assert(lt(var("oven", "temperature"), val(250))).await?;
+                    ctx.set("baking", true).await?;
+                    loop {
+                        ctx.sleep(Duration::from_millis(10)).await?;
+                    }
+                }),
+            )
+            .implements("bake")
+            .end(recipe(|ctx: RecipeContext| async move {
+                ctx.set("baking", false).await
+            })),
+        );
+    let system = System::new(Domain::new());
+    system.spawn(oven).expect("valid");
+    let mut baking = system
+        .ensure(is_true("oven", "baking"))
+        .await
+        .expect("bakes");
+    system
+        .make(eq(var("oven", "temperature"), val(300)))
+        .await
+        .expect("assignable");
+    assert_eq!(baking.next_update().await, Some(Update::TemporarilyFailed));
+    let Some(Update::Failed(f)) = baking.next_update().await else {
+        panic!("the ensure must fail")
+    };
+    assert_eq!(
+        f.to_string(),
+        "oven #1 `oven::baking == true`: unsatisfiable: no task of oven makes `oven::baking == true` true; \
+         task bake already failed\n  caused by: oven task bake: unsatisfiable: no recipe left for task bake; \
+         bake_r: already tried for this task\n    caused by: oven task bake recipe bake_r: assertion violated: \
+         `oven::temperature < 250`"
+    );
+    assert_eq!(
+        system.value(&VarRef::new("oven", "baking")).await,
+        Some(Value::Bool(false))
+    );
+    assert_no_leak(&system).await;
+}
+
+/// A user action with a bug.
+async fn exploding_reading() -> Result<i64, &'static str> {
+    panic!("action exploded")
+}
+
+#[tokio::test(start_paused = true)]
+async fn a_panicking_recipe_or_action_fails_its_constraint_and_everything_else_keeps_running() {
+    let flaky = AgentModel::new("flaky")
+        .readable("ok", false)
+        .readable("sure", false)
+        .controllable("mode", 0)
+        .task(TaskDecl::new("check").post(is_true("flaky", "ok")))
+        .task(TaskDecl::new("verify").post(is_true("flaky", "sure")))
+        .recipe(
+            RecipeDecl::new(
+                "boom",
+                recipe(|ctx: RecipeContext| async move {
+                    ctx.sleep(Duration::from_millis(1)).await?;
+                    panic!("sensor driver crashed");
+                }),
+            )
+            .implements("check"),
+        )
+        .recipe(
+            RecipeDecl::new(
+                "bad_action",
+                recipe(|ctx: RecipeContext| async move {
+                    let reading = ctx.action(exploding_reading()).await?;
+                    ctx.set("sure", reading > 0).await
+                }),
+            )
+            .implements("verify"),
+        );
+    let system = System::new(Domain::new());
+    system.spawn(flaky).expect("valid");
+    system
+        .spawn(AgentModel::new("steady").controllable("x", 0))
+        .expect("valid");
+    let err = system
+        .make(is_true("flaky", "ok"))
+        .await
+        .expect_err("the recipe panicked");
+    let panics: Vec<String> = err
+        .nodes()
+        .iter()
+        .filter_map(|n| match &n.kind {
+            FailureKind::Panic { message } => Some(format!(
+                "{} {}: {message}",
+                n.agent,
+                n.recipe.clone().unwrap_or_default()
+            )),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        panics,
+        vec!["flaky boom: sensor driver crashed".to_string()]
+    );
+    let err = system
+        .make(is_true("flaky", "sure"))
+        .await
+        .expect_err("the action panicked");
+    assert!(
+        err.to_string()
+            .contains("recipe bad_action: panic: action exploded"),
+        "{err}"
+    );
+    // The process, the other agents and the panicking agent itself keep going.
+    system
+        .make(eq(var("steady", "x"), val(3)))
+        .await
+        .expect("steady still answers");
+    system
+        .make(eq(var("flaky", "mode"), val(2)))
+        .await
+        .expect("flaky still answers");
+    assert_no_leak(&system).await;
+}
+
+/// LANGUAGE.md §8: the sender's variables are a snapshot, a third agent's are live.
+#[tokio::test(start_paused = true)]
+async fn the_senders_variables_are_snapshots_and_a_third_agents_are_live() {
+    let pilot = AgentModel::new("pilot")
+        .readable("cruise", 3)
+        .readable("flying", false)
+        .task(TaskDecl::new("fly").post(is_true("pilot", "flying")))
+        .recipe(
+            RecipeDecl::new(
+                "fly_r",
+                recipe(|ctx: RecipeContext| async move {
+                    ctx.ensure(eq(var("control", "speed"), var("pilot", "cruise")))
+                        .await?;
+                    ctx.ensure(eq(var("control", "tracker"), var("3DPath", "plan")))
+                        .await?;
+                    ctx.set("cruise", 9).await?;
+                    ctx.set("flying", true).await?;
+                    loop {
+                        ctx.sleep(Duration::from_millis(10)).await?;
+                    }
+                }),
+            )
+            .implements("fly")
+            .constrains("control"),
+        );
+    let path = AgentModel::new("3DPath").controllable("plan", 1);
+    let control = AgentModel::new("control")
+        .controllable("speed", 0)
+        .controllable("tracker", 0);
+    let system = System::new(Domain::new());
+    for a in [pilot, path, control] {
+        system.spawn(a).expect("valid");
+    }
+    let flying = system
+        .ensure(is_true("pilot", "flying"))
+        .await
+        .expect("flies");
+    assert!(
+        !system
+            .recorder()
+            .sent_with_goal("control::speed == 3")
+            .is_empty(),
+        "cruise was snapshot as 3"
+    );
+    for plan in [4, 7] {
+        system
+            .make(eq(var("3DPath", "plan"), val(plan)))
+            .await
+            .expect("assignable");
+        tokio::time::sleep(Duration::from_millis(1)).await;
+        assert_eq!(
+            system.value(&VarRef::new("control", "tracker")).await,
+            Some(Value::Int(plan)),
+            "follows the plan"
+        );
+    }
+    assert_eq!(
+        system.value(&VarRef::new("control", "speed")).await,
+        Some(Value::Int(3)),
+        "not the new cruise"
+    );
+    use LifeState::*;
+    assert_eq!(
+        states(&system, "control::tracker == 3DPath::plan"),
+        vec![
+            Pending,
+            Holding,
+            TemporarilyFailed,
+            HoldingAgain,
+            TemporarilyFailed,
+            HoldingAgain
+        ]
+    );
+    flying.release().await;
+    assert_no_leak(&system).await;
+}

@@ -1,0 +1,673 @@
+//! The paper's scenarios with hand-built agents: Figure 4 (ensure causality across
+//! agents), Figure 5 (the error context steers recovery), Listing 3 (a recovery recipe
+//! selected by `failure == 3DPath::Path_not_found`) and Figure 6 (negotiation).
+//! Each asserts the recorded life-cycle sequence, the final state and that no
+//! constraint leaked.
+
+mod support;
+
+use std::time::Duration;
+
+use roar_runtime::expr::build::*;
+use roar_runtime::record::{ConstraintGraph, Event};
+use roar_runtime::{
+    AgentModel, Domain, LifeState, RecipeContext, RecipeDecl, System, TaskDecl, Value, VarRef,
+    recipe,
+};
+use support::*;
+
+fn is_true(agent: &str, v: &str) -> roar_runtime::Expr {
+    eq(var(agent, v), val(true))
+}
+
+fn int(ctx: &RecipeContext, v: &str) -> i64 {
+    match ctx.get(v) {
+        Some(Value::Int(i)) => i,
+        _ => 0,
+    }
+}
+
+// ----- Figure 4 ------------------------------------------------------------------
+
+fn figure4_agents() -> Vec<AgentModel> {
+    let nav = AgentModel::new("nav")
+        .readable("done", false)
+        .task(TaskDecl::new("go").post(is_true("nav", "done")))
+        .recipe(
+            RecipeDecl::new(
+                "go_r",
+                recipe(|ctx: RecipeContext| async move {
+                    ctx.ensure(is_true("map", "ready")).await?;
+                    ctx.ensure(is_true("follow", "following")).await?;
+                    ctx.wait(ge(var("follow", "steps"), val(10))).await?;
+                    ctx.set("done", true).await
+                }),
+            )
+            .implements("go")
+            .constrains("map")
+            .constrains("follow"),
+        );
+    let map = AgentModel::new("map")
+        .readable("ready", false)
+        .controllable("glitch", false)
+        .task(TaskDecl::new("prepare").post(is_true("map", "ready")))
+        .recipe(
+            RecipeDecl::new(
+                "prepare_r",
+                recipe(|ctx: RecipeContext| async move {
+                    ctx.set("ready", true).await?;
+                    loop {
+                        // A temporary failure, repaired locally after 100 ms.
+                        ctx.wait(is_true("map", "glitch")).await?;
+                        ctx.set("ready", false).await?;
+                        ctx.sleep(Duration::from_millis(100)).await?;
+                        ctx.set("glitch", false).await?;
+                        ctx.set("ready", true).await?;
+                    }
+                }),
+            )
+            .implements("prepare"),
+        );
+    let follow = AgentModel::new("follow")
+        .readable("following", false)
+        .readable("steps", 0)
+        .task(TaskDecl::new("track").post(is_true("follow", "following")))
+        .recipe(
+            RecipeDecl::new(
+                "track_r",
+                recipe(|ctx: RecipeContext| async move {
+                    ctx.ensure(is_true("camera", "on")).await?;
+                    ctx.set("following", true).await?;
+                    loop {
+                        ctx.sleep(Duration::from_millis(10)).await?;
+                        let steps = int(&ctx, "steps");
+                        ctx.set("steps", steps + 1).await?;
+                    }
+                }),
+            )
+            .implements("track")
+            .constrains("camera"),
+        );
+    let camera = AgentModel::new("camera").controllable("on", false);
+    vec![nav, map, follow, camera]
+}
+
+#[tokio::test(start_paused = true)]
+async fn figure_4_a_temporary_failure_pauses_then_resumes_later_constraints() {
+    let system = System::new(Domain::new());
+    for a in figure4_agents() {
+        system.spawn(a).expect("valid model");
+    }
+    let start = tokio::time::Instant::now();
+    let (mission, glitch) = tokio::join!(system.make(is_true("nav", "done")), async {
+        tokio::time::sleep(Duration::from_millis(35)).await;
+        system.make(is_true("map", "glitch")).await
+    });
+    mission.expect("nav gets done");
+    glitch.expect("glitch is controllable");
+    let (c1, c2, c3) = (
+        sent(&system, "map::ready == true"),
+        sent(&system, "follow::following == true"),
+        sent(&system, "camera::on == true"),
+    );
+    use LifeState::*;
+    assert_eq!(
+        system.recorder().states_of(c1),
+        vec![Pending, Holding, TemporarilyFailed, HoldingAgain, Released]
+    );
+    assert_eq!(
+        system.recorder().states_of(c2),
+        vec![Pending, Holding, Paused, Holding, Released]
+    );
+    // Recursively: the constraint `follow` made is paused with it.
+    assert_eq!(
+        system.recorder().states_of(c3),
+        vec![Pending, Holding, Paused, Holding, Released]
+    );
+    let order = [
+        seq_of(&system, c1, TemporarilyFailed),
+        seq_of(&system, c2, Paused),
+        seq_of(&system, c3, Paused),
+        seq_of(&system, c1, HoldingAgain),
+    ];
+    assert!(
+        order.windows(2).all(|w| w[0] < w[1]),
+        "causal order {order:?}:\n{}",
+        log(&system)
+    );
+    // While paused, `follow` made no progress: no step between pause and resume.
+    let records = system.recorder().records();
+    let (paused, resumed) = (order[1], seq_of(&system, c1, HoldingAgain));
+    let steps_while_paused = records
+        .iter()
+        .filter(|r| r.seq > paused && r.seq < resumed)
+        .filter(|r| matches!(&r.event, Event::VariableSet { var, .. } if var == "follow::steps"))
+        .count();
+    assert_eq!(steps_while_paused, 0, "{}", log(&system));
+    // 3 steps before the glitch at 35 ms; the sleep in progress ends at 40 ms but its
+    // step waits for the repair (135 ms); then 6 more steps of 10 ms.
+    assert_eq!(start.elapsed(), Duration::from_millis(195));
+    assert_eq!(
+        system.value(&VarRef::new("follow", "steps")).await,
+        Some(Value::Int(10))
+    );
+    assert_no_leak(&system).await;
+}
+
+// ----- Figure 5 ------------------------------------------------------------------
+
+fn map_from(
+    agent: &str,
+    name: &str,
+    source: &'static str,
+    flag: &'static str,
+    prefer: i64,
+) -> RecipeDecl {
+    RecipeDecl::new(
+        name,
+        recipe(move |ctx: RecipeContext| async move {
+            ctx.ensure(is_true(source, flag)).await?;
+            ctx.set("fresh", true).await?;
+            loop {
+                ctx.sleep(Duration::from_millis(10)).await?;
+                let merges = int(&ctx, "merges");
+                ctx.set("merges", merges + 1).await?;
+            }
+        }),
+    )
+    .implements("build")
+    .constrains(source)
+    .prefer(prefer)
+    .end(recipe(|ctx: RecipeContext| async move {
+        ctx.set("fresh", false).await
+    }))
+    .post(is_true(agent, "fresh"))
+}
+
+fn map_agent(name: &str) -> AgentModel {
+    AgentModel::new(name)
+        .readable("fresh", false)
+        .readable("merges", 0)
+        .task(TaskDecl::new("build").post(is_true(name, "fresh")))
+}
+
+fn sensor(
+    name: &str,
+    flag: &'static str,
+    task: &str,
+    recipe_name: &str,
+    fails_after: Option<u64>,
+) -> AgentModel {
+    AgentModel::new(name)
+        .readable(flag, false)
+        .task(TaskDecl::new(task).post(is_true(name, flag)))
+        .recipe(
+            RecipeDecl::new(
+                recipe_name,
+                recipe(move |ctx: RecipeContext| async move {
+                    ctx.set(flag, true).await?;
+                    match fails_after {
+                        Some(ms) => {
+                            ctx.sleep(Duration::from_millis(ms)).await?;
+                            Err(ctx.fail("Overexposed"))
+                        }
+                        None => loop {
+                            ctx.sleep(Duration::from_millis(10)).await?;
+                        },
+                    }
+                }),
+            )
+            .implements(task)
+            .end(recipe(move |ctx: RecipeContext| async move {
+                ctx.set(flag, false).await
+            })),
+        )
+}
+
+fn reach(name: &str, map: &'static str, steps: u32, prefer: i64) -> RecipeDecl {
+    RecipeDecl::new(
+        name,
+        recipe(move |ctx: RecipeContext| async move {
+            ctx.ensure(is_true(map, "fresh")).await?;
+            for _ in 0..steps {
+                ctx.sleep(Duration::from_millis(10)).await?;
+            }
+            ctx.set("arrived", true).await
+        }),
+    )
+    .implements("reach")
+    .constrains(map)
+    .prefer(prefer)
+}
+
+#[tokio::test(start_paused = true)]
+async fn figure_5_the_error_context_makes_2dmap_take_laser2d() {
+    let system = System::new(Domain::new());
+    let pos = AgentModel::new("pos")
+        .readable("arrived", false)
+        .task(TaskDecl::new("reach").post(is_true("pos", "arrived")))
+        .recipe(reach("reach_3d", "3DMap", 10, 2).pre(no_failure()))
+        .recipe(reach("reach_2d", "2DMap", 2, 1));
+    system.spawn(pos).expect("valid");
+    system
+        .spawn(map_agent("3DMap").recipe(map_from(
+            "3DMap",
+            "from_stereo",
+            "stereo",
+            "streaming",
+            0,
+        )))
+        .expect("valid");
+    system
+        .spawn(
+            map_agent("2DMap")
+                .recipe(map_from("2DMap", "from_stereo", "stereo", "streaming", 2))
+                .recipe(map_from("2DMap", "from_laser", "laser2D", "scanning", 1)),
+        )
+        .expect("valid");
+    system
+        .spawn(sensor("stereo", "streaming", "stream", "capture", Some(30)))
+        .expect("valid");
+    system
+        .spawn(sensor("laser2D", "scanning", "scan", "sweep", None))
+        .expect("valid");
+
+    system
+        .make(is_true("pos", "arrived"))
+        .await
+        .expect("pos arrives through 2DMap and laser2D");
+
+    assert_eq!(
+        chosen(&system),
+        pairs(&[
+            ("pos", "reach_3d"),
+            ("3DMap", "from_stereo"),
+            ("stereo", "capture"),
+            ("pos", "reach_2d"),
+            ("2DMap", "from_laser"),
+            ("laser2D", "sweep"),
+        ]),
+        "{}",
+        log(&system)
+    );
+    let records = system.recorder().records();
+    let why_not_stereo = records.iter().find_map(|r| match &r.event {
+        Event::RecipeChosen {
+            recipe, rejected, ..
+        } if r.agent == "2DMap" && recipe == "from_laser" => Some(rejected.clone()),
+        _ => None,
+    });
+    assert_eq!(
+        why_not_stereo,
+        Some(vec![(
+            "from_stereo".to_string(),
+            "constrains failing agent stereo".to_string()
+        )])
+    );
+    let avoid = records.iter().find_map(|r| match &r.event {
+        Event::ConstraintSent { goal, avoid, .. } if goal == "2DMap::fresh == true" => {
+            Some(avoid.clone())
+        }
+        _ => None,
+    });
+    assert_eq!(
+        avoid,
+        Some(vec!["stereo".to_string()]),
+        "the recovery constraint carries the context"
+    );
+    use LifeState::*;
+    assert_eq!(
+        states(&system, "stereo::streaming == true"),
+        vec![Pending, Holding, TemporarilyFailed, Failed]
+    );
+    assert_eq!(
+        states(&system, "3DMap::fresh == true"),
+        vec![Pending, Holding, TemporarilyFailed, Failed]
+    );
+    assert_eq!(
+        states(&system, "laser2D::scanning == true"),
+        vec![Pending, Holding, Released]
+    );
+    assert_eq!(
+        system.value(&VarRef::new("3DMap", "fresh")).await,
+        Some(Value::Bool(false)),
+        "end blocks ran"
+    );
+    assert_no_leak(&system).await;
+}
+
+// ----- Listing 3 -----------------------------------------------------------------
+
+#[tokio::test(start_paused = true)]
+async fn listing_3_the_recipe_for_path_not_found_runs_after_that_failure() {
+    let system = System::new(Domain::new());
+    let regular = recipe(|ctx: RecipeContext| async move {
+        ctx.make(is_true("3DPath", "planned")).await?;
+        ctx.set("arrived", true).await
+    });
+    let pos = AgentModel::new("pos")
+        .readable("arrived", false)
+        .task(TaskDecl::new("reach").post(is_true("pos", "arrived")))
+        .recipe(
+            RecipeDecl::new("3DPath_reach_goal", regular)
+                .implements("reach")
+                .pre(no_failure())
+                .constrains("3DPath"),
+        )
+        .recipe(
+            RecipeDecl::new(
+                "3DPath_reach_goal_planning_failed",
+                recipe(|ctx: RecipeContext| async move {
+                    // Often 3DPath fails because the map is wrong: clear it, then retry.
+                    ctx.make(is_true("3DMap", "isEmpty")).await?;
+                    ctx.call_recipe("3DPath_reach_goal").await
+                }),
+            )
+            .implements("reach")
+            .pre(failure_is("3DPath::Path_not_found"))
+            .constrains("3DMap")
+            .constrains("3DPath"),
+        );
+    let path = AgentModel::new("3DPath")
+        .readable("planned", false)
+        .private("attempts", 0)
+        .task(TaskDecl::new("plan").post(is_true("3DPath", "planned")))
+        .recipe(
+            RecipeDecl::new(
+                "compute",
+                recipe(|ctx: RecipeContext| async move {
+                    let attempts = int(&ctx, "attempts");
+                    ctx.set("attempts", attempts + 1).await?;
+                    if attempts == 0 {
+                        return Err(ctx.fail("Path_not_found"));
+                    }
+                    ctx.set("planned", true).await
+                }),
+            )
+            .implements("plan"),
+        );
+    let map = AgentModel::new("3DMap").controllable("isEmpty", false);
+    for a in [pos, path, map] {
+        system.spawn(a).expect("valid");
+    }
+    system
+        .make(is_true("pos", "arrived"))
+        .await
+        .expect("recovered");
+    assert_eq!(
+        chosen(&system),
+        pairs(&[
+            ("pos", "3DPath_reach_goal"),
+            ("3DPath", "compute"),
+            ("pos", "3DPath_reach_goal_planning_failed"),
+            ("3DPath", "compute"),
+        ]),
+        "{}",
+        log(&system)
+    );
+    let rejected = system
+        .recorder()
+        .records()
+        .into_iter()
+        .find_map(|r| match r.event {
+            Event::RecipeChosen {
+                recipe, rejected, ..
+            } if recipe == "3DPath_reach_goal_planning_failed" => Some(rejected),
+            _ => None,
+        });
+    assert_eq!(
+        rejected,
+        Some(vec![(
+            "3DPath_reach_goal".to_string(),
+            "Pre `failure == none` does not hold".to_string()
+        )])
+    );
+    use LifeState::*;
+    let planned = system.recorder().sent_with_goal("3DPath::planned == true");
+    assert_eq!(planned.len(), 2);
+    assert_eq!(
+        system.recorder().states_of(planned[0]),
+        vec![Pending, Failed]
+    );
+    assert_eq!(
+        system.recorder().states_of(planned[1]),
+        vec![Pending, Succeeded]
+    );
+    assert_eq!(
+        states(&system, "3DMap::isEmpty == true"),
+        vec![Pending, Succeeded]
+    );
+    assert_no_leak(&system).await;
+}
+
+// ----- Figure 6 ------------------------------------------------------------------
+
+fn orientation(o: &str) -> roar_runtime::Expr {
+    eq(
+        var("stereo", "orientation"),
+        val(Value::enumeration("orientation", o)),
+    )
+}
+
+/// `pos` navigates through 3DMap (stereo forward) or, if it has `with_2d`, 2DMap.
+fn figure6_agents(with_2d: bool) -> Vec<AgentModel> {
+    let moving = |name: &str, map: &'static str, prefer: i64| {
+        RecipeDecl::new(
+            name,
+            recipe(move |ctx: RecipeContext| async move {
+                ctx.ensure(is_true(map, "fresh")).await?;
+                ctx.set("moving", true).await?;
+                loop {
+                    ctx.sleep(Duration::from_millis(10)).await?;
+                }
+            }),
+        )
+        .implements("navigate")
+        .constrains(map)
+        .prefer(prefer)
+    };
+    let mut pos = AgentModel::new("pos")
+        .readable("moving", false)
+        .task(TaskDecl::new("navigate").post(is_true("pos", "moving")))
+        .recipe(moving("via_3DMap", "3DMap", 2));
+    if with_2d {
+        pos = pos.recipe(moving("via_2DMap", "2DMap", 1));
+    }
+    let needs =
+        |agent: &str, name: &str, goal: roar_runtime::Expr, flag: &'static str, on: &str| {
+            RecipeDecl::new(
+                name,
+                recipe(move |ctx: RecipeContext| {
+                    let goal = goal.clone();
+                    async move {
+                        ctx.ensure(goal).await?;
+                        ctx.set(flag, true).await?;
+                        loop {
+                            ctx.sleep(Duration::from_millis(10)).await?;
+                        }
+                    }
+                }),
+            )
+            .implements(agent)
+            .constrains(on)
+        };
+    let map3d = AgentModel::new("3DMap")
+        .readable("fresh", false)
+        .task(TaskDecl::new("build3d").post(is_true("3DMap", "fresh")))
+        .recipe(needs(
+            "build3d",
+            "stereo_forward",
+            orientation("forward"),
+            "fresh",
+            "stereo",
+        ));
+    let map2d = AgentModel::new("2DMap")
+        .readable("fresh", false)
+        .task(TaskDecl::new("build2d").post(is_true("2DMap", "fresh")))
+        .recipe(needs(
+            "build2d",
+            "laser",
+            is_true("laser2D", "on"),
+            "fresh",
+            "laser2D",
+        ));
+    let target = AgentModel::new("targetPos")
+        .readable("tracking", false)
+        .task(TaskDecl::new("track").post(is_true("targetPos", "tracking")))
+        .recipe(needs(
+            "track",
+            "stereo_on_target",
+            orientation("target"),
+            "tracking",
+            "stereo",
+        ));
+    let stereo = AgentModel::new("stereo")
+        .controllable("orientation", Value::enumeration("orientation", "down"));
+    let laser = AgentModel::new("laser2D").controllable("on", false);
+    vec![pos, map3d, map2d, target, stereo, laser]
+}
+
+#[tokio::test(start_paused = true)]
+async fn figure_6_pos_switches_to_2dmap_and_both_activities_run() {
+    let system = System::new(Domain::new());
+    for a in figure6_agents(true) {
+        system.spawn(a).expect("valid");
+    }
+    let navigating = system
+        .ensure(is_true("pos", "moving"))
+        .await
+        .expect("pos moves via 3DMap");
+    let records_before = system.recorder().records();
+    let graph_a = ConstraintGraph::at(&records_before, records_before.len() as u64);
+    assert_eq!(
+        graph_a.arrows(),
+        vec![
+            ("3DMap".into(), "stereo".into()),
+            ("mission".into(), "pos".into()),
+            ("pos".into(), "3DMap".into())
+        ]
+    );
+    let tracking = system
+        .ensure(is_true("targetPos", "tracking"))
+        .await
+        .expect("negotiated");
+
+    let records = system.recorder().records();
+    let negotiation: Vec<(String, Option<String>)> = records
+        .iter()
+        .filter_map(|r| match &r.event {
+            Event::NegotiationAnswered {
+                asked, switched_to, ..
+            } => Some((asked.clone(), switched_to.clone())),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        negotiation,
+        vec![
+            ("3DMap".to_string(), None),
+            ("pos".to_string(), Some("via_2DMap".to_string()))
+        ]
+    );
+    use LifeState::*;
+    let forward = sent(&system, "stereo::orientation == orientation::forward");
+    let on_target = sent(&system, "stereo::orientation == orientation::target");
+    assert_eq!(
+        system.recorder().states_of(forward),
+        vec![Pending, Holding, Released]
+    );
+    // Rejected once (conflict), then accepted after pos switched.
+    assert_eq!(
+        system.recorder().states_of(on_target),
+        vec![Pending, Failed, Pending, Holding]
+    );
+    assert!(seq_of(&system, forward, Released) < seq_of(&system, on_target, Holding));
+    // Figure 6(d): both activities run.
+    let graph_d = ConstraintGraph::at(&records, records.len() as u64);
+    assert_eq!(
+        graph_d.arrows(),
+        vec![
+            ("2DMap".into(), "laser2D".into()),
+            ("mission".into(), "pos".into()),
+            ("mission".into(), "targetPos".into()),
+            ("pos".into(), "2DMap".into()),
+            ("targetPos".into(), "stereo".into()),
+        ],
+        "{}",
+        graph_d.to_dot()
+    );
+    assert_eq!(system.live_constraints().await.len(), 5);
+    assert_eq!(
+        system.value(&VarRef::new("stereo", "orientation")).await,
+        Some(Value::enumeration("orientation", "target"))
+    );
+    // The recording rebuilds the same graph after a JSON-lines round trip.
+    let mut jsonl = Vec::new();
+    system
+        .recorder()
+        .write_json_lines(&mut jsonl)
+        .expect("in memory");
+    let reread = roar_runtime::Recorder::read_json_lines(&String::from_utf8_lossy(&jsonl))
+        .expect("valid JSON lines");
+    assert_eq!(ConstraintGraph::at(&reread, reread.len() as u64), graph_d);
+    navigating.release().await;
+    tracking.release().await;
+    assert_no_leak(&system).await;
+}
+
+/// Figure 6 without 2DMap: nobody can give stereo up, so the tracking constraint
+/// fails with the conflict, and the readable failure tree reaches the mission.
+#[tokio::test(start_paused = true)]
+async fn an_unresolvable_conflict_fails_with_a_tree_that_reaches_the_top() {
+    let system = System::new(Domain::new());
+    for a in figure6_agents(false) {
+        system.spawn(a).expect("valid");
+    }
+    let navigating = system
+        .ensure(is_true("pos", "moving"))
+        .await
+        .expect("pos moves via 3DMap");
+    let err = match system.ensure(is_true("targetPos", "tracking")).await {
+        Ok(_) => panic!("nobody can release stereo"),
+        Err(err) => err,
+    };
+    let tree = err.to_string();
+    assert_eq!(
+        tree,
+        "targetPos #4 `targetPos::tracking == true`: unsatisfiable: no task of targetPos makes \
+         `targetPos::tracking == true` true; task track already failed\n\
+         \x20 caused by: targetPos task track: unsatisfiable: no recipe left for task track; \
+         stereo_on_target: already tried for this task\n\
+         \x20   caused by: targetPos task track recipe stereo_on_target #5 \
+         `stereo::orientation == orientation::target`: a constraint it needs failed\n\
+         \x20     caused by: stereo #5 `stereo::orientation == orientation::target`: conflict with #3 \
+         `stereo::orientation == orientation::forward`, held for 3DMap <- pos <- mission"
+    );
+    let answers: Vec<(String, Option<String>)> = system
+        .recorder()
+        .records()
+        .iter()
+        .filter_map(|r| match &r.event {
+            Event::NegotiationAnswered {
+                asked, switched_to, ..
+            } => Some((asked.clone(), switched_to.clone())),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        answers,
+        vec![("3DMap".to_string(), None), ("pos".to_string(), None)]
+    );
+    // Nothing running was disturbed by the dry runs.
+    use LifeState::*;
+    assert_eq!(
+        states(&system, "stereo::orientation == orientation::forward"),
+        vec![Pending, Holding]
+    );
+    assert_eq!(
+        system.value(&VarRef::new("stereo", "orientation")).await,
+        Some(Value::enumeration("orientation", "forward"))
+    );
+    navigating.release().await;
+    assert_no_leak(&system).await;
+}
