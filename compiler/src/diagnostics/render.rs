@@ -54,33 +54,38 @@ pub fn to_terminal(
         .map_err(|e| std::io::Error::other(e.to_string()))
 }
 
-/// One position range of a label, 1-based, columns counted in characters.
+/// Where a label is: 1-based lines and columns, columns counted in characters, the end
+/// exclusive.
 #[derive(serde::Serialize)]
-struct JsonLabel<'a> {
+struct JsonSpan<'a> {
     file: &'a str,
     line: usize,
     column: usize,
     end_line: usize,
     end_column: usize,
-    message: &'a str,
-    primary: bool,
 }
 
-impl<'a> JsonLabel<'a> {
-    fn new(db: &'a SourceDb, label: &'a super::Label, primary: bool) -> Self {
-        let file = db.get(label.span.file);
-        let (line, column) = file.line_col(label.span.start as usize);
-        let (end_line, end_column) = file.line_col(label.span.end as usize);
-        JsonLabel {
+impl<'a> JsonSpan<'a> {
+    fn new(db: &'a SourceDb, span: super::Span) -> Self {
+        let file = db.get(span.file);
+        let (line, column) = file.line_col(span.start as usize);
+        let (end_line, end_column) = file.line_col(span.end as usize);
+        JsonSpan {
             file: &file.name,
             line,
             column,
             end_line,
             end_column,
-            message: &label.message,
-            primary,
         }
     }
+}
+
+#[derive(serde::Serialize)]
+struct JsonLabel<'a> {
+    #[serde(flatten)]
+    span: JsonSpan<'a>,
+    message: &'a str,
+    primary: bool,
 }
 
 /// The JSON object of one diagnostic: the primary location flattened at the top, the way
@@ -91,7 +96,7 @@ struct JsonDiagnostic<'a> {
     severity: Severity,
     message: &'a str,
     #[serde(flatten)]
-    location: JsonLabel<'a>,
+    span: JsonSpan<'a>,
     labels: Vec<JsonLabel<'a>>,
     hint: Option<&'a str>,
     notes: &'a [String],
@@ -99,14 +104,19 @@ struct JsonDiagnostic<'a> {
 
 /// The machine-readable form: one JSON object, no newline. Lines and columns are 1-based;
 /// columns count characters (Unicode scalar values), end positions are exclusive.
-pub fn to_json(db: &SourceDb, d: &Diagnostic) -> String {
-    let mut labels = vec![JsonLabel::new(db, &d.primary, true)];
-    labels.extend(d.secondary.iter().map(|l| JsonLabel::new(db, l, false)));
+pub fn to_json<'a>(db: &'a SourceDb, d: &'a Diagnostic) -> String {
+    let label = |l: &'a super::Label, primary| JsonLabel {
+        span: JsonSpan::new(db, l.span),
+        message: &l.message,
+        primary,
+    };
+    let mut labels = vec![label(&d.primary, true)];
+    labels.extend(d.secondary.iter().map(|l| label(l, false)));
     let json = JsonDiagnostic {
         code: d.code.as_str(),
         severity: d.severity(),
         message: &d.message,
-        location: JsonLabel::new(db, &d.primary, true),
+        span: JsonSpan::new(db, d.primary.span),
         labels,
         hint: d.hint.as_deref(),
         notes: &d.notes,
@@ -168,6 +178,8 @@ mod tests {
             (v["end_line"].as_u64(), v["end_column"].as_u64()),
             (Some(2), Some(9))
         );
+        assert_eq!(v["message"], "unknown name `xy`");
+        assert_eq!(v["labels"][0]["message"], "here");
         assert_eq!(v["labels"][0]["primary"], true);
         assert_eq!(v["hint"], "did you mean `x`?");
     }
