@@ -381,6 +381,21 @@ impl Expr {
     pub fn is_error(&self) -> bool {
         matches!(self.kind, ExprKind::Error)
     }
+
+    /// The parser's stand-in for a too-deep expression: an error that claims the
+    /// maximal depth, so that every expression built on it is too deep as well and
+    /// collapses into it: the problem is reported once, and the tree stays bounded.
+    pub(crate) fn too_deep(span: Span) -> Expr {
+        Expr {
+            kind: ExprKind::Error,
+            span,
+            depth: MAX_EXPR_DEPTH,
+        }
+    }
+
+    pub(crate) fn is_too_deep(&self) -> bool {
+        self.is_error() && self.depth == MAX_EXPR_DEPTH
+    }
 }
 
 impl ExprKind {

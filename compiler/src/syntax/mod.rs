@@ -1,3 +1,61 @@
-//! The syntax layer: `.roar` text to an [`ast::File`].
+//! The syntax layer: `.roar` text to an [`ast::File`], never failing.
+//!
+//! Three parts, one per concern: [`lexer`] (logos) makes borrowed tokens and reports
+//! lexical errors itself; the LR(1) grammar (`grammar.lalrpop`, lalrpop) gives the
+//! shape; [`builder`] holds the grammar's actions and turns recoveries into diagnostics.
+//!
+//! Why LR with lalrpop: the language is small, operator-heavy and has optional `;`, and a
+//! generated table-driven parser checks the grammar for ambiguity at build time and uses
+//! an explicit stack, so deep input cannot overflow the machine stack. Why recovery the
+//! way it is: lalrpop's `!` resumes at the innermost state that accepts the next token,
+//! so each braced context has an error production followed by what it may skip, braces
+//! balanced (see the grammar's header); a cascade of errors from one mistake is silenced
+//! until three tokens have been read past it, as yacc does. Fields (`pre`, `Body`, ...)
+//! are checked by the parser (E0104 to E0106), not the checker. Expressions are bounded
+//! to [`ast::MAX_EXPR_DEPTH`] (E0103 beyond).
 
 pub mod ast;
+mod builder;
+pub mod lexer;
+#[cfg(test)]
+mod tests;
+
+use crate::diagnostics::Diagnostics;
+use crate::source::FileId;
+
+lalrpop_util::lalrpop_mod!(
+    #[allow(
+        clippy::all,
+        clippy::pedantic,
+        unused,
+        dead_code,
+        unused_qualifications
+    )]
+    grammar,
+    "/syntax/grammar.rs"
+);
+
+/// Parses one file. Never panics, always returns a tree: where the text is wrong the
+/// tree holds `Error` nodes and `sink` the diagnostics, in source order.
+pub fn parse(file: FileId, text: &str, sink: &mut Diagnostics) -> ast::File {
+    let mut report = lexer::LexReport::default();
+    let mut starts = Vec::new();
+    let mut builder = builder::Builder::new(file, text);
+    let tokens = lexer::Tokens::new(file, text, &mut report).inspect(|t| starts.push(t.0));
+    let tops = match grammar::FileParser::new().parse(&mut builder, tokens) {
+        Ok(tops) => tops,
+        Err(error) => {
+            builder.fatal(error);
+            Vec::new()
+        }
+    };
+    let (items, mut diagnostics) = builder.finish(tops, &starts, report.unterminated_comment);
+    diagnostics.append(&mut report.diagnostics);
+    diagnostics.sort_by_key(|d| (d.primary.span.start, d.primary.span.end));
+    sink.extend(diagnostics);
+    ast::File {
+        file,
+        items,
+        span: crate::diagnostics::Span::new(file, 0, text.len()),
+    }
+}
