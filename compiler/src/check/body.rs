@@ -425,9 +425,10 @@ impl<'a> Checker<'a> {
             span: name.span,
         });
         cx.locals.types.push(value.as_ref().map(|v| v.ty));
-        // A shadowing `let` was reported: count its local as read, one report is enough.
+        // A shadowing `let` was reported: its name keeps its old meaning, and its local
+        // counts as read, so that the one mistake gives one report.
         cx.locals.read.push(shadowed.is_some());
-        if shadowed_local.is_none() {
+        if shadowed.is_none() {
             cx.locals.visible.insert(name.name.clone(), local);
         }
         Some(StmtKind::Let {

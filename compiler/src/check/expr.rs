@@ -281,7 +281,14 @@ impl<'a> Checker<'a> {
         span: Span,
     ) -> Option<Expr> {
         let value = match op {
-            ast::UnaryOp::Not => self.expect(cx, operand, Type::Bool)?,
+            ast::UnaryOp::Not => {
+                let value = self.expr(cx, operand, Some(Type::Bool))?;
+                if value.ty != Type::Bool {
+                    self.invalid_operand("!", value.ty, op_span, operand.span);
+                    return None;
+                }
+                value
+            }
             ast::UnaryOp::Neg => {
                 let value = self.expr(cx, operand, expected)?;
                 if !types::is_numeric(&self.types, value.ty) {
@@ -300,6 +307,34 @@ impl<'a> Checker<'a> {
             ty,
             span,
         )
+    }
+
+    fn bool_operand(
+        &mut self,
+        cx: &mut Cx,
+        op: &str,
+        op_span: Span,
+        operand: &ast::Expr,
+    ) -> Option<Expr> {
+        let value = self.expr(cx, operand, Some(Type::Bool))?;
+        if value.ty != Type::Bool {
+            self.invalid_operand(op, value.ty, op_span, operand.span);
+            return None;
+        }
+        Some(value)
+    }
+
+    fn opaque_comparison(&mut self, ty: Type, op_span: Span) {
+        let name = self.type_name(ty);
+        self.report(
+            Diagnostic::new(
+                Code::OpaqueComparison,
+                format!("values of `{name}` cannot be compared"),
+                op_span,
+                format!("`{name}` is opaque, or holds an opaque value"),
+            )
+            .with_hint("compare what a pure function computes from it instead"),
+        );
     }
 
     fn invalid_operand(&mut self, op: &str, ty: Type, op_span: Span, operand: Span) {
@@ -333,8 +368,8 @@ impl<'a> Checker<'a> {
         use ast::BinaryOp as B;
         let model_op = binary_op(op);
         if matches!(op, B::And | B::Or) {
-            let l = self.expect(cx, lhs, Type::Bool);
-            let r = self.expect(cx, rhs, Type::Bool);
+            let l = self.bool_operand(cx, op.as_str(), op_span, lhs);
+            let r = self.bool_operand(cx, op.as_str(), op_span, rhs);
             let (l, r) = (l?, r?);
             return typed(
                 ExprKind::Binary {
@@ -352,6 +387,20 @@ impl<'a> Checker<'a> {
         let outer = if arithmetic { expected } else { None };
         let (l, r) = self.operands(cx, lhs, rhs, outer);
         let (mut l, mut r) = (l?, r?);
+        if matches!(op, B::Eq | B::Ne) {
+            // Any type may be tested for equality (opaque ones are refused below).
+        } else if let Some((bad, span)) = [(&l, lhs.span), (&r, rhs.span)]
+            .into_iter()
+            .find(|(e, _)| !types::is_numeric(&self.types, e.ty))
+            .map(|(e, span)| (e.ty, span))
+        {
+            if types::holds_opaque(&self.types, bad) && op.is_comparison() {
+                self.opaque_comparison(bad, op_span);
+            } else {
+                self.invalid_operand(op.as_str(), bad, op_span, span);
+            }
+            return None;
+        }
         if l.ty != r.ty
             && !retype_literal(&self.types, &mut r, l.ty)
             && !retype_literal(&self.types, &mut l, r.ty)
@@ -374,40 +423,11 @@ impl<'a> Checker<'a> {
             return None;
         }
         let ty = l.ty;
-        let result = match op {
-            B::Eq | B::Ne => {
-                if types::holds_opaque(&self.types, ty) {
-                    let name = self.type_name(ty);
-                    self.report(
-                        Diagnostic::new(
-                            Code::OpaqueComparison,
-                            format!("values of `{name}` cannot be compared"),
-                            op_span,
-                            format!("`{name}` is opaque, or holds an opaque value"),
-                        )
-                        .with_hint("compare what a pure function computes from it instead"),
-                    );
-                    return None;
-                }
-                Type::Bool
-            }
-            _ if !types::is_numeric(&self.types, ty) => {
-                if types::holds_opaque(&self.types, ty) && op.is_comparison() {
-                    let name = self.type_name(ty);
-                    self.report(Diagnostic::new(
-                        Code::OpaqueComparison,
-                        format!("values of `{name}` cannot be compared"),
-                        op_span,
-                        format!("`{name}` is opaque"),
-                    ));
-                } else {
-                    self.invalid_operand(op.as_str(), ty, op_span, lhs.span);
-                }
-                return None;
-            }
-            _ if op.is_comparison() => Type::Bool,
-            _ => ty,
-        };
+        if matches!(op, B::Eq | B::Ne) && types::holds_opaque(&self.types, ty) {
+            self.opaque_comparison(ty, op_span);
+            return None;
+        }
+        let result = if op.is_comparison() { Type::Bool } else { ty };
         typed(
             ExprKind::Binary {
                 op: model_op,

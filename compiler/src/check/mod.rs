@@ -41,16 +41,17 @@ use crate::model::{
 use crate::syntax::ast;
 
 /// Checks a spec set. Reports every problem it finds into `sink`, and returns the typed
-/// model only when none of them is an error (warnings do not prevent it).
+/// model only when the sink holds no error, its own or an earlier phase's (a tree with
+/// `Error` nodes from parse recovery is checked, but gives no model); warnings do not
+/// prevent it.
 pub fn check(files: &[ast::File], sink: &mut Diagnostics) -> Option<model::Model> {
     let mut checker = Checker::default();
     checker.declare(files);
     checker.resolve_signatures();
     checker.check_items();
     let model = checker.finish();
-    let had_error = checker.diags.iter().any(Diagnostic::is_error);
     sink.extend(checker.diags);
-    if had_error { None } else { model }
+    if sink.has_errors() { None } else { model }
 }
 
 /// A name of the spec set's one namespace.
