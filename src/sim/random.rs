@@ -1,0 +1,72 @@
+//! Seeded randomness: one ChaCha8 stream per consumer, so that adding a laser scan
+//! does not shift the stereo noise, and a gaussian sampler (rand 0.10 ships no normal
+//! distribution and `rand_distr` is not a dependency; Box–Muller is all we need).
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// The simulator's random generator.
+pub type SimRng = ChaCha8Rng;
+
+/// Independent streams derived from one seed, one per consumer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u64)]
+pub enum Stream {
+    World = 1,
+    Laser = 2,
+    Stereo = 3,
+    Localisation = 4,
+    Target = 5,
+}
+
+/// The generator of `stream` for `seed`.
+pub fn stream(seed: u64, stream: Stream) -> SimRng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream as u64);
+    rng
+}
+
+/// A sample of a centred normal distribution of standard deviation `sigma`.
+pub fn gaussian(rng: &mut SimRng, sigma: f64) -> f64 {
+    // `random::<f64>()` is in [0, 1): `1 - u` keeps the logarithm finite.
+    let u1 = 1.0 - rng.random::<f64>();
+    let u2 = rng.random::<f64>();
+    sigma * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// A uniform sample in `[lo, hi)`, or `lo` when the interval is empty (rand panics
+/// on empty ranges; layouts are data, so they must not be able to trigger that).
+pub fn uniform(rng: &mut SimRng, lo: f64, hi: f64) -> f64 {
+    if hi > lo {
+        rng.random_range(lo..hi)
+    } else {
+        lo
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaussian_has_the_requested_spread() {
+        let mut rng = stream(7, Stream::Laser);
+        let samples: Vec<f64> = (0..4000).map(|_| gaussian(&mut rng, 0.5)).collect();
+        let mean = samples.iter().sum::<f64>() / samples.len() as f64;
+        let var = samples.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / samples.len() as f64;
+        assert!(mean.abs() < 0.05, "mean {mean}");
+        assert!((var.sqrt() - 0.5).abs() < 0.05, "sigma {}", var.sqrt());
+    }
+
+    #[test]
+    fn streams_differ_and_repeat() {
+        let a: Vec<f64> = (0..3)
+            .map(|_| uniform(&mut stream(1, Stream::Laser), 0.0, 1.0))
+            .collect();
+        let mut s1 = stream(1, Stream::Laser);
+        let mut s2 = stream(1, Stream::Stereo);
+        assert_ne!(uniform(&mut s1, 0.0, 1.0), uniform(&mut s2, 0.0, 1.0));
+        assert_eq!(a[0], a[1]);
+        assert_eq!(uniform(&mut s1, 2.0, 2.0), 2.0);
+    }
+}
