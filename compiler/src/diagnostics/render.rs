@@ -141,6 +141,15 @@ pub fn summary(errors: usize, warnings: usize) -> Option<String> {
     }
 }
 
+impl Diagnostic {
+    fn severity_word(&self) -> &'static str {
+        match self.severity() {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -182,14 +191,5 @@ mod tests {
         assert_eq!(v["labels"][0]["message"], "here");
         assert_eq!(v["labels"][0]["primary"], true);
         assert_eq!(v["hint"], "did you mean `x`?");
-    }
-}
-
-impl Diagnostic {
-    fn severity_word(&self) -> &'static str {
-        match self.severity() {
-            Severity::Error => "error",
-            Severity::Warning => "warning",
-        }
     }
 }
