@@ -79,13 +79,9 @@ impl<'a> Checker<'a> {
             self.check_inits(agent);
             self.check_tasks(agent);
             self.check_recipes(agent);
-            let rules = self.agents[index].rule_decls.clone();
-            for block in rules {
-                self.check_rules(Some(agent), block);
-            }
         }
-        for block in self.free_rules.clone() {
-            self.check_rules(None, block);
+        for (agent, block) in self.rule_blocks.clone() {
+            self.check_rules(agent, block);
         }
     }
 

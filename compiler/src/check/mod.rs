@@ -101,7 +101,6 @@ struct AgentInfo<'a> {
     action_decls: Vec<&'a ast::Function>,
     task_decls: Vec<&'a ast::Task>,
     recipe_decls: Vec<&'a ast::Recipe>,
-    rule_decls: Vec<&'a ast::Rules>,
     /// Per task: every post-condition typed (else matching recipes would be noise).
     task_post_complete: Vec<bool>,
     /// Whether anything reads the variable (for W0001).
@@ -123,11 +122,13 @@ struct Checker<'a> {
     functions: Vec<model::Function>,
     function_decls: Vec<&'a ast::Function>,
     agents: Vec<AgentInfo<'a>>,
-    /// Rules of files without an agent.
-    free_rules: Vec<&'a ast::Rules>,
+    /// Every rules block in declaration order, with its file's agent.
+    rule_blocks: Vec<(Option<AgentId>, &'a ast::Rules)>,
     /// Per file (in order): the file's agent and its items to attach to it.
     file_items: Vec<(Option<AgentId>, &'a ast::File)>,
     rules: Vec<model::Rule>,
+    /// Rule labels are unique across the spec set.
+    rule_labels: HashMap<&'a str, Span>,
 }
 
 impl<'a> Checker<'a> {
@@ -472,10 +473,7 @@ impl<'a> Checker<'a> {
             ast::ItemKind::Task(t) => ("a task", &t.name),
             ast::ItemKind::Recipe(r) => ("a recipe", &r.name),
             ast::ItemKind::Rules(rules) => {
-                match agent {
-                    Some(id) => self.agents[id.index()].rule_decls.push(rules),
-                    None => self.free_rules.push(rules),
-                }
+                self.rule_blocks.push((agent, rules));
                 return;
             }
             _ => return,
@@ -586,7 +584,6 @@ impl<'a> AgentInfo<'a> {
             action_decls: Vec::new(),
             task_decls: Vec::new(),
             recipe_decls: Vec::new(),
-            rule_decls: Vec::new(),
             task_post_complete: Vec::new(),
             var_read: Vec::new(),
             recipes: Vec::new(),

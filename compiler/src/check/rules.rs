@@ -14,8 +14,16 @@ use super::Checker;
 use super::expr::{Cx, Place};
 
 impl<'a> Checker<'a> {
-    pub(super) fn check_rules(&mut self, agent: Option<AgentId>, block: &ast::Rules) {
+    pub(super) fn check_rules(&mut self, agent: Option<AgentId>, block: &'a ast::Rules) {
         for rule in &block.rules {
+            if let Some(label) = &rule.label {
+                match self.rule_labels.get(label.name.as_str()) {
+                    Some(&first) => self.duplicate("rule", label, first),
+                    None => {
+                        self.rule_labels.insert(&label.name, label.span);
+                    }
+                }
+            }
             if let Some(rule) = self.check_rule(agent, rule) {
                 self.rules.push(rule);
             }

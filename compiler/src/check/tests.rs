@@ -820,3 +820,26 @@ fn parse_recovery_nodes_never_panic() {
     assert!(sink.has_errors());
     assert!(super::check(&[file], &mut sink).is_none());
 }
+
+#[test]
+fn rule_labels_are_unique_and_rules_keep_file_order() {
+    let c = run(&[
+        "rules { a_rule: 1 < 2 |- ; }",
+        "x = agent { readable = { int v; } }\nrules { b_rule: v > 0 |- ; }",
+        "rules { a_rule: 2 < 3 |- ; }",
+    ]);
+    let d = c.only(Code::DuplicateDeclaration);
+    assert_eq!(d.primary.span.file, 2);
+    assert_eq!(d.secondary[0].span.file, 0);
+    let ok = run(&[
+        "rules { a_rule: 1 < 2 |- ; }",
+        "x = agent { readable = { int v; } }\nrules { b_rule: v > 0 |- ; }",
+    ]);
+    let labels: Vec<_> = ok
+        .model()
+        .rules
+        .iter()
+        .map(|r| r.label.as_deref())
+        .collect();
+    assert_eq!(labels, [Some("a_rule"), Some("b_rule")]);
+}
