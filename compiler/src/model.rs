@@ -23,9 +23,8 @@
 //!   expected has the newtype as `ty`).
 //! - Conditions (task `pre`/`post`, recipe `pre`/`post`, constraint and wait arguments,
 //!   rule premises and conclusions) are `bool` and pure: no action call, no constraint
-//!   primitive. [`ExprKind::Failure`] appears only in a recipe's `pre`, always as an
-//!   operand of `==`/`!=` whose other side is [`ExprKind::NoFailure`] or
-//!   [`ExprKind::Error`].
+//!   primitive. [`ExprKind::Failure`] appears only in a recipe's `pre` (typically as
+//!   `failure == none` or `failure == A::E`, operands of type [`Type::Failure`]).
 //! - [`ExprKind::ActionCall`] appears only in recipe bodies and `end` blocks, as a
 //!   statement or a `let` value, and names an action of the recipe's own agent.
 //!   [`ExprKind::Constraint`] appears only as a whole statement or a whole `let` value.

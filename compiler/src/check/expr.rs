@@ -119,36 +119,41 @@ fn binary_op(op: ast::BinaryOp) -> BinaryOp {
     }
 }
 
-/// Whether a value is a literal that may be given type `to` instead of its own: then
-/// retypes it (and every literal under it).
+/// Whether a value is a literal (or literals under `-` and arithmetic) that may be
+/// given type `to` instead of its own: then retypes it, and every literal under it.
 fn retype_literal(types: &[model::TypeDef], e: &mut Expr, to: Type) -> bool {
-    let fits = match &mut e.kind {
-        ExprKind::Int(_) => types::literal_fits(types, Type::Int, to),
-        ExprKind::Double(_) => types::literal_fits(types, Type::Double, to),
-        ExprKind::Unary {
-            op: UnaryOp::Neg,
-            operand,
-        } => retype_literal(types, operand, to),
-        ExprKind::Binary {
-            op: BinaryOp::Add | BinaryOp::Sub | BinaryOp::Mul | BinaryOp::Div,
-            lhs,
-            rhs,
-        } => {
-            let mut l = (**lhs).clone();
-            let mut r = (**rhs).clone();
-            let ok = retype_literal(types, &mut l, to) && retype_literal(types, &mut r, to);
-            if ok {
-                **lhs = l;
-                **rhs = r;
-            }
-            ok
+    fn fits(types: &[model::TypeDef], e: &Expr, to: Type) -> bool {
+        match &e.kind {
+            ExprKind::Int(_) => types::literal_fits(types, Type::Int, to),
+            ExprKind::Double(_) => types::literal_fits(types, Type::Double, to),
+            ExprKind::Unary {
+                op: UnaryOp::Neg,
+                operand,
+            } => fits(types, operand, to),
+            ExprKind::Binary {
+                op: BinaryOp::Add | BinaryOp::Sub | BinaryOp::Mul | BinaryOp::Div,
+                lhs,
+                rhs,
+            } => fits(types, lhs, to) && fits(types, rhs, to),
+            _ => false,
         }
-        _ => false,
-    };
-    if fits {
-        e.ty = to;
     }
-    fits
+    fn retype(e: &mut Expr, to: Type) {
+        e.ty = to;
+        match &mut e.kind {
+            ExprKind::Unary { operand, .. } => retype(operand, to),
+            ExprKind::Binary { lhs, rhs, .. } => {
+                retype(lhs, to);
+                retype(rhs, to);
+            }
+            _ => {}
+        }
+    }
+    let ok = fits(types, e, to);
+    if ok {
+        retype(e, to);
+    }
+    ok
 }
 
 impl<'a> Checker<'a> {
