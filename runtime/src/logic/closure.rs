@@ -13,7 +13,7 @@
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
-use std::hash::{BuildHasherDefault, Hasher};
+use std::hash::{BuildHasherDefault, Hash, Hasher};
 
 use super::Logic;
 use super::facts::Facts;
@@ -54,6 +54,57 @@ impl Hasher for FxHasher {
 }
 
 pub(crate) type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
+
+/// A map that stays a vector scanned linearly while it is small: most closures have
+/// a dozen nodes, and hashing their keys (values, argument lists) costs more than
+/// comparing them.
+#[derive(Clone, Debug)]
+pub(crate) struct SmallMap<K, V> {
+    small: Vec<(K, V)>,
+    large: Option<FxMap<K, V>>,
+}
+
+impl<K, V> Default for SmallMap<K, V> {
+    fn default() -> Self {
+        SmallMap {
+            small: Vec::new(),
+            large: None,
+        }
+    }
+}
+
+impl<K: Eq + Hash, V> SmallMap<K, V> {
+    const LINEAR: usize = 24;
+
+    pub(crate) fn get(&self, key: &K) -> Option<&V> {
+        match &self.large {
+            Some(map) => map.get(key),
+            None => self.small.iter().find(|(k, _)| k == key).map(|(_, v)| v),
+        }
+    }
+
+    pub(crate) fn contains_key(&self, key: &K) -> bool {
+        self.get(key).is_some()
+    }
+
+    /// Inserts a key that is not there yet.
+    pub(crate) fn insert_new(&mut self, key: K, value: V) {
+        if let Some(map) = &mut self.large {
+            map.insert(key, value);
+        } else if self.small.len() < Self::LINEAR {
+            self.small.push((key, value));
+        } else {
+            let mut map: FxMap<K, V> = self.small.drain(..).collect();
+            map.insert(key, value);
+            self.large = Some(map);
+        }
+    }
+
+    pub(crate) fn clear(&mut self) {
+        self.small.clear();
+        self.large = None;
+    }
+}
 
 pub(crate) type NodeId = u32;
 
@@ -139,8 +190,10 @@ struct Clause {
 pub(crate) struct Closure<'l> {
     logic: &'l Logic,
     nodes: Vec<NodeKey>,
-    node_ids: FxMap<NodeKey, NodeId>,
-    term_nodes: FxMap<TermId, NodeId>,
+    /// The compound nodes, the only ones congruence looks at.
+    ops: Vec<NodeId>,
+    node_ids: SmallMap<NodeKey, NodeId>,
+    term_nodes: SmallMap<TermId, NodeId>,
     parent: Vec<NodeId>,
     /// Per root: its value.
     value: Vec<Option<Value>>,
@@ -148,10 +201,10 @@ pub(crate) struct Closure<'l> {
     evaluated: Vec<bool>,
     lits: Vec<Lit>,
     applied_eqs: usize,
-    lit_seen: FxMap<(Rel, NodeId, NodeId), ()>,
+    lit_seen: SmallMap<(Rel, NodeId, NodeId), ()>,
     clauses: Vec<Clause>,
     /// Signatures of compound nodes over roots, canonical after `propagate`.
-    sig: FxMap<(OpKey, Box<[NodeId]>), NodeId>,
+    sig: SmallMap<(OpKey, Box<[NodeId]>), NodeId>,
     /// Per root: bounds, order successors, members.
     lower: Vec<Option<Bound>>,
     upper: Vec<Option<Bound>>,
@@ -167,16 +220,17 @@ impl<'l> Closure<'l> {
         let mut closure = Closure {
             logic,
             nodes: Vec::new(),
-            node_ids: FxMap::default(),
-            term_nodes: FxMap::default(),
+            ops: Vec::new(),
+            node_ids: SmallMap::default(),
+            term_nodes: SmallMap::default(),
             parent: Vec::new(),
             value: Vec::new(),
             evaluated: Vec::new(),
             lits: Vec::new(),
             applied_eqs: 0,
-            lit_seen: FxMap::default(),
+            lit_seen: SmallMap::default(),
             clauses: Vec::new(),
-            sig: FxMap::default(),
+            sig: SmallMap::default(),
             lower: Vec::new(),
             upper: Vec::new(),
             succ: Vec::new(),
@@ -185,6 +239,14 @@ impl<'l> Closure<'l> {
             derived: Vec::new(),
             conflict: None,
         };
+        let expected = 2 * inputs.facts.len() + 4 * inputs.extra.len() + 8;
+        closure.nodes.reserve(expected);
+        closure.parent.reserve(expected);
+        closure.value.reserve(expected);
+        closure.evaluated.reserve(expected);
+        closure
+            .lits
+            .reserve(inputs.facts.len() + inputs.extra.len());
         let keep = |i: usize| {
             inputs
                 .keep
@@ -194,8 +256,14 @@ impl<'l> Closure<'l> {
         for (i, fact) in values.iter().enumerate() {
             if keep(i) {
                 let var = closure.intern(NodeKey::Var(fact.var));
-                let value = closure.intern(NodeKey::Const(fact.value.clone()));
-                closure.push_lit(Rel::Eq, var, value);
+                if matches!(fact.value, Value::Struct { .. }) {
+                    // Hashing a struct to share its node costs more than it brings:
+                    // two variables with equal structs still compare equal by value.
+                    closure.set_value(var, fact.value.clone());
+                } else {
+                    let value = closure.intern(NodeKey::Const(fact.value.clone()));
+                    closure.push_lit(Rel::Eq, var, value);
+                }
             }
         }
         for (i, fact) in inputs.facts.atoms().iter().enumerate() {
@@ -238,8 +306,11 @@ impl<'l> Closure<'l> {
             NodeKey::Const(value) => Some(value.clone()),
             _ => None,
         };
+        if matches!(key, NodeKey::Op(..)) {
+            self.ops.push(id);
+        }
         self.nodes.push(key.clone());
-        self.node_ids.insert(key, id);
+        self.node_ids.insert_new(key, id);
         self.parent.push(id);
         self.value.push(value);
         self.evaluated.push(false);
@@ -335,7 +406,7 @@ impl<'l> Closure<'l> {
             }
         };
         let node = self.intern(key);
-        self.term_nodes.insert(term, node);
+        self.term_nodes.insert_new(term, node);
         node
     }
 
@@ -388,7 +459,7 @@ impl<'l> Closure<'l> {
         if self.lit_seen.contains_key(&key) {
             return false;
         }
-        self.lit_seen.insert(key, ());
+        self.lit_seen.insert_new(key, ());
         self.lits.push(Lit { rel, a, b });
         true
     }
@@ -462,16 +533,18 @@ impl<'l> Closure<'l> {
     // ---- propagation -----------------------------------------------------------
 
     fn propagate(&mut self) {
+        // Each round: equalities, congruence and evaluation to a fixpoint, then the
+        // order and disequality checks; only clauses can add atoms and ask for
+        // another round.
         for _ in 0..64 {
-            let mut changed = false;
             while self.applied_eqs < self.lits.len() {
                 let lit = self.lits[self.applied_eqs];
                 self.applied_eqs += 1;
                 if lit.rel == Rel::Eq {
-                    changed |= self.union(lit.a, lit.b);
+                    self.union(lit.a, lit.b);
                 }
             }
-            changed |= self.congruence();
+            self.congruence();
             if self.conflict.is_some() {
                 return;
             }
@@ -481,8 +554,8 @@ impl<'l> Closure<'l> {
             if self.conflict.is_some() {
                 return;
             }
-            changed |= self.propagate_clauses();
-            if self.conflict.is_some() || (!changed && self.applied_eqs == self.lits.len()) {
+            let added = self.propagate_clauses();
+            if self.conflict.is_some() || (!added && self.applied_eqs == self.lits.len()) {
                 return;
             }
         }
@@ -490,23 +563,20 @@ impl<'l> Closure<'l> {
 
     /// Congruence and ground evaluation to a fixpoint; `true` when a class changed.
     fn congruence(&mut self) -> bool {
+        if self.ops.is_empty() {
+            return false;
+        }
         let mut any = false;
         loop {
             let mut changed = false;
             self.sig.clear();
-            for node in 0..self.nodes.len() as NodeId {
+            for i in 0..self.ops.len() {
+                let node = self.ops[i];
                 let NodeKey::Op(op, args) = &self.nodes[node as usize] else {
                     continue;
                 };
                 let op = *op;
                 let roots: Box<[NodeId]> = args.iter().map(|&arg| self.find(arg)).collect();
-                if let Some(&other) = self.sig.get(&(op, roots.clone())) {
-                    if self.union(other, node) {
-                        changed = true;
-                    }
-                } else {
-                    self.sig.insert((op, roots.clone()), node);
-                }
                 if !self.evaluated[node as usize] {
                     let values: Option<Vec<Value>> = roots
                         .iter()
@@ -519,6 +589,15 @@ impl<'l> Closure<'l> {
                         }
                     }
                 }
+                let key = (op, roots);
+                let other = match self.sig.get(&key) {
+                    Some(&other) => other,
+                    None => {
+                        self.sig.insert_new(key, node);
+                        node
+                    }
+                };
+                changed |= self.union(other, node);
                 if self.conflict.is_some() {
                     return true;
                 }
@@ -576,12 +655,15 @@ impl<'l> Closure<'l> {
         for node in 0..n as NodeId {
             self.find_compress(node);
         }
-        self.members = vec![Vec::new(); n];
-        for node in 0..n as NodeId {
-            let root = self.find(node);
-            self.members[root as usize].push(node);
+        if !self.logic.rules().is_empty() {
+            // Members serve rule matching only.
+            self.members = vec![Vec::new(); n];
+            for node in 0..n as NodeId {
+                let root = self.find(node);
+                self.members[root as usize].push(node);
+            }
         }
-        self.succ = vec![Vec::new(); n];
+        self.succ.clear();
         self.diseqs.clear();
         let mut edges = Vec::new();
         for lit in &self.lits {
@@ -592,8 +674,11 @@ impl<'l> Closure<'l> {
                 Rel::Eq => {}
             }
         }
-        for &(a, b, strict) in &edges {
-            self.succ[a as usize].push((b, strict));
+        if !edges.is_empty() {
+            self.succ = vec![Vec::new(); n];
+            for &(a, b, strict) in &edges {
+                self.succ[a as usize].push((b, strict));
+            }
         }
         self.lower = vec![None; n];
         self.upper = vec![None; n];
@@ -658,7 +743,7 @@ impl<'l> Closure<'l> {
                 }
             }
         }
-        for root in 0..self.nodes.len() as NodeId {
+        for root in 0..self.succ.len() as NodeId {
             for i in 0..self.succ[root as usize].len() {
                 let (next, strict) = self.succ[root as usize][i];
                 if strict && self.path(next, root).is_some() {

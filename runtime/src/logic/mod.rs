@@ -240,7 +240,7 @@ impl Logic {
     /// Whether `p` can be added to `facts` without contradiction; otherwise the
     /// facts that clash with it (a minimal set) and why.
     pub fn consistent(&self, facts: &Facts, p: TermId) -> Result<(), Conflict> {
-        self.knowledge(facts).consistent_with(p)
+        query::consistent(self, facts, p)
     }
 
     /// Whether `facts` alone are consistent.

@@ -4,7 +4,7 @@
 //! # Semantics
 //! A *state* is a [`Facts`]. A *step* is a task or the assignment of a controllable
 //! variable. Step `s` is *applicable* in state `S` when
-//! 1. (task) every atom of its pre holds in `S` ([`Truth::True`]);
+//! 1. (task) every atom of its pre holds in `S` ([`super::Truth::True`]);
 //! 2. its effect does not already hold in `S` (a task whose post holds is skipped; an
 //!    assignment `v := c` when `v == c` holds is skipped);
 //! 3. the next state is consistent.
@@ -39,12 +39,13 @@
 //! Goal atoms whose own reach contains no step can never change; when one of them
 //! does not hold, the answer is [`NoPlanReason::Unproducible`] without any search.
 
-use std::collections::{BTreeSet, HashSet};
+use std::collections::BTreeSet;
 use std::fmt;
 
 use super::Logic;
-use super::facts::{Facts, Provenance};
-use super::query::{Conflict, Knowledge, Truth};
+use super::closure::{Closure, FxMap, Inputs};
+use super::facts::{Facts, Provenance, StateKey};
+use super::query::{Conflict, explain, holds_in};
 use super::term::{BinOp, Symbol, Term, TermId, TermStore, UnOp, Value};
 
 /// A task's id, given by [`Logic::add_task`] in registration order.
@@ -246,17 +247,34 @@ impl Logic {
         goal: &[TermId],
         options: &PlanOptions,
     ) -> Result<Plan, NoPlan> {
-        let root = self.knowledge(facts);
-        if let Some(conflict) = root.conflict() {
-            return Err(NoPlan {
-                reasons: vec![NoPlanReason::Inconsistent(conflict)],
-                nodes: 0,
-            });
+        let root = Closure::build(
+            self,
+            &Inputs {
+                facts,
+                keep: None,
+                extra: &[],
+            },
+        );
+        self.plan_from(facts, &root, goal, options)
+    }
+
+    /// [`Logic::plan`] on a closure already built over `facts`.
+    pub(crate) fn plan_from<'l>(
+        &'l self,
+        facts: &Facts,
+        root: &Closure<'l>,
+        goal: &[TermId],
+        options: &PlanOptions,
+    ) -> Result<Plan, NoPlan> {
+        if root.conflict.is_some() {
+            let conflict = explain(self, facts, None);
+            let reasons = vec![NoPlanReason::Inconsistent(conflict)];
+            return Err(NoPlan { reasons, nodes: 0 });
         }
         let open: Vec<TermId> = goal
             .iter()
             .copied()
-            .filter(|&atom| root.holds(atom) != Truth::True)
+            .filter(|&atom| !holds_in(self, facts, root, atom).is_true())
             .collect();
         if open.is_empty() {
             return Ok(Plan {
@@ -264,14 +282,20 @@ impl Logic {
                 nodes: 0,
             });
         }
-        let unproducible: Vec<TermId> = open
-            .iter()
-            .copied()
-            .filter(|&atom| {
-                self.reached_steps(facts, &[atom], &options.excluded)
-                    .is_empty()
-            })
-            .collect();
+        let steps = self.reached_steps(facts, goal, &options.excluded);
+        // A goal of one atom: its reach is the goal's, no need to walk it twice.
+        let unproducible: Vec<TermId> = if steps.is_empty() {
+            open
+        } else if open.len() == 1 && goal.len() == 1 {
+            Vec::new()
+        } else {
+            open.into_iter()
+                .filter(|&atom| {
+                    self.reached_steps(facts, &[atom], &options.excluded)
+                        .is_empty()
+                })
+                .collect()
+        };
         if !unproducible.is_empty() {
             let text = unproducible
                 .iter()
@@ -286,14 +310,13 @@ impl Logic {
                 nodes: 0,
             });
         }
-        drop(root);
-        let steps = self.reached_steps(facts, goal, &options.excluded);
-        self.breadth_first(facts, goal, &steps, options)
+        self.breadth_first(facts, root, goal, &steps, options)
     }
 
-    fn breadth_first(
-        &self,
+    fn breadth_first<'l>(
+        &'l self,
         facts: &Facts,
+        root: &Closure<'l>,
         goal: &[TermId],
         steps: &[Step],
         options: &PlanOptions,
@@ -303,15 +326,25 @@ impl Logic {
             parent: 0,
             step: None,
         }];
-        let mut seen = HashSet::new();
-        seen.insert(facts.state_key());
+        let mut closures: Vec<Option<Closure<'l>>> = vec![None];
+        let mut seen: FxMap<StateKey, ()> = FxMap::default();
+        seen.insert(facts.state_key(), ());
         let mut frontier = vec![0usize];
         let mut nodes = 0usize;
         for _depth in 0..options.max_depth {
             let mut next = Vec::new();
             for &index in &frontier {
-                let state = arena[index].facts.clone();
-                let knowledge = self.knowledge(&state);
+                let owned;
+                let closure = if index == 0 {
+                    root
+                } else {
+                    let Some(closure) = closures[index].take() else {
+                        continue;
+                    };
+                    owned = closure;
+                    &owned
+                };
+                let mut born = Vec::new();
                 for step in steps {
                     nodes += 1;
                     if nodes > options.max_nodes {
@@ -323,31 +356,38 @@ impl Logic {
                             nodes: nodes - 1,
                         });
                     }
-                    let Ok(successor) = self.successor(&knowledge, &state, step) else {
+                    let Ok(successor) = self.successor(closure, &arena[index].facts, step) else {
                         continue;
                     };
-                    let after = self.knowledge(&successor);
-                    if !after.is_consistent() {
+                    let inputs = Inputs {
+                        facts: &successor,
+                        keep: None,
+                        extra: &[],
+                    };
+                    let after = Closure::build(self, &inputs);
+                    if after.conflict.is_some() {
                         continue;
                     }
-                    let reached = after.holds_all(goal);
-                    drop(after);
-                    if !seen.insert(successor.state_key()) && !reached {
-                        continue;
+                    if goal
+                        .iter()
+                        .all(|&atom| holds_in(self, &successor, &after, atom).is_true())
+                    {
+                        let mut steps = path_to(&arena, index);
+                        steps.push(step.clone());
+                        return Ok(Plan { steps, nodes });
                     }
+                    if seen.insert(successor.state_key(), ()).is_none() {
+                        born.push((successor, after, step.clone()));
+                    }
+                }
+                for (successor, closure, step) in born {
                     arena.push(SearchNode {
                         facts: successor,
                         parent: index,
-                        step: Some(step.clone()),
+                        step: Some(step),
                     });
-                    let id = arena.len() - 1;
-                    if reached {
-                        return Ok(Plan {
-                            steps: path_to(&arena, id),
-                            nodes,
-                        });
-                    }
-                    next.push(id);
+                    closures.push(Some(closure));
+                    next.push(arena.len() - 1);
                 }
             }
             if next.is_empty() {
@@ -369,8 +409,15 @@ impl Logic {
 
     /// The state after `step`, or why it does not apply (see [`super::plan`]).
     pub fn apply_step(&self, facts: &Facts, step: &Step) -> Result<Facts, StepError> {
-        let knowledge = self.knowledge(facts);
-        let successor = self.successor(&knowledge, facts, step)?;
+        let closure = Closure::build(
+            self,
+            &Inputs {
+                facts,
+                keep: None,
+                extra: &[],
+            },
+        );
+        let successor = self.successor(&closure, facts, step)?;
         if let Some(conflict) = self.knowledge(&successor).conflict() {
             return Err(StepError::Inconsistent(conflict));
         }
@@ -394,10 +441,10 @@ impl Logic {
         let atoms: Vec<TermId> = goal
             .iter()
             .copied()
-            .filter(|&atom| knowledge.holds(atom) != Truth::True)
+            .filter(|&atom| !knowledge.holds(atom).is_true())
             .collect();
+        drop(knowledge);
         if atoms.is_empty() {
-            drop(knowledge);
             Ok(state)
         } else {
             Err(ReplayError::GoalNotReached { atoms })
@@ -424,7 +471,7 @@ impl Logic {
 
     fn successor(
         &self,
-        knowledge: &Knowledge<'_>,
+        closure: &Closure<'_>,
         facts: &Facts,
         step: &Step,
     ) -> Result<Facts, StepError> {
@@ -434,11 +481,15 @@ impl Logic {
                 if let Some(&atom) = task
                     .pre
                     .iter()
-                    .find(|&&atom| knowledge.holds(atom) != Truth::True)
+                    .find(|&&atom| !holds_in(self, facts, closure, atom).is_true())
                 {
                     return Err(StepError::PreNotHolding(atom));
                 }
-                if knowledge.holds_all(&task.post) {
+                if task
+                    .post
+                    .iter()
+                    .all(|&atom| holds_in(self, facts, closure, atom).is_true())
+                {
                     return Err(StepError::AlreadyHolds);
                 }
                 let mut next = facts.clone();
@@ -465,7 +516,7 @@ impl Logic {
 
     /// The steps reached from `goal` (see the module doc), tasks by id then
     /// assignments.
-    fn reached_steps(&self, facts: &Facts, goal: &[TermId], excluded: &[TaskId]) -> Vec<Step> {
+    pub fn reached_steps(&self, facts: &Facts, goal: &[TermId], excluded: &[TaskId]) -> Vec<Step> {
         let store = self.terms();
         let mut vars: BTreeSet<Symbol> = BTreeSet::new();
         let mut work: Vec<Symbol> = Vec::new();
@@ -473,7 +524,13 @@ impl Logic {
             store.collect_vars(atom, &mut work);
         }
         let mut tasks: BTreeSet<TaskId> = BTreeSet::new();
-        let mut scratch = Vec::new();
+        // The atoms that link variables (two or more of them), with their variables.
+        let links: Vec<Vec<Symbol>> = facts
+            .atoms()
+            .iter()
+            .map(|fact| store.vars_of(fact.atom))
+            .filter(|vars| vars.len() > 1)
+            .collect();
         while let Some(var) = work.pop() {
             if !vars.insert(var) {
                 continue;
@@ -488,11 +545,9 @@ impl Logic {
                     }
                 }
             }
-            for fact in facts.atoms() {
-                scratch.clear();
-                store.collect_vars(fact.atom, &mut scratch);
-                if scratch.len() > 1 && scratch.contains(&var) {
-                    work.extend_from_slice(&scratch);
+            for link in &links {
+                if link.binary_search(&var).is_ok() {
+                    work.extend_from_slice(link);
                 }
             }
         }

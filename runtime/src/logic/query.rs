@@ -10,6 +10,7 @@ use std::fmt;
 use super::Logic;
 use super::closure::{Closure, Env, Inputs};
 use super::facts::{FactId, FactOrigin, Facts, Provenance};
+use super::plan::{NoPlan, Plan, PlanOptions};
 use super::term::{Symbol, TermId, Value};
 
 /// Three-valued truth of a condition on a fact set.
@@ -162,26 +163,13 @@ impl<'a> Knowledge<'a> {
 
     /// Whether `p` holds: true, false or unknown (always unknown on inconsistent facts).
     pub fn holds(&self, p: TermId) -> Truth {
-        if self.closure.conflict.is_some() {
-            return Truth::Unknown;
-        }
-        let truth = self.closure.truth(p, &Env::new());
-        if truth != Truth::Unknown {
-            return truth;
-        }
-        let has_rules = !self.logic.rules().is_empty();
-        if has_rules && self.backward(p) {
-            return Truth::True;
-        }
-        if has_rules || self.closure.has_clauses() {
-            if self.inconsistent_with(p, false) {
-                return Truth::True;
-            }
-            if self.inconsistent_with(p, true) {
-                return Truth::False;
-            }
-        }
-        Truth::Unknown
+        holds_in(self.logic, self.facts, &self.closure, p)
+    }
+
+    /// [`Logic::plan`] from these facts, reusing this closure for the first state.
+    pub fn plan(&self, goal: &[TermId], options: &PlanOptions) -> Result<Plan, NoPlan> {
+        self.logic
+            .plan_from(self.facts, &self.closure, goal, options)
     }
 
     /// Whether every condition holds.
@@ -203,41 +191,81 @@ impl<'a> Knowledge<'a> {
     }
 
     fn inconsistent_with(&self, p: TermId, polarity: bool) -> bool {
-        let extra = [(p, polarity)];
-        let inputs = Inputs {
-            facts: self.facts,
-            keep: None,
-            extra: &extra,
-        };
-        Closure::build(self.logic, &inputs).conflict.is_some()
+        inconsistent_with(self.logic, self.facts, p, polarity)
     }
+}
 
-    /// One step of backward chaining: a rule whose conclusion matches `p` and whose
-    /// premises, instantiated, hold.
-    fn backward(&self, p: TermId) -> bool {
-        for rule in self.logic.rules() {
-            for &conclusion in &rule.conclusions {
-                let mut envs = Vec::new();
-                self.closure
-                    .match_query(conclusion, p, Env::new(), &mut envs);
-                for env in envs {
-                    let mut found = Vec::new();
-                    self.closure
-                        .match_premises(&rule.premises, env, 0, &mut found);
-                    if !found.is_empty() {
-                        return true;
-                    }
+/// `holds` on a closure already built over `facts`.
+pub(crate) fn holds_in(logic: &Logic, facts: &Facts, closure: &Closure<'_>, p: TermId) -> Truth {
+    if closure.conflict.is_some() {
+        return Truth::Unknown;
+    }
+    let truth = closure.truth(p, &Env::new());
+    if truth != Truth::Unknown {
+        return truth;
+    }
+    let has_rules = !logic.rules().is_empty();
+    if has_rules && backward(logic, closure, p) {
+        return Truth::True;
+    }
+    if has_rules || closure.has_clauses() {
+        if inconsistent_with(logic, facts, p, false) {
+            return Truth::True;
+        }
+        if inconsistent_with(logic, facts, p, true) {
+            return Truth::False;
+        }
+    }
+    Truth::Unknown
+}
+
+fn inconsistent_with(logic: &Logic, facts: &Facts, p: TermId, polarity: bool) -> bool {
+    let extra = [(p, polarity)];
+    let inputs = Inputs {
+        facts,
+        keep: None,
+        extra: &extra,
+    };
+    Closure::build(logic, &inputs).conflict.is_some()
+}
+
+/// One step of backward chaining: a rule whose conclusion matches `p` and whose
+/// premises, instantiated, hold.
+fn backward(logic: &Logic, closure: &Closure<'_>, p: TermId) -> bool {
+    for rule in logic.rules() {
+        for &conclusion in &rule.conclusions {
+            let mut envs = Vec::new();
+            closure.match_query(conclusion, p, Env::new(), &mut envs);
+            for env in envs {
+                let mut found = Vec::new();
+                closure.match_premises(&rule.premises, env, 0, &mut found);
+                if !found.is_empty() {
+                    return true;
                 }
             }
         }
-        false
     }
+    false
+}
+
+/// `consistent(facts, p)` with a single closure on the path without conflict.
+pub(crate) fn consistent(logic: &Logic, facts: &Facts, p: TermId) -> Result<(), Conflict> {
+    let extra = [(p, true)];
+    let inputs = Inputs {
+        facts,
+        keep: None,
+        extra: &extra,
+    };
+    if Closure::build(logic, &inputs).conflict.is_none() {
+        return Ok(());
+    }
+    Err(explain(logic, facts, Some(p)))
 }
 
 /// Minimises the facts that clash (with `p`, when given) by deletion: a fact stays
 /// only if the conflict disappears without it. Linear in closures, and conflicts are
 /// the rare path.
-fn explain(logic: &Logic, facts: &Facts, p: Option<TermId>) -> Conflict {
+pub(crate) fn explain(logic: &Logic, facts: &Facts, p: Option<TermId>) -> Conflict {
     let extra: Vec<(TermId, bool)> = p.map(|p| (p, true)).into_iter().collect();
     let n = facts.values().len() + facts.atoms().len();
     let mut keep = vec![true; n];
