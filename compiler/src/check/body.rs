@@ -421,9 +421,9 @@ impl<'a> Checker<'a> {
             span: name.span,
         });
         cx.locals.types.push(value.as_ref().map(|v| v.ty));
-        // A shadowing `let` was reported: its name keeps its old meaning, and its local
-        // counts as read, so that the one mistake gives one report.
-        cx.locals.read.push(shadowed.is_some());
+        // A shadowing `let` or a value in error was reported: the local counts as read,
+        // so that one mistake gives one report (and a shadowing name keeps its meaning).
+        cx.locals.read.push(shadowed.is_some() || value.is_none());
         if shadowed.is_none() {
             cx.locals.visible.insert(name.name.clone(), local);
         }

@@ -125,8 +125,14 @@ impl<'a> Checker<'a> {
                 }
             }
         }
-        // With a task whose post did not type, a miss may be that task's fault.
+        // With a task whose post did not type, a miss may be that task's fault; with a
+        // recipe whose `Post` did not type, a task without recipe may be that recipe's.
         let all_posts_typed = info.task_post_complete.iter().all(|&c| c);
+        let all_recipe_posts_typed = info
+            .recipes
+            .iter()
+            .flatten()
+            .all(|r| r.post_complete || r.explicit_task.is_some());
         let mut has_recipe = vec![false; info.model.tasks.len()];
         let mut result = Vec::with_capacity(info.recipes.len());
         let mut reports = Vec::new();
@@ -153,7 +159,7 @@ impl<'a> Checker<'a> {
             result.push(tasks);
         }
         for (t, task) in info.model.tasks.iter().enumerate() {
-            if !has_recipe[t] && info.task_post_complete[t] {
+            if !has_recipe[t] && info.task_post_complete[t] && all_recipe_posts_typed {
                 reports.push(
                     Diagnostic::new(
                         Code::TaskWithoutRecipe,

@@ -843,3 +843,107 @@ fn rule_labels_are_unique_and_rules_keep_file_order() {
         .collect();
     assert_eq!(labels, [Some("a_rule"), Some("b_rule")]);
 }
+
+#[test]
+fn actions_stand_alone_only() {
+    let c = run(&["a = agent { readable = { int x; } }
+         action int measure(int n);
+         t = task { post = {{ x == 1 }} }
+         r = recipe { task = t body = { let y = measure(1) + 1 set x y } }"]);
+    let d = c.only(Code::ActionInCondition);
+    assert_eq!(c.text(d.primary.span), "measure");
+    assert!(d.message.contains("inside an expression"));
+}
+
+#[test]
+fn wait_has_no_value() {
+    let c = run(&["a = agent { readable = { bool x; } }
+         t = task { post = {{ x }} }
+         r = recipe { task = t body = { let w = wait (x) } }"]);
+    assert_eq!(c.primary(Code::PrimitiveInExpression), "wait");
+}
+
+#[test]
+fn own_agent_may_qualify_its_names() {
+    let c = run(&["a = agent { readable = { int x; } errors = { E } }
+         t = task { post = {{ a::x == 1 }} }
+         helper = recipe { task = t body = { set a::x 1 } }
+         r = recipe { task = t Pre = {{ failure != a::E }} body = { a::helper() fail(a::E) } }"]);
+    assert_eq!(c.codes(), Vec::<&str>::new(), "{:#?}", c.diags);
+    let body = &c.model().agents[0].recipes[1].body;
+    assert_eq!(body[0].kind, StmtKind::RecipeCall(model::RecipeId(0)));
+    assert_eq!(body[1].kind, StmtKind::Fail(model::ErrorId(0)));
+}
+
+#[test]
+fn a_value_of_several_enums_needs_its_type() {
+    let c = run(&["enum terrain { flat, rough }; enum road { flat, steep };
+         a = agent { controllable = { terrain t = flat; road r = road::flat; } }"]);
+    assert_eq!(c.codes(), Vec::<&str>::new(), "{:#?}", c.diags);
+    let bad = run(&["enum terrain { flat, rough }; enum road { flat, steep };
+         a = agent { readable = { int x; } }
+         t = task { post = {{ x == 1 }} }
+         r = recipe { task = t body = { let f = flat set x 1 } }"]);
+    let d = bad.only(Code::UnknownName);
+    assert!(
+        d.hint
+            .as_deref()
+            .unwrap()
+            .contains("`terrain::flat` or `road::flat`")
+    );
+}
+
+#[test]
+fn literal_arithmetic_takes_the_newtype() {
+    let c = with_domain(
+        "a = agent { readable = { dist d = -2 * 0.5; } }
+         t = task { post = {{ d < 1 + 2.5 }} }
+         r = recipe { task = t body = {} }",
+    );
+    assert_eq!(c.codes(), Vec::<&str>::new(), "{:#?}", c.diags);
+    let init = c.model().agents[0].vars[0].init.as_ref().unwrap();
+    let dist = Type::Named(model::TypeId(2));
+    let ExprKind::Binary { lhs, rhs, .. } = &init.kind else {
+        panic!()
+    };
+    assert_eq!((init.ty, lhs.ty, rhs.ty), (dist, dist, dist));
+}
+
+#[test]
+fn recipe_without_any_close_task_gets_the_generic_hint() {
+    let c = run(&["a = agent { readable = { int x; } }
+         t = task { post = {{ x == 1 }} }
+         by_name = recipe { task = t body = {} }
+         r = recipe { Post = {{ x == 2 }} body = {} }"]);
+    let d = c.only(Code::RecipeWithoutTask);
+    assert!(d.secondary.is_empty());
+    assert!(d.hint.as_deref().unwrap().contains("task = name"));
+}
+
+#[test]
+fn a_recipe_whose_post_failed_does_not_make_tasks_orphans() {
+    let c = run(&["a = agent { readable = { int x; } }
+         t = task { post = {{ x == 1 }} }
+         r = recipe { Post = {{ x == 1 } { y == 2 }} body = {} }"]);
+    assert_eq!(c.codes(), ["E0300"]);
+}
+
+#[test]
+fn weird_trees_never_panic() {
+    let inputs = [
+        "a = agent {} a = agent {}",
+        "t = task { post = {{ failure }} } r = recipe { body = { r() } }",
+        "struct s { s a; s b; }; newtype n n; newtype m s;",
+        "a = agent { readable = { int x = x; } private = { a y; } }",
+        "rules { : |- ; r: X |- Y; r: f(X) |- ; }",
+        "a = agent { readable = { int x; } } r = recipe { task = r Pre = {{ make(x == 1) }} \
+         body = { abort(make(x == 1)) let a = a set a a fail(a) a::a() b::c() } end = { r() } }",
+    ];
+    for input in inputs {
+        let mut sink = Diagnostics::new();
+        let file = syntax::parse(0, input, &mut sink);
+        let model = super::check(&[file], &mut sink);
+        assert!(model.is_none() || !sink.has_errors(), "{input}");
+        assert!(sink.has_errors(), "{input} should be rejected");
+    }
+}
