@@ -7,9 +7,14 @@
 //! keeps going; a later phase runs on whatever the earlier one could recover. The CLI
 //! (`main.rs`) and the tests are thin shells that read files and print diagnostics.
 
+pub mod builder;
 pub mod check;
+pub mod codegen;
 pub mod diagnostics;
 pub mod driver;
+pub mod graph;
 pub mod model;
 pub mod source;
 pub mod syntax;
+
+pub use builder::Builder;

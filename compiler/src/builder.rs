@@ -1,0 +1,251 @@
+//! The build-script API, on the prost-build model: name the specs, get a Rust module in
+//! `OUT_DIR` to `include!`.
+//!
+//! ```no_run
+//! // build.rs
+//! fn main() -> Result<(), roarc::builder::BuildError> {
+//!     roarc::Builder::new().spec_dir("specs").file_name("rover.rs").compile()?;
+//!     Ok(())
+//! }
+//! // src/lib.rs
+//! // pub mod rover { include!(concat!(env!("OUT_DIR"), "/rover.rs")); }
+//! ```
+//!
+//! This is a shell around the IO-free core (like the CLI): it reads the spec files,
+//! prints `cargo:rerun-if-changed` for every one of them (imports included) and for the
+//! directories (a new file reruns the script), writes the module only when its bytes
+//! change (so an unchanged spec does not rebuild the crate), relays warnings as
+//! `cargo:warning`, and on an error returns a [`BuildError`] whose text is the rendered
+//! diagnostics and a one-line verdict. `BuildError`'s `Debug` is that text too, so
+//! `fn main() -> Result<(), BuildError>` stops the build with a readable message.
+
+use std::fmt;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::codegen::{self, CodegenError, Header};
+use crate::diagnostics::render;
+use crate::driver::{self, CheckOutcome, UnreadableRoot, fs};
+
+/// Compiles a spec set into a Rust module at build time.
+#[derive(Clone, Debug)]
+pub struct Builder {
+    paths: Vec<PathBuf>,
+    out_dir: Option<PathBuf>,
+    file_name: String,
+    cargo_directives: bool,
+}
+
+impl Default for Builder {
+    fn default() -> Self {
+        Builder::new()
+    }
+}
+
+/// What a successful run produced.
+#[derive(Clone, Debug)]
+pub struct Generated {
+    /// The module's text.
+    pub code: String,
+    /// Every file read (roots, then imports), as named in diagnostics and the header.
+    pub sources: Vec<PathBuf>,
+    /// The warnings, rendered.
+    pub warnings: Vec<String>,
+}
+
+impl Builder {
+    /// No specs yet; output `roar.rs` in `OUT_DIR`, with cargo directives.
+    pub fn new() -> Self {
+        Builder {
+            paths: Vec::new(),
+            out_dir: None,
+            file_name: "roar.rs".into(),
+            cargo_directives: true,
+        }
+    }
+
+    /// Adds a directory: every `.roar` file under it. A directory that does not exist is
+    /// an empty spec set (a crate may start without specs).
+    pub fn spec_dir(mut self, dir: impl AsRef<Path>) -> Self {
+        self.paths.push(dir.as_ref().to_path_buf());
+        self
+    }
+
+    /// Adds one spec file.
+    pub fn spec_file(self, file: impl AsRef<Path>) -> Self {
+        self.spec_dir(file)
+    }
+
+    /// Where the module goes; default: the `OUT_DIR` cargo gives build scripts.
+    pub fn out_dir(mut self, dir: impl AsRef<Path>) -> Self {
+        self.out_dir = Some(dir.as_ref().to_path_buf());
+        self
+    }
+
+    /// The module's file name in the output directory; default `roar.rs`.
+    pub fn file_name(mut self, name: &str) -> Self {
+        self.file_name = name.to_string();
+        self
+    }
+
+    /// Whether to print `cargo:` directives (on by default; off outside build scripts).
+    pub fn cargo_directives(mut self, on: bool) -> Self {
+        self.cargo_directives = on;
+        self
+    }
+
+    /// Checks the specs and generates the module, writing nothing.
+    pub fn generate(&self) -> Result<Generated, BuildError> {
+        let existing: Vec<PathBuf> = self.paths.iter().filter(|p| p.exists()).cloned().collect();
+        if self.cargo_directives {
+            for p in &self.paths {
+                // A missing directory is watched too: creating it must rerun the script.
+                println!("cargo:rerun-if-changed={}", p.display());
+            }
+        }
+        let files = fs::collect_spec_files(&existing).map_err(BuildError::Unreadable)?;
+        let outcome =
+            driver::check_spec_set(&files, &fs::FsLoader).map_err(BuildError::Unreadable)?;
+        let sources: Vec<PathBuf> = outcome
+            .db
+            .ids()
+            .map(|id| PathBuf::from(&outcome.db.get(id).name))
+            .collect();
+        if self.cargo_directives {
+            for source in &sources {
+                println!("cargo:rerun-if-changed={}", source.display());
+            }
+        }
+        let warnings = rendered(&outcome, false);
+        let code = generate_checked(&outcome)?;
+        Ok(Generated {
+            code,
+            sources,
+            warnings,
+        })
+    }
+
+    /// Generates the module and writes it to the output directory (only if its bytes
+    /// changed); returns its path.
+    pub fn compile(&self) -> Result<PathBuf, BuildError> {
+        let out_dir = match &self.out_dir {
+            Some(dir) => dir.clone(),
+            None => std::env::var_os("OUT_DIR")
+                .map(PathBuf::from)
+                .ok_or(BuildError::NoOutDir)?,
+        };
+        let generated = self.generate()?;
+        if self.cargo_directives {
+            for warning in &generated.warnings {
+                for line in warning.lines() {
+                    println!("cargo:warning={line}");
+                }
+            }
+        }
+        let path = out_dir.join(&self.file_name);
+        write_if_changed(&path, &generated.code)?;
+        Ok(path)
+    }
+}
+
+/// The module for a checked spec set, or the error that stops the build: its rendered
+/// diagnostics when it has errors. The CLI's `build` and the [`Builder`] share it.
+pub fn generate_checked(outcome: &CheckOutcome) -> Result<String, BuildError> {
+    if outcome.has_errors() {
+        return Err(BuildError::Specs {
+            rendered: rendered(outcome, true).concat(),
+            errors: outcome.error_count(),
+        });
+    }
+    let model = outcome
+        .model
+        .as_ref()
+        .ok_or(BuildError::Codegen(CodegenError::Internal(
+            "no model without an error".into(),
+        )))?;
+    let sources = outcome
+        .db
+        .ids()
+        .map(|id| outcome.db.get(id).name.clone())
+        .collect();
+    codegen::generate(model, &Header { sources }).map_err(BuildError::Codegen)
+}
+
+/// The diagnostics of `outcome` rendered for people, errors or warnings.
+fn rendered(outcome: &CheckOutcome, errors: bool) -> Vec<String> {
+    outcome
+        .diagnostics
+        .iter()
+        .filter(|d| d.is_error() == errors)
+        .map(|d| render::to_string(&outcome.db, d))
+        .collect()
+}
+
+/// Writes `text` to `path` unless the file already holds exactly it.
+pub fn write_if_changed(path: &Path, text: &str) -> Result<(), BuildError> {
+    if std::fs::read(path).is_ok_and(|old| old == text.as_bytes()) {
+        return Ok(());
+    }
+    let io = |error| BuildError::Io {
+        path: path.to_path_buf(),
+        error,
+    };
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(io)?;
+    }
+    let mut file = std::fs::File::create(path).map_err(io)?;
+    file.write_all(text.as_bytes()).map_err(io)
+}
+
+/// Why a spec set could not be compiled.
+pub enum BuildError {
+    /// A spec file or directory that cannot be read.
+    Unreadable(UnreadableRoot),
+    /// The specs have errors: the rendered diagnostics.
+    Specs {
+        rendered: String,
+        errors: usize,
+    },
+    Codegen(CodegenError),
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    /// Not run by cargo as a build script, and no output directory given.
+    NoOutDir,
+}
+
+impl fmt::Display for BuildError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            BuildError::Unreadable(e) => write!(f, "roarc: {e}"),
+            BuildError::Specs { rendered, errors } => {
+                let plural = if *errors == 1 { "" } else { "s" };
+                write!(
+                    f,
+                    "{rendered}roarc: {errors} error{plural} in the ROAR specs; nothing was generated"
+                )
+            }
+            BuildError::Codegen(e) => write!(f, "roarc: {e}"),
+            BuildError::Io { path, error } => {
+                write!(f, "roarc: cannot write `{}`: {error}", path.display())
+            }
+            BuildError::NoOutDir => {
+                write!(
+                    f,
+                    "roarc: `OUT_DIR` is not set: run from a build script or give `out_dir`"
+                )
+            }
+        }
+    }
+}
+
+/// The same text as `Display`, so that a build script returning the error from `main`
+/// prints the diagnostics, not a struct dump.
+impl fmt::Debug for BuildError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Display::fmt(self, f)
+    }
+}
+
+impl std::error::Error for BuildError {}

@@ -1,0 +1,591 @@
+//! Per agent: its error enum, its action trait, its static model and its recipe bodies;
+//! and the constructor that turns the user's implementations into runnable agents.
+//!
+//! A recipe body is an `async fn` over the runtime's `RecipeContext`, one statement per
+//! spec statement (the table in `roar_runtime::context`). It takes the user's domain and
+//! actions only when it uses them, so that no generated parameter is ever unused. Action
+//! methods return `impl Future + Send`: recipe bodies run as tokio tasks, and the user
+//! can still implement them with `async fn`.
+
+use proc_macro2::{Ident, TokenStream};
+use quote::{format_ident, quote};
+
+use super::expr::{Prec, Site, calls_function, reads};
+use super::{CodegenError, Gen};
+use crate::model::{
+    Agent, AgentId, ConstraintKind, Expr, ExprKind, Recipe, Stmt, StmtKind, VarKind,
+};
+
+/// Lints that generated expressions may trip because the spec wrote them so
+/// (`init == false`, `x + 0`, `goal == goal`): the code mirrors the spec on purpose.
+fn spec_lints() -> TokenStream {
+    quote!(#[allow(
+        clippy::bool_comparison,
+        clippy::eq_op,
+        clippy::identity_op,
+        clippy::nonminimal_bool
+    )])
+}
+
+impl Gen<'_> {
+    pub(super) fn agent(&self, id: AgentId) -> Result<TokenStream, CodegenError> {
+        let agent = self.model.agent(id);
+        let error = self.error_enum(id, agent);
+        let actions = self.actions_trait(id, agent)?;
+        let model = self.model_fn(id, agent)?;
+        let mut recipes = Vec::new();
+        for (r, recipe) in agent.recipes.iter().enumerate() {
+            recipes.push(self.recipe_fns(id, r, recipe)?);
+        }
+        Ok(quote! { #error #actions #model #(#recipes)* })
+    }
+
+    fn has_error_enum(&self, agent: &Agent) -> bool {
+        !agent.errors.is_empty() || !agent.actions.is_empty()
+    }
+
+    fn error_enum(&self, id: AgentId, agent: &Agent) -> TokenStream {
+        if !self.has_error_enum(agent) {
+            return quote!();
+        }
+        let names = &self.names.agents[id.index()];
+        let name = &names.error;
+        let variants = &names.error_variants;
+        let spec: Vec<&String> = agent.errors.iter().map(|e| &e.name).collect();
+        let full: Vec<String> = spec
+            .iter()
+            .map(|e| format!("{}::{e}", agent.name))
+            .collect();
+        let doc = format!(
+            " The errors of `{}`, as its actions report them.",
+            agent.name
+        );
+        quote! {
+            #[doc = #doc]
+            #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+            pub enum #name { #(#variants,)* }
+
+            impl rt::AgentError for #name {
+                fn name(&self) -> &str {
+                    match *self { #(#name::#variants => #spec,)* }
+                }
+            }
+
+            impl ::std::fmt::Display for #name {
+                fn fmt(&self, f: &mut ::std::fmt::Formatter<'_>) -> ::std::fmt::Result {
+                    f.write_str(match *self { #(#name::#variants => #full,)* })
+                }
+            }
+
+            impl ::std::error::Error for #name {}
+        }
+    }
+
+    fn actions_trait(&self, id: AgentId, agent: &Agent) -> Result<TokenStream, CodegenError> {
+        if agent.actions.is_empty() {
+            return Ok(quote!());
+        }
+        let names = &self.names.agents[id.index()];
+        let (name, error) = (&names.actions_trait, &names.error);
+        let mut methods = Vec::new();
+        for (i, action) in agent.actions.iter().enumerate() {
+            let method = &names.actions[i];
+            let params = &names.action_params[i];
+            let types = action
+                .params
+                .iter()
+                .map(|p| self.rust_type(p.ty))
+                .collect::<Result<Vec<_>, _>>()?;
+            let ret = self.rust_type(action.ret)?;
+            let doc = format!(" `{}` of the spec.", action.name);
+            methods.push(quote! {
+                #[doc = #doc]
+                fn #method(&self, #(#params: #types),*)
+                    -> impl ::std::future::Future<Output = Result<#ret, #error>> + Send;
+            });
+        }
+        let doc = format!(
+            " The functional layer of `{}`: its actions, written by you.",
+            agent.name
+        );
+        Ok(quote! {
+            #[doc = #doc]
+            pub trait #name: Send + Sync + 'static {
+                #(#methods)*
+            }
+        })
+    }
+
+    /// Whether anything in the agent's model needs the user's domain.
+    fn model_uses_domain(&self, agent: &Agent) -> bool {
+        let conds = agent.tasks.iter().flat_map(|t| t.pre.iter().chain(&t.post));
+        let recipe_conds = agent
+            .recipes
+            .iter()
+            .flat_map(|r| r.pre.iter().chain(&r.post));
+        let inits = agent.vars.iter().filter_map(|v| v.init.as_ref());
+        conds.chain(recipe_conds).chain(inits).any(calls_function)
+            || agent
+                .recipes
+                .iter()
+                .any(|r| self.block_uses(&r.body).0 || self.block_uses(&r.end).0)
+    }
+
+    /// Whether a block calls pure functions (outside terms) and actions.
+    fn block_uses(&self, block: &[Stmt]) -> (bool, bool) {
+        let (mut domain, mut actions) = (false, false);
+        for stmt in block {
+            let exprs: Vec<&Expr> = match &stmt.kind {
+                StmtKind::Let { value, .. } | StmtKind::Set { value, .. } => vec![value],
+                StmtKind::Call(e) => vec![e],
+                _ => vec![],
+            };
+            for e in exprs {
+                if let ExprKind::ActionCall { args, .. } = &e.kind {
+                    actions = true;
+                    domain |= args.iter().any(calls_function);
+                } else if !matches!(e.kind, ExprKind::Constraint(_)) {
+                    domain |= calls_function(e);
+                }
+            }
+        }
+        (domain, actions)
+    }
+
+    fn model_fn(&self, id: AgentId, agent: &Agent) -> Result<TokenStream, CodegenError> {
+        let names = &self.names.agents[id.index()];
+        let model_fn = &names.model_fn;
+        let spec_name = &agent.name;
+        let mut vars = Vec::new();
+        for v in &agent.vars {
+            let kind = match v.kind {
+                VarKind::Controllable => quote!(Controllable),
+                VarKind::Readable => quote!(Readable),
+                VarKind::Private => quote!(Private),
+            };
+            let name = &v.name;
+            let initial = match &v.init {
+                Some(init) => {
+                    let x = self.typed(init, Site::Constant)?.at(Prec::Postfix);
+                    quote!(#x.to_value())
+                }
+                None => {
+                    let ty = self.rust_type(v.ty)?;
+                    quote!(<#ty as Default>::default().to_value())
+                }
+            };
+            vars.push(quote!(.variable(#name, rt::VarKind::#kind, #initial)));
+        }
+        let mut tasks = Vec::new();
+        for task in &agent.tasks {
+            let name = &task.name;
+            let pre = task
+                .pre
+                .iter()
+                .map(|c| self.condition(c))
+                .collect::<Result<Vec<_>, _>>()?;
+            let post = task
+                .post
+                .iter()
+                .map(|c| self.condition(c))
+                .collect::<Result<Vec<_>, _>>()?;
+            tasks.push(quote!(.task(rt::TaskDecl::new(#name) #(.pre(#pre))* #(.post(#post))*)));
+        }
+        let mut recipes = Vec::new();
+        for (r, recipe) in agent.recipes.iter().enumerate() {
+            recipes.push(self.recipe_decl(id, r, recipe)?);
+        }
+        let uses_domain = self.model_uses_domain(agent);
+        let domain_param = if uses_domain {
+            quote!(domain: &::std::sync::Arc<impl Domain>,)
+        } else {
+            quote!()
+        };
+        let actions_param = if agent.actions.is_empty() {
+            quote!()
+        } else {
+            let tr = &names.actions_trait;
+            quote!(actions: &::std::sync::Arc<impl #tr>,)
+        };
+        let lints = spec_lints();
+        let doc = format!(
+            " The static model of `{spec_name}`, its recipes running on your implementations."
+        );
+        Ok(quote! {
+            #[doc = #doc]
+            #lints
+            pub fn #model_fn(#domain_param #actions_param) -> rt::AgentModel {
+                rt::AgentModel::new(#spec_name)
+                    #(#vars)*
+                    #(#tasks)*
+                    #(#recipes)*
+            }
+        })
+    }
+
+    /// A condition: its term and its compiled evaluator.
+    fn condition(&self, c: &Expr) -> Result<TokenStream, CodegenError> {
+        let term = self.term(c)?;
+        let mut vars = Vec::new();
+        reads(c, &mut vars);
+        let typed = self.typed(c, Site::Condition { vars: &vars })?.tokens;
+        let captures = vars.iter().enumerate().map(|(i, (a, v))| {
+            let slot = format_ident!("v{i}");
+            let agent = self.model.agent(*a);
+            let (a, v) = (&agent.name, &agent.var(*v).name);
+            quote!(let #slot = rt::VarRef::new(#a, #v);)
+        });
+        let domain =
+            calls_function(c).then(|| quote!(let domain = ::std::sync::Arc::clone(domain);));
+        let scope = if vars.is_empty() && !uses_failure(c) {
+            quote!(_scope)
+        } else {
+            quote!(scope)
+        };
+        let eval = quote!(move |#scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(#typed));
+        let captures: Vec<TokenStream> = domain.into_iter().chain(captures).collect();
+        Ok(if captures.is_empty() {
+            quote!(rt::Condition::compiled(#term, #eval))
+        } else {
+            quote!(rt::Condition::compiled(#term, { #(#captures)* #eval }))
+        })
+    }
+
+    fn recipe_decl(
+        &self,
+        id: AgentId,
+        r: usize,
+        recipe: &Recipe,
+    ) -> Result<TokenStream, CodegenError> {
+        let names = &self.names.agents[id.index()];
+        let agent = self.model.agent(id);
+        let name = &recipe.name;
+        let body = self.recipe_closure(&names.recipes[r], &recipe.body);
+        let tasks = recipe.tasks.iter().map(|t| &agent.task(*t).name);
+        let pre = recipe
+            .pre
+            .iter()
+            .map(|c| self.condition(c))
+            .collect::<Result<Vec<_>, _>>()?;
+        let post = recipe
+            .post
+            .iter()
+            .map(|c| self.condition(c))
+            .collect::<Result<Vec<_>, _>>()?;
+        let prefer = if recipe.prefer == 0 {
+            quote!()
+        } else {
+            let p = recipe.prefer;
+            quote!(.prefer(#p))
+        };
+        let constrains = recipe.constrains.iter().map(|a| &self.model.agent(*a).name);
+        let end = if recipe.end.is_empty() {
+            quote!()
+        } else {
+            let end = self.recipe_closure(&names.ends[r], &recipe.end);
+            quote!(.end(#end))
+        };
+        Ok(quote! {
+            .recipe(
+                rt::RecipeDecl::new(#name, #body)
+                    #(.implements(#tasks))*
+                    #(.pre(#pre))*
+                    #(.post(#post))*
+                    #prefer
+                    #(.constrains(#constrains))*
+                    #end
+            )
+        })
+    }
+
+    /// `rt::recipe(...)` over the body function, handing it what it uses.
+    fn recipe_closure(&self, f: &Ident, block: &[Stmt]) -> TokenStream {
+        let (domain, actions) = self.block_uses(block);
+        let mut captures = Vec::new();
+        let mut args = Vec::new();
+        if domain {
+            captures.push(quote!(let domain = ::std::sync::Arc::clone(domain);));
+            args.push(quote!(::std::sync::Arc::clone(&domain)));
+        }
+        if actions {
+            captures.push(quote!(let actions = ::std::sync::Arc::clone(actions);));
+            args.push(quote!(::std::sync::Arc::clone(&actions)));
+        }
+        let closure = quote!(move |ctx: rt::RecipeContext| #f(ctx, #(#args),*));
+        if captures.is_empty() {
+            quote!(rt::recipe(#closure))
+        } else {
+            quote!(rt::recipe({ #(#captures)* #closure }))
+        }
+    }
+
+    fn recipe_fns(
+        &self,
+        id: AgentId,
+        r: usize,
+        recipe: &Recipe,
+    ) -> Result<TokenStream, CodegenError> {
+        let names = &self.names.agents[id.index()];
+        *self.current_locals.borrow_mut() = names.locals[r].clone();
+        let body = self.block_fn(
+            id,
+            &names.recipes[r],
+            &recipe.body,
+            &format!(" The body of recipe `{}`.", recipe.name),
+            recipe,
+        )?;
+        let end = if recipe.end.is_empty() {
+            quote!()
+        } else {
+            self.block_fn(
+                id,
+                &names.ends[r],
+                &recipe.end,
+                &format!(" The `end` block of recipe `{}`.", recipe.name),
+                recipe,
+            )?
+        };
+        self.current_locals.borrow_mut().clear();
+        Ok(quote!(#body #end))
+    }
+
+    fn block_fn(
+        &self,
+        id: AgentId,
+        f: &Ident,
+        block: &[Stmt],
+        doc: &str,
+        recipe: &Recipe,
+    ) -> Result<TokenStream, CodegenError> {
+        let names = &self.names.agents[id.index()];
+        let (uses_domain, uses_actions) = self.block_uses(block);
+        let mut params = vec![quote!(ctx: rt::RecipeContext)];
+        if uses_domain {
+            params.push(quote!(domain: ::std::sync::Arc<impl Domain>));
+        }
+        if uses_actions {
+            let tr = &names.actions_trait;
+            params.push(quote!(actions: ::std::sync::Arc<impl #tr>));
+        }
+        let used = used_locals(block);
+        let mut stmts = Vec::new();
+        let mut tail = quote!(Ok(()));
+        for stmt in block {
+            if let StmtKind::Fail(error) = &stmt.kind {
+                let name = &self.model.agent(id).errors[error.index()].name;
+                tail = quote!(Err(ctx.fail(#name)));
+                // Whatever follows `fail` never runs: emitting it would be dead code.
+                break;
+            }
+            stmts.push(self.stmt(id, stmt, recipe, &used)?);
+        }
+        let lints = spec_lints();
+        Ok(quote! {
+            #[doc = #doc]
+            #lints
+            async fn #f(#(#params),*) -> Result<(), rt::Failure> {
+                #(#stmts)*
+                #tail
+            }
+        })
+    }
+
+    fn stmt(
+        &self,
+        id: AgentId,
+        stmt: &Stmt,
+        recipe: &Recipe,
+        used: &[crate::model::LocalId],
+    ) -> Result<TokenStream, CodegenError> {
+        Ok(match &stmt.kind {
+            StmtKind::Constraint(c) => {
+                let term = self.term(&c.cond)?;
+                match c.kind {
+                    ConstraintKind::Make => quote!(ctx.make(#term).await?;),
+                    ConstraintKind::Ensure => quote!(ctx.ensure(#term).await?;),
+                    ConstraintKind::Assert => quote!(ctx.assert(#term).await?;),
+                }
+            }
+            StmtKind::Wait(cond) => {
+                let term = self.term(cond)?;
+                quote!(ctx.wait(#term).await?;)
+            }
+            StmtKind::Abort(x) => {
+                let x = self.typed(x, Site::Body)?.tokens;
+                quote!(ctx.abort(#x).await;)
+            }
+            StmtKind::Let { local, value } => {
+                let name = self.local_name(*local)?;
+                let name = if used.contains(local) {
+                    name
+                } else {
+                    format_ident!("_{}", name.to_string().trim_start_matches("r#"))
+                };
+                let value = self.value(value)?;
+                let ty = recipe
+                    .locals
+                    .get(local.index())
+                    .map(|l| l.ty)
+                    .ok_or_else(|| CodegenError::internal("an unknown local"))?;
+                let ty = self.rust_type(ty)?;
+                quote!(let #name: #ty = #value;)
+            }
+            StmtKind::Set { var, value } => {
+                let agent = self.model.agent(id);
+                let name = &agent.var(*var).name;
+                // A local is converted in place: `to_value` borrows it.
+                let value = if self.is_local_place(value) {
+                    self.place_path(value)?
+                } else {
+                    self.typed(value, Site::Body)?.at(Prec::Postfix)
+                };
+                quote!(ctx.set(#name, #value.to_value()).await?;)
+            }
+            StmtKind::Call(e) => {
+                let value = self.value(e)?;
+                quote!(#value;)
+            }
+            StmtKind::RecipeCall(r) => {
+                let agent = self.model.agent(id);
+                let name = &agent.recipe(*r).name;
+                quote!(ctx.call_recipe(#name).await?;)
+            }
+            StmtKind::Fail(_) => {
+                return Err(CodegenError::internal(
+                    "`fail` reached the statement emitter",
+                ));
+            }
+        })
+    }
+
+    /// The value of a `let` or a call statement: a constraint, an action call or a
+    /// pure expression.
+    fn value(&self, e: &Expr) -> Result<TokenStream, CodegenError> {
+        Ok(match &e.kind {
+            ExprKind::Constraint(c) => {
+                let term = self.term(&c.cond)?;
+                match c.kind {
+                    ConstraintKind::Make => quote!(ctx.make(#term).await.is_ok()),
+                    ConstraintKind::Ensure => quote!(ctx.ensure(#term).await?),
+                    ConstraintKind::Assert => quote!(ctx.assert(#term).await?),
+                }
+            }
+            ExprKind::ActionCall {
+                agent,
+                action,
+                args,
+            } => {
+                let method = &self.names.agents[agent.index()].actions[action.index()];
+                let args = args
+                    .iter()
+                    .map(|a| self.typed(a, Site::Body).map(|x| x.tokens))
+                    .collect::<Result<Vec<_>, _>>()?;
+                quote!(ctx.action(actions.#method(#(#args),*)).await?)
+            }
+            _ => self.typed(e, Site::Body)?.tokens,
+        })
+    }
+
+    pub(super) fn constructor(&self) -> Result<TokenStream, CodegenError> {
+        let mut params = Vec::new();
+        let mut arcs = Vec::new();
+        let mut models = Vec::new();
+        let mut any_domain = !self.model.functions.is_empty();
+        for (i, agent) in self.model.agents.iter().enumerate() {
+            let names = &self.names.agents[i];
+            let model_fn = &names.model_fn;
+            let mut args = Vec::new();
+            if self.model_uses_domain(agent) {
+                any_domain = true;
+                args.push(quote!(&domain));
+            }
+            if !agent.actions.is_empty() {
+                let (param, tr) = (&names.param, &names.actions_trait);
+                params.push(quote!(#param: impl #tr));
+                arcs.push(quote!(let #param = ::std::sync::Arc::new(#param);));
+                args.push(quote!(&#param));
+            }
+            models.push(quote!(#model_fn(#(#args),*)));
+        }
+        let domain_param = if any_domain {
+            quote!(domain)
+        } else {
+            quote!(_domain)
+        };
+        let domain_arc = if any_domain {
+            quote!(let domain = ::std::sync::Arc::new(domain);)
+        } else {
+            quote!(let domain = ::std::sync::Arc::new(_domain);)
+        };
+        Ok(quote! {
+            /// The agents of the spec set with their models, ready to be spawned.
+            pub struct Agents {
+                /// The pure functions, as the runtime's interpreter calls them.
+                pub domain: rt::Domain,
+                /// One model per agent, in declaration order.
+                pub models: Vec<rt::AgentModel>,
+            }
+
+            impl Agents {
+                /// Spawns every agent on a new system (call it inside a tokio runtime).
+                pub fn spawn(self) -> Result<rt::System, rt::model::ModelError> {
+                    let system = rt::System::new(self.domain);
+                    for model in self.models {
+                        system.spawn(model)?;
+                    }
+                    Ok(system)
+                }
+            }
+
+            /// The agents of the spec set over your domain and your actions.
+            pub fn agents(#domain_param: impl Domain, #(#params),*) -> Agents {
+                #domain_arc
+                #(#arcs)*
+                Agents {
+                    domain: runtime_domain(&domain),
+                    models: vec![#(#models),*],
+                }
+            }
+        })
+    }
+}
+
+/// Whether a condition tests the special variable `failure`.
+fn uses_failure(e: &Expr) -> bool {
+    match &e.kind {
+        ExprKind::Failure => true,
+        ExprKind::Unary { operand, .. } => uses_failure(operand),
+        ExprKind::Binary { lhs, rhs, .. } => uses_failure(lhs) || uses_failure(rhs),
+        _ => false,
+    }
+}
+
+/// The locals a block reads.
+fn used_locals(block: &[Stmt]) -> Vec<crate::model::LocalId> {
+    fn walk(e: &Expr, out: &mut Vec<crate::model::LocalId>) {
+        match &e.kind {
+            ExprKind::Local(l) => out.push(*l),
+            ExprKind::Field { base, .. } => walk(base, out),
+            ExprKind::Unary { operand, .. } => walk(operand, out),
+            ExprKind::Binary { lhs, rhs, .. } => {
+                walk(lhs, out);
+                walk(rhs, out);
+            }
+            ExprKind::Call { args, .. } | ExprKind::ActionCall { args, .. } => {
+                args.iter().for_each(|a| walk(a, out))
+            }
+            ExprKind::Constraint(c) => walk(&c.cond, out),
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    for stmt in block {
+        match &stmt.kind {
+            StmtKind::Constraint(c) => walk(&c.cond, &mut out),
+            StmtKind::Wait(e) | StmtKind::Abort(e) | StmtKind::Call(e) => walk(e, &mut out),
+            StmtKind::Let { value, .. } | StmtKind::Set { value, .. } => walk(value, &mut out),
+            StmtKind::RecipeCall(_) | StmtKind::Fail(_) => {}
+        }
+    }
+    out
+}

@@ -1,0 +1,170 @@
+//! The `support` module every generated file carries: conversions between the spec's
+//! types and the runtime's dynamic [`Value`]s, variable reads, and the few operations
+//! whose failure the runtime's interpreter reports as an evaluation error (integer
+//! division by zero, ordering of NaN).
+//!
+//! It is emitted into each generated file rather than shipped by the runtime so that a
+//! generated module depends only on the runtime's public API, and the compiled
+//! evaluators it backs agree with the runtime's interpreter by construction: every
+//! helper mirrors one rule of `roar_runtime::expr`.
+//!
+//! [`Value`]: https://docs.rs/roar-runtime (the runtime's `value::Value`)
+
+use proc_macro2::TokenStream;
+use quote::quote;
+
+/// The tokens of `pub mod support { ... }`.
+pub fn module() -> TokenStream {
+    quote! {
+        /// Glue between the typed spec and the runtime's dynamic values; used by the code
+        /// above, rarely needed by hand.
+        #[allow(dead_code)]
+        pub mod support {
+            use ::roar_runtime as rt;
+            use rt::value::{EvalError, Value};
+
+            /// A spec type that the runtime carries as a dynamic [`Value`].
+            pub trait SpecValue: Sized {
+                fn to_value(&self) -> Value;
+                fn from_value(value: &Value) -> Result<Self, EvalError>;
+            }
+
+            impl SpecValue for bool {
+                fn to_value(&self) -> Value {
+                    Value::Bool(*self)
+                }
+                fn from_value(value: &Value) -> Result<Self, EvalError> {
+                    value.as_bool()
+                }
+            }
+
+            impl SpecValue for i64 {
+                fn to_value(&self) -> Value {
+                    Value::Int(*self)
+                }
+                fn from_value(value: &Value) -> Result<Self, EvalError> {
+                    match value {
+                        Value::Int(i) => Ok(*i),
+                        other => Err(mismatch("int", other)),
+                    }
+                }
+            }
+
+            impl SpecValue for f64 {
+                fn to_value(&self) -> Value {
+                    Value::Double(*self)
+                }
+                /// An int is accepted where a double is expected, as in the language.
+                fn from_value(value: &Value) -> Result<Self, EvalError> {
+                    value.as_f64()
+                }
+            }
+
+            impl SpecValue for String {
+                fn to_value(&self) -> Value {
+                    Value::str(self)
+                }
+                fn from_value(value: &Value) -> Result<Self, EvalError> {
+                    match value {
+                        Value::Str(s) => Ok(s.to_string()),
+                        other => Err(mismatch("string", other)),
+                    }
+                }
+            }
+
+            /// An `identifier` travels as its number.
+            impl SpecValue for rt::ConstraintId {
+                fn to_value(&self) -> Value {
+                    Value::Int(i64::try_from(self.0).unwrap_or(i64::MAX))
+                }
+                fn from_value(value: &Value) -> Result<Self, EvalError> {
+                    match value {
+                        Value::Int(i) => Ok(rt::ConstraintId(u64::try_from(*i).unwrap_or(0))),
+                        other => Err(mismatch("identifier", other)),
+                    }
+                }
+            }
+
+            pub fn mismatch(expected: &str, found: &Value) -> EvalError {
+                EvalError::TypeMismatch(format!("expected {expected}, found {found}"))
+            }
+
+            /// Fails unless `value` is a struct of the spec type `ty`.
+            pub fn check_struct(value: &Value, ty: &str) -> Result<(), EvalError> {
+                match value {
+                    Value::Struct { ty: found, .. } if &**found == ty => Ok(()),
+                    other => Err(mismatch(ty, other)),
+                }
+            }
+
+            /// A variable read by a compiled evaluator: unknown is an error, as for the
+            /// interpreter.
+            pub fn read<T: SpecValue>(
+                scope: &dyn rt::expr::Scope,
+                var: &rt::VarRef,
+            ) -> Result<T, EvalError> {
+                let value = scope.value(var).ok_or_else(|| EvalError::NotKnown(var.to_string()))?;
+                T::from_value(value)
+            }
+
+            /// A variable read by a recipe body: the last value its agent knows.
+            pub fn get<T: SpecValue>(
+                ctx: &rt::RecipeContext,
+                agent: &str,
+                var: &str,
+            ) -> Result<T, rt::Failure> {
+                let var = rt::VarRef::new(agent, var);
+                let value = ctx
+                    .read(&var)
+                    .ok_or_else(|| EvalError::NotKnown(var.to_string()));
+                lift(ctx, value.and_then(|v| T::from_value(&v)))
+            }
+
+            /// An evaluation error in a body fails the recipe, as the runtime's
+            /// `RecipeContext::eval` does.
+            pub fn lift<T>(ctx: &rt::RecipeContext, r: Result<T, EvalError>) -> Result<T, rt::Failure> {
+                r.map_err(|e| ctx.failure(rt::FailureKind::Unsatisfiable { reasons: vec![e.to_string()] }))
+            }
+
+            /// A constant initial value cannot fail but through a division by zero or a
+            /// NaN ordering; the variable then starts at its type's default.
+            pub fn constant<T: Default>(r: Result<T, EvalError>) -> T {
+                r.unwrap_or_default()
+            }
+
+            pub fn int_div(a: i64, b: i64) -> Result<i64, EvalError> {
+                if b == 0 { Err(EvalError::DivisionByZero) } else { Ok(a.wrapping_div(b)) }
+            }
+
+            fn order(a: f64, b: f64) -> Result<::std::cmp::Ordering, EvalError> {
+                a.partial_cmp(&b)
+                    .ok_or_else(|| EvalError::TypeMismatch(format!("{a} and {b} are unordered")))
+            }
+
+            pub fn lt(a: f64, b: f64) -> Result<bool, EvalError> {
+                order(a, b).map(|o| o.is_lt())
+            }
+
+            pub fn le(a: f64, b: f64) -> Result<bool, EvalError> {
+                order(a, b).map(|o| o.is_le())
+            }
+
+            pub fn gt(a: f64, b: f64) -> Result<bool, EvalError> {
+                order(a, b).map(|o| o.is_gt())
+            }
+
+            pub fn ge(a: f64, b: f64) -> Result<bool, EvalError> {
+                order(a, b).map(|o| o.is_ge())
+            }
+
+            /// An argument of a pure function called by the runtime's interpreter.
+            pub fn arg<T: SpecValue>(value: &Value) -> Result<T, String> {
+                T::from_value(value).map_err(|e| e.to_string())
+            }
+
+            pub fn arity(function: &str, expected: usize, found: usize) -> String {
+                format!("`{function}` takes {expected} argument(s), {found} given")
+            }
+        }
+    }
+}

@@ -1,0 +1,274 @@
+//! The logic domain in Rust: the spec's types as plain Rust types, each with its
+//! conversion to and from the runtime's dynamic values, the `Domain` trait of pure
+//! functions the user implements, and the bridge that lets the runtime's interpreter
+//! call those functions by name (`runtime_domain`).
+//!
+//! Derives follow what a type holds: every type is `Clone + Debug + Default`; one
+//! without an opaque value inside is also `PartialEq` and serde; one made only of
+//! `Copy` parts is `Copy` (pure functions then take it by value, others by reference).
+//! Opaque types wrap the runtime's `Opaque`, so the user's data rides along unseen.
+
+use proc_macro2::TokenStream;
+use quote::quote;
+
+use super::{CodegenError, Gen};
+use crate::model::{Type, TypeDef, TypeId, TypeKind};
+
+impl Gen<'_> {
+    pub(super) fn types(&self) -> Result<TokenStream, CodegenError> {
+        let mut out = TokenStream::new();
+        for (i, def) in self.model.types.iter().enumerate() {
+            out.extend(self.type_def(TypeId::from_index(i), def)?);
+        }
+        Ok(out)
+    }
+
+    fn derives(&self, id: TypeId) -> TokenStream {
+        let ty = Type::Named(id);
+        let copy = if self.is_copy(ty) {
+            quote!(Copy,)
+        } else {
+            quote!()
+        };
+        let plain = if self.is_plain(ty) {
+            quote!(PartialEq, ::serde::Serialize, ::serde::Deserialize,)
+        } else {
+            quote!()
+        };
+        quote!(#[derive(Clone, #copy Debug, Default, #plain)])
+    }
+
+    fn type_def(&self, id: TypeId, def: &TypeDef) -> Result<TokenStream, CodegenError> {
+        let name = &self.names.types[id.index()];
+        let spec_name = &def.name;
+        let doc = format!(" `{spec_name}` of the spec.");
+        Ok(match &def.kind {
+            TypeKind::Struct { fields } => {
+                let derives = self.derives(id);
+                let idents = &self.names.fields[id.index()];
+                let mut decls = Vec::new();
+                for (f, field) in idents.iter().zip(fields) {
+                    let ty = self.rust_type(field.ty)?;
+                    let rename = serde_rename(self.is_plain(Type::Named(id)), &field.name, f);
+                    decls.push(quote!(#rename pub #f: #ty));
+                }
+                let spec_fields = fields.iter().map(|f| &f.name);
+                let spec_fields2 = spec_fields.clone();
+                quote! {
+                    #[doc = #doc]
+                    #derives
+                    pub struct #name { #(#decls,)* }
+
+                    impl support::SpecValue for #name {
+                        fn to_value(&self) -> rt::Value {
+                            rt::Value::structure(#spec_name, &[#((#spec_fields, self.#idents.to_value())),*])
+                        }
+                        fn from_value(value: &rt::Value) -> Result<Self, rt::value::EvalError> {
+                            support::check_struct(value, #spec_name)?;
+                            Ok(#name {
+                                #(#idents: support::SpecValue::from_value(value.field(#spec_fields2)?)?,)*
+                            })
+                        }
+                    }
+                }
+            }
+            TypeKind::Newtype { base } => {
+                let derives = self.derives(id);
+                let ordered = if self.is_plain(*base) {
+                    quote!(#[derive(PartialOrd)])
+                } else {
+                    quote!()
+                };
+                let transparent = if self.is_plain(*base) {
+                    quote!(#[serde(transparent)])
+                } else {
+                    quote!()
+                };
+                let base = self.rust_type(*base)?;
+                quote! {
+                    #[doc = #doc]
+                    #derives
+                    #ordered
+                    #transparent
+                    pub struct #name(pub #base);
+
+                    impl support::SpecValue for #name {
+                        fn to_value(&self) -> rt::Value {
+                            self.0.to_value()
+                        }
+                        fn from_value(value: &rt::Value) -> Result<Self, rt::value::EvalError> {
+                            support::SpecValue::from_value(value).map(#name)
+                        }
+                    }
+                }
+            }
+            TypeKind::Enum { values } => {
+                if values.is_empty() {
+                    return Err(CodegenError::unsupported("an enum without values"));
+                }
+                let idents = &self.names.variants[id.index()];
+                let spec_values: Vec<&String> = values.iter().map(|v| &v.name).collect();
+                let decls = idents
+                    .iter()
+                    .zip(&spec_values)
+                    .enumerate()
+                    .map(|(i, (v, spec))| {
+                        let default = if i == 0 { quote!(#[default]) } else { quote!() };
+                        let rename = serde_rename(true, spec, v);
+                        quote!(#default #rename #v)
+                    });
+                quote! {
+                    #[doc = #doc]
+                    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, ::serde::Serialize, ::serde::Deserialize)]
+                    pub enum #name { #(#decls,)* }
+
+                    impl support::SpecValue for #name {
+                        fn to_value(&self) -> rt::Value {
+                            let variant = match self { #(#name::#idents => #spec_values,)* };
+                            rt::Value::enumeration(#spec_name, variant)
+                        }
+                        fn from_value(value: &rt::Value) -> Result<Self, rt::value::EvalError> {
+                            match value {
+                                rt::Value::Enum { ty, variant } if &**ty == #spec_name => match &**variant {
+                                    #(#spec_values => Ok(#name::#idents),)*
+                                    _ => Err(support::mismatch(#spec_name, value)),
+                                },
+                                _ => Err(support::mismatch(#spec_name, value)),
+                            }
+                        }
+                    }
+                }
+            }
+            TypeKind::Opaque => {
+                let doc = format!(
+                    " `{spec_name}` of the spec, an opaque type: it carries any `Send + Sync` \
+                     value of yours, which [`{name}::get`] gives back. Its default holds `()`."
+                );
+                quote! {
+                    #[doc = #doc]
+                    #[derive(Clone, Debug)]
+                    pub struct #name(pub rt::Opaque);
+
+                    impl #name {
+                        pub fn new<T: ::std::any::Any + Send + Sync>(data: T) -> Self {
+                            #name(rt::Opaque::new(#spec_name, data))
+                        }
+
+                        /// Your value, when it has type `T`.
+                        pub fn get<T: ::std::any::Any>(&self) -> Option<&T> {
+                            self.0.downcast_ref()
+                        }
+                    }
+
+                    impl Default for #name {
+                        fn default() -> Self {
+                            #name::new(())
+                        }
+                    }
+
+                    impl support::SpecValue for #name {
+                        fn to_value(&self) -> rt::Value {
+                            rt::Value::Opaque(self.0.clone())
+                        }
+                        fn from_value(value: &rt::Value) -> Result<Self, rt::value::EvalError> {
+                            match value {
+                                rt::Value::Opaque(o) if o.type_name() == #spec_name => Ok(#name(o.clone())),
+                                _ => Err(support::mismatch(#spec_name, value)),
+                            }
+                        }
+                    }
+                }
+            }
+        })
+    }
+
+    /// A pure function parameter's type: by value when `Copy`, else by reference.
+    fn param_type(&self, ty: Type) -> Result<TokenStream, CodegenError> {
+        if self.by_value(ty) {
+            return self.rust_type(ty);
+        }
+        if ty == Type::String {
+            return Ok(quote!(&str));
+        }
+        let t = self.rust_type(ty)?;
+        Ok(quote!(&#t))
+    }
+
+    pub(super) fn domain_trait(&self) -> Result<TokenStream, CodegenError> {
+        let mut methods = Vec::new();
+        for (i, f) in self.model.functions.iter().enumerate() {
+            let name = &self.names.functions[i];
+            let params = &self.names.function_params[i];
+            let types = f
+                .params
+                .iter()
+                .map(|p| self.param_type(p.ty))
+                .collect::<Result<Vec<_>, _>>()?;
+            let ret = self.rust_type(f.ret)?;
+            let doc = format!(" `{}` of the spec.", f.name);
+            methods.push(quote! {
+                #[doc = #doc]
+                fn #name(&self, #(#params: #types),*) -> #ret;
+            });
+        }
+        Ok(quote! {
+            /// The pure functions of the logic domain, written by you. They must be
+            /// functions of their arguments: the reasoner calls them when it likes.
+            pub trait Domain: Send + Sync + 'static {
+                #(#methods)*
+            }
+        })
+    }
+
+    /// `runtime_domain`: the user's functions, callable by name on dynamic values.
+    pub(super) fn runtime_domain(&self) -> Result<TokenStream, CodegenError> {
+        let mut entries = Vec::new();
+        for (i, f) in self.model.functions.iter().enumerate() {
+            let name = &self.names.functions[i];
+            let spec_name = &f.name;
+            let arity = f.params.len();
+            let slots: Vec<_> = (0..arity).map(|k| quote::format_ident!("a{k}")).collect();
+            let mut args = Vec::new();
+            for (slot, p) in slots.iter().zip(&f.params) {
+                let ty = self.rust_type(p.ty)?;
+                let value = quote!(support::arg::<#ty>(#slot)?);
+                args.push(if self.by_value(p.ty) {
+                    value
+                } else {
+                    quote!(&#value)
+                });
+            }
+            entries.push(quote! {
+                .with_function(#spec_name, {
+                    let domain = ::std::sync::Arc::clone(domain);
+                    move |args: &[rt::Value]| match args {
+                        [#(#slots),*] => Ok(domain.#name(#(#args),*).to_value()),
+                        _ => Err(support::arity(#spec_name, #arity, args.len())),
+                    }
+                })
+            });
+        }
+        let param = if entries.is_empty() {
+            quote!(_domain)
+        } else {
+            quote!(domain)
+        };
+        Ok(quote! {
+            /// The domain's functions as the runtime's interpreter calls them.
+            pub fn runtime_domain(#param: &::std::sync::Arc<impl Domain>) -> rt::Domain {
+                rt::Domain::new() #(#entries)*
+            }
+        })
+    }
+}
+
+/// `#[serde(rename = "lastMerged")]` when the Rust name differs from the spec's.
+fn serde_rename(plain: bool, spec: &str, rust: &proc_macro2::Ident) -> TokenStream {
+    let rust = rust.to_string();
+    let rust = rust.strip_prefix("r#").unwrap_or(&rust);
+    if plain && rust != spec {
+        quote!(#[serde(rename = #spec)])
+    } else {
+        quote!()
+    }
+}

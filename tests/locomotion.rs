@@ -1,0 +1,107 @@
+//! The end-to-end test through generated code (issue 5, point 6): the one-dimensional
+//! locomotion agent of `tests/codegen/cases/locomotion.roar`, compiled by `build.rs`
+//! with roarc, run on the runtime. Asking for `pos == goal` with goal 5 must plan `init`
+//! then `move`, and end with pos 5.
+
+#[allow(dead_code)]
+mod loco {
+    include!(concat!(
+        env!("OUT_DIR"),
+        "/codegen_cases/codegen_locomotion.rs"
+    ));
+}
+
+use roar_runtime::expr::build::{eq, val, var};
+use roar_runtime::{Event, Value, VarRef};
+
+struct NoFunctions;
+
+impl loco::Domain for NoFunctions {}
+
+/// `goal == pos` is written the way the task's post-condition is: the runtime's planner
+/// satisfies `pos == goal` by assigning the controllable `goal` instead (see the report
+/// of issue 5).
+fn reached() -> roar_runtime::Expr {
+    eq(var("loco", "goal"), var("loco", "pos"))
+}
+
+fn plans(system: &roar_runtime::System) -> Vec<Vec<String>> {
+    system
+        .recorder()
+        .records()
+        .into_iter()
+        .filter_map(|r| match r.event {
+            Event::Planned { steps, .. } => Some(steps),
+            _ => None,
+        })
+        .collect()
+}
+
+#[tokio::test(start_paused = true)]
+async fn pos_equals_goal_plans_init_then_move_and_ends_at_the_goal() {
+    let system = loco::agents(NoFunctions)
+        .spawn()
+        .expect("the generated model is valid");
+
+    system
+        .make(eq(var("loco", "goal"), val(5i64)))
+        .await
+        .expect("goal is controllable");
+    system
+        .make(reached())
+        .await
+        .expect("init then move reach the goal");
+
+    let pos = system.value(&VarRef::new("loco", "pos")).await;
+    assert!(matches!(pos, Some(Value::Int(5))), "pos is {pos:?}");
+    assert!(
+        system.value(&VarRef::new("loco", "init")).await.is_none(),
+        "init is private"
+    );
+    assert_eq!(
+        plans(&system),
+        [
+            vec!["set goal 5".to_string()],
+            vec!["init".into(), "move".into()]
+        ]
+    );
+    let chosen: Vec<(String, String)> = system
+        .recorder()
+        .recipes_chosen()
+        .into_iter()
+        .map(|(_, task, recipe)| (task, recipe))
+        .collect();
+    assert_eq!(
+        chosen,
+        [
+            ("init".to_string(), "initialise".to_string()),
+            ("move".to_string(), "drive".to_string())
+        ]
+    );
+}
+
+#[tokio::test(start_paused = true)]
+async fn the_private_flag_is_not_readable_from_outside_and_init_runs_once() {
+    let system = loco::agents(NoFunctions)
+        .spawn()
+        .expect("the generated model is valid");
+    for goal in [5i64, -3] {
+        system
+            .make(eq(var("loco", "goal"), val(goal)))
+            .await
+            .expect("goal is controllable");
+        system.make(reached()).await.expect("reachable");
+        let pos = system.value(&VarRef::new("loco", "pos")).await;
+        assert!(
+            matches!(pos, Some(Value::Int(p)) if p == goal),
+            "pos is {pos:?}"
+        );
+    }
+    let inits = system
+        .recorder()
+        .recipes_chosen()
+        .iter()
+        .filter(|(_, t, _)| t == "init")
+        .count();
+    assert_eq!(inits, 1, "init is planned only while the flag is false");
+}
