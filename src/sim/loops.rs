@@ -148,6 +148,26 @@ fn the_2d_loop_reaches_the_goal_on_flat_ground_without_collision() {
 }
 
 #[test]
+fn the_2d_loop_also_runs_on_a_segment_map_built_from_stereo_depth() {
+    let mut sim = Simulator::preset(Preset::Reach, 4);
+    let (mut map, avoid, mut run) = (SegmentMap::new(), Avoid::default(), Run::default());
+    let goal = sim.world().goal;
+    while sim.time() < 120.0 && !run.reached() {
+        let pose = sim.localise();
+        map.merge_depth(&sim.stereo_acquire().expect("normal light"));
+        sim.command_velocity(avoid.command(&map, &pose, &goal))
+            .expect("finite");
+        run.record(sim.step(DT).expect("valid step"));
+    }
+    assert!(
+        run.reached(),
+        "stopped {:.1} m from the goal",
+        sim.distance_to_goal()
+    );
+    assert!(run.collisions().is_empty(), "{:?}", run.collisions());
+}
+
+#[test]
 fn the_3d_loop_crosses_rough_terrain_without_collision() {
     for seed in [1, 2, 3] {
         let mut sim = Simulator::preset(Preset::Rough, seed);
@@ -170,6 +190,48 @@ fn the_3d_loop_crosses_rough_terrain_without_collision() {
             sim.time()
         );
     }
+}
+
+#[test]
+fn a_boxed_in_3d_loop_reports_path_not_found_and_the_listing_3_recovery_gets_it_out() {
+    // With seed 7 the greedy arc choice leads into a pocket by the rock: every arc is
+    // blocked or unknown, and stays so while the rover stands still.
+    let mut sim = Simulator::preset(Preset::Rough, 7);
+    let (mut dtm, planner) = (Dtm::for_world(sim.world()), ArcPlanner::default());
+    let mut consecutive_failures = 0;
+    while consecutive_failures < 20 && sim.time() < 120.0 {
+        consecutive_failures = if tick_3d(&mut sim, &mut dtm, &planner) {
+            0
+        } else {
+            consecutive_failures + 1
+        };
+        sim.step(DT).expect("valid step");
+    }
+    assert_eq!(
+        consecutive_failures, 20,
+        "the rover was expected to get boxed in"
+    );
+    assert!(!sim.goal_reached() && sim.collisions() == 0);
+    // Listing 3: clear the map, take new information (a panoramic view), plan again.
+    let mut recoveries = 0;
+    let mut run = Run::default();
+    while sim.time() < 250.0 && !run.reached() {
+        if !tick_3d(&mut sim, &mut dtm, &planner) {
+            recoveries += 1;
+            dtm.clear();
+            for patch in sim.stereo_panorama().expect("normal light") {
+                dtm.merge(&patch);
+            }
+        }
+        run.record(sim.step(DT).expect("valid step"));
+    }
+    assert!(
+        run.reached(),
+        "stopped {:.1} m from the goal",
+        sim.distance_to_goal()
+    );
+    assert!(run.collisions().is_empty(), "{:?}", run.collisions());
+    assert!(recoveries >= 1);
 }
 
 #[test]

@@ -304,6 +304,26 @@ impl Simulator {
         )
     }
 
+    /// A panoramic view of the ground around the rover (see
+    /// [`StereoBench::acquire_panorama`]), or the exposure error of the moment.
+    pub fn stereo_panorama(&mut self) -> Result<Vec<DepthPatch>, StereoError> {
+        let glare = self.faults.glare(self.time);
+        let estimated = self.localiser.estimate(&self.pose, &mut self.stereo_rng);
+        self.stereo.acquire_panorama(
+            &self.world,
+            &self.pose,
+            &estimated,
+            glare,
+            self.time,
+            &mut self.stereo_rng,
+        )
+    }
+
+    /// Whether an injected fault has killed `agent` by now.
+    pub fn is_agent_killed(&self, agent: &str) -> bool {
+        self.faults.is_agent_killed(agent, self.time)
+    }
+
     /// Looks for the target in the stereo images (`detectTarget`): `Ok(None)` when it is
     /// not in view, the exposure error when there are no usable images.
     pub fn detect_target(&mut self) -> Result<Option<TargetObservation>, StereoError> {

@@ -145,7 +145,7 @@ impl Dtm {
         let Some(here) = self.grid.get(cell).filter(|c| c.count > 0) else {
             return CellState::Unknown;
         };
-        if here.max - here.min > max_step + 0.1 {
+        if here.max - here.min > max_step {
             return CellState::Blocked;
         }
         for (dc, dr) in [
@@ -229,7 +229,7 @@ impl Default for ArcPlanner {
             speed: 0.35,
             rover_radius: 0.4,
             max_slope: 0.4,
-            max_step: 0.2,
+            max_step: 0.3,
             min_known: 0.5,
         }
     }

@@ -34,6 +34,16 @@ pub fn gaussian(rng: &mut SimRng, sigma: f64) -> f64 {
     sigma * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
+/// Two independent samples of the standard normal distribution (both outputs of one
+/// Box–Muller draw, for the hot loops).
+pub fn gaussian_pair(rng: &mut SimRng) -> (f64, f64) {
+    let u1 = 1.0 - rng.random::<f64>();
+    let u2 = rng.random::<f64>();
+    let radius = (-2.0 * u1.ln()).sqrt();
+    let (sin, cos) = (std::f64::consts::TAU * u2).sin_cos();
+    (radius * cos, radius * sin)
+}
+
 /// A uniform sample in `[lo, hi)`, or `lo` when the interval is empty (rand panics
 /// on empty ranges; layouts are data, so they must not be able to trigger that).
 pub fn uniform(rng: &mut SimRng, lo: f64, hi: f64) -> f64 {
@@ -56,6 +66,21 @@ mod tests {
         let var = samples.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / samples.len() as f64;
         assert!(mean.abs() < 0.05, "mean {mean}");
         assert!((var.sqrt() - 0.5).abs() < 0.05, "sigma {}", var.sqrt());
+    }
+
+    #[test]
+    fn gaussian_pairs_are_standard_and_uncorrelated() {
+        let mut rng = stream(3, Stream::Stereo);
+        let pairs: Vec<(f64, f64)> = (0..4000).map(|_| gaussian_pair(&mut rng)).collect();
+        let n = pairs.len() as f64;
+        let var_a = pairs.iter().map(|p| p.0 * p.0).sum::<f64>() / n;
+        let var_b = pairs.iter().map(|p| p.1 * p.1).sum::<f64>() / n;
+        let cov = pairs.iter().map(|p| p.0 * p.1).sum::<f64>() / n;
+        assert!(
+            (var_a - 1.0).abs() < 0.1 && (var_b - 1.0).abs() < 0.1,
+            "{var_a} {var_b}"
+        );
+        assert!(cov.abs() < 0.05, "{cov}");
     }
 
     #[test]

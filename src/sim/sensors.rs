@@ -21,9 +21,9 @@
 use super::geometry::{Pose, wrap_angle};
 use super::random::{self, SimRng};
 use super::world::World;
-use nalgebra::{Point2, Point3};
+use nalgebra::{Point2, Point3, Vector2};
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
+use std::f64::consts::{PI, TAU};
 use std::fmt;
 
 /// A sensor's field of view: a sector around a bearing relative to the rover.
@@ -140,14 +140,47 @@ impl Laser2D {
         let angle_min = -self.fov / 2.0;
         let angle_step = self.fov / (beams - 1) as f64;
         let origin = true_pose.position();
-        let ranges = (0..beams)
-            .map(|i| {
-                let a = true_pose.heading + angle_min + i as f64 * angle_step;
-                let dir = nalgebra::Vector2::new(a.cos(), a.sin());
-                match world.ray_cast(&origin, &dir, self.max_range) {
-                    Some(d) => (d + random::gaussian(rng, self.range_sigma))
-                        .clamp(0.0, self.max_range - 1e-6),
-                    None => self.max_range,
+        let mut hits = vec![f64::INFINITY; beams];
+        // Cast each beam only against the rocks whose angular extent it crosses: a few
+        // beams per rock instead of every rock for every beam.
+        for rock in &world.rocks {
+            let (d, r) = (
+                true_pose.distance_to(&rock.center()),
+                rock.bounding_radius(),
+            );
+            if d - r > self.max_range {
+                continue;
+            }
+            let centre = true_pose.bearing_to(&rock.center());
+            let half = if d <= r { PI } else { (r / d).asin() };
+            for shift in [-TAU, 0.0, TAU] {
+                let lo = ((centre + shift - half - angle_min) / angle_step)
+                    .floor()
+                    .max(0.0);
+                let hi = ((centre + shift + half - angle_min) / angle_step).ceil();
+                if hi < 0.0 || lo >= beams as f64 {
+                    continue;
+                }
+                for (i, hit) in hits
+                    .iter_mut()
+                    .enumerate()
+                    .take((hi as usize + 1).min(beams))
+                    .skip(lo as usize)
+                {
+                    let a = true_pose.heading + angle_min + i as f64 * angle_step;
+                    if let Some(t) = rock.ray_hit(&origin, &Vector2::new(a.cos(), a.sin())) {
+                        *hit = hit.min(t);
+                    }
+                }
+            }
+        }
+        let ranges = hits
+            .into_iter()
+            .map(|d| {
+                if d <= self.max_range {
+                    (d + random::gaussian(rng, self.range_sigma)).clamp(0.0, self.max_range - 1e-6)
+                } else {
+                    self.max_range
                 }
             })
             .collect();
@@ -207,6 +240,9 @@ pub const MIN_EXPOSURE: f64 = 0.1;
 pub const MAX_EXPOSURE: f64 = 2.0;
 /// Image levels (glare × exposure) from which depth can be computed.
 pub const USABLE_LEVELS: std::ops::RangeInclusive<f64> = 0.4..=1.6;
+
+/// Pan angles of a panoramic view, besides straight ahead.
+pub const PANORAMA_PANS: [f64; 4] = [-2.0 * PI / 3.0, -PI / 3.0, PI / 3.0, 2.0 * PI / 3.0];
 
 /// The polar sampling of one orientation: bearings (columns) and ranges (rows).
 #[derive(Clone, Copy, Debug)]
@@ -394,29 +430,72 @@ impl StereoBench {
     ) -> Result<DepthPatch, StereoError> {
         self.check_exposure(glare)?;
         let (s, pan) = self.sampling();
+        Ok(self.sample(s, pan, world, true_pose, estimated, time, rng))
+    }
+
+    /// A panoramic view (the paper's `panoramicView`): forward-down patches with the
+    /// bench panned to each of [`PANORAMA_PANS`] and straight ahead, the ground all
+    /// around the rover but behind it. The sweep is instantaneous and the bench ends
+    /// in the orientation it started in.
+    pub fn acquire_panorama(
+        &self,
+        world: &World,
+        true_pose: &Pose,
+        estimated: &Pose,
+        glare: f64,
+        time: f64,
+        rng: &mut SimRng,
+    ) -> Result<Vec<DepthPatch>, StereoError> {
+        self.check_exposure(glare)?;
+        let pans = PANORAMA_PANS.iter().copied().chain([0.0]);
+        Ok(pans
+            .map(|pan| self.sample(FORWARD_DOWN, pan, world, true_pose, estimated, time, rng))
+            .collect())
+    }
+
+    #[allow(clippy::too_many_arguments)] // the sampling and the three views of the scene
+    fn sample(
+        &self,
+        s: Sampling,
+        pan: f64,
+        world: &World,
+        true_pose: &Pose,
+        estimated: &Pose,
+        time: f64,
+        rng: &mut SimRng,
+    ) -> DepthPatch {
         let step = 2.0 * s.half_angle / (s.columns - 1) as f64;
         let bearings: Vec<f64> = (0..s.columns)
             .map(|c| pan - s.half_angle + c as f64 * step)
             .collect();
         let mut points = Vec::with_capacity(s.columns * s.rows);
         for &b in &bearings {
+            // One direction per column, for the truth and for the estimate: the
+            // trigonometry is the acquisition's main cost.
+            let (sin_t, cos_t) = (true_pose.heading + b).sin_cos();
+            let (sin_e, cos_e) = (estimated.heading + b).sin_cos();
             for r in 0..s.rows {
                 let range = s.min_range + r as f64 * s.range_step;
-                let truth = true_pose.project(range, b);
+                let truth = Point2::new(true_pose.x + range * cos_t, true_pose.y + range * sin_t);
                 let z_sigma = 0.003 + 0.0003 * range * range;
-                let z = world.surface_at(&truth) + random::gaussian(rng, z_sigma);
-                let measured = estimated.project(range + random::gaussian(rng, 2.0 * z_sigma), b);
-                points.push(Point3::new(measured.x, measured.y, z));
+                let (z_noise, range_noise) = random::gaussian_pair(rng);
+                let z = world.surface_at(&truth) + z_sigma * z_noise;
+                let measured = range + 2.0 * z_sigma * range_noise;
+                points.push(Point3::new(
+                    estimated.x + measured * cos_e,
+                    estimated.y + measured * sin_e,
+                    z,
+                ));
             }
         }
-        Ok(DepthPatch {
+        DepthPatch {
             time,
             pose: *estimated,
             orientation: self.orientation,
             bearings,
             rows: s.rows,
             points,
-        })
+        }
     }
 }
 
@@ -467,6 +546,33 @@ mod tests {
             .map(|(_, p)| p)
             .expect("hit");
         assert!((hit.x - 13.0).abs() < 0.1);
+    }
+
+    #[test]
+    fn laser_matches_a_brute_force_ray_cast_all_around() {
+        let world = Preset::Tour.build(4);
+        let laser = Laser2D {
+            fov: 1.9 * PI,
+            beams: 361,
+            max_range: 20.0,
+            range_sigma: 0.0,
+        };
+        for pose in [
+            world.start,
+            Pose::new(30.0, 30.0, 2.5),
+            Pose::new(40.0, 12.0, -3.0),
+        ] {
+            let scan = laser.scan(&world, &pose, &pose, 0.0, &mut stream(1, Stream::Laser));
+            for (i, range) in scan.ranges.iter().enumerate() {
+                let a = pose.heading + scan.angle(i);
+                let brute = world.ray_cast(&pose.position(), &Vector2::new(a.cos(), a.sin()), 20.0);
+                let expected = brute.map_or(20.0, |d| d.min(20.0 - 1e-6));
+                assert!(
+                    (range - expected).abs() < 1e-9,
+                    "beam {i}: {range} vs {expected}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -570,7 +570,7 @@ impl Layout {
             if !clear {
                 continue;
             }
-            let height = random::uniform(rng, 0.4, 1.0);
+            let height = random::uniform(rng, 0.5, 1.0);
             let rock = if rng_coin(rng) {
                 Rock::disc(c, radius, height)
             } else {
