@@ -23,8 +23,9 @@
 //!   expected has the newtype as `ty`).
 //! - Conditions (task `pre`/`post`, recipe `pre`/`post`, constraint and wait arguments,
 //!   rule premises and conclusions) are `bool` and pure: no action call, no constraint
-//!   primitive. [`ExprKind::Failure`] appears only in a recipe's `pre` (typically as
-//!   `failure == none` or `failure == A::E`, operands of type [`Type::Failure`]).
+//!   primitive. [`ExprKind::Failure`] appears only in a recipe's `pre`, and only as the
+//!   left operand of `==`/`!=` whose right operand is [`ExprKind::NoFailure`] or
+//!   [`ExprKind::Error`] (`A::E != failure` is stored as `failure != A::E`).
 //! - [`ExprKind::ActionCall`] appears only in recipe bodies and `end` blocks, as a
 //!   statement or a `let` value, and names an action of the recipe's own agent.
 //!   [`ExprKind::Constraint`] appears only as a whole statement or a whole `let` value.

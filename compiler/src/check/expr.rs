@@ -209,23 +209,20 @@ impl<'a> Checker<'a> {
             ast::ExprKind::Str(s) => typed(ExprKind::Str(s.clone()), Type::String, span),
             ast::ExprKind::None => typed(ExprKind::NoFailure, Type::Failure, span),
             ast::ExprKind::Failure => {
-                if cx.place
-                    != (Place::Condition {
-                        failure_allowed: true,
-                    })
-                {
+                // Binary `==`/`!=` handle the tests `failure` is for; anywhere else it is
+                // out of place.
+                if self.failure_allowed(cx, span) {
                     self.report(
                         Diagnostic::new(
-                            Code::FailureOutsidePre,
-                            "`failure` used outside a recipe's `Pre`",
+                            Code::TypeMismatch,
+                            "`failure` is only tested against `none` or an error",
                             span,
-                            "only a recipe's `Pre` can test the error context",
+                            "`failure` used as a value",
                         )
-                        .with_hint("move this test into the `Pre` of a recipe"),
+                        .with_hint("write `failure == none` or `failure == A::E`"),
                     );
-                    return None;
                 }
-                typed(ExprKind::Failure, Type::Failure, span)
+                None
             }
             ast::ExprKind::Path(path) => self.path(cx, path, expected),
             ast::ExprKind::Field { base, field } => self.field(cx, base, field, span),
@@ -314,6 +311,72 @@ impl<'a> Checker<'a> {
         )
     }
 
+    /// E0507 unless `failure` may be read here.
+    fn failure_allowed(&mut self, cx: &Cx, span: Span) -> bool {
+        if cx.place
+            == (Place::Condition {
+                failure_allowed: true,
+            })
+        {
+            return true;
+        }
+        self.report(
+            Diagnostic::new(
+                Code::FailureOutsidePre,
+                "`failure` used outside a recipe's `Pre`",
+                span,
+                "only a recipe's `Pre` can test the error context",
+            )
+            .with_hint("move this test into the `Pre` of a recipe"),
+        );
+        false
+    }
+
+    /// `failure == none`, `failure != A::E` (either way round): the one use of
+    /// `failure`, kept in the model with `failure` on the left.
+    fn failure_test(
+        &mut self,
+        cx: &mut Cx,
+        op: BinaryOp,
+        failure: Span,
+        other: &ast::Expr,
+        span: Span,
+    ) -> Option<Expr> {
+        let allowed = self.failure_allowed(cx, failure);
+        let value = self.expr(cx, other, Some(Type::Failure));
+        let value = value?;
+        if !matches!(value.kind, ExprKind::NoFailure | ExprKind::Error { .. }) {
+            let found = self.type_name(value.ty);
+            self.report(
+                Diagnostic::new(
+                    Code::TypeMismatch,
+                    "`failure` is only tested against `none` or an error",
+                    other.span,
+                    format!("expected `none` or an error `A::E`, found `{found}`"),
+                )
+                .with_secondary(failure, "the task's error context"),
+            );
+            return None;
+        }
+        if !allowed {
+            return None;
+        }
+        let lhs = Expr {
+            kind: ExprKind::Failure,
+            ty: Type::Failure,
+            span: failure,
+        };
+        typed(
+            ExprKind::Binary {
+                op,
+                lhs: Box::new(lhs),
+                rhs: Box::new(value),
+            },
+            Type::Bool,
+            span,
+        )
+    }
+
     fn bool_operand(
         &mut self,
         cx: &mut Cx,
@@ -385,6 +448,17 @@ impl<'a> Checker<'a> {
                 Type::Bool,
                 span,
             );
+        }
+        if matches!(op, B::Eq | B::Ne) {
+            match (&lhs.kind, &rhs.kind) {
+                (ast::ExprKind::Failure, _) => {
+                    return self.failure_test(cx, model_op, lhs.span, rhs, span);
+                }
+                (_, ast::ExprKind::Failure) => {
+                    return self.failure_test(cx, model_op, rhs.span, lhs, span);
+                }
+                _ => {}
+            }
         }
         let arithmetic = !op.is_comparison();
         // An arithmetic result of the expected type needs operands of that type; a

@@ -947,3 +947,24 @@ fn weird_trees_never_panic() {
         assert!(sink.has_errors(), "{input} should be rejected");
     }
 }
+
+#[test]
+fn failure_is_only_tested_against_none_or_an_error() {
+    let c = run(&["a = agent { readable = { int x; } errors = { E } }
+         t = task { post = {{ x == 1 }} }
+         r1 = recipe { task = t Pre = {{ failure == failure } { failure == 3 }} body = {} }
+         r2 = recipe { task = t Pre = {{ failure }} body = {} }
+         r3 = recipe { task = t Pre = {{ E != failure }} body = {} }"]);
+    assert_eq!(c.codes(), ["E0400", "E0400", "E0400"]);
+    let texts: Vec<&str> = c.diags.iter().map(|d| c.text(d.primary.span)).collect();
+    assert_eq!(texts, ["failure", "3", "failure"]);
+    // `E != failure` is kept with `failure` on the left.
+    let ok = run(&["a = agent { readable = { int x; } errors = { E } }
+         t = task { post = {{ x == 1 }} }
+         r3 = recipe { task = t Pre = {{ E != failure }} body = {} }"]);
+    let pre = &ok.model().agents[0].recipes[0].pre[0];
+    let ExprKind::Binary { op, lhs, .. } = &pre.kind else {
+        panic!()
+    };
+    assert_eq!((*op, &lhs.kind), (model::BinaryOp::Ne, &ExprKind::Failure));
+}
