@@ -131,7 +131,10 @@ fn graph(args: &CheckArgs) -> ExitCode {
     match &outcome.model {
         Some(model) if !outcome.has_errors() => {
             let mut out = std::io::stdout().lock();
-            match out.write_all(roarc::graph::to_dot(model).as_bytes()).and_then(|()| out.flush()) {
+            match out
+                .write_all(roarc::graph::to_dot(model).as_bytes())
+                .and_then(|()| out.flush())
+            {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) => usage_error(&format!("cannot write the graph: {e}")),
             }

@@ -126,3 +126,117 @@ async fn a_recipe_body_calls_the_users_action_and_sets_the_variable() {
         "{heading:?}"
     );
 }
+
+mod domain_types {
+    use std::collections::BTreeMap;
+
+    use roar_runtime::{Value, VarRef};
+
+    use crate::cases::codegen_domain_types as spec;
+
+    struct Flatland;
+
+    impl spec::Domain for Flatland {
+        fn distance(&self, a: spec::Point, b: spec::Point) -> spec::Dist {
+            spec::Dist(((a.x - b.x).powi(2) + (a.y - b.y).powi(2)).sqrt())
+        }
+        fn flat_enough(&self, ground: spec::Terrain, slope: spec::Meters) -> bool {
+            ground == spec::Terrain::Flat && slope.0.0 < 1.0
+        }
+        fn brightness(&self, frame: &spec::Image) -> f64 {
+            frame.get::<f64>().copied().unwrap_or(0.0)
+        }
+        fn scale(&self, v: f64) -> spec::Dist {
+            spec::Dist(v * 10.0)
+        }
+    }
+
+    fn initial(model: &roar_runtime::AgentModel, var: &str) -> String {
+        let decl = model
+            .variables
+            .iter()
+            .find(|v| &*v.name == var)
+            .expect("declared");
+        decl.initial.to_string()
+    }
+
+    #[test]
+    fn initial_values_are_the_spec_constants_and_type_defaults() {
+        let agents = spec::agents(Flatland);
+        let model = &agents.models[0];
+        assert_eq!(&*model.name, "3DMap");
+        assert_eq!(initial(model, "count"), "-3");
+        assert_eq!(
+            initial(model, "ratio"),
+            "1.0",
+            "an int literal where a double is expected"
+        );
+        assert_eq!(initial(model, "steep"), "true");
+        assert_eq!(
+            initial(model, "margin"),
+            "20.0",
+            "scale(4.0 / 2) through the user's domain"
+        );
+        assert_eq!(initial(model, "ground"), "terrain::flat");
+        assert_eq!(initial(model, "note"), r#""a \"quoted\" note""#);
+        assert_eq!(initial(model, "move"), "point { x: 0.0, y: 0.0 }");
+        assert_eq!(initial(model, "last"), "<image>");
+        model
+            .validate()
+            .expect("the runtime accepts the generated model");
+    }
+
+    fn point(x: f64, y: f64) -> Value {
+        Value::structure("point", &[("x", x.into()), ("y", y.into())])
+    }
+
+    #[test]
+    fn compiled_evaluators_agree_with_the_terms_through_the_users_functions() {
+        let agents = spec::agents(Flatland);
+        let model = &agents.models[0];
+        let conditions: Vec<_> = model
+            .tasks
+            .iter()
+            .flat_map(|t| t.pre.iter().chain(&t.post))
+            .chain(
+                model
+                    .recipes
+                    .iter()
+                    .flat_map(|r| r.pre.iter().chain(&r.post)),
+            )
+            .collect();
+        assert_eq!(conditions.len(), 6);
+        let var = |v: &str| VarRef::new("3DMap", v);
+        let mut outcomes = Vec::new();
+        for (x, ground, climbed) in [(0.0, "flat", 0.5), (3.0, "rough", 0.5), (30.0, "flat", 2.0)] {
+            let mut scope = BTreeMap::new();
+            scope.insert(var("move"), point(x, 0.0));
+            let seg = Value::structure(
+                "segment",
+                &[
+                    ("start", point(0.0, 0.0)),
+                    ("end_", point(1.0, 1.0)),
+                    ("label", Value::str("s")),
+                ],
+            );
+            scope.insert(var("seg"), seg);
+            scope.insert(var("reach"), Value::Double(2.5));
+            scope.insert(var("margin"), Value::Double(20.0));
+            scope.insert(var("ground"), Value::enumeration("terrain", ground));
+            scope.insert(var("climbed"), Value::Double(climbed));
+            for c in &conditions {
+                let compiled = c.holds(&scope, &agents.domain);
+                assert_eq!(
+                    compiled,
+                    c.term.holds(&scope, &agents.domain),
+                    "{c:?} at x = {x}"
+                );
+                outcomes.push(compiled);
+            }
+        }
+        assert!(
+            outcomes.contains(&Ok(true)) && outcomes.contains(&Ok(false)),
+            "{outcomes:?}"
+        );
+    }
+}

@@ -125,7 +125,11 @@ impl Namespace {
         let mut candidate = base.clone();
         let mut n = 2;
         while self.taken.contains(&candidate) {
-            candidate = if self.camel { format!("{base}{n}") } else { format!("{base}_{n}") };
+            candidate = if self.camel {
+                format!("{base}{n}")
+            } else {
+                format!("{base}_{n}")
+            };
             n += 1;
         }
         self.taken.insert(candidate.clone());
