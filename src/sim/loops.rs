@@ -334,6 +334,22 @@ fn invalid_steps_are_refused_without_moving_anything() {
 }
 
 #[test]
+fn a_fault_at_time_zero_is_reported_by_the_first_step_only() {
+    let faults = FaultSchedule::new(vec![Fault::laser_down(0.0, None)]).expect("valid");
+    let mut sim = Simulator::new(Preset::Reach.build(1), faults, 1);
+    let first = sim.step(0.0).expect("valid").events;
+    assert!(matches!(
+        first.as_slice(),
+        [SimEvent::Fault {
+            transition: FaultTransition::Started { .. },
+            ..
+        }]
+    ));
+    assert!(sim.step(0.0).expect("valid").events.is_empty());
+    assert!(sim.step(DT).expect("valid").events.is_empty());
+}
+
+#[test]
 fn over_exposure_yields_the_stereo_error_for_its_duration() {
     let faults =
         FaultSchedule::new(vec![Fault::stereo_over_exposed(1.0, Some(2.0))]).expect("valid");
@@ -406,6 +422,10 @@ fn laser_down_path_not_found_and_killed_agents_follow_the_schedule() {
         started += sim.step(DT).expect("valid").events.len();
     }
     assert_eq!(started, 3, "each fault's start is reported once");
+    assert!(
+        sim.step(0.0).expect("valid").events.is_empty(),
+        "not again on a zero step"
+    );
     assert_eq!(sim.laser_scan().map(|_| ()), Err(LaserError::Down));
     assert_eq!(
         sim.select_arc(&planner, &dtm, &pose, &goal),

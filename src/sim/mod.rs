@@ -32,6 +32,8 @@ pub mod world;
 
 #[cfg(test)]
 mod loops;
+#[cfg(test)]
+mod robustness;
 
 pub use control::{ControlError, ControlMode, MotionController};
 pub use faults::{Fault, FaultKind, FaultSchedule, FaultTransition};
@@ -145,6 +147,9 @@ pub struct Simulator {
     localisation_rng: SimRng,
     target_rng: SimRng,
     goal_reported: bool,
+    /// Fault transitions up to this time have been reported (before 0 at first, so
+    /// that faults starting at 0 are reported by the first step).
+    faults_reported_until: f64,
     in_contact: bool,
     collisions: usize,
 }
@@ -171,6 +176,7 @@ impl Simulator {
             localisation_rng: random::stream(seed, Stream::Localisation),
             target_rng: random::stream(seed, Stream::Target),
             goal_reported: false,
+            faults_reported_until: -1.0,
             in_contact: false,
             collisions: 0,
         }
@@ -382,7 +388,6 @@ impl Simulator {
         if !(dt.is_finite() && (0.0..=MAX_STEP).contains(&dt)) {
             return Err(SimError::InvalidStep { dt });
         }
-        let start = self.time;
         let substeps = ((dt / MAX_SUBSTEP).ceil() as usize).max(1);
         let h = dt / substeps as f64;
         let mut events = Vec::new();
@@ -391,16 +396,20 @@ impl Simulator {
         }
         events.extend(
             self.faults
-                .transitions(if start == 0.0 { -1.0 } else { start }, self.time)
+                .transitions(self.faults_reported_until, self.time)
                 .into_iter()
                 .map(|transition| SimEvent::Fault {
                     time: self.time,
                     transition,
                 }),
         );
+        self.faults_reported_until = self.time;
         if !self.goal_reported && self.goal_reached() {
             self.goal_reported = true;
             events.push(SimEvent::GoalReached { time: self.time });
+        }
+        for event in &events {
+            tracing::info!(time = self.time, event = ?event, "simulation event");
         }
         Ok(StepReport {
             time: self.time,
