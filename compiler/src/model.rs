@@ -217,7 +217,7 @@ pub struct LogicVar {
 }
 
 /// One resource agent.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Default)]
 pub struct Agent {
     pub name: String,
     pub span: Span,

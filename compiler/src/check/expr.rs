@@ -595,10 +595,16 @@ impl<'a> Checker<'a> {
             return None;
         };
         let ty = fields[index].ty;
+        let field = model::FieldId::from_index(index);
+        if let Type::Named(id) = base.ty
+            && self.broken.fields.contains(&(id, field))
+        {
+            return None;
+        }
         typed(
             ExprKind::Field {
                 base: Box::new(base),
-                field: model::FieldId::from_index(index),
+                field,
             },
             ty,
             span,
@@ -909,6 +915,17 @@ impl<'a> Checker<'a> {
         span: Span,
         stands_alone: bool,
     ) -> Option<Expr> {
+        let broken = match target {
+            CallTarget::Function(f) => self.broken.functions.contains(&f),
+            CallTarget::Action(a, action) => self.broken.actions.contains(&(a, action)),
+            CallTarget::Recipe(..) => false,
+        };
+        if broken {
+            for arg in args {
+                self.expr(cx, arg, None);
+            }
+            return None;
+        }
         match target {
             CallTarget::Function(f) => {
                 let function = &self.functions[f.index()];

@@ -83,7 +83,7 @@ impl<'a> Checker<'a> {
             let calls: Vec<Vec<Edge>> = checked.iter().map(|r| r.calls.clone()).collect();
             let direct: Vec<Vec<AgentId>> = checked.iter().map(|r| r.constrains.clone()).collect();
             let constrains = transitive_constrains(direct, &calls);
-            let mut model = info.model.clone();
+            let mut model = std::mem::take(&mut info.model);
             model.recipes = checked
                 .into_iter()
                 .zip(tasks)

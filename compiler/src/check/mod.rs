@@ -85,6 +85,15 @@ enum TypeDecl<'a> {
     Opaque,
 }
 
+/// Declarations with a type that did not resolve (reported once, at the type): what
+/// uses them is checked without expectations and typed as the error type.
+#[derive(Default)]
+struct Broken {
+    functions: std::collections::HashSet<FunctionId>,
+    actions: std::collections::HashSet<(AgentId, ActionId)>,
+    fields: std::collections::HashSet<(TypeId, model::FieldId)>,
+}
+
 /// One agent while it is being checked.
 struct AgentInfo<'a> {
     decl: &'a ast::Agent,
@@ -127,6 +136,8 @@ struct Checker<'a> {
     /// Per file (in order): the file's agent and its items to attach to it.
     file_items: Vec<(Option<AgentId>, &'a ast::File)>,
     rules: Vec<model::Rule>,
+    /// Declarations whose types did not all resolve.
+    broken: Broken,
     /// Rule labels are unique across the spec set.
     rule_labels: HashMap<&'a str, Span>,
 }
@@ -279,10 +290,13 @@ impl<'a> Checker<'a> {
         self.check_type_cycles();
         for index in 0..self.function_decls.len() {
             let decl = self.function_decls[index];
-            let (params, ret) = self.resolve_signature(decl);
+            let (params, ret, complete) = self.resolve_signature(decl);
             let function = &mut self.functions[index];
             function.params = params;
             function.ret = ret.unwrap_or(Type::Bool);
+            if !complete {
+                self.broken.functions.insert(FunctionId::from_index(index));
+            }
         }
         for index in 0..self.agents.len() {
             self.declare_agent_members(AgentId::from_index(index));
@@ -296,19 +310,29 @@ impl<'a> Checker<'a> {
         self.file_items = file_items;
     }
 
-    fn resolve_signature(&mut self, decl: &ast::Function) -> (Vec<model::Param>, Option<Type>) {
+    /// Parameters and result of a function or action, and whether every type in it
+    /// resolved (a call of an incomplete one is checked silently: its errors are known).
+    fn resolve_signature(
+        &mut self,
+        decl: &ast::Function,
+    ) -> (Vec<model::Param>, Option<Type>, bool) {
         let ret = self.resolve_type(&decl.ret);
+        let mut complete = ret.is_some();
         let params = decl
             .params
             .iter()
-            .map(|p| model::Param {
-                name: p.name.as_ref().map_or_else(String::new, |n| n.name.clone()),
-                // An unresolved parameter type was reported; `bool` keeps the arity.
-                ty: self.resolve_type(&p.ty).unwrap_or(Type::Bool),
-                span: p.span,
+            .map(|p| {
+                let ty = self.resolve_type(&p.ty);
+                complete &= ty.is_some();
+                model::Param {
+                    name: p.name.as_ref().map_or_else(String::new, |n| n.name.clone()),
+                    // An unresolved type was reported; `bool` holds its place.
+                    ty: ty.unwrap_or(Type::Bool),
+                    span: p.span,
+                }
             })
             .collect();
-        (params, ret)
+        (params, ret, complete)
     }
 
     fn resolve_type_decls(&mut self) {
@@ -323,6 +347,12 @@ impl<'a> Checker<'a> {
                             continue;
                         }
                         let ty = self.resolve_type(&f.ty);
+                        if ty.is_none() {
+                            let id = TypeId::from_index(index);
+                            self.broken
+                                .fields
+                                .insert((id, model::FieldId::from_index(fields.len())));
+                        }
                         fields.push(model::Field {
                             name: f.name.name.clone(),
                             ty: ty.unwrap_or(Type::Bool),
@@ -532,9 +562,12 @@ impl<'a> Checker<'a> {
             self.duplicate("action", &f.name, first);
             return;
         }
-        let (params, ret) = self.resolve_signature(f);
+        let (params, ret, complete) = self.resolve_signature(f);
         let agent = &mut self.agents[id.index()];
         let action_id = ActionId::from_index(agent.model.actions.len());
+        if !complete {
+            self.broken.actions.insert((id, action_id));
+        }
         agent
             .callables
             .insert(&f.name.name, Callable::Action(action_id));

@@ -968,3 +968,14 @@ fn failure_is_only_tested_against_none_or_an_error() {
     };
     assert_eq!((*op, &lhs.kind), (model::BinaryOp::Ne, &ExprKind::Failure));
 }
+
+#[test]
+fn an_unknown_type_in_a_signature_or_field_silences_its_uses() {
+    let c = run(&["struct p { pointt x; double y; };
+         distt dist2(p a, p b);
+         a = agent { readable = { p g; } }
+         action bool go(pointt to);
+         t = task { post = {{ dist2(g, g) < 1.0 } { g.x == 1 } { g.y > 0.0 }} }
+         r = recipe { task = t body = { go(g) } }"]);
+    assert_eq!(c.codes(), ["E0302", "E0302", "E0302"]);
+}
