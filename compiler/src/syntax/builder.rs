@@ -14,6 +14,10 @@
 //! - keeps the error recoveries of lalrpop and names them in [`Builder::finish`], once
 //!   the token positions are known, dropping the cascades of one mistake.
 
+// The grammar hands over lists of boxed values (boxed to keep its stack small; see
+// the grammar's header), unboxed here once into the tree.
+#![allow(clippy::vec_box)]
+
 use lalrpop_util::{ErrorRecovery, ParseError};
 
 use super::ast::*;
@@ -38,9 +42,9 @@ pub enum Context {
 pub enum Top {
     Item(Box<Item>),
     /// `name = agent|task|recipe { fields }`.
-    Fielded(Fielded),
+    Fielded(Box<Fielded>),
     /// A field at item level (`body = {...}` after a stray `}`).
-    Orphan(RawField),
+    Orphan(Box<RawField>),
     /// A lone `;`.
     Nothing,
 }
@@ -59,14 +63,14 @@ pub struct FieldsOf {
 }
 
 pub struct FieldList {
-    fields: Vec<RawField>,
+    fields: Vec<Box<RawField>>,
     close: Span,
 }
 
 pub struct Fielded {
     kind: FieldedKind,
     name: Ident,
-    fields: Vec<RawField>,
+    fields: Vec<Box<RawField>>,
     /// The `}` that closes the item.
     close: Span,
     span: Span,
@@ -114,7 +118,7 @@ pub struct RawField {
 
 /// A field's value at item level, or an item named like a field.
 pub enum OrItem<V> {
-    Item(FieldsOf),
+    Item(Box<FieldsOf>),
     Value(V),
 }
 
@@ -128,13 +132,13 @@ impl<V> OrItem<V> {
 }
 
 impl FieldsOf {
-    pub fn new(kind: FieldedKind, list: FieldList) -> FieldsOf {
-        FieldsOf { kind, list }
+    pub fn new(kind: FieldedKind, list: FieldList) -> Box<FieldsOf> {
+        Box::new(FieldsOf { kind, list })
     }
 }
 
 impl FieldList {
-    pub fn new(fields: Vec<RawField>, close: Span) -> FieldList {
+    pub fn new(fields: Vec<Box<RawField>>, close: Span) -> FieldList {
         FieldList { fields, close }
     }
 }
@@ -142,7 +146,7 @@ impl FieldList {
 /// An operand of a comparison level, and whether it is itself a comparison at that
 /// level (then another comparison operator would chain).
 pub struct Chain {
-    expr: Expr,
+    expr: Box<Expr>,
     state: ChainState,
 }
 
@@ -155,14 +159,14 @@ enum ChainState {
 }
 
 impl Chain {
-    pub fn operand(expr: Expr) -> Chain {
+    pub fn operand(expr: Box<Expr>) -> Chain {
         Chain {
             expr,
             state: ChainState::Operand,
         }
     }
 
-    pub fn into_expr(self) -> Expr {
+    pub fn into_expr(self) -> Box<Expr> {
         self.expr
     }
 }
@@ -204,14 +208,14 @@ impl<'s> Builder<'s> {
         unescape(raw).0
     }
 
-    pub fn item(&self, kind: ItemKind, start: usize, end: usize) -> Item {
-        Item {
+    pub fn item(&self, kind: ItemKind, start: usize, end: usize) -> Box<Item> {
+        Box::new(Item {
             kind,
             span: self.span(start, end),
-        }
+        })
     }
 
-    pub fn import(&self, raw: &str, sl: usize, sr: usize, start: usize, end: usize) -> Item {
+    pub fn import(&self, raw: &str, sl: usize, sr: usize, start: usize, end: usize) -> Box<Item> {
         let import = Import {
             path: self.string(raw),
             path_span: self.span(sl, sr),
@@ -219,19 +223,57 @@ impl<'s> Builder<'s> {
         self.item(ItemKind::Import(import), start, end)
     }
 
-    pub fn stmt(&self, kind: StmtKind, start: usize, end: usize) -> Stmt {
-        Stmt {
+    pub fn stmt(&self, kind: StmtKind, start: usize, end: usize) -> Box<Stmt> {
+        Box::new(Stmt {
             kind,
             span: self.span(start, end),
-        }
+        })
     }
 
-    pub fn var_decl(&self, ty: &Ident, name: Ident, init: Option<Expr>, end: usize) -> VarDecl {
+    pub fn block(&self, stmts: Vec<Box<Stmt>>, start: usize, end: usize) -> Box<Block> {
+        Box::new(Block {
+            key: None,
+            stmts: stmts.into_iter().map(|s| *s).collect(),
+            span: self.span(start, end),
+        })
+    }
+
+    pub fn cond_block(&self, conds: Vec<Box<Expr>>, start: usize, end: usize) -> Box<CondBlock> {
+        Box::new(CondBlock {
+            key: None,
+            conds: conds.into_iter().map(|c| *c).collect(),
+            span: self.span(start, end),
+        })
+    }
+
+    pub fn rule(
+        &self,
+        label: Option<Ident>,
+        premises: Vec<Box<Expr>>,
+        conclusions: Vec<Box<Expr>>,
+        start: usize,
+        end: usize,
+    ) -> Box<Rule> {
+        Box::new(Rule {
+            label,
+            premises: premises.into_iter().map(|e| *e).collect(),
+            conclusions: conclusions.into_iter().map(|e| *e).collect(),
+            span: self.span(start, end),
+        })
+    }
+
+    pub fn var_decl(
+        &self,
+        ty: &Ident,
+        name: Ident,
+        init: Option<Box<Expr>>,
+        end: usize,
+    ) -> VarDecl {
         VarDecl {
             span: self.span(ty.span.start as usize, end),
             ty: ty.clone(),
             name,
-            init,
+            init: init.map(|e| *e),
         }
     }
 
@@ -245,7 +287,7 @@ impl<'s> Builder<'s> {
 
     /// An expression node, unless it would be deeper than [`MAX_EXPR_DEPTH`]: then an
     /// error node that absorbs its parents, reported once (E0103).
-    pub fn expr(&mut self, kind: ExprKind, start: usize, end: usize) -> Expr {
+    pub fn expr(&mut self, kind: ExprKind, start: usize, end: usize) -> Box<Expr> {
         let span = self.span(start, end);
         let mut deepest = 0;
         let mut absorbed = false;
@@ -254,7 +296,7 @@ impl<'s> Builder<'s> {
             absorbed |= child.is_too_deep();
         }
         if deepest < MAX_EXPR_DEPTH {
-            return Expr::new(kind, span);
+            return Box::new(Expr::new(kind, span));
         }
         if !absorbed {
             self.diagnostics.push(
@@ -269,25 +311,36 @@ impl<'s> Builder<'s> {
         }
         // Dropping `kind` here is shallow: its children are at most MAX_EXPR_DEPTH deep.
         drop(kind);
-        Expr::too_deep(span)
+        Box::new(Expr::too_deep(span))
+    }
+
+    pub fn call(
+        &mut self,
+        callee: Path,
+        args: Vec<Box<Expr>>,
+        start: usize,
+        end: usize,
+    ) -> Box<Expr> {
+        let args = args.into_iter().map(|a| *a).collect();
+        self.expr(ExprKind::Call { callee, args }, start, end)
     }
 
     #[allow(clippy::too_many_arguments)]
     pub fn binary(
         &mut self,
         op: BinaryOp,
-        lhs: Expr,
-        rhs: Expr,
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
         op_start: usize,
         op_end: usize,
         start: usize,
         end: usize,
-    ) -> Expr {
+    ) -> Box<Expr> {
         let kind = ExprKind::Binary {
             op,
             op_span: self.span(op_start, op_end),
-            lhs: Box::new(lhs),
-            rhs: Box::new(rhs),
+            lhs,
+            rhs,
         };
         self.expr(kind, start, end)
     }
@@ -298,7 +351,7 @@ impl<'s> Builder<'s> {
         &mut self,
         op: BinaryOp,
         lhs: Chain,
-        rhs: Expr,
+        rhs: Box<Expr>,
         op_start: usize,
         op_end: usize,
         start: usize,
@@ -337,12 +390,12 @@ impl<'s> Builder<'s> {
                     .with_hint(hint),
                 );
                 Chain {
-                    expr: Expr::error(span),
+                    expr: Box::new(Expr::error(span)),
                     state: ChainState::Chained,
                 }
             }
             ChainState::Chained => Chain {
-                expr: Expr::error(self.span(start, end)),
+                expr: Box::new(Expr::error(self.span(start, end))),
                 state: ChainState::Chained,
             },
         }
@@ -351,15 +404,15 @@ impl<'s> Builder<'s> {
     pub fn unary(
         &mut self,
         op: UnaryOp,
-        operand: Expr,
+        operand: Box<Expr>,
         start: usize,
         op_end: usize,
         end: usize,
-    ) -> Expr {
+    ) -> Box<Expr> {
         let kind = ExprKind::Unary {
             op,
             op_span: self.span(start, op_end),
-            operand: Box::new(operand),
+            operand,
         };
         self.expr(kind, start, end)
     }
@@ -367,21 +420,21 @@ impl<'s> Builder<'s> {
     pub fn primitive(
         &mut self,
         primitive: Primitive,
-        arg: Expr,
+        arg: Box<Expr>,
         start: usize,
         kw_end: usize,
         end: usize,
-    ) -> Expr {
+    ) -> Box<Expr> {
         let kind = ExprKind::Primitive {
             primitive,
             keyword: self.span(start, kw_end),
-            arg: Box::new(arg),
+            arg,
         };
         self.expr(kind, start, end)
     }
 
     /// `(e)` leaves no node; `e`'s span grows to cover the parentheses.
-    pub fn parenthesized(&self, mut e: Expr, start: usize, end: usize) -> Expr {
+    pub fn parenthesized(&self, mut e: Box<Expr>, start: usize, end: usize) -> Box<Expr> {
         e.span = self.span(start, end);
         e
     }
@@ -395,13 +448,13 @@ impl<'s> Builder<'s> {
         key_end: usize,
         value: FieldValue,
         end: usize,
-    ) -> RawField {
-        RawField {
+    ) -> Box<RawField> {
+        Box::new(RawField {
             key,
             key_span: self.span(start, key_end),
             value,
             span: self.span(start, end),
-        }
+        })
     }
 
     pub fn prefer(
@@ -411,7 +464,7 @@ impl<'s> Builder<'s> {
         start: usize,
         key_end: usize,
         end: usize,
-    ) -> RawField {
+    ) -> Box<RawField> {
         let value = if negative { -value } else { value };
         self.field(
             FieldKey::Prefer,
@@ -422,7 +475,7 @@ impl<'s> Builder<'s> {
         )
     }
 
-    pub fn unknown_field(&self, name: Ident, start: usize, end: usize) -> RawField {
+    pub fn unknown_field(&self, name: Ident, start: usize, end: usize) -> Box<RawField> {
         let key_end = name.span.end as usize;
         self.field(
             FieldKey::Unknown(name),
@@ -433,19 +486,25 @@ impl<'s> Builder<'s> {
         )
     }
 
-    pub fn field_error(&mut self, recovery: Recovery<'s>, start: usize, end: usize) -> RawField {
+    pub fn field_error(
+        &mut self,
+        recovery: Recovery<'s>,
+        start: usize,
+        end: usize,
+    ) -> Box<RawField> {
         self.recoveries.push((recovery, Context::Field));
         self.field(FieldKey::Error, start, start, FieldValue::None, end)
     }
 
     pub fn fielded(&self, name: Ident, fields: FieldsOf, start: usize, end: usize) -> Top {
-        Top::Fielded(Fielded {
-            kind: fields.kind,
+        let FieldsOf { kind, list } = fields;
+        Top::Fielded(Box::new(Fielded {
+            kind,
             name,
-            fields: fields.list.fields,
-            close: fields.list.close,
+            fields: list.fields,
+            close: list.close,
             span: self.span(start, end),
-        })
+        }))
     }
 
     /// `pre = ...` at item level: an orphan field, or an item named `pre`.
@@ -458,14 +517,14 @@ impl<'s> Builder<'s> {
         end: usize,
     ) -> Top {
         match value {
-            OrItem::Item(fields) => self.fielded(self.ident(start, key_end), fields, start, end),
+            OrItem::Item(fields) => self.fielded(self.ident(start, key_end), *fields, start, end),
             OrItem::Value(value) => Top::Orphan(self.field(key, start, key_end, value, end)),
         }
     }
 
     pub fn item_error(&mut self, recovery: Recovery<'s>, start: usize, end: usize) -> Top {
         self.recoveries.push((recovery, Context::Item));
-        Top::Item(Box::new(self.item(ItemKind::Error, start, end)))
+        Top::Item(self.item(ItemKind::Error, start, end))
     }
 
     // -- the end -----------------------------------------------------------------
@@ -496,7 +555,7 @@ impl<'s> Builder<'s> {
 
     fn assemble(&mut self, tops: Vec<Top>) -> Vec<Item> {
         let mut items = Vec::with_capacity(tops.len());
-        let mut pending: Option<Fielded> = None;
+        let mut pending: Option<Box<Fielded>> = None;
         let mut cut_reported = false;
         for top in tops {
             match top {
@@ -513,7 +572,7 @@ impl<'s> Builder<'s> {
                 },
                 other => {
                     if let Some(done) = pending.take() {
-                        items.push(self.assemble_fielded(done));
+                        items.push(self.assemble_fielded(*done));
                     }
                     cut_reported = false;
                     match other {
@@ -525,7 +584,7 @@ impl<'s> Builder<'s> {
             }
         }
         if let Some(done) = pending.take() {
-            items.push(self.assemble_fielded(done));
+            items.push(self.assemble_fielded(*done));
         }
         items
     }
@@ -581,7 +640,7 @@ impl<'s> Builder<'s> {
         } = fielded;
         let mut slots = Slots::default();
         for field in fields {
-            self.place(kind, &name, &mut slots, field);
+            self.place(kind, &name, &mut slots, *field);
         }
         let item_kind = match kind {
             FieldedKind::Agent => ItemKind::Agent(Agent {
@@ -880,6 +939,8 @@ impl<'s> Builder<'s> {
         );
         if context == Context::Statement && matches!(token.1, Token::RParen) {
             d = d.with_hint("this `)` closes nothing: remove it");
+        } else if context == Context::Rule && expected.iter().any(|e| e == "\";\"") {
+            d = d.with_hint("each rule ends with `;`");
         }
         d
     }
@@ -1106,7 +1167,9 @@ const GROUPS: &[Group] = &[
     },
     Group {
         name: "an operator",
-        required: &["+", "*", "&&"],
+        // After a complete expression LR(1) often expects only the loosest operator:
+        // `||` alone stands for all of them.
+        required: &["||"],
         members: &[
             "+", "-", "*", "/", "<", "<=", ">", ">=", "==", "!=", "&&", "||", ".",
         ],
@@ -1129,6 +1192,10 @@ fn describe_expected(expected: &[String]) -> String {
         })
         .filter(|e| *e != "LexError")
         .collect();
+    // `::` only ever extends a name already written: not worth listing beside others.
+    if left.len() > 1 {
+        left.retain(|e| *e != "::");
+    }
     let mut groups = Vec::new();
     for group in GROUPS {
         if group.required.iter().all(|r| left.contains(r)) {

@@ -428,7 +428,7 @@ impl<'s> Iterator for Tokens<'s, '_> {
         loop {
             let (result, range) = self.next_raw()?;
             match result {
-                // Only the unterminated string uses this variant, always as an error.
+                // Block comments and unterminated strings: skipped or errors, never tokens.
                 Ok(Token::Skipped) => continue,
                 Ok(token) => {
                     if let Token::Str(raw) = token {
