@@ -786,6 +786,29 @@ fn fifty_thousand_terms() {
     });
 }
 
+#[test]
+fn deep_and_stray_braces() {
+    on_small_stack(|| {
+        let n = 20_000;
+        let text = format!("r = recipe {{ body = {{ {}", "{".repeat(n));
+        assert_eq!(codes(&text), [Code::UnexpectedEof]);
+        let text = format!("newtype d double {} opaque image", "}".repeat(n));
+        let (file, d) = parse_err(&text);
+        assert_eq!(d.len(), 1, "one diagnostic for the run of `}}`");
+        assert!(matches!(
+            file.items.last().map(|i| &i.kind),
+            Some(ItemKind::Opaque(_))
+        ));
+        let text = format!("rules {{ {}}} opaque image", "(".repeat(n));
+        let (file, d) = parse_err(&text);
+        assert_eq!(d.len(), 1, "{d:#?}");
+        assert!(matches!(
+            file.items.last().map(|i| &i.kind),
+            Some(ItemKind::Opaque(_))
+        ));
+    });
+}
+
 // -- never panics ------------------------------------------------------------------------
 
 mod never_panics {
