@@ -235,6 +235,35 @@ fn a_boxed_in_3d_loop_reports_path_not_found_and_the_listing_3_recovery_gets_it_
 }
 
 #[test]
+fn the_3d_loop_starves_when_the_stereo_bench_looks_at_the_target() {
+    // The resource conflict of the paper's Figure 6 is physical: 3D navigation needs the
+    // bench forward-down; pointed at the target, the DTM ahead stops growing.
+    let mut sim = Simulator::preset(Preset::Rough, 1);
+    let (mut dtm, planner) = (Dtm::for_world(sim.world()), ArcPlanner::default());
+    while sim.time() < 15.0 {
+        assert!(
+            tick_3d(&mut sim, &mut dtm, &planner),
+            "forward-down 3D navigation works"
+        );
+        sim.step(DT).expect("valid step");
+    }
+    let target = sim.target_position().expect("the rough world has a target");
+    let mut starved_at = None;
+    while sim.time() < 45.0 && starved_at.is_none() {
+        let pan = sim.true_pose().bearing_to(&target);
+        sim.set_stereo_orientation(BenchOrientation::Towards { pan })
+            .expect("finite");
+        if !tick_3d(&mut sim, &mut dtm, &planner) {
+            starved_at = Some(sim.time());
+        }
+        sim.step(DT).expect("valid step");
+    }
+    // Forward-down, not one decision failed (asserted above).
+    assert!(starved_at.is_some(), "3DPath must run out of terrain model");
+    assert_eq!(sim.collisions(), 0);
+}
+
+#[test]
 fn mode_selection_drives_the_tour_in_both_modes_and_reaches_the_goal() {
     let mut sim = Simulator::preset(Preset::Tour, 5);
     let run = run_with_mode_selection(&mut sim, 400.0);

@@ -14,6 +14,27 @@
 //! failure would arise (the stereo sees the glare, the laser is down, `3DPath` finds
 //! nothing), so the functional API reports them the way the robot's would.
 //!
+//! One tick of the paper's 2D loop (laser, `Segs`, `Avoid`, `Control`) at 10 Hz:
+//!
+//! ```
+//! use roar_rover::sim::{Avoid, Preset, SegmentMap, Simulator};
+//!
+//! let mut sim = Simulator::preset(Preset::Reach, 42);
+//! let (mut map, avoid) = (SegmentMap::new(), Avoid::default());
+//! let goal = sim.world().goal;
+//! for _ in 0..50 {
+//!     let pose = sim.localise();
+//!     if let Ok(scan) = sim.laser_scan() {
+//!         map.merge_scan(&scan);
+//!     }
+//!     sim.command_velocity(avoid.command(&map, &pose, &goal))?;
+//!     let report = sim.step(0.1)?;
+//!     assert!(report.events.is_empty(), "no collision on the way");
+//! }
+//! assert!(sim.distance_to_goal() < 33.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! Everything is deterministic: one seed, independent random streams per consumer,
 //! no hash-map iteration, no wall clock. Each module documents its model and why its
 //! simplifications leave the supervision layer something real to supervise.

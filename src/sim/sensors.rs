@@ -8,15 +8,17 @@
 //! range noise. The stereo bench samples the visible surface (ground or rock top) on a
 //! polar grid of its field of view; its depth error grows with the square of the range.
 //! Its image level is the scene's glare times the exposure setting; outside a band the
-//! images are over- or under-exposed and no depth comes out at all. Localisation is
-//! the true pose plus small white noise (no drift).
+//! images are over- or under-exposed and no depth comes out at all. A panoramic view
+//! (forward-down patches at five pan angles) serves the paper's `panoramicView`, the
+//! way to re-perceive after `3DPath` fails. Localisation is the true pose plus small
+//! white noise (no drift).
 //!
 //! Simplifications, and why they do not matter for supervision: no occlusion in the
 //! stereo depth (the DTM sees behind rocks), no image processing, a bench that turns
-//! instantly. What the agents negotiate over (the bench's orientation, its exposure,
-//! the availability of each sensor) is modelled faithfully; the data are realistic
-//! enough that the maps and planners built on them can fail and succeed for the
-//! paper's reasons.
+//! (and sweeps a panorama) instantly. What the agents negotiate over (the bench's
+//! orientation, its exposure, the availability of each sensor) is modelled
+//! faithfully; the data are realistic enough that the maps and planners built on them
+//! can fail and succeed for the paper's reasons.
 
 use super::geometry::{Pose, wrap_angle};
 use super::random::{self, SimRng};

@@ -119,6 +119,19 @@ impl Rock {
         self.bound_center
     }
 
+    /// The rock's outline as a polygon (a disc as a regular 24-gon), for drawing.
+    pub fn outline(&self) -> Vec<Point2<f64>> {
+        match &self.shape {
+            RockShape::Disc { center, radius } => (0..24)
+                .map(|i| {
+                    let a = TAU * f64::from(i) / 24.0;
+                    center + Vector2::new(a.cos(), a.sin()) * *radius
+                })
+                .collect(),
+            RockShape::Polygon { vertices } => vertices.clone(),
+        }
+    }
+
     pub fn bounding_radius(&self) -> f64 {
         self.bound_radius
     }
