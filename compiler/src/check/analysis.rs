@@ -157,6 +157,63 @@ pub(super) fn contradictory_failure_tests(
     None
 }
 
+/// A value a condition pins a variable to: a folded constant or an enum value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum PinnedValue {
+    Constant(Constant),
+    Enum(crate::model::TypeId, crate::model::EnumValueId),
+}
+
+/// `v == c` (`equal`) or `v != c`, for a variable or local `v` and a constant `c`,
+/// either way round.
+fn pin(cond: &Expr) -> Option<(&Expr, bool, PinnedValue)> {
+    let ExprKind::Binary { op, lhs, rhs } = &cond.kind else {
+        return None;
+    };
+    let equal = match op {
+        BinaryOp::Eq => true,
+        BinaryOp::Ne => false,
+        _ => return None,
+    };
+    let value = |e: &Expr| match &e.kind {
+        ExprKind::EnumValue { ty, value } => Some(PinnedValue::Enum(*ty, *value)),
+        _ => fold(e).map(PinnedValue::Constant),
+    };
+    let subject = |e: &Expr| matches!(e.kind, ExprKind::Var { .. } | ExprKind::Local(_));
+    if subject(lhs) {
+        Some((lhs, equal, value(rhs)?))
+    } else if subject(rhs) {
+        Some((rhs, equal, value(lhs)?))
+    } else {
+        None
+    }
+}
+
+/// The first pair of conditions (indices into `conds`) that pin one variable to two
+/// different values (`x == 1`, `x == 2`), or to a value and not to it (`m == flat`,
+/// `m != flat`): they cannot hold together.
+pub(super) fn contradictory_pins(conds: &[Expr]) -> Option<(usize, usize)> {
+    let pins: Vec<(usize, (&Expr, bool, PinnedValue))> = conds
+        .iter()
+        .enumerate()
+        .filter_map(|(i, c)| pin(c).map(|p| (i, p)))
+        .collect();
+    // A `Pre` has a handful of conditions: the pairwise scan is cheap.
+    for (k, &(i, (v, eq_a, a))) in pins.iter().enumerate() {
+        for &(j, (w, eq_b, b)) in &pins[k + 1..] {
+            let clash = match (eq_a, eq_b) {
+                (true, true) => a != b,
+                (true, false) | (false, true) => a == b,
+                (false, false) => false,
+            };
+            if clash && v.same_as(w) {
+                return Some((i, j));
+            }
+        }
+    }
+    None
+}
+
 /// An edge of a graph over indices: a recipe calling another (E0509), a type holding
 /// another (E0405); `span` is where the source says so.
 #[derive(Clone, Copy, Debug)]

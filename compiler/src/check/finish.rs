@@ -243,8 +243,8 @@ impl<'a> Checker<'a> {
         }
     }
 
-    /// W0003: a `Pre` condition that is always false, or `failure` tests that exclude
-    /// each other.
+    /// W0003: a `Pre` condition that is always false, `failure` tests that exclude each
+    /// other, or one variable pinned to two values.
     fn unselectable_recipes(&mut self, agent: AgentId) {
         let info = &self.agents[agent.index()];
         let mut reports = Vec::new();
@@ -279,6 +279,17 @@ impl<'a> Checker<'a> {
                     )
                     .with_secondary(checked.pre[first].span, "this test")
                     .with_hint("the `failure` tests of a `Pre` must all hold at once"),
+                );
+            } else if let Some((first, second)) = analysis::contradictory_pins(&checked.pre) {
+                reports.push(
+                    Diagnostic::new(
+                        Code::UnselectableRecipe,
+                        format!("the recipe `{name}` can never be selected"),
+                        checked.pre[second].span,
+                        "this condition excludes the other",
+                    )
+                    .with_secondary(checked.pre[first].span, "this condition")
+                    .with_hint("the conditions of a `Pre` must all hold at once"),
                 );
             }
         }

@@ -979,3 +979,17 @@ fn an_unknown_type_in_a_signature_or_field_silences_its_uses() {
          r = recipe { task = t body = { go(g) } }"]);
     assert_eq!(c.codes(), ["E0302", "E0302", "E0302"]);
 }
+
+#[test]
+fn a_pre_pinning_one_variable_to_two_values_is_unselectable() {
+    let c = run(&["enum terrain { flat, rough };
+         a = agent { controllable = { bool e; terrain m; int n; } }
+         t = task { post = {{ e == true }} }
+         r1 = recipe { Pre = {{ m == flat } { rough == m }} Post = {{ e == true }} body = {} }
+         r2 = recipe { Pre = {{ n == 1 } { n != 1 }} Post = {{ e == true }} body = {} }
+         r3 = recipe { Pre = {{ n != 1 } { n != 2 } { m == flat }} Post = {{ e == true }} body = {} }"]);
+    assert_eq!(c.codes(), ["W0003", "W0003"]);
+    assert_eq!(c.text(c.diags[0].primary.span), "rough == m");
+    assert_eq!(c.text(c.diags[1].primary.span), "n != 1");
+    assert_eq!(c.text(c.diags[1].secondary[0].span), "n == 1");
+}
