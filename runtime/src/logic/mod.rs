@@ -108,6 +108,9 @@ pub struct Logic {
     /// For each variable, the tasks whose post mentions it (in registration order):
     /// planning reaches tasks through this index, never by scanning all of them.
     producers: BTreeMap<Symbol, Vec<TaskId>>,
+    /// The `(variable, value)` pairs the tasks' pres ask for, in registration order
+    /// without duplicates: the candidate assignments of controllable variables.
+    pre_asked: Vec<(Symbol, Value)>,
     limits: Limits,
 }
 
@@ -194,6 +197,15 @@ impl Logic {
         for &var in task.touched() {
             self.producers.entry(var).or_default().push(id);
         }
+        let mut asked = Vec::new();
+        for &atom in &task.pre {
+            plan::asked_values(&self.terms, atom, true, &mut asked);
+        }
+        for pair in asked {
+            if !self.pre_asked.contains(&pair) {
+                self.pre_asked.push(pair);
+            }
+        }
         self.tasks.push(task);
         Ok(id)
     }
@@ -206,6 +218,10 @@ impl Logic {
     /// All tasks, in registration order.
     pub fn tasks(&self) -> &[Task] {
         &self.tasks
+    }
+
+    pub(crate) fn pre_asked(&self) -> &[(Symbol, Value)] {
+        &self.pre_asked
     }
 
     pub(crate) fn producers_of(&self, var: Symbol) -> &[TaskId] {

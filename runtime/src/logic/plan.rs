@@ -291,7 +291,7 @@ impl Logic {
         } else {
             open.into_iter()
                 .filter(|&atom| {
-                    self.reached_steps(facts, &[atom], &options.excluded)
+                    self.reached_from(facts, &[atom], goal, &options.excluded)
                         .is_empty()
                 })
                 .collect()
@@ -461,11 +461,7 @@ impl Logic {
             .filter(|task| !excluded.contains(&task.id))
             .map(|task| Step::Task(task.id))
             .collect();
-        let mut asked: Vec<TermId> = goal.to_vec();
-        for task in self.tasks() {
-            asked.extend_from_slice(&task.pre);
-        }
-        steps.extend(self.assignments(&asked, |_| true));
+        steps.extend(self.assignments(goal, |_| true));
         steps
     }
 
@@ -517,10 +513,22 @@ impl Logic {
     /// The steps reached from `goal` (see the module doc), tasks by id then
     /// assignments.
     pub fn reached_steps(&self, facts: &Facts, goal: &[TermId], excluded: &[TaskId]) -> Vec<Step> {
+        self.reached_from(facts, goal, goal, excluded)
+    }
+
+    /// The steps reached from the variables of `seeds`, assignments taking their
+    /// candidate values from `goal` and the pres.
+    fn reached_from(
+        &self,
+        facts: &Facts,
+        seeds: &[TermId],
+        goal: &[TermId],
+        excluded: &[TaskId],
+    ) -> Vec<Step> {
         let store = self.terms();
         let mut vars: BTreeSet<Symbol> = BTreeSet::new();
         let mut work: Vec<Symbol> = Vec::new();
-        for &atom in goal {
+        for &atom in seeds {
             store.collect_vars(atom, &mut work);
         }
         let mut tasks: BTreeSet<TaskId> = BTreeSet::new();
@@ -551,24 +559,20 @@ impl Logic {
                 }
             }
         }
-        let mut asked: Vec<TermId> = goal.to_vec();
-        for &id in &tasks {
-            if let Some(task) = self.task(id) {
-                asked.extend_from_slice(&task.pre);
-            }
-        }
         let mut steps: Vec<Step> = tasks.into_iter().map(Step::Task).collect();
-        steps.extend(self.assignments(&asked, |var| vars.contains(&var)));
+        steps.extend(self.assignments(goal, |var| vars.contains(&var)));
         steps
     }
 
-    /// The assignments asked by `conditions` of controllable variables that no task's
-    /// post mentions, in a deterministic order, without duplicates.
-    fn assignments(&self, conditions: &[TermId], reached: impl Fn(Symbol) -> bool) -> Vec<Step> {
+    /// The assignments of controllable variables that no task's post mentions, to
+    /// the values asked by the goal or by any task's pre (whether reached or not, so
+    /// that the candidates depend on the variable only), in a deterministic order.
+    fn assignments(&self, goal: &[TermId], reached: impl Fn(Symbol) -> bool) -> Vec<Step> {
         let mut found: Vec<(Symbol, Value)> = Vec::new();
-        for &condition in conditions {
-            self.asked_values(condition, true, &mut found);
+        for &condition in goal {
+            asked_values(self.terms(), condition, true, &mut found);
         }
+        found.extend(self.pre_asked().iter().cloned());
         let mut steps: Vec<Step> = Vec::new();
         for (var, value) in found {
             let step = Step::Assign { var, value };
@@ -582,32 +586,37 @@ impl Logic {
         }
         steps
     }
+}
 
-    /// The `(variable, value)` pairs a condition asks for.
-    fn asked_values(&self, condition: TermId, polarity: bool, out: &mut Vec<(Symbol, Value)>) {
-        let store = self.terms();
-        match store.get(condition) {
-            Some(Term::Var(var)) => out.push((*var, Value::Bool(polarity))),
-            Some(Term::Unary(UnOp::Not, a)) => self.asked_values(*a, !polarity, out),
-            Some(Term::Binary(BinOp::And, a, b)) if polarity => {
-                self.asked_values(*a, true, out);
-                self.asked_values(*b, true, out);
-            }
-            Some(Term::Binary(op @ (BinOp::Eq | BinOp::Ne), a, b)) => {
-                let equal = (*op == BinOp::Eq) == polarity;
-                let pair = match (store.get(*a), store.get(*b)) {
-                    (Some(Term::Var(var)), Some(Term::Const(value)))
-                    | (Some(Term::Const(value)), Some(Term::Var(var))) => Some((*var, value)),
-                    _ => None,
-                };
-                match pair {
-                    Some((var, value)) if equal => out.push((var, value.clone())),
-                    Some((var, Value::Bool(b))) => out.push((var, Value::Bool(!b))),
-                    _ => {}
-                }
-            }
-            _ => {}
+/// The `(variable, value)` pairs a condition asks for: `v == c`, `c == v`, `v`, `!v`,
+/// `v != b` for a boolean `b`, through conjunctions.
+pub(crate) fn asked_values(
+    store: &TermStore,
+    condition: TermId,
+    polarity: bool,
+    out: &mut Vec<(Symbol, Value)>,
+) {
+    match store.get(condition) {
+        Some(Term::Var(var)) => out.push((*var, Value::Bool(polarity))),
+        Some(Term::Unary(UnOp::Not, a)) => asked_values(store, *a, !polarity, out),
+        Some(Term::Binary(BinOp::And, a, b)) if polarity => {
+            asked_values(store, *a, true, out);
+            asked_values(store, *b, true, out);
         }
+        Some(Term::Binary(op @ (BinOp::Eq | BinOp::Ne), a, b)) => {
+            let equal = (*op == BinOp::Eq) == polarity;
+            let pair = match (store.get(*a), store.get(*b)) {
+                (Some(Term::Var(var)), Some(Term::Const(value)))
+                | (Some(Term::Const(value)), Some(Term::Var(var))) => Some((*var, value)),
+                _ => None,
+            };
+            match pair {
+                Some((var, value)) if equal => out.push((var, value.clone())),
+                Some((var, Value::Bool(b))) => out.push((var, Value::Bool(!b))),
+                _ => {}
+            }
+        }
+        _ => {}
     }
 }
 
