@@ -148,7 +148,8 @@ impl<'a> Checker<'a> {
                 None => match implemented_tasks(info, &task_index, &checked.post) {
                     Ok(tasks) => tasks,
                     Err(closest) => {
-                        reports.push(self.no_task(info, RecipeId::from_index(r), closest));
+                        let recipe = RecipeId::from_index(r);
+                        reports.push(self.no_task(info, recipe, &checked.post, closest));
                         Vec::new()
                     }
                 },
@@ -183,6 +184,7 @@ impl<'a> Checker<'a> {
         &self,
         info: &AgentInfo<'_>,
         recipe: RecipeId,
+        post: &[Expr],
         closest: Option<TaskId>,
     ) -> Diagnostic {
         let decl = info.recipe_decls[recipe.index()];
@@ -195,6 +197,13 @@ impl<'a> Checker<'a> {
         match closest {
             Some(task) => {
                 let task = &info.model.tasks[task.index()];
+                let missing = task
+                    .post
+                    .iter()
+                    .filter(|q| !post.iter().any(|p| p.same_as(q)));
+                let d = missing.fold(d, |d, q| {
+                    d.with_secondary(q.span, "not among the recipe's `Post`")
+                });
                 d.with_secondary(task.span, "the closest task")
                     .with_hint(format!(
                         "add the missing post-conditions of `{0}` to `Post`, or write `task = {0}`",

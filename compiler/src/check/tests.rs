@@ -689,6 +689,9 @@ fn recipe_without_task_names_the_closest() {
     assert_eq!(errors[0].code, Code::RecipeWithoutTask);
     assert_eq!(c.text(errors[0].primary.span), "r");
     assert!(errors[0].hint.as_deref().unwrap().contains("`task = t1`"));
+    // The task's post-condition that the recipe lacks is shown.
+    let labels: Vec<&str> = errors[0].secondary.iter().map(|l| c.text(l.span)).collect();
+    assert_eq!(labels, ["x > 0", "t1"]);
 }
 
 #[test]
