@@ -996,3 +996,21 @@ fn a_pre_pinning_one_variable_to_two_values_is_unselectable() {
     assert_eq!(c.text(c.diags[1].primary.span), "n != 1");
     assert_eq!(c.text(c.diags[1].secondary[0].span), "n == 1");
 }
+
+#[test]
+fn the_deepest_expressions_check_on_a_test_thread_stack() {
+    // Just under the syntax layer's bound, nested on the right (`+`) and through unary
+    // operators and calls: the recursive walk must fit a 2 MiB test thread.
+    let depth = crate::syntax::ast::MAX_EXPR_DEPTH as usize - 4;
+    let sum = format!("{}x{}", "x + (".repeat(depth / 2), ")".repeat(depth / 2));
+    let nots = format!("{}b", "!".repeat(depth - 2));
+    let calls = format!("{}x{}", "f(".repeat(depth - 2), ")".repeat(depth - 2));
+    let text = format!(
+        "int f(int a);
+         a = agent {{ readable = {{ int x; bool b; }} }}
+         t = task {{ post = {{{{ {sum} > 0 }} {{ {nots} }} {{ {calls} > 0 }}}} }}
+         r = recipe {{ task = t body = {{}} }}"
+    );
+    let c = run(&[&text]);
+    assert_eq!(c.codes(), Vec::<&str>::new(), "{:#?}", c.diags);
+}
