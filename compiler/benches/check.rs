@@ -192,7 +192,12 @@ fn bench_check(c: &mut Criterion) {
                 roarc::diagnostics::render::to_string(&outcome.db, d)
             );
         }
-        group.throughput(Throughput::Elements(lines(&files)));
+        let lines = lines(&files);
+        eprintln!(
+            "check/{label}: {lines} lines in {} files, {agents} agents",
+            files.len()
+        );
+        group.throughput(Throughput::Elements(lines));
         group.bench_function(label, |b| {
             b.iter(|| black_box(driver::check_spec_set(black_box(&roots), &loader)))
         });

@@ -104,7 +104,11 @@ pub fn check_text(name: &str, bytes: &[u8]) -> CheckOutcome {
     let mut set = SpecSetLoader::new(&|_: &Path| -> io::Result<Vec<u8>> {
         Err(io::Error::new(io::ErrorKind::NotFound, "no file system"))
     });
-    set.add_loaded(PathBuf::from(name), normalize(Path::new(name)), bytes);
+    set.add_loaded(
+        PathBuf::from(name),
+        normalize(Path::new(name)),
+        bytes.to_vec(),
+    );
     set.follow_imports();
     set.check()
 }
@@ -147,12 +151,12 @@ impl<'l, L: SourceLoader + ?Sized> SpecSetLoader<'l, L> {
             return Ok(());
         }
         let bytes = self.loader.read(path).map_err(unreadable)?;
-        self.add_loaded(path.to_path_buf(), key, &bytes);
+        self.add_loaded(path.to_path_buf(), key, bytes);
         Ok(())
     }
 
     /// Parses a freshly read file and queues its imports.
-    fn add_loaded(&mut self, path: PathBuf, key: PathBuf, bytes: &[u8]) {
+    fn add_loaded(&mut self, path: PathBuf, key: PathBuf, bytes: Vec<u8>) {
         self.loaded.insert(key);
         let file = self.db.add(path.display().to_string(), bytes);
         let source = self.db.get(file);
@@ -195,7 +199,7 @@ impl<'l, L: SourceLoader + ?Sized> SpecSetLoader<'l, L> {
         });
         match loaded {
             Ok(None) => {}
-            Ok(Some((key, bytes))) => self.add_loaded(path.to_path_buf(), key, &bytes),
+            Ok(Some((key, bytes))) => self.add_loaded(path.to_path_buf(), key, bytes),
             Err(error) => self.diagnostics.push(
                 Diagnostic::new(
                     Code::ImportNotFound,

@@ -51,10 +51,16 @@ impl SourceDb {
     }
 
     /// Adds a file; returns its id. Invalid UTF-8 is replaced and remembered in
-    /// [`SourceFile::invalid_utf8`], for the driver to report (E0001).
-    pub fn add(&mut self, name: impl Into<String>, bytes: &[u8]) -> FileId {
-        let invalid_utf8 = std::str::from_utf8(bytes).err().map(|e| e.valid_up_to());
-        let text = String::from_utf8_lossy(bytes).into_owned();
+    /// [`SourceFile::invalid_utf8`], for the driver to report (E0001). Owned bytes that
+    /// are valid UTF-8 become the text without a copy.
+    pub fn add(&mut self, name: impl Into<String>, bytes: impl Into<Vec<u8>>) -> FileId {
+        let (text, invalid_utf8) = match String::from_utf8(bytes.into()) {
+            Ok(text) => (text, None),
+            Err(e) => {
+                let at = e.utf8_error().valid_up_to();
+                (String::from_utf8_lossy(e.as_bytes()).into_owned(), Some(at))
+            }
+        };
         let line_starts = line_starts(&text).collect();
         self.files.push(SourceFile {
             name: name.into(),

@@ -252,7 +252,7 @@ fn assert_spans_inside(outcome: &CheckOutcome) {
 }
 
 proptest! {
-    #![proptest_config(config(1000))]
+    #![proptest_config(config(2000))]
 
     #[test]
     fn token_soup_never_panics(soup in token_soup()) {
