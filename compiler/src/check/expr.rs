@@ -808,7 +808,11 @@ impl<'a> Checker<'a> {
         if cx.place == Place::Rule {
             return self.rule_var(cx, path, expected);
         }
-        self.unknown_name(cx, path);
+        if expected == Some(Type::Failure) {
+            self.unknown_own_error(cx, path);
+        } else {
+            self.unknown_name(cx, path);
+        }
         None
     }
 
@@ -847,6 +851,27 @@ impl<'a> Checker<'a> {
             return None;
         };
         typed(ExprKind::Local(LocalId::from_index(index)), ty, path.span)
+    }
+
+    /// E0304 for a bare name where an error of the current agent is expected
+    /// (`failure == Stuk`).
+    fn unknown_own_error(&mut self, cx: &Cx, path: &ast::Path) {
+        let name = path.name.name.as_str();
+        let errors: Vec<&str> = cx.agent.map_or_else(Vec::new, |a| {
+            let info = &self.agents[a.index()];
+            info.model.errors.iter().map(|e| e.name.as_str()).collect()
+        });
+        let mut d = Diagnostic::new(
+            Code::UnknownError,
+            format!("unknown error `{name}`"),
+            path.span,
+            "not an error of this agent",
+        );
+        d = match closest(name, errors) {
+            Some(best) => d.with_hint(format!("did you mean `{best}`?")),
+            None => d.with_hint("another agent's error is written `A::E`"),
+        };
+        self.report(d);
     }
 
     fn unknown_name(&mut self, cx: &Cx, path: &ast::Path) {

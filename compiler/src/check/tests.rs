@@ -1014,3 +1014,12 @@ fn the_deepest_expressions_check_on_a_test_thread_stack() {
     let c = run(&[&text]);
     assert_eq!(c.codes(), Vec::<&str>::new(), "{:#?}", c.diags);
 }
+
+#[test]
+fn a_bare_unknown_error_in_a_failure_test() {
+    let c = run(&["a = agent { readable = { int x; } errors = { Stuck } }
+         t = task { post = {{ x == 1 }} }
+         r = recipe { task = t Pre = {{ failure == Stuk }} body = {} }"]);
+    assert_eq!(c.primary(Code::UnknownError), "Stuk");
+    assert_eq!(c.hint(Code::UnknownError), "did you mean `Stuck`?");
+}
