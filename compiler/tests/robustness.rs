@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
-use roarc::diagnostics::Code;
+use roarc::diagnostics::{Code, render};
 use roarc::driver::{self, CheckOutcome};
 
 /// The default stack of a test thread: deep input must not need more.
@@ -235,10 +235,19 @@ fn apply(text: &mut Vec<u8>, m: &Mutation) {
     }
 }
 
-/// Whatever the input, every label points inside its file, on character boundaries, so
-/// that it can be rendered.
+/// Whatever the input, every label points inside its file, on character boundaries, and
+/// every diagnostic renders, for people and for tools.
 fn assert_spans_inside(outcome: &CheckOutcome) {
     for d in &outcome.diagnostics {
+        let text = render::to_string(&outcome.db, d);
+        // The location line is codespan's: the fallback for a span outside its file has none.
+        assert!(
+            text.contains(d.code.as_str()) && text.contains("┌─"),
+            "{text}"
+        );
+        let json: serde_json::Value = serde_json::from_str(&render::to_json(&outcome.db, d))
+            .expect("a diagnostic renders as one JSON object");
+        assert_eq!(json["code"], d.code.as_str());
         for label in std::iter::once(&d.primary).chain(&d.secondary) {
             let span = label.span;
             assert!((span.file as usize) < outcome.db.len(), "{d:?}");
