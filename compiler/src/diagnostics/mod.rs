@@ -74,7 +74,12 @@ pub struct Diagnostic {
 
 impl Diagnostic {
     /// A diagnostic whose severity is its code's.
-    pub fn new(code: Code, message: impl Into<String>, span: Span, label: impl Into<String>) -> Self {
+    pub fn new(
+        code: Code,
+        message: impl Into<String>,
+        span: Span,
+        label: impl Into<String>,
+    ) -> Self {
         Diagnostic {
             code,
             message: message.into(),
@@ -157,8 +162,13 @@ impl Diagnostics {
     /// Sorted by file and position, so that output is stable whatever order the phases
     /// found them in; phases push in source order already, so the sort is stable and cheap.
     pub fn into_sorted(mut self) -> Vec<Diagnostic> {
-        self.items
-            .sort_by_key(|d| (d.primary.span.file, d.primary.span.start, d.primary.span.end));
+        self.items.sort_by_key(|d| {
+            (
+                d.primary.span.file,
+                d.primary.span.start,
+                d.primary.span.end,
+            )
+        });
         self.items
     }
 }
