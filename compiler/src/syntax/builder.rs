@@ -937,7 +937,11 @@ impl<'s> Builder<'s> {
             span,
             format!("expected {wanted}"),
         );
-        if context == Context::Statement && matches!(token.1, Token::RParen) {
+        if let Token::Ident(written) = token.1
+            && let Some(keyword) = closest(written, quoted_words(expected))
+        {
+            d = d.with_hint(format!("did you mean `{keyword}`?"));
+        } else if context == Context::Statement && matches!(token.1, Token::RParen) {
             d = d.with_hint("this `)` closes nothing: remove it");
         } else if context == Context::Rule && expected.iter().any(|e| e == "\";\"") {
             d = d.with_hint("each rule ends with `;`");
@@ -1039,6 +1043,15 @@ fn describe_found(token: &Token<'_>, written: &str) -> String {
         Token::Str(_) => "a string".to_string(),
         _ => format!("`{written}`"),
     }
+}
+
+/// The keywords among lalrpop's expected terminals (`"recipe"`, not `Ident`), for "did
+/// you mean" on a misspelt one.
+fn quoted_words(expected: &[String]) -> impl Iterator<Item = &str> {
+    expected
+        .iter()
+        .filter_map(|e| e.strip_prefix('"')?.strip_suffix('"'))
+        .filter(|e| e.chars().all(|c| c.is_ascii_alphabetic()))
 }
 
 /// Groups of terminals that read better as one word in "expected ..." messages,

@@ -712,6 +712,17 @@ fn errors_name_what_was_expected() {
 }
 
 #[test]
+fn a_misspelt_keyword_gets_a_suggestion() {
+    let (_, d) = parse_err("r = recipie { body = {} }");
+    assert_eq!(d.len(), 1, "{d:#?}");
+    assert_eq!(
+        d[0].message,
+        "expected `agent`, `task` or `recipe`, found name `recipie`"
+    );
+    assert_eq!(d[0].hint.as_deref(), Some("did you mean `recipe`?"));
+}
+
+#[test]
 fn a_broken_item_does_not_hide_the_next() {
     let (file, d) = parse_err("struct p { double x, , z } newtype dist double; opaque image");
     assert_eq!(d.len(), 1, "{d:#?}");
