@@ -168,6 +168,11 @@ impl Segment {
 
     /// Euclidean distance from `p` to the closest point of the segment.
     pub fn distance_to(&self, p: &Point2<f64>) -> f64 {
+        (p - self.closest_point(p)).norm()
+    }
+
+    /// The point of the segment nearest to `p`.
+    pub fn closest_point(&self, p: &Point2<f64>) -> Point2<f64> {
         // Scalar arithmetic: this is the innermost loop of `Avoid`, and nalgebra's
         // generic operators are not inlined in debug builds (the tests' profile).
         let (abx, aby) = (self.b.x - self.a.x, self.b.y - self.a.y);
@@ -178,7 +183,7 @@ impl Segment {
         } else {
             ((apx * abx + apy * aby) / len2).clamp(0.0, 1.0)
         };
-        (apx - abx * t).hypot(apy - aby * t)
+        Point2::new(self.a.x + abx * t, self.a.y + aby * t)
     }
 
     /// Distance along the ray `origin + t·dir` (`dir` a unit vector) to the segment,

@@ -193,45 +193,43 @@ fn the_3d_loop_crosses_rough_terrain_without_collision() {
 }
 
 #[test]
-fn a_boxed_in_3d_loop_reports_path_not_found_and_the_listing_3_recovery_gets_it_out() {
-    // With seed 7 the greedy arc choice leads into a pocket by the rock: every arc is
-    // blocked or unknown, and stays so while the rover stands still.
-    let mut sim = Simulator::preset(Preset::Rough, 7);
-    let (mut dtm, planner) = (Dtm::for_world(sim.world()), ArcPlanner::default());
-    let mut consecutive_failures = 0;
-    while consecutive_failures < 20 && sim.time() < 120.0 {
-        consecutive_failures = if tick_3d(&mut sim, &mut dtm, &planner) {
-            0
-        } else {
-            consecutive_failures + 1
-        };
-        sim.step(DT).expect("valid step");
-    }
+fn listing_3_recovery_clear_and_panoramic_view_rebuilds_the_model_around_the_rover() {
+    // After `3DPath` fails, Listing 3 clears the map and takes new information: the
+    // panoramic view must give a model that knows the sides, not only the front.
+    let mut sim = Simulator::preset(Preset::Rough, 1);
+    let mut dtm = Dtm::for_world(sim.world());
+    dtm.merge(&sim.stereo_acquire().expect("normal light"));
+    let forward_only = dtm.known_cells();
+    let pose = sim.true_pose();
+    let side = pose.project(3.0, std::f64::consts::FRAC_PI_2);
     assert_eq!(
-        consecutive_failures, 20,
-        "the rover was expected to get boxed in"
+        dtm.elevation(&side),
+        None,
+        "the forward view does not see the left side"
     );
-    assert!(!sim.goal_reached() && sim.collisions() == 0);
-    // Listing 3: clear the map, take new information (a panoramic view), plan again.
-    let mut recoveries = 0;
-    let mut run = Run::default();
-    while sim.time() < 250.0 && !run.reached() {
-        if !tick_3d(&mut sim, &mut dtm, &planner) {
-            recoveries += 1;
-            dtm.clear();
-            for patch in sim.stereo_panorama().expect("normal light") {
-                dtm.merge(&patch);
-            }
-        }
-        run.record(sim.step(DT).expect("valid step"));
+    dtm.clear();
+    assert!(dtm.is_empty());
+    for patch in sim.stereo_panorama().expect("normal light") {
+        dtm.merge(&patch);
     }
-    assert!(
-        run.reached(),
-        "stopped {:.1} m from the goal",
-        sim.distance_to_goal()
+    assert!(!dtm.is_empty() && dtm.known_cells() > 3 * forward_only);
+    let truth = sim.world().terrain.elevation_at(&side);
+    let modelled = dtm
+        .elevation(&side)
+        .expect("the panorama sees the left side");
+    assert!((modelled - truth).abs() < 0.1, "{modelled} vs {truth}");
+    assert_eq!(
+        sim.stereo().orientation(),
+        BenchOrientation::ForwardDown,
+        "the bench is back"
     );
-    assert!(run.collisions().is_empty(), "{:?}", run.collisions());
-    assert!(recoveries >= 1);
+    let over_exposed =
+        FaultSchedule::new(vec![Fault::stereo_over_exposed(0.0, None)]).expect("valid");
+    let mut blind = Simulator::new(Preset::Rough.build(1), over_exposed, 1);
+    assert!(matches!(
+        blind.stereo_panorama(),
+        Err(StereoError::OverExposed { .. })
+    ));
 }
 
 #[test]

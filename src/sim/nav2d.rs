@@ -266,8 +266,27 @@ impl Avoid {
                 let w = (v * curvature).clamp(-self.max_turn_rate, self.max_turn_rate);
                 VelocityCommand::new(v, w)
             }
-            None => VelocityCommand::new(0.0, self.max_turn_rate.copysign(bearing)),
+            None => self.turn_away(&nearby, pose, bearing),
         }
+    }
+
+    /// Boxed in: turn on the spot away from the nearest obstacle, so that the fan
+    /// opens onto free space (turning towards the goal would undo it at the next tick).
+    fn turn_away(&self, nearby: &[Segment], pose: &Pose, goal_bearing: f64) -> VelocityCommand {
+        let here = pose.position();
+        let nearest = nearby
+            .iter()
+            .map(|s| s.closest_point(&here))
+            .min_by(|a, b| {
+                (a - here)
+                    .norm_squared()
+                    .total_cmp(&(b - here).norm_squared())
+            });
+        let turn = match nearest {
+            Some(obstacle) => -pose.bearing_to(&obstacle),
+            None => goal_bearing,
+        };
+        VelocityCommand::new(0.0, self.max_turn_rate.copysign(turn))
     }
 }
 

@@ -7,9 +7,10 @@
 //! when its own spread or the height difference to a neighbour is a step the rover
 //! cannot climb (rocks), or when the slope measured at the rover's scale is too steep
 //! (mounds). `3DPath` evaluates a fan of arcs: an arc is rejected if the body, swept
-//! along it, touches a blocked cell, or if too little of it is known; the survivors are
-//! scored by progress towards the goal, slope and unknown cells. No survivor is the
-//! paper's `Path_not_found`.
+//! along it, touches a blocked cell before `min_free` metres (it is cut at its first
+//! blocked sample otherwise), or if too little of it is known; the survivors are scored
+//! by progress towards the goal, slope, unknown cells and how much of them is free.
+//! No survivor is the paper's `Path_not_found`.
 //!
 //! Why it is good enough: this is the structure of the paper's 3D loop (a terrain
 //! model fused from stereo, an elementary arc chosen on it) with the failure it can
@@ -166,9 +167,15 @@ impl Dtm {
             }
         }
         // Slope over ±2 cells (the rover's scale), one-sided where a side is unknown.
+        // A sample that is a step away (a rock) is left out: the step test blocks the
+        // rock's own cells, and counting it here again would inflate every rock.
+        let ground = |c| {
+            self.height(c)
+                .filter(|z| (z - here.mean).abs() <= 2.0 * max_step)
+        };
         let gradient = |dc: isize, dr: isize| {
-            let ahead = self.height(spec.offset(cell, 2 * dc, 2 * dr));
-            let behind = self.height(spec.offset(cell, -2 * dc, -2 * dr));
+            let ahead = ground(spec.offset(cell, 2 * dc, 2 * dr));
+            let behind = ground(spec.offset(cell, -2 * dc, -2 * dr));
             let run = 2.0 * spec.resolution();
             match (ahead, behind) {
                 (Some(a), Some(b)) => (a - b) / (2.0 * run),
@@ -218,6 +225,9 @@ pub struct ArcPlanner {
     pub max_step: f64,
     /// Fraction of an arc's samples that must lie on known cells.
     pub min_known: f64,
+    /// Free length an arc needs before its first blocked sample, m (more than
+    /// `commit`, so the rover never commits to driving into a blocked cell).
+    pub min_free: f64,
 }
 
 impl Default for ArcPlanner {
@@ -228,9 +238,10 @@ impl Default for ArcPlanner {
             commit: 1.0,
             speed: 0.35,
             rover_radius: 0.4,
-            max_slope: 0.4,
+            max_slope: 0.45,
             max_step: 0.3,
             min_known: 0.5,
+            min_free: 1.5,
         }
     }
 }
@@ -276,32 +287,42 @@ impl ArcPlanner {
             .ok_or(PathError::NotFound)
     }
 
-    /// The arc's score, or `None` when it is unsafe or too unknown.
+    /// The arc's score, or `None` when it is blocked too early or too unknown. The
+    /// arc is followed up to its first blocked sample; cells under the rover's current
+    /// footprint do not count (it stands on them, and no arc could avoid them).
     fn score(&self, dtm: &Dtm, pose: &Pose, goal: &Point2<f64>, arc: &MotionArc) -> Option<f64> {
         let distance = pose.distance_to(goal);
+        let here = pose.position();
+        let footprint = self.rover_radius + DTM_RESOLUTION;
+        let blocked = |q: &Point2<f64>| {
+            (q - here).norm() >= footprint
+                && dtm.state_at(q, self.max_slope, self.max_step) == CellState::Blocked
+        };
         let (mut samples, mut known, mut slope_sum, mut closest) = (0usize, 0usize, 0.0, distance);
-        for p in arc.poses(*pose, ARC_SAMPLING) {
-            samples += 1;
+        let mut free_length = 0.0;
+        for (i, p) in arc.poses(*pose, ARC_SAMPLING).enumerate() {
             let side = Vector2::new(-p.heading.sin(), p.heading.cos()) * self.rover_radius;
-            let front = p.direction() * self.rover_radius;
             let centre = p.position();
-            for probe in [centre + side, centre - side, centre + front] {
-                if dtm.state_at(&probe, self.max_slope, self.max_step) == CellState::Blocked {
-                    return None;
-                }
+            let probes = [
+                centre,
+                centre + side,
+                centre - side,
+                centre + p.direction() * self.rover_radius,
+            ];
+            if probes.iter().any(blocked) {
+                break;
             }
-            match dtm.state_at(&centre, self.max_slope, self.max_step) {
-                CellState::Blocked => return None,
-                CellState::Free { slope } => {
-                    known += 1;
-                    slope_sum += slope;
-                }
-                CellState::Unknown => {}
+            free_length = ((i + 1) as f64 * ARC_SAMPLING).min(arc.length);
+            samples += 1;
+            if let CellState::Free { slope } = dtm.state_at(&centre, self.max_slope, self.max_step)
+            {
+                known += 1;
+                slope_sum += slope;
             }
             closest = closest.min(p.distance_to(goal));
         }
         let known_fraction = known as f64 / samples.max(1) as f64;
-        if known_fraction < self.min_known {
+        if free_length < self.min_free.min(arc.length) - 1e-9 || known_fraction < self.min_known {
             return None;
         }
         let mean_slope = slope_sum / known.max(1) as f64;
@@ -309,6 +330,7 @@ impl ArcPlanner {
             (distance - closest) / arc.length
                 - 0.5 * mean_slope / self.max_slope
                 - 0.3 * (1.0 - known_fraction)
+                - 0.2 * (1.0 - free_length / arc.length)
                 - 0.02 * arc.curvature.abs(),
         )
     }

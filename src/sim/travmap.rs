@@ -6,7 +6,8 @@
 //! and gentle slopes produce, flat otherwise, unknown with too few points. Only points
 //! up to [`MAX_POINT_RANGE`] from the rover are used: farther stereo depth is too noisy
 //! to tell grain from noise. `Nav` looks at the corridor from the rover towards the
-//! goal and picks the rough mode (3D navigation) when enough of it is rough, with
+//! goal and picks the rough mode (3D navigation) when enough of it is rough (rocks do
+//! not count: the 2D mode avoids them), with
 //! hysteresis so the mode does not chatter at a zone's edge.
 //!
 //! Why it is good enough: the decision the supervision layer cares about (flat or
@@ -142,7 +143,7 @@ impl TravMap {
 pub struct ModeDecision {
     /// The kind of ground ahead, hence the navigation mode: 2D on flat, 3D on rough.
     pub zone: Zone,
-    /// Fraction of the known corridor cells that are rough or obstacles.
+    /// Fraction of the known corridor cells (obstacles aside) that are rough.
     pub rough_fraction: f64,
     pub known_cells: usize,
     /// Whether this decision changed the mode.
@@ -206,10 +207,11 @@ impl ModeSelector {
         while s <= length {
             let mut t = -self.half_width;
             while t <= self.half_width + 1e-9 {
+                // Rocks are obstacles, not rough ground: the 2D mode handles them.
                 match map.class_at(&(here + axis * s + normal * t)) {
-                    Traversability::Unknown => {}
+                    Traversability::Unknown | Traversability::Obstacle => {}
                     Traversability::Flat => known += 1,
-                    Traversability::Rough | Traversability::Obstacle => {
+                    Traversability::Rough => {
                         known += 1;
                         rough += 1;
                     }
