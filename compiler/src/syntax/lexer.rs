@@ -37,7 +37,8 @@ pub enum LexError {
 /// A token of LANGUAGE.md §2.
 #[derive(Logos, Clone, Copy, Debug, PartialEq)]
 #[logos(error = LexError)]
-#[logos(skip r"[ \t\r\n\f]+")]
+// Blanks, and the byte-order mark some editors put at the start of a file.
+#[logos(skip r"[ \t\r\n\f\u{feff}]+")]
 // A line comment reads to the end of its line: that greed is the intent.
 #[logos(skip(r"//[^\n]*", allow_greedy = true))]
 pub enum Token<'s> {

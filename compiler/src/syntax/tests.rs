@@ -425,6 +425,8 @@ fn digit_led_names_and_numbers() {
             Ident("x_1")
         ]
     );
+    // A byte-order mark and CRLF line ends are blanks.
+    assert_eq!(tokens("\u{feff}a\r\nb"), [Ident("a"), Ident("b")]);
     // `1.` is an int and a dot; keywords inside names stay names.
     assert_eq!(
         tokens("1. agents pre_x"),
