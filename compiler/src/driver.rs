@@ -99,7 +99,7 @@ pub fn check_spec_set(
 }
 
 /// Checks one in-memory file on its own (imports cannot be followed: they are reported
-/// as missing). The benches and the robustness tests use it.
+/// as missing): for tests and tools that hold one spec in memory.
 pub fn check_text(name: &str, bytes: &[u8]) -> CheckOutcome {
     let mut set = SpecSetLoader::new(&|_: &Path| -> io::Result<Vec<u8>> {
         Err(io::Error::new(io::ErrorKind::NotFound, "no file system"))
