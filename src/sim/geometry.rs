@@ -49,13 +49,14 @@ impl Pose {
     }
 
     pub fn distance_to(&self, point: &Point2<f64>) -> f64 {
-        (point - self.position()).norm()
+        // Scalar arithmetic here and below: these run in every inner loop, and
+        // nalgebra's operators are not inlined in debug builds (the tests' profile).
+        (point.x - self.x).hypot(point.y - self.y)
     }
 
     /// Bearing of `point` relative to the heading, in `(-π, π]` (positive: to the left).
     pub fn bearing_to(&self, point: &Point2<f64>) -> f64 {
-        let d = point - self.position();
-        wrap_angle(d.y.atan2(d.x) - self.heading)
+        wrap_angle((point.y - self.y).atan2(point.x - self.x) - self.heading)
     }
 
     /// The world point at `range` along the relative bearing `bearing`.
@@ -168,13 +169,12 @@ impl Segment {
 
     /// Euclidean distance from `p` to the closest point of the segment.
     pub fn distance_to(&self, p: &Point2<f64>) -> f64 {
-        (p - self.closest_point(p)).norm()
+        let c = self.closest_point(p);
+        (p.x - c.x).hypot(p.y - c.y)
     }
 
     /// The point of the segment nearest to `p`.
     pub fn closest_point(&self, p: &Point2<f64>) -> Point2<f64> {
-        // Scalar arithmetic: this is the innermost loop of `Avoid`, and nalgebra's
-        // generic operators are not inlined in debug builds (the tests' profile).
         let (abx, aby) = (self.b.x - self.a.x, self.b.y - self.a.y);
         let (apx, apy) = (p.x - self.a.x, p.y - self.a.y);
         let len2 = abx * abx + aby * aby;

@@ -21,7 +21,7 @@ use super::geometry::{MotionArc, Pose};
 use super::grid::{CellIndex, Grid, GridSpec};
 use super::sensors::DepthPatch;
 use super::world::World;
-use nalgebra::{Point2, Vector2};
+use nalgebra::Point2;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -295,23 +295,25 @@ impl ArcPlanner {
         let here = pose.position();
         let footprint = self.rover_radius + DTM_RESOLUTION;
         let blocked = |q: &Point2<f64>| {
-            (q - here).norm() >= footprint
+            (q.x - here.x).hypot(q.y - here.y) >= footprint
                 && dtm.state_at(q, self.max_slope, self.max_step) == CellState::Blocked
         };
         let (mut samples, mut known, mut slope_sum, mut closest) = (0usize, 0usize, 0.0, distance);
         let mut free_length = 0.0;
         for (i, p) in arc.poses(*pose, ARC_SAMPLING).enumerate() {
-            let side = Vector2::new(-p.heading.sin(), p.heading.cos()) * self.rover_radius;
-            let centre = p.position();
+            // The body's left, right and front edges, and its centre.
+            let (sin, cos) = p.heading.sin_cos();
+            let r = self.rover_radius;
             let probes = [
-                centre,
-                centre + side,
-                centre - side,
-                centre + p.direction() * self.rover_radius,
+                Point2::new(p.x, p.y),
+                Point2::new(p.x - r * sin, p.y + r * cos),
+                Point2::new(p.x + r * sin, p.y - r * cos),
+                Point2::new(p.x + r * cos, p.y + r * sin),
             ];
             if probes.iter().any(blocked) {
                 break;
             }
+            let centre = probes[0];
             free_length = ((i + 1) as f64 * ARC_SAMPLING).min(arc.length);
             samples += 1;
             if let CellState::Free { slope } = dtm.state_at(&centre, self.max_slope, self.max_step)

@@ -113,7 +113,7 @@ impl TravMap {
         let origin = patch.pose.position();
         for p in &patch.points {
             let xy = Point2::new(p.x, p.y);
-            if !p.z.is_finite() || (xy - origin).norm() > MAX_POINT_RANGE {
+            if !p.z.is_finite() || (xy.x - origin.x).hypot(xy.y - origin.y) > MAX_POINT_RANGE {
                 continue;
             }
             if let Some(cell) = self.grid.at_mut(&xy) {
