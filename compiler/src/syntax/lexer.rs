@@ -306,6 +306,14 @@ impl<'s, 'r> Tokens<'s, 'r> {
 
     /// Reports the unknown escapes of a string token whose content starts at `start`.
     fn check_escapes(&mut self, raw: &str, start: usize) {
+        if let Some(at) = raw.find('\0') {
+            self.report(
+                Code::NulByte,
+                "the source contains a NUL byte".into(),
+                start + at..start + at + 1,
+                "NUL byte in a string",
+            );
+        }
         if !raw.contains('\\') {
             return;
         }

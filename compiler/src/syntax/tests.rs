@@ -454,6 +454,7 @@ fn lexical_errors_have_their_codes_and_places() {
     let cases: &[(&str, Code, &str)] = &[
         ("rules { a @ b |- ; }", Code::UnexpectedCharacter, "@"),
         ("rules { a \0 b |- ; }", Code::NulByte, "\0"),
+        ("import \"a\0b\";", Code::NulByte, "\0"),
         ("import \"abc", Code::UnterminatedString, "\"abc"),
         (r#"import "a\qb";"#, Code::InvalidEscape, "\\q"),
         ("/* a /* b */ c", Code::UnterminatedComment, "/*"),
