@@ -348,6 +348,24 @@ fn driving_blind_into_a_rock_is_a_reported_collision_and_stops_the_rover() {
 }
 
 #[test]
+fn events_and_snapshots_serialise_for_traces() {
+    let faults = FaultSchedule::new(vec![Fault::laser_down(0.0, Some(1.0))]).expect("valid");
+    let mut sim = Simulator::new(Preset::Tour.build(1), faults, 1);
+    let report = sim.step(DT).expect("valid");
+    let json = serde_json::to_string(&report).expect("serialisable");
+    assert!(
+        json.contains("\"event\":\"fault\"") && json.contains("laser_down"),
+        "{json}"
+    );
+    let back: StepReport = serde_json::from_str(&json).expect("round trip");
+    assert_eq!(back, report);
+    let snapshot = serde_json::to_value(sim.snapshot()).expect("serialisable");
+    assert_eq!(snapshot["zone"], "flat");
+    assert_eq!(snapshot["stereo"]["orientation"]["kind"], "forward_down");
+    assert!(snapshot["target"].is_array());
+}
+
+#[test]
 fn invalid_steps_are_refused_without_moving_anything() {
     let mut sim = Simulator::preset(Preset::Reach, 1);
     for dt in [f64::NAN, -0.1, f64::INFINITY, MAX_STEP + 1.0] {

@@ -584,7 +584,7 @@ impl Layout {
                 continue;
             }
             let height = random::uniform(rng, 0.5, 1.0);
-            let rock = if rng_coin(rng) {
+            let rock = if coin_flip(rng) {
                 Rock::disc(c, radius, height)
             } else {
                 random_polygon(c, radius, height, rng)
@@ -607,7 +607,7 @@ fn add_mound(grid: &mut Grid<f64>, c: Point2<f64>, h: f64, sigma: f64) {
     }
 }
 
-fn rng_coin(rng: &mut SimRng) -> bool {
+fn coin_flip(rng: &mut SimRng) -> bool {
     random::uniform(rng, 0.0, 1.0) < 0.5
 }
 
