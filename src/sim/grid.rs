@@ -4,6 +4,9 @@
 
 use nalgebra::Point2;
 
+/// Cells per axis at most: 512 m at the DTM's 0.25 m, ten times the preset worlds.
+pub const MAX_CELLS_PER_AXIS: usize = 2048;
+
 /// The placement of a grid: lower-left corner, square cell size, and cell counts.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GridSpec {
@@ -22,8 +25,9 @@ pub struct CellIndex {
 
 impl GridSpec {
     /// The grid of `resolution`-sized cells covering `width` x `height` metres from
-    /// `origin`. Degenerate sizes are widened to one cell of at least 1 cm, so any
-    /// input yields a usable grid.
+    /// `origin`. Degenerate sizes are widened to one cell of at least 1 cm, and each
+    /// axis is capped at [`MAX_CELLS_PER_AXIS`] cells (the rest of a huge extent is off
+    /// the grid), so any input yields a usable grid of bounded memory.
     pub fn covering(origin: Point2<f64>, width: f64, height: f64, resolution: f64) -> Self {
         let resolution = if resolution.is_finite() && resolution >= 0.01 {
             resolution
@@ -32,7 +36,7 @@ impl GridSpec {
         };
         let count = |extent: f64| {
             if extent.is_finite() && extent > 0.0 {
-                ((extent / resolution).ceil() as usize).clamp(1, 1 << 14)
+                ((extent / resolution).ceil() as usize).clamp(1, MAX_CELLS_PER_AXIS)
             } else {
                 1
             }
@@ -218,9 +222,11 @@ mod tests {
     }
 
     #[test]
-    fn degenerate_specs_still_give_a_cell() {
+    fn degenerate_and_huge_specs_still_give_a_bounded_grid() {
         let spec = GridSpec::covering(Point2::new(0.0, 0.0), f64::NAN, -3.0, 0.0);
         assert_eq!(spec.len(), 1);
+        let huge = GridSpec::covering(Point2::new(0.0, 0.0), 1e12, 1e12, 0.25);
+        assert_eq!(huge.len(), MAX_CELLS_PER_AXIS * MAX_CELLS_PER_AXIS);
     }
 
     #[test]
