@@ -124,7 +124,71 @@ enum NodeKey {
     /// A term that names nothing known (a hole leaking into a fact): equal only to
     /// itself.
     Opaque(TermId),
-    Op(OpKey, Box<[NodeId]>),
+    Op(OpKey, Args),
+}
+
+/// The arguments of a compound node: inline up to three (every operator and most
+/// domain functions), so building and hashing a signature allocates nothing.
+#[derive(Clone, Debug)]
+pub(crate) enum Args {
+    Inline(u8, [NodeId; 3]),
+    Heap(Box<[NodeId]>),
+}
+
+impl Args {
+    fn from_slice(ids: &[NodeId]) -> Args {
+        if ids.len() <= 3 {
+            let mut inline = [0; 3];
+            inline[..ids.len()].copy_from_slice(ids);
+            Args::Inline(ids.len() as u8, inline)
+        } else {
+            Args::Heap(ids.into())
+        }
+    }
+}
+
+impl std::ops::Deref for Args {
+    type Target = [NodeId];
+
+    fn deref(&self) -> &[NodeId] {
+        match self {
+            Args::Inline(len, inline) => &inline[..usize::from(*len)],
+            Args::Heap(ids) => ids,
+        }
+    }
+}
+
+impl FromIterator<NodeId> for Args {
+    fn from_iter<I: IntoIterator<Item = NodeId>>(iter: I) -> Args {
+        let mut inline = [0; 3];
+        let mut len = 0;
+        let mut iter = iter.into_iter();
+        for id in iter.by_ref() {
+            if len == 3 {
+                let mut heap = inline.to_vec();
+                heap.push(id);
+                heap.extend(iter);
+                return Args::Heap(heap.into());
+            }
+            inline[len] = id;
+            len += 1;
+        }
+        Args::Inline(len as u8, inline)
+    }
+}
+
+impl PartialEq for Args {
+    fn eq(&self, other: &Args) -> bool {
+        **self == **other
+    }
+}
+
+impl Eq for Args {}
+
+impl Hash for Args {
+    fn hash<H: Hasher>(&self, state: &mut H) {
+        (**self).hash(state);
+    }
 }
 
 /// An atomic relation between two nodes, after normalisation (`a > b` is `b < a`).
@@ -190,6 +254,8 @@ struct Clause {
 pub(crate) struct Closure<'l> {
     logic: &'l Logic,
     nodes: Vec<NodeKey>,
+    /// Values of variables outside the union-find, sorted by variable.
+    loose: Vec<(Symbol, Value)>,
     /// The compound nodes, the only ones congruence looks at.
     ops: Vec<NodeId>,
     node_ids: SmallMap<NodeKey, NodeId>,
@@ -204,7 +270,7 @@ pub(crate) struct Closure<'l> {
     lit_seen: SmallMap<(Rel, NodeId, NodeId), ()>,
     clauses: Vec<Clause>,
     /// Signatures of compound nodes over roots, canonical after `propagate`.
-    sig: SmallMap<(OpKey, Box<[NodeId]>), NodeId>,
+    sig: SmallMap<(OpKey, Args), NodeId>,
     /// Per root: bounds, order successors, members.
     lower: Vec<Option<Bound>>,
     upper: Vec<Option<Bound>>,
@@ -220,6 +286,7 @@ impl<'l> Closure<'l> {
         let mut closure = Closure {
             logic,
             nodes: Vec::new(),
+            loose: Vec::new(),
             ops: Vec::new(),
             node_ids: SmallMap::default(),
             term_nodes: SmallMap::default(),
@@ -253,17 +320,39 @@ impl<'l> Closure<'l> {
                 .is_none_or(|keep| keep.get(i).copied().unwrap_or(true))
         };
         let values = inputs.facts.values();
-        for (i, fact) in values.iter().enumerate() {
-            if keep(i) {
-                let var = closure.intern(NodeKey::Var(fact.var));
-                if matches!(fact.value, Value::Struct { .. }) {
-                    // Hashing a struct to share its node costs more than it brings:
-                    // two variables with equal structs still compare equal by value.
-                    closure.set_value(var, fact.value.clone());
-                } else {
-                    let value = closure.intern(NodeKey::Const(fact.value.clone()));
-                    closure.push_lit(Rel::Eq, var, value);
+        // A value whose variable no atom mentions cannot take part in any equality,
+        // order or clause: it stays a plain look-up, outside the union-find. Rules
+        // match values as atoms, so with rules every value enters.
+        let mut mentioned = Vec::new();
+        if logic.rules().is_empty() {
+            let store = logic.terms();
+            for (i, fact) in inputs.facts.atoms().iter().enumerate() {
+                if keep(values.len() + i) {
+                    store.collect_vars(fact.atom, &mut mentioned);
                 }
+            }
+            for &(atom, _) in inputs.extra {
+                store.collect_vars(atom, &mut mentioned);
+            }
+            mentioned.sort_unstable();
+            mentioned.dedup();
+        }
+        for (i, fact) in values.iter().enumerate() {
+            if !keep(i) {
+                continue;
+            }
+            if logic.rules().is_empty() && mentioned.binary_search(&fact.var).is_err() {
+                closure.loose.push((fact.var, fact.value.clone()));
+                continue;
+            }
+            let var = closure.intern(NodeKey::Var(fact.var));
+            if matches!(fact.value, Value::Struct { .. }) {
+                // Hashing a struct to share its node costs more than it brings:
+                // two variables with equal structs still compare equal by value.
+                closure.set_value(var, fact.value.clone());
+            } else {
+                let value = closure.intern(NodeKey::Const(fact.value.clone()));
+                closure.push_lit(Rel::Eq, var, value);
             }
         }
         for (i, fact) in inputs.facts.atoms().iter().enumerate() {
@@ -393,15 +482,18 @@ impl<'l> Closure<'l> {
             }
             Some(Term::Field(base, field)) => {
                 let (base, field) = (*base, *field);
-                NodeKey::Op(OpKey::Field(field), Box::new([self.node_of_term(base)]))
+                NodeKey::Op(
+                    OpKey::Field(field),
+                    Args::from_slice(&[self.node_of_term(base)]),
+                )
             }
             Some(Term::Unary(op, a)) => {
                 let (op, a) = (*op, *a);
-                NodeKey::Op(OpKey::Un(op), Box::new([self.node_of_term(a)]))
+                NodeKey::Op(OpKey::Un(op), Args::from_slice(&[self.node_of_term(a)]))
             }
             Some(Term::Binary(op, a, b)) => {
                 let (op, a, b) = (*op, *a, *b);
-                let nodes = Box::new([self.node_of_term(a), self.node_of_term(b)]);
+                let nodes = Args::from_slice(&[self.node_of_term(a), self.node_of_term(b)]);
                 NodeKey::Op(OpKey::Bin(op), nodes)
             }
         };
@@ -437,18 +529,18 @@ impl<'l> Closure<'l> {
             Some(Term::Field(base, field)) => {
                 let (base, field) = (*base, *field);
                 let base = self.node_of_pattern(base, env);
-                self.intern(NodeKey::Op(OpKey::Field(field), Box::new([base])))
+                self.intern(NodeKey::Op(OpKey::Field(field), Args::from_slice(&[base])))
             }
             Some(Term::Unary(op, a)) => {
                 let (op, a) = (*op, *a);
                 let a = self.node_of_pattern(a, env);
-                self.intern(NodeKey::Op(OpKey::Un(op), Box::new([a])))
+                self.intern(NodeKey::Op(OpKey::Un(op), Args::from_slice(&[a])))
             }
             Some(Term::Binary(op, a, b)) => {
                 let (op, a, b) = (*op, *a, *b);
                 let a = self.node_of_pattern(a, env);
                 let b = self.node_of_pattern(b, env);
-                self.intern(NodeKey::Op(OpKey::Bin(op), Box::new([a, b])))
+                self.intern(NodeKey::Op(OpKey::Bin(op), Args::from_slice(&[a, b])))
             }
             Some(Term::Const(_)) | Some(Term::Var(_)) | None => self.node_of_term(pattern),
         }
@@ -576,7 +668,7 @@ impl<'l> Closure<'l> {
                     continue;
                 };
                 let op = *op;
-                let roots: Box<[NodeId]> = args.iter().map(|&arg| self.find(arg)).collect();
+                let roots: Args = args.iter().map(|&arg| self.find(arg)).collect();
                 if !self.evaluated[node as usize] {
                     let values: Option<Vec<Value>> = roots
                         .iter()
@@ -861,20 +953,24 @@ impl<'l> Closure<'l> {
             };
         }
         let store = self.logic.terms();
-        let (key_op, args): (OpKey, Vec<TermId>) = match store.get(term) {
+        let single: [TermId; 1];
+        let pair: [TermId; 2];
+        let (key_op, args): (OpKey, &[TermId]) = match store.get(term) {
+            // A constant outside the closure: its value says all (bounds, equality).
             Some(Term::Const(value)) => {
-                let class = self
-                    .node_ids
-                    .get(&NodeKey::Const(value.clone()))
-                    .map(|&n| self.find(n));
                 return Resolved {
-                    class,
+                    class: None,
                     value: Some(value.clone()),
                 };
             }
             Some(Term::Var(symbol)) => {
                 let Some(&node) = self.node_ids.get(&NodeKey::Var(*symbol)) else {
-                    return Resolved::default();
+                    let value = self
+                        .loose
+                        .binary_search_by_key(symbol, |(var, _)| *var)
+                        .ok()
+                        .map(|i| self.loose[i].1.clone());
+                    return Resolved { class: None, value };
                 };
                 let class = self.find(node);
                 return Resolved {
@@ -884,13 +980,22 @@ impl<'l> Closure<'l> {
             }
             Some(Term::Hole(hole)) => return env_get(env, *hole).cloned().unwrap_or_default(),
             None => return Resolved::default(),
-            Some(Term::App(f, args)) => (OpKey::App(*f), args.to_vec()),
-            Some(Term::Field(base, field)) => (OpKey::Field(*field), vec![*base]),
-            Some(Term::Unary(op, a)) => (OpKey::Un(*op), vec![*a]),
-            Some(Term::Binary(op, a, b)) => (OpKey::Bin(*op), vec![*a, *b]),
+            Some(Term::App(f, args)) => (OpKey::App(*f), &args[..]),
+            Some(Term::Field(base, field)) => {
+                single = [*base];
+                (OpKey::Field(*field), &single[..])
+            }
+            Some(Term::Unary(op, a)) => {
+                single = [*a];
+                (OpKey::Un(*op), &single[..])
+            }
+            Some(Term::Binary(op, a, b)) => {
+                pair = [*a, *b];
+                (OpKey::Bin(*op), &pair[..])
+            }
         };
         let resolved: Vec<Resolved> = args.iter().map(|&arg| self.resolve(arg, env)).collect();
-        let roots: Option<Box<[NodeId]>> = resolved.iter().map(|r| r.class).collect();
+        let roots: Option<Args> = resolved.iter().map(|r| r.class).collect();
         let class =
             roots.and_then(|roots| self.sig.get(&(key_op, roots)).map(|&node| self.find(node)));
         if let Some(class) = class

@@ -183,8 +183,23 @@ impl Facts {
 }
 
 /// See [`Facts::state_key`].
-#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub(crate) struct StateKey {
     values: Vec<(Symbol, Value)>,
     atoms: Vec<TermId>,
+}
+
+impl std::hash::Hash for StateKey {
+    /// Variables, atoms and scalar values only: hashing every field of every struct
+    /// value would cost more than the rare collisions it avoids (equality is exact).
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        for (var, value) in &self.values {
+            var.hash(state);
+            match value {
+                Value::Struct { .. } => 0u8.hash(state),
+                scalar => scalar.hash(state),
+            }
+        }
+        self.atoms.hash(state);
+    }
 }

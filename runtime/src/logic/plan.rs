@@ -39,7 +39,6 @@
 //! Goal atoms whose own reach contains no step can never change; when one of them
 //! does not hold, the answer is [`NoPlanReason::Unproducible`] without any search.
 
-use std::collections::BTreeSet;
 use std::fmt;
 
 use super::Logic;
@@ -62,6 +61,8 @@ pub struct Task {
     pub post: Vec<TermId>,
     /// The variables the post mentions, sorted.
     touched: Vec<Symbol>,
+    /// The variables the pre or the post mention, sorted.
+    mentioned: Vec<Symbol>,
 }
 
 impl Task {
@@ -88,12 +89,19 @@ impl Task {
         }
         touched.sort_unstable();
         touched.dedup();
+        let mut mentioned = touched.clone();
+        for &term in pre {
+            store.collect_vars(term, &mut mentioned);
+        }
+        mentioned.sort_unstable();
+        mentioned.dedup();
         Ok(Task {
             id,
             name: task,
             pre: pre.to_vec(),
             post: post.to_vec(),
             touched,
+            mentioned,
         })
     }
 
@@ -526,12 +534,13 @@ impl Logic {
         excluded: &[TaskId],
     ) -> Vec<Step> {
         let store = self.terms();
-        let mut vars: BTreeSet<Symbol> = BTreeSet::new();
+        // Sorted vectors: the sets are small and a binary search beats a tree.
+        let mut vars: Vec<Symbol> = Vec::new();
         let mut work: Vec<Symbol> = Vec::new();
         for &atom in seeds {
             store.collect_vars(atom, &mut work);
         }
-        let mut tasks: BTreeSet<TaskId> = BTreeSet::new();
+        let mut tasks: Vec<TaskId> = Vec::new();
         // The atoms that link variables (two or more of them), with their variables.
         let links: Vec<Vec<Symbol>> = facts
             .atoms()
@@ -540,17 +549,20 @@ impl Logic {
             .filter(|vars| vars.len() > 1)
             .collect();
         while let Some(var) = work.pop() {
-            if !vars.insert(var) {
+            let Err(at) = vars.binary_search(&var) else {
                 continue;
-            }
+            };
+            vars.insert(at, var);
             for &id in self.producers_of(var) {
-                if excluded.contains(&id) || !tasks.insert(id) {
+                if excluded.contains(&id) {
                     continue;
                 }
+                let Err(at) = tasks.binary_search(&id) else {
+                    continue;
+                };
+                tasks.insert(at, id);
                 if let Some(task) = self.task(id) {
-                    for &atom in task.pre.iter().chain(&task.post) {
-                        store.collect_vars(atom, &mut work);
-                    }
+                    work.extend_from_slice(&task.mentioned);
                 }
             }
             for link in &links {
@@ -560,7 +572,7 @@ impl Logic {
             }
         }
         let mut steps: Vec<Step> = tasks.into_iter().map(Step::Task).collect();
-        steps.extend(self.assignments(goal, |var| vars.contains(&var)));
+        steps.extend(self.assignments(goal, |var| vars.binary_search(&var).is_ok()));
         steps
     }
 
