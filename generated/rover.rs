@@ -1480,9 +1480,18 @@ impl ::std::error::Error for PosError {}
 
 /// The functional layer of `pos`: its actions, written by you.
 pub trait PosActions: Send + Sync + 'static {
-    /// `localise` of the spec.
-    fn localise(
+    /// `localise_in` of the spec.
+    fn localise_in(
         &self,
+        goal: Point,
+        within: Dist,
+        keep: Terrain,
+    ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
+    /// `localise_to` of the spec.
+    fn localise_to(
+        &self,
+        goal: Point,
+        within: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
 }
 
@@ -1510,21 +1519,6 @@ pub fn pos_model(
         )
         .variable("goalThreshold", rt::VarKind::Readable, Dist(1f64).to_value())
         .variable("mode", rt::VarKind::Readable, Terrain::Flat.to_value())
-        .variable("localised", rt::VarKind::Readable, false.to_value())
-        .task(
-            rt::TaskDecl::new("localisation")
-                .post(
-                    rt::Condition::compiled(
-                        t::eq(t::var("pos", "localised"), t::val(true)),
-                        {
-                            let v0 = rt::VarRef::new("pos", "localised");
-                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
-                            )
-                        },
-                    ),
-                ),
-        )
         .task(
             rt::TaskDecl::new("reach_goal")
                 .post(
@@ -1541,16 +1535,14 @@ pub fn pos_model(
                             let v0 = rt::VarRef::new("pos", "goal");
                             let v1 = rt::VarRef::new("pos", "current");
                             let v2 = rt::VarRef::new("pos", "goalThreshold");
-                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::lt(
-                                    domain
-                                        .distance(
-                                            support::read::<Point>(scope, &v0)?,
-                                            support::read::<Point>(scope, &v1)?,
-                                        )
-                                        .0,
-                                    support::read::<Dist>(scope, &v2)?.0,
-                                )?,
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| support::lt(
+                                domain
+                                    .distance(
+                                        support::read::<Point>(scope, &v0)?,
+                                        support::read::<Point>(scope, &v1)?,
+                                    )
+                                    .0,
+                                support::read::<Dist>(scope, &v2)?.0,
                             )
                         },
                     ),
@@ -1558,34 +1550,14 @@ pub fn pos_model(
         )
         .recipe(
             rt::RecipeDecl::new(
-                    "track_pose",
+                    "3DPath_reach_goal",
                     rt::recipe({
                         let actions = ::std::sync::Arc::clone(actions);
-                        move |ctx: rt::RecipeContext| pos_track_pose(
+                        move |ctx: rt::RecipeContext| pos_3dpath_reach_goal(
                             ctx,
                             ::std::sync::Arc::clone(&actions),
                         )
                     }),
-                )
-                .implements("localisation")
-                .post(
-                    rt::Condition::compiled(
-                        t::eq(t::var("pos", "localised"), t::val(true)),
-                        {
-                            let v0 = rt::VarRef::new("pos", "localised");
-                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
-                            )
-                        },
-                    ),
-                )
-                .constrains("nav")
-                .end(rt::recipe(move |ctx: rt::RecipeContext| pos_track_pose_end(ctx))),
-        )
-        .recipe(
-            rt::RecipeDecl::new(
-                    "3DPath_reach_goal",
-                    rt::recipe(move |ctx: rt::RecipeContext| pos_3dpath_reach_goal(ctx)),
                 )
                 .implements("reach_goal")
                 .pre(
@@ -1624,16 +1596,14 @@ pub fn pos_model(
                             let v0 = rt::VarRef::new("pos", "goal");
                             let v1 = rt::VarRef::new("pos", "current");
                             let v2 = rt::VarRef::new("pos", "goalThreshold");
-                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::lt(
-                                    domain
-                                        .distance(
-                                            support::read::<Point>(scope, &v0)?,
-                                            support::read::<Point>(scope, &v1)?,
-                                        )
-                                        .0,
-                                    support::read::<Dist>(scope, &v2)?.0,
-                                )?,
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| support::lt(
+                                domain
+                                    .distance(
+                                        support::read::<Point>(scope, &v0)?,
+                                        support::read::<Point>(scope, &v1)?,
+                                    )
+                                    .0,
+                                support::read::<Dist>(scope, &v2)?.0,
                             )
                         },
                     ),
@@ -1641,7 +1611,8 @@ pub fn pos_model(
                 .prefer(2i64)
                 .constrains("3DMap")
                 .constrains("3DPath")
-                .constrains("control"),
+                .constrains("control")
+                .constrains("nav"),
         )
         .recipe(
             rt::RecipeDecl::new(
@@ -1673,28 +1644,33 @@ pub fn pos_model(
                             let v0 = rt::VarRef::new("pos", "goal");
                             let v1 = rt::VarRef::new("pos", "current");
                             let v2 = rt::VarRef::new("pos", "goalThreshold");
-                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::lt(
-                                    domain
-                                        .distance(
-                                            support::read::<Point>(scope, &v0)?,
-                                            support::read::<Point>(scope, &v1)?,
-                                        )
-                                        .0,
-                                    support::read::<Dist>(scope, &v2)?.0,
-                                )?,
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| support::lt(
+                                domain
+                                    .distance(
+                                        support::read::<Point>(scope, &v0)?,
+                                        support::read::<Point>(scope, &v1)?,
+                                    )
+                                    .0,
+                                support::read::<Dist>(scope, &v2)?.0,
                             )
                         },
                     ),
                 )
                 .constrains("3DMap")
                 .constrains("3DPath")
-                .constrains("control"),
+                .constrains("control")
+                .constrains("nav"),
         )
         .recipe(
             rt::RecipeDecl::new(
                     "2DPath_reach_goal",
-                    rt::recipe(move |ctx: rt::RecipeContext| pos_2dpath_reach_goal(ctx)),
+                    rt::recipe({
+                        let actions = ::std::sync::Arc::clone(actions);
+                        move |ctx: rt::RecipeContext| pos_2dpath_reach_goal(
+                            ctx,
+                            ::std::sync::Arc::clone(&actions),
+                        )
+                    }),
                 )
                 .implements("reach_goal")
                 .pre(
@@ -1733,16 +1709,14 @@ pub fn pos_model(
                             let v0 = rt::VarRef::new("pos", "goal");
                             let v1 = rt::VarRef::new("pos", "current");
                             let v2 = rt::VarRef::new("pos", "goalThreshold");
-                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::lt(
-                                    domain
-                                        .distance(
-                                            support::read::<Point>(scope, &v0)?,
-                                            support::read::<Point>(scope, &v1)?,
-                                        )
-                                        .0,
-                                    support::read::<Dist>(scope, &v2)?.0,
-                                )?,
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| support::lt(
+                                domain
+                                    .distance(
+                                        support::read::<Point>(scope, &v0)?,
+                                        support::read::<Point>(scope, &v1)?,
+                                    )
+                                    .0,
+                                support::read::<Dist>(scope, &v2)?.0,
                             )
                         },
                     ),
@@ -1750,16 +1724,29 @@ pub fn pos_model(
                 .prefer(1i64)
                 .constrains("2DMap")
                 .constrains("2DPath")
-                .constrains("control"),
+                .constrains("control")
+                .constrains("nav"),
         )
         .recipe(
             rt::RecipeDecl::new(
                     "2DPath_reach_goal_any_ground",
-                    rt::recipe(move |ctx: rt::RecipeContext| pos_2dpath_reach_goal_any_ground(
-                        ctx,
-                    )),
+                    rt::recipe({
+                        let actions = ::std::sync::Arc::clone(actions);
+                        move |ctx: rt::RecipeContext| pos_2dpath_reach_goal_any_ground(
+                            ctx,
+                            ::std::sync::Arc::clone(&actions),
+                        )
+                    }),
                 )
                 .implements("reach_goal")
+                .pre(
+                    rt::Condition::compiled(
+                        t::no_failure(),
+                        move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
+                            scope.failure_is(None),
+                        ),
+                    ),
+                )
                 .post(
                     rt::Condition::compiled(
                         t::lt(
@@ -1774,53 +1761,74 @@ pub fn pos_model(
                             let v0 = rt::VarRef::new("pos", "goal");
                             let v1 = rt::VarRef::new("pos", "current");
                             let v2 = rt::VarRef::new("pos", "goalThreshold");
-                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::lt(
-                                    domain
-                                        .distance(
-                                            support::read::<Point>(scope, &v0)?,
-                                            support::read::<Point>(scope, &v1)?,
-                                        )
-                                        .0,
-                                    support::read::<Dist>(scope, &v2)?.0,
-                                )?,
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| support::lt(
+                                domain
+                                    .distance(
+                                        support::read::<Point>(scope, &v0)?,
+                                        support::read::<Point>(scope, &v1)?,
+                                    )
+                                    .0,
+                                support::read::<Dist>(scope, &v2)?.0,
                             )
                         },
                     ),
                 )
                 .constrains("2DMap")
                 .constrains("2DPath")
-                .constrains("control"),
+                .constrains("control")
+                .constrains("nav"),
         )
-}
-
-/// The body of recipe `track_pose`.
-#[allow(
-    clippy::bool_comparison,
-    clippy::eq_op,
-    clippy::identity_op,
-    clippy::nonminimal_bool
-)]
-async fn pos_track_pose(
-    ctx: rt::RecipeContext,
-    actions: ::std::sync::Arc<impl PosActions>,
-) -> Result<(), rt::Failure> {
-    ctx.ensure(t::eq(t::var("nav", "selecting"), t::val(true))).await?;
-    ctx.set("localised", true.to_value()).await?;
-    ctx.action(actions.localise()).await?;
-    Ok(())
-}
-
-/// The `end` block of recipe `track_pose`.
-#[allow(
-    clippy::bool_comparison,
-    clippy::eq_op,
-    clippy::identity_op,
-    clippy::nonminimal_bool
-)]
-async fn pos_track_pose_end(ctx: rt::RecipeContext) -> Result<(), rt::Failure> {
-    ctx.set("localised", false.to_value()).await?;
-    Ok(())
+        .recipe(
+            rt::RecipeDecl::new(
+                    "2DPath_reach_goal_without_stereo",
+                    rt::recipe({
+                        let actions = ::std::sync::Arc::clone(actions);
+                        move |ctx: rt::RecipeContext| pos_2dpath_reach_goal_without_stereo(
+                            ctx,
+                            ::std::sync::Arc::clone(&actions),
+                        )
+                    }),
+                )
+                .implements("reach_goal")
+                .pre(
+                    rt::Condition::compiled(
+                        t::failure_is("stereo::Overexposed"),
+                        move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
+                            scope.failure_is(Some("stereo::Overexposed")),
+                        ),
+                    ),
+                )
+                .post(
+                    rt::Condition::compiled(
+                        t::lt(
+                            t::call(
+                                "distance",
+                                vec![t::var("pos", "goal"), t::var("pos", "current")],
+                            ),
+                            t::var("pos", "goalThreshold"),
+                        ),
+                        {
+                            let domain = ::std::sync::Arc::clone(domain);
+                            let v0 = rt::VarRef::new("pos", "goal");
+                            let v1 = rt::VarRef::new("pos", "current");
+                            let v2 = rt::VarRef::new("pos", "goalThreshold");
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| support::lt(
+                                domain
+                                    .distance(
+                                        support::read::<Point>(scope, &v0)?,
+                                        support::read::<Point>(scope, &v1)?,
+                                    )
+                                    .0,
+                                support::read::<Dist>(scope, &v2)?.0,
+                            )
+                        },
+                    ),
+                )
+                .constrains("2DMap")
+                .constrains("2DPath")
+                .constrains("control")
+                .constrains("nav"),
+        )
 }
 
 /// The body of recipe `3DPath_reach_goal`.
@@ -1830,8 +1838,11 @@ async fn pos_track_pose_end(ctx: rt::RecipeContext) -> Result<(), rt::Failure> {
     clippy::identity_op,
     clippy::nonminimal_bool
 )]
-async fn pos_3dpath_reach_goal(ctx: rt::RecipeContext) -> Result<(), rt::Failure> {
-    ctx.ensure(t::eq(t::var("pos", "localised"), t::val(true))).await?;
+async fn pos_3dpath_reach_goal(
+    ctx: rt::RecipeContext,
+    actions: ::std::sync::Arc<impl PosActions>,
+) -> Result<(), rt::Failure> {
+    ctx.ensure(t::eq(t::var("nav", "selecting"), t::val(true))).await?;
     ctx.ensure(t::eq(t::var("3DMap", "fresh"), t::val(true))).await?;
     ctx.ensure(t::eq(t::var("3DPath", "goal"), t::var("pos", "goal"))).await?;
     ctx.ensure(
@@ -1839,6 +1850,15 @@ async fn pos_3dpath_reach_goal(ctx: rt::RecipeContext) -> Result<(), rt::Failure
                 t::var("control", "tracker"),
                 t::val(rt::Value::enumeration("follower", "arcs")),
             ),
+        )
+        .await?;
+    ctx.action(
+            actions
+                .localise_in(
+                    support::get::<Point>(&ctx, "pos", "goal")?,
+                    support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
+                    Terrain::Rough,
+                ),
         )
         .await?;
     ctx.wait(
@@ -1883,8 +1903,11 @@ async fn pos_3dpath_reach_goal_planning_failed(
     clippy::identity_op,
     clippy::nonminimal_bool
 )]
-async fn pos_2dpath_reach_goal(ctx: rt::RecipeContext) -> Result<(), rt::Failure> {
-    ctx.ensure(t::eq(t::var("pos", "localised"), t::val(true))).await?;
+async fn pos_2dpath_reach_goal(
+    ctx: rt::RecipeContext,
+    actions: ::std::sync::Arc<impl PosActions>,
+) -> Result<(), rt::Failure> {
+    ctx.ensure(t::eq(t::var("nav", "selecting"), t::val(true))).await?;
     ctx.ensure(t::eq(t::var("2DMap", "fresh"), t::val(true))).await?;
     ctx.ensure(t::eq(t::var("2DPath", "goal"), t::var("pos", "goal"))).await?;
     ctx.ensure(
@@ -1892,6 +1915,15 @@ async fn pos_2dpath_reach_goal(ctx: rt::RecipeContext) -> Result<(), rt::Failure
                 t::var("control", "tracker"),
                 t::val(rt::Value::enumeration("follower", "avoidance")),
             ),
+        )
+        .await?;
+    ctx.action(
+            actions
+                .localise_in(
+                    support::get::<Point>(&ctx, "pos", "goal")?,
+                    support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
+                    Terrain::Flat,
+                ),
         )
         .await?;
     ctx.wait(
@@ -1922,8 +1954,9 @@ async fn pos_2dpath_reach_goal(ctx: rt::RecipeContext) -> Result<(), rt::Failure
 )]
 async fn pos_2dpath_reach_goal_any_ground(
     ctx: rt::RecipeContext,
+    actions: ::std::sync::Arc<impl PosActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.ensure(t::eq(t::var("pos", "localised"), t::val(true))).await?;
+    ctx.ensure(t::eq(t::var("nav", "selecting"), t::val(true))).await?;
     ctx.ensure(t::eq(t::var("2DMap", "fresh"), t::val(true))).await?;
     ctx.ensure(t::eq(t::var("2DPath", "goal"), t::var("pos", "goal"))).await?;
     ctx.ensure(
@@ -1931,6 +1964,56 @@ async fn pos_2dpath_reach_goal_any_ground(
                 t::var("control", "tracker"),
                 t::val(rt::Value::enumeration("follower", "avoidance")),
             ),
+        )
+        .await?;
+    ctx.action(
+            actions
+                .localise_to(
+                    support::get::<Point>(&ctx, "pos", "goal")?,
+                    support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
+                ),
+        )
+        .await?;
+    ctx.wait(
+            t::lt(
+                t::call(
+                    "distance",
+                    vec![t::var("pos", "goal"), t::var("pos", "current")],
+                ),
+                t::var("pos", "goalThreshold"),
+            ),
+        )
+        .await?;
+    Ok(())
+}
+
+/// The body of recipe `2DPath_reach_goal_without_stereo`.
+#[allow(
+    clippy::bool_comparison,
+    clippy::eq_op,
+    clippy::identity_op,
+    clippy::nonminimal_bool
+)]
+async fn pos_2dpath_reach_goal_without_stereo(
+    ctx: rt::RecipeContext,
+    actions: ::std::sync::Arc<impl PosActions>,
+) -> Result<(), rt::Failure> {
+    ctx.ensure(t::eq(t::var("nav", "selecting"), t::val(true))).await?;
+    ctx.ensure(t::eq(t::var("2DMap", "fresh"), t::val(true))).await?;
+    ctx.ensure(t::eq(t::var("2DPath", "goal"), t::var("pos", "goal"))).await?;
+    ctx.ensure(
+            t::eq(
+                t::var("control", "tracker"),
+                t::val(rt::Value::enumeration("follower", "avoidance")),
+            ),
+        )
+        .await?;
+    ctx.action(
+            actions
+                .localise_to(
+                    support::get::<Point>(&ctx, "pos", "goal")?,
+                    support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
+                ),
         )
         .await?;
     ctx.wait(

@@ -6,4 +6,6 @@
 //! seeded Rust so that a mission on a virtual clock is reproducible bit for bit.
 //! See [`sim`] for the model and its simplifications.
 
+pub mod agents;
+pub mod mission;
 pub mod sim;

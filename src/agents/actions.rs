@@ -1,0 +1,474 @@
+//! The actions of every agent of `specs/`, over the shared [`RoverState`].
+//!
+//! A long-running action does one step of its module's work per tick (see the parent
+//! module) and returns only on a failure, reported as one of its agent's spec errors;
+//! the recipe that called it cancels it when it ends. Short actions (rotate the bench,
+//! clear the DTM, take a panoramic view) act at once.
+
+use roar_runtime::Failure;
+
+use super::spec::support::SpecValue;
+use super::spec::{
+    _2DMapActions, _2DMapError, _2DPathActions, _2DPathError, _3DMapActions, _3DMapError,
+    _3DPathActions, _3DPathError, ControlActions, ControlError, Dist, Domain, Laser2DActions,
+    Laser2DError, NavActions, NavError, Orientation, Point, PosActions, PosError, StereoActions,
+    StereoError, TargetPosActions, TargetPosError, Terrain, TravmapActions, TravmapError,
+};
+use super::{Rover, RoverState, Stamped, publish};
+use crate::sim::{BenchOrientation, LaserError, PathError, Pose, StereoError as BenchError, Zone};
+
+/// Ticks without an arc before 3DPath reports `Path_not_found` (1 s).
+const PATH_PATIENCE: u32 = 10;
+/// Ticks the laser may stay down before laser2D gives up (10 s).
+const LASER_PATIENCE: u32 = 100;
+/// Consecutive unusable frames the adaptive exposure tolerates.
+const EXPOSURE_PATIENCE: u32 = 5;
+/// A planner output older than this many ticks is not followed any more.
+const COMMAND_LIFETIME: u64 = 5;
+/// The image level the exposure control aims at (the usable band is 0.4 to 1.6).
+const TARGET_LEVEL: f64 = 1.0;
+
+/// The user's side of every generated trait. Cheap to clone.
+#[derive(Clone)]
+pub struct FunctionalLayer {
+    rover: Rover,
+}
+
+impl FunctionalLayer {
+    pub fn new(rover: Rover) -> Self {
+        FunctionalLayer { rover }
+    }
+
+    /// Runs `step` on the robot at every tick until it returns a result.
+    async fn every_tick<T>(&self, mut step: impl FnMut(&mut RoverState) -> Option<T>) -> T {
+        loop {
+            self.rover.next_tick().await;
+            if let Some(out) = step(&mut self.rover.lock()) {
+                return out;
+            }
+        }
+    }
+}
+
+/// A spec point on the ground plane.
+pub fn point(x: f64, y: f64) -> Point {
+    Point { x, y, z: 0.0 }
+}
+
+fn ground(p: &Point) -> nalgebra::Point2<f64> {
+    nalgebra::Point2::new(p.x, p.y)
+}
+
+fn pose_point(pose: &Pose) -> Point {
+    point(pose.x, pose.y)
+}
+
+pub fn terrain(zone: Zone) -> Terrain {
+    match zone {
+        Zone::Flat => Terrain::Flat,
+        Zone::Rough => Terrain::Rough,
+    }
+}
+
+/// A publication refused means the agent is going down: report it as `error`.
+fn published<E>(r: Result<(), Failure>, error: E) -> Result<(), E> {
+    r.map_err(|_| error)
+}
+
+/// The pure functions of the logic domain.
+impl Domain for FunctionalLayer {
+    fn distance(&self, a: Point, b: Point) -> Dist {
+        Dist(((a.x - b.x).powi(2) + (a.y - b.y).powi(2) + (a.z - b.z).powi(2)).sqrt())
+    }
+}
+
+impl FunctionalLayer {
+    /// Publishes `pos::current` and `pos::mode` at every tick until the rover is within
+    /// `within` of `goal`, or the mode is no longer `keep`.
+    async fn localise(
+        &self,
+        goal: Point,
+        within: Dist,
+        keep: Option<Terrain>,
+    ) -> Result<bool, PosError> {
+        let mut mode = None;
+        loop {
+            self.rover.next_tick().await;
+            let (estimate, zone) = {
+                let s = self.rover.lock();
+                (s.estimate, terrain(s.mode))
+            };
+            let current = pose_point(&estimate);
+            published(publish("current", current.to_value()).await, PosError::Lost)?;
+            if mode != Some(zone) {
+                mode = Some(zone);
+                published(publish("mode", zone.to_value()).await, PosError::Lost)?;
+            }
+            if self.distance(goal, current) < within || keep.is_some_and(|k| k != zone) {
+                return Ok(true);
+            }
+        }
+    }
+}
+
+impl PosActions for FunctionalLayer {
+    async fn localise_in(
+        &self,
+        goal: Point,
+        within: Dist,
+        keep: Terrain,
+    ) -> Result<bool, PosError> {
+        self.localise(goal, within, Some(keep)).await
+    }
+
+    async fn localise_to(&self, goal: Point, within: Dist) -> Result<bool, PosError> {
+        self.localise(goal, within, None).await
+    }
+}
+
+impl NavActions for FunctionalLayer {
+    /// `Nav`: the mode of the corridor towards the goal, from the traversability map.
+    async fn select_mode(&self) -> Result<bool, NavError> {
+        let mut mode = None;
+        loop {
+            self.rover.next_tick().await;
+            let zone = {
+                let mut s = self.rover.lock();
+                let goal = s.sim.world().goal;
+                let estimate = s.estimate;
+                let state = &mut *s;
+                let decision = state.nav.select(&state.travmap, &estimate, &goal);
+                state.mode = decision.zone;
+                decision.zone
+            };
+            if mode != Some(zone) {
+                mode = Some(zone);
+                published(
+                    publish("mode", terrain(zone).to_value()).await,
+                    NavError::NoMap,
+                )?;
+            }
+        }
+    }
+}
+
+/// The newest depth patch not seen yet by a consumer that saw `seen`.
+fn new_depth(s: &RoverState, seen: &mut u64) -> Option<crate::sim::DepthPatch> {
+    let d = s.depth.as_ref().filter(|d| d.tick > *seen)?;
+    *seen = d.tick;
+    Some(d.value.clone())
+}
+
+impl TravmapActions for FunctionalLayer {
+    async fn merge_travmap(&self) -> Result<bool, TravmapError> {
+        let mut seen = 0;
+        self.every_tick(|s| {
+            if let Some(patch) = new_depth(s, &mut seen) {
+                s.travmap.merge(&patch);
+            }
+            None
+        })
+        .await
+    }
+
+    async fn keep_travmap(&self) -> Result<bool, TravmapError> {
+        std::future::pending().await
+    }
+}
+
+impl _3DMapActions for FunctionalLayer {
+    async fn clear_dtm(&self) -> Result<bool, _3DMapError> {
+        self.rover.lock().dtm.clear();
+        Ok(true)
+    }
+
+    async fn panorama(&self) -> Result<Point, _3DMapError> {
+        let mut s = self.rover.lock();
+        let patches = s.sim.stereo_panorama().map_err(|_| _3DMapError::NoData)?;
+        for patch in &patches {
+            s.dtm.merge(patch);
+            s.travmap.merge(patch);
+        }
+        Ok(pose_point(&s.estimate))
+    }
+
+    async fn merge_dtm(&self) -> Result<bool, _3DMapError> {
+        let mut seen = 0;
+        self.every_tick(|s| {
+            if let Some(patch) = new_depth(s, &mut seen)
+                && !s.bench_on_target
+            {
+                s.dtm.merge(&patch);
+            }
+            None
+        })
+        .await
+    }
+}
+
+impl _3DPathActions for FunctionalLayer {
+    /// `3DPath`: an arc towards the goal at every tick; `Path_not_found` after a second
+    /// without one.
+    async fn select_arcs(&self, towards: Point) -> Result<bool, _3DPathError> {
+        let goal = ground(&towards);
+        let mut misses = 0;
+        self.every_tick(|s| {
+            match s.sim.select_arc(&s.planner, &s.dtm, &s.estimate, &goal) {
+                Ok(arc) => {
+                    misses = 0;
+                    s.arc = Some(Stamped {
+                        tick: s.tick,
+                        value: arc,
+                    });
+                }
+                Err(PathError::NotFound) => {
+                    misses += 1;
+                    s.arc = None;
+                    if misses >= PATH_PATIENCE {
+                        return Some(Err(_3DPathError::PathNotFound));
+                    }
+                }
+            }
+            None
+        })
+        .await
+    }
+}
+
+impl _2DMapActions for FunctionalLayer {
+    async fn merge_depth_segments(&self) -> Result<bool, _2DMapError> {
+        let mut seen = 0;
+        self.every_tick(|s| {
+            if let Some(patch) = new_depth(s, &mut seen)
+                && !s.bench_on_target
+            {
+                s.segments.merge_depth(&patch);
+            }
+            None
+        })
+        .await
+    }
+
+    async fn merge_scan_segments(&self) -> Result<bool, _2DMapError> {
+        let mut seen = 0;
+        self.every_tick(|s| {
+            if let Some(scan) = s.scan.as_ref().filter(|d| d.tick > seen) {
+                seen = scan.tick;
+                let scan = scan.value.clone();
+                s.segments.merge_scan(&scan);
+            }
+            None
+        })
+        .await
+    }
+}
+
+impl _2DPathActions for FunctionalLayer {
+    /// `Avoid`: a velocity command towards the goal over the segment map, every tick.
+    async fn avoid(&self, towards: Point) -> Result<bool, _2DPathError> {
+        let goal = ground(&towards);
+        self.every_tick(|s| {
+            let command = s.avoid.command(&s.segments, &s.estimate, &goal);
+            s.command = Some(Stamped {
+                tick: s.tick,
+                value: command,
+            });
+            None
+        })
+        .await
+    }
+}
+
+impl ControlActions for FunctionalLayer {
+    async fn follow_arcs(&self) -> Result<bool, ControlError> {
+        let mut applied = 0;
+        self.every_tick(|s| {
+            match s.arc.clone() {
+                Some(arc) if arc.tick > applied => {
+                    applied = arc.tick;
+                    if s.sim.follow_arc(arc.value).is_err() {
+                        s.sim.stop();
+                    }
+                }
+                Some(arc) if s.tick <= arc.tick + COMMAND_LIFETIME => {}
+                _ => s.sim.stop(),
+            }
+            None
+        })
+        .await
+    }
+
+    async fn follow_avoidance(&self) -> Result<bool, ControlError> {
+        self.every_tick(|s| {
+            match s.command {
+                Some(Stamped { tick, value }) if s.tick <= tick + COMMAND_LIFETIME => {
+                    if s.sim.command_velocity(value).is_err() {
+                        s.sim.stop();
+                    }
+                }
+                _ => s.sim.stop(),
+            }
+            None
+        })
+        .await
+    }
+
+    async fn halt(&self) -> Result<bool, ControlError> {
+        self.rover.lock().sim.stop();
+        Ok(true)
+    }
+}
+
+/// Where the bench should look to see the target: the tracker's estimate, else where
+/// the operator designated it.
+fn target_pan(s: &RoverState) -> Option<f64> {
+    let time = s.sim.time();
+    s.tracker
+        .pan_for(&s.estimate, time)
+        .ok()
+        .or_else(|| s.designated_target.map(|t| s.estimate.bearing_to(&t)))
+}
+
+impl StereoActions for FunctionalLayer {
+    async fn rotate(&self, towards: Orientation) -> Result<bool, StereoError> {
+        let mut s = self.rover.lock();
+        let orientation = match towards {
+            Orientation::Forward => BenchOrientation::ForwardDown,
+            Orientation::Target => BenchOrientation::Towards {
+                pan: target_pan(&s).unwrap_or(0.0),
+            },
+        };
+        s.bench_on_target = towards == Orientation::Target;
+        s.sim
+            .set_stereo_orientation(orientation)
+            .map_err(|_| StereoError::BenchStuck)?;
+        Ok(true)
+    }
+
+    /// Depth at every tick. Fixed exposure fails on the first unusable frame;
+    /// `adaptive` exposure re-aims at every frame and fails only when it cannot keep up.
+    async fn acquire(&self, adaptive: bool) -> Result<bool, StereoError> {
+        let mut unusable = 0;
+        self.every_tick(|s| {
+            if s.bench_on_target
+                && let Some(pan) = target_pan(s)
+            {
+                // A non-finite pan is refused and the bench keeps its orientation.
+                let _ = s
+                    .sim
+                    .set_stereo_orientation(BenchOrientation::Towards { pan });
+            }
+            match s.sim.stereo_acquire() {
+                Ok(patch) => {
+                    unusable = 0;
+                    s.depth = Some(Stamped {
+                        tick: s.tick,
+                        value: patch,
+                    });
+                    None
+                }
+                Err(e) if adaptive => {
+                    unusable += 1;
+                    re_aim_exposure(s, &e);
+                    (unusable >= EXPOSURE_PATIENCE).then(|| Err(exposure_error(&e)))
+                }
+                Err(e) => Some(Err(exposure_error(&e))),
+            }
+        })
+        .await
+    }
+
+    /// Aims the exposure at the light of the moment over a few frames.
+    async fn expose(&self) -> Result<f64, StereoError> {
+        let mut attempts = 0;
+        self.every_tick(|s| match s.sim.stereo_acquire() {
+            Ok(_) => Some(Ok(s.sim.stereo().exposure())),
+            Err(e) => {
+                attempts += 1;
+                re_aim_exposure(s, &e);
+                (attempts >= EXPOSURE_PATIENCE).then(|| Err(exposure_error(&e)))
+            }
+        })
+        .await
+    }
+}
+
+fn exposure_error(e: &BenchError) -> StereoError {
+    match e {
+        BenchError::OverExposed { .. } => StereoError::Overexposed,
+        BenchError::UnderExposed { .. } => StereoError::Underexposed,
+        BenchError::InvalidSetting => StereoError::BenchStuck,
+    }
+}
+
+/// The exposure that brings the last frame's level to [`TARGET_LEVEL`].
+fn re_aim_exposure(s: &mut RoverState, e: &BenchError) {
+    let level = match e {
+        BenchError::OverExposed { level } | BenchError::UnderExposed { level } => *level,
+        BenchError::InvalidSetting => return,
+    };
+    let exposure = s.sim.stereo().exposure();
+    if level.is_finite() && level > 0.0 {
+        // Clamped to the bench's range by the simulator.
+        let _ = s.sim.set_stereo_exposure(exposure * TARGET_LEVEL / level);
+    }
+}
+
+impl Laser2DActions for FunctionalLayer {
+    /// Scans at every tick. While the device is down it reports `scanning == false`
+    /// (a temporary failure for whoever ensured it) and waits for it to come back.
+    async fn sweep(&self) -> Result<bool, Laser2DError> {
+        let (mut down_for, mut scanning) = (0, true);
+        loop {
+            self.rover.next_tick().await;
+            let up = {
+                let mut s = self.rover.lock();
+                match s.sim.laser_scan() {
+                    Ok(scan) => {
+                        s.scan = Some(Stamped {
+                            tick: s.tick,
+                            value: scan,
+                        });
+                        true
+                    }
+                    Err(LaserError::Down) => false,
+                }
+            };
+            down_for = if up { 0 } else { down_for + 1 };
+            if down_for >= LASER_PATIENCE {
+                return Err(Laser2DError::Down);
+            }
+            if up != scanning {
+                scanning = up;
+                published(publish("scanning", up).await, Laser2DError::Down)?;
+            }
+        }
+    }
+}
+
+impl TargetPosActions for FunctionalLayer {
+    /// `detectTarget` and `trackTarget`: folds every detection into the tracker and
+    /// publishes the estimate.
+    async fn track_target(&self) -> Result<bool, TargetPosError> {
+        loop {
+            self.rover.next_tick().await;
+            let estimate = {
+                let mut s = self.rover.lock();
+                match s.sim.detect_target() {
+                    Ok(Some(obs)) => {
+                        s.tracker.update(&obs);
+                        let time = s.sim.time();
+                        s.tracker.estimate_at(time).ok()
+                    }
+                    _ => None,
+                }
+            };
+            if let Some(p) = estimate {
+                published(
+                    publish("estimate", point(p.x, p.y).to_value()).await,
+                    TargetPosError::TargetLost,
+                )?;
+            }
+        }
+    }
+}

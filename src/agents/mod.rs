@@ -1,0 +1,262 @@
+//! The rover's functional layer behind the agents generated from `specs/`: one
+//! implementation of each generated action trait, over the simulator of [`crate::sim`].
+//!
+//! Shape. The simulator and the data-processing modules (the segment map, the DTM,
+//! the traversability map, the target tracker...) live in one [`RoverState`] behind a
+//! mutex, shared by the implementations: a real rover's modules share the robot the
+//! same way. Time belongs to the mission: a world task steps the simulator every
+//! [`TICK`] on tokio's clock and announces the tick on a `watch` channel, and every
+//! long-running action (a sensor acquiring, a map merging, a planner planning) does one
+//! step of its work per tick. Nothing sleeps on the wall clock, so a mission on a
+//! paused clock takes the time of its computations only.
+//!
+//! Publishing. A generated action is an `async fn` of the spec's arguments; it cannot
+//! reach its agent's variables. But a sensor's action runs for as long as the recipe
+//! that called it, and its agent must publish what it measures meanwhile (`pos::current`
+//! while the rover drives). So every recipe body runs inside a task-local scope holding
+//! its [`RecipeContext`] (see [`with_functional_layer`]), and [`publish`] sets one of the
+//! calling agent's variables through it, exactly as a `set` in the body would (same
+//! gate, same events). The same scope records which recipe each agent is running, for
+//! the mission's "active strategy".
+
+mod actions;
+
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+
+use roar_runtime::{AgentModel, Failure, RecipeContext, Value, model::RecipeFn};
+use tokio::sync::watch;
+
+use crate::sim::{
+    ArcPlanner, Avoid, DepthPatch, Dtm, LaserScan, ModeSelector, MotionArc, Pose, SegmentMap,
+    Simulator, TargetTracker, TravMap, VelocityCommand, Zone,
+};
+
+pub use actions::{FunctionalLayer, point, terrain};
+
+/// The generated agents of `specs/` (the checked-in copy is `generated/rover.rs`).
+#[allow(dead_code, clippy::all)]
+pub mod spec {
+    include!(concat!(env!("OUT_DIR"), "/rover.rs"));
+}
+
+/// The period of the sensori-motor loops (10 Hz), s.
+pub const TICK: f64 = 0.1;
+
+/// A product of a sensor or a module, stamped with the tick it was produced at.
+#[derive(Clone, Debug)]
+pub struct Stamped<T> {
+    pub tick: u64,
+    pub value: T,
+}
+
+/// The robot: the simulator and the functional modules the agents' actions drive.
+pub struct RoverState {
+    pub sim: Simulator,
+    /// The last localisation estimate (`pos::current`).
+    pub estimate: Pose,
+    pub dtm: Dtm,
+    pub planner: ArcPlanner,
+    pub segments: SegmentMap,
+    pub avoid: Avoid,
+    pub travmap: TravMap,
+    pub nav: ModeSelector,
+    pub tracker: TargetTracker,
+    /// Where the operator designated the target, if there is one.
+    pub designated_target: Option<nalgebra::Point2<f64>>,
+    /// The bench follows the tracker (heading `target`) rather than looking ahead.
+    pub bench_on_target: bool,
+    pub depth: Option<Stamped<DepthPatch>>,
+    pub scan: Option<Stamped<LaserScan>>,
+    pub arc: Option<Stamped<MotionArc>>,
+    pub command: Option<Stamped<VelocityCommand>>,
+    /// The mode `Nav` selected last.
+    pub mode: Zone,
+    /// The recipes each agent is running, by agent, with the run's number.
+    pub active: BTreeMap<String, Vec<(u64, String)>>,
+    next_active: u64,
+    pub tick: u64,
+}
+
+impl RoverState {
+    fn new(sim: Simulator) -> Self {
+        let world = sim.world().clone();
+        let estimate = sim.true_pose();
+        let designated_target = sim.target_position();
+        RoverState {
+            estimate,
+            dtm: Dtm::for_world(&world),
+            planner: ArcPlanner::default(),
+            segments: SegmentMap::new(),
+            avoid: Avoid::default(),
+            travmap: TravMap::for_world(&world),
+            nav: ModeSelector::default(),
+            tracker: TargetTracker::new(),
+            designated_target,
+            bench_on_target: false,
+            depth: None,
+            scan: None,
+            arc: None,
+            command: None,
+            mode: Zone::Flat,
+            active: BTreeMap::new(),
+            next_active: 0,
+            tick: 0,
+            sim,
+        }
+    }
+
+    /// The recipes `agent` runs now, oldest first.
+    pub fn active_recipes(&self, agent: &str) -> Vec<&str> {
+        self.active
+            .get(agent)
+            .map(|runs| runs.iter().map(|(_, r)| r.as_str()).collect())
+            .unwrap_or_default()
+    }
+}
+
+/// A handle on the shared robot and its clock. Cheap to clone.
+#[derive(Clone)]
+pub struct Rover {
+    state: Arc<Mutex<RoverState>>,
+    ticks: watch::Sender<u64>,
+}
+
+impl Rover {
+    pub fn new(sim: Simulator) -> Self {
+        Rover {
+            state: Arc::new(Mutex::new(RoverState::new(sim))),
+            ticks: watch::Sender::new(0),
+        }
+    }
+
+    /// The robot, locked. Never held across an `.await`.
+    pub fn lock(&self) -> MutexGuard<'_, RoverState> {
+        self.state.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Advances the world by [`TICK`] and localises the rover (the localisation module
+    /// runs whoever listens).
+    pub fn step(&self) -> Result<crate::sim::StepReport, crate::sim::SimError> {
+        let mut s = self.lock();
+        let report = s.sim.step(TICK)?;
+        s.estimate = s.sim.localise();
+        Ok(report)
+    }
+
+    /// Announces that the world advanced to `tick`.
+    pub fn announce(&self, tick: u64) {
+        self.lock().tick = tick;
+        self.ticks.send_replace(tick);
+    }
+
+    /// Waits for the next tick of the world; the tick number.
+    pub async fn next_tick(&self) -> u64 {
+        let mut rx = self.ticks.subscribe();
+        rx.mark_unchanged();
+        // The sender lives as long as `self`: `changed` cannot fail here.
+        let _ = rx.changed().await;
+        *rx.borrow_and_update()
+    }
+}
+
+tokio::task_local! {
+    static RECIPE: RecipeContext;
+}
+
+/// Sets one of the calling agent's variables from inside one of its actions.
+///
+/// Outside a recipe (an action called by hand) there is no agent to publish to and
+/// this does nothing.
+pub async fn publish(var: &str, value: impl Into<Value>) -> Result<(), Failure> {
+    match RECIPE.try_with(RecipeContext::clone) {
+        Ok(ctx) => ctx.set(var, value).await,
+        Err(_) => Ok(()),
+    }
+}
+
+/// The agents of `specs/` over this functional layer, ready to be spawned: every
+/// recipe body and `end` block runs in the publishing scope (module docs).
+pub fn with_functional_layer(rover: &Rover) -> spec::Agents {
+    let layer = FunctionalLayer::new(rover.clone());
+    let mut agents = spec::agents(
+        layer.clone(),
+        layer.clone(),
+        layer.clone(),
+        layer.clone(),
+        layer.clone(),
+        layer.clone(),
+        layer.clone(),
+        layer.clone(),
+        layer.clone(),
+        layer.clone(),
+        layer.clone(),
+        layer,
+    );
+    for model in &mut agents.models {
+        scope_recipes(model, rover);
+    }
+    agents
+}
+
+fn scope_recipes(model: &mut AgentModel, rover: &Rover) {
+    for recipe in &mut model.recipes {
+        recipe.body = scoped(recipe.body.clone(), Some(rover.clone()));
+        recipe.end = recipe.end.clone().map(|end| scoped(end, None));
+    }
+}
+
+/// `f` run in the publishing scope; with `rover`, also noted as its agent's active
+/// recipe while it runs.
+fn scoped(f: RecipeFn, rover: Option<Rover>) -> RecipeFn {
+    Arc::new(move |ctx: RecipeContext| {
+        let body = f(ctx.clone());
+        let active = rover
+            .clone()
+            .map(|rover| ActiveRecipe::start(rover, ctx.agent(), ctx.recipe()));
+        Box::pin(RECIPE.scope(ctx, async move {
+            let _active = active;
+            body.await
+        }))
+    })
+}
+
+/// Notes a recipe as running from its start until it is dropped (ended or cancelled).
+struct ActiveRecipe {
+    rover: Rover,
+    agent: String,
+    id: u64,
+}
+
+impl ActiveRecipe {
+    fn start(rover: Rover, agent: &str, recipe: &str) -> Self {
+        let id = {
+            let mut state = rover.lock();
+            state.next_active += 1;
+            let id = state.next_active;
+            state
+                .active
+                .entry(agent.to_string())
+                .or_default()
+                .push((id, recipe.to_string()));
+            id
+        };
+        ActiveRecipe {
+            rover,
+            agent: agent.to_string(),
+            id,
+        }
+    }
+}
+
+impl Drop for ActiveRecipe {
+    fn drop(&mut self) {
+        let mut state = self.rover.lock();
+        if let Some(runs) = state.active.get_mut(&self.agent) {
+            runs.retain(|(id, _)| *id != self.id);
+            if runs.is_empty() {
+                state.active.remove(&self.agent);
+            }
+        }
+    }
+}

@@ -1,0 +1,496 @@
+//! Missions: the scenarios of the paper run end to end on the generated agents, the
+//! runtime and the simulated functional layer, on tokio's clock.
+//!
+//! Shape. [`run_mission`] is the operator and the world together. The world task steps
+//! the simulator every [`TICK`] of tokio's clock and samples the rover; the operator
+//! sets `pos::goal`, asks `pos` for `distance(goal, current) < goalThreshold`, and asks
+//! `targetPos` to track the target when the scenario says so. A navigation leg ends
+//! when the mode changes (see `specs/pos.roar`): the operator then asks again, up to
+//! [`MAX_LEGS`] times. Everything else the outcome says (recoveries, negotiations,
+//! faults, the failure tree) is read back from the runtime's recorder and the
+//! simulator, so the report and the tests see what really happened.
+//!
+//! The clock. `run_mission` must run on a paused tokio clock (a current-thread runtime
+//! with `start_paused`, as [`run_mission_blocking`] builds, or `#[tokio::test(start_paused
+//! = true)]`): the runtime then jumps from one timer to the next, and a mission takes
+//! the time of its computations, not of its simulated minutes.
+
+pub mod scenario;
+
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::Duration;
+
+use roar_runtime::expr::build::{call, eq, lt, val, var};
+use roar_runtime::record::{Event, Record};
+use roar_runtime::{ConstraintKind, Expr, Failure, FailureKind, LiveConstraint, System, Update};
+use serde::Serialize;
+
+use crate::agents::spec::support::SpecValue;
+use crate::agents::{Rover, TICK, with_functional_layer};
+use crate::sim::{FaultSchedule, FaultTransition, Pose, SimEvent, Simulator, World, Zone};
+
+pub use scenario::{SCENARIO_NAMES, Scenario, scenario, scenarios};
+
+/// How many times the operator asks again after a change of navigation mode.
+pub const MAX_LEGS: usize = 12;
+/// The world is sampled every this many ticks (0.5 s).
+const SAMPLE_EVERY: u64 = 5;
+/// Progress is reported every this many ticks (1 s).
+const PROGRESS_EVERY: u64 = 10;
+
+/// What the CLI's live line shows.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Progress {
+    pub time: f64,
+    pub distance_to_goal: f64,
+    pub mode: String,
+    pub strategy: String,
+}
+
+pub type ProgressFn = Arc<dyn Fn(&Progress) + Send + Sync>;
+
+/// How to run a mission.
+#[derive(Clone, Default)]
+pub struct MissionOptions {
+    /// Overrides the scenario's time limit, simulated seconds.
+    pub time_limit: Option<f64>,
+    /// Called every simulated second.
+    pub progress: Option<ProgressFn>,
+}
+
+/// One sample of the rover's path.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PathSample {
+    pub time: f64,
+    pub pose: Pose,
+    /// `flat` (2D navigation) or `rough` (3D), as `Nav` selected it.
+    pub mode: String,
+    /// pos's recipe and the map it runs on, e.g. `3DPath_reach_goal via 3DMap<-stereo`.
+    pub strategy: String,
+}
+
+/// A fault starting or ending.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FaultEvent {
+    pub time: f64,
+    pub pose: Pose,
+    pub transition: FaultTransition,
+}
+
+/// A recipe that failed and the one chosen in its place for the same task.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Recovery {
+    pub time: f64,
+    pub agent: String,
+    pub task: String,
+    pub failed: String,
+    pub chosen: String,
+    /// The error the failed recipe ended with (its first root cause).
+    pub cause: String,
+}
+
+/// An agent asked, in a negotiation, to do without the constraint that blocks another.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Negotiation {
+    pub time: f64,
+    /// The agent whose constraint was blocked.
+    pub blocked_agent: String,
+    pub asked: String,
+    /// The recipe it switched to, or `None` when it could not.
+    pub switched_to: Option<String>,
+}
+
+/// Everything a mission did.
+#[derive(Clone, Debug, Serialize)]
+pub struct MissionOutcome {
+    pub scenario: String,
+    pub seed: u64,
+    pub reached: bool,
+    /// Simulated time at the end, s.
+    pub sim_time: f64,
+    /// Distance driven, m.
+    pub distance: f64,
+    /// True distance to the goal at the end, m.
+    pub distance_to_goal: f64,
+    pub collisions: usize,
+    /// How many times the operator asked for the goal.
+    pub legs: usize,
+    /// The world the mission ran in (for the report's terrain).
+    #[serde(skip)]
+    pub world: World,
+    pub samples: Vec<PathSample>,
+    pub faults: Vec<FaultEvent>,
+    pub recoveries: Vec<Recovery>,
+    pub negotiations: Vec<Negotiation>,
+    /// Whether the target was tracked until the end, when the scenario asked for it.
+    pub target_tracked: Option<bool>,
+    /// On failure, the failure tree as the runtime prints it.
+    pub failure: Option<String>,
+    /// Constraints still alive once the mission released everything (should be none).
+    pub leaked: Vec<LiveConstraint>,
+    /// The runtime's recorder.
+    pub records: Vec<Record>,
+}
+
+impl MissionOutcome {
+    /// The recorder's events as JSON lines (what `--trace` writes).
+    pub fn trace_json_lines(&self) -> String {
+        let mut out = String::new();
+        for r in &self.records {
+            // A record is plain data: serialising it cannot fail.
+            if let Ok(line) = serde_json::to_string(r) {
+                out.push_str(&line);
+                out.push('\n');
+            }
+        }
+        out
+    }
+
+    /// Whether the mission did what was asked: the goal, and the target when asked.
+    pub fn succeeded(&self) -> bool {
+        self.reached && self.target_tracked != Some(false) && self.leaked.is_empty()
+    }
+
+    /// The strategies pos used, in order, without repetitions.
+    pub fn strategies(&self) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for s in &self.samples {
+            if !s.strategy.is_empty() && out.last() != Some(&s.strategy) {
+                out.push(s.strategy.clone());
+            }
+        }
+        out
+    }
+}
+
+/// Runs `scenario` with `seed` on a current-thread runtime with a paused clock.
+pub fn run_mission_blocking(
+    scenario: &Scenario,
+    seed: u64,
+    options: &MissionOptions,
+) -> std::io::Result<MissionOutcome> {
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_time()
+        .start_paused(true)
+        .build()?;
+    Ok(runtime.block_on(run_mission(scenario, seed, options)))
+}
+
+/// What the world task and the operator share.
+#[derive(Default)]
+struct Log {
+    samples: Vec<PathSample>,
+    faults: Vec<FaultEvent>,
+}
+
+/// Runs one mission (on a paused clock: see the module docs).
+pub async fn run_mission(
+    scenario: &Scenario,
+    seed: u64,
+    options: &MissionOptions,
+) -> MissionOutcome {
+    let world = scenario.preset.build(seed);
+    let schedule = FaultSchedule::new(scenario.faults.clone());
+    let time_limit = options.time_limit.unwrap_or(scenario.time_limit);
+    let mut outcome = MissionOutcome {
+        scenario: scenario.name.to_string(),
+        seed,
+        reached: false,
+        sim_time: 0.0,
+        distance: 0.0,
+        distance_to_goal: world.start.distance_to(&world.goal),
+        collisions: 0,
+        legs: 0,
+        world: world.clone(),
+        samples: Vec::new(),
+        faults: Vec::new(),
+        recoveries: Vec::new(),
+        negotiations: Vec::new(),
+        target_tracked: scenario.track_target_at.map(|_| false),
+        failure: None,
+        leaked: Vec::new(),
+        records: Vec::new(),
+    };
+    let schedule = match schedule {
+        Ok(s) => s,
+        Err(e) => {
+            outcome.failure = Some(format!("invalid fault schedule: {e}"));
+            return outcome;
+        }
+    };
+    let rover = Rover::new(Simulator::new(world.clone(), schedule, seed));
+    let system = match with_functional_layer(&rover).spawn() {
+        Ok(system) => system,
+        Err(e) => {
+            outcome.failure = Some(format!("the generated agents do not run: {e}"));
+            return outcome;
+        }
+    };
+    let log = Arc::new(Mutex::new(Log::default()));
+    let world_task = tokio::spawn(drive_world(
+        rover.clone(),
+        log.clone(),
+        options.progress.clone(),
+    ));
+
+    let goal = crate::agents::point(world.goal.x, world.goal.y).to_value();
+    let mut legs = 0;
+    let (result, tracking) = {
+        let reach = async {
+            system
+                .make(eq(var("pos", "goal"), val(goal)))
+                .await
+                .map_err(|f| f.to_string())?;
+            reach_goal(&system, &rover, time_limit, &mut legs).await
+        };
+        let track = async {
+            match scenario.track_target_at {
+                Some(at) => {
+                    tokio::time::sleep(Duration::from_secs_f64(at)).await;
+                    system.ensure(tracked_expr()).await
+                }
+                None => std::future::pending().await,
+            }
+        };
+        tokio::pin!(reach, track);
+        let mut tracking = None;
+        let result = loop {
+            tokio::select! {
+                r = &mut reach => break r,
+                t = &mut track, if tracking.is_none() => tracking = Some(t),
+            }
+        };
+        (result, tracking)
+    };
+    outcome.legs = legs;
+    match result {
+        Ok(()) => outcome.reached = true,
+        Err(tree) => outcome.failure = Some(tree),
+    }
+    if scenario.track_target_at.is_some() {
+        let tracked = system
+            .value(&roar_runtime::VarRef::new("targetPos", "tracked"))
+            .await;
+        outcome.target_tracked = Some(tracked == Some(roar_runtime::Value::Bool(true)));
+    }
+    match tracking {
+        Some(Ok(held)) => held.release().await,
+        Some(Err(f)) if outcome.failure.is_none() => {
+            outcome.failure = Some(format!("tracking the target failed: {f}"));
+        }
+        _ => {}
+    }
+    // Let the releases reach every agent, then look for what is left.
+    rover.next_tick().await;
+    rover.next_tick().await;
+    outcome.leaked = system.live_constraints().await;
+    world_task.abort();
+
+    let s = rover.lock();
+    outcome.sim_time = s.sim.time();
+    outcome.distance = s.sim.odometer();
+    outcome.distance_to_goal = s.sim.distance_to_goal();
+    outcome.collisions = s.sim.collisions();
+    drop(s);
+    let log = std::mem::take(&mut *log.lock().unwrap_or_else(PoisonError::into_inner));
+    outcome.samples = log.samples;
+    outcome.faults = log.faults;
+    outcome.records = system.recorder().records();
+    outcome.recoveries = recoveries(&outcome.records);
+    outcome.negotiations = negotiations(&outcome.records);
+    outcome
+}
+
+/// What the operator asks of `targetPos`.
+pub fn tracked_expr() -> Expr {
+    eq(var("targetPos", "tracked"), val(true))
+}
+
+/// `pos`'s task: `distance(goal, current) < goalThreshold`, as the spec writes it.
+pub fn reach_goal_expr() -> Expr {
+    lt(
+        call("distance", vec![var("pos", "goal"), var("pos", "current")]),
+        var("pos", "goalThreshold"),
+    )
+}
+
+/// Asks pos for the goal, leg after leg, until it holds, a real failure, or the limit.
+async fn reach_goal(
+    system: &System,
+    rover: &Rover,
+    time_limit: f64,
+    legs: &mut usize,
+) -> Result<(), String> {
+    loop {
+        *legs += 1;
+        let remaining = time_limit - rover.lock().sim.time();
+        if remaining <= 0.0 {
+            return Err(format!("time limit of {time_limit} s reached"));
+        }
+        let mut request = system
+            .constrain(ConstraintKind::Make, reach_goal_expr())
+            .map_err(|f| f.to_string())?;
+        let answer = tokio::time::timeout(Duration::from_secs_f64(remaining), async {
+            loop {
+                match request.next_update().await {
+                    Some(Update::Succeeded) => return Ok(()),
+                    Some(Update::Failed(f)) => return Err(Some(f)),
+                    Some(_) => {}
+                    None => return Err(None),
+                }
+            }
+        })
+        .await;
+        match answer {
+            Ok(Ok(())) => return Ok(()),
+            Ok(Err(Some(f))) if is_mode_handover(&f) && *legs < MAX_LEGS => {}
+            Ok(Err(Some(f))) => return Err(f.to_string()),
+            Ok(Err(None)) => return Err("pos is down".to_string()),
+            Err(_) => {
+                request.release().await;
+                return Err(format!("time limit of {time_limit} s reached"));
+            }
+        }
+    }
+}
+
+/// A leg that ended because the navigation mode changed (see `specs/pos.roar`).
+fn is_mode_handover(f: &Failure) -> bool {
+    f.nodes()
+        .iter()
+        .any(|n| n.agent == "pos" && matches!(n.kind, FailureKind::PostConditionNotReached { .. }))
+}
+
+/// Steps the world every tick, samples it, and reports progress.
+async fn drive_world(rover: Rover, log: Arc<Mutex<Log>>, progress: Option<ProgressFn>) {
+    let mut tick = 0u64;
+    let period = Duration::from_secs_f64(TICK);
+    loop {
+        tokio::time::sleep(period).await;
+        tick += 1;
+        let Ok(report) = rover.step() else {
+            return;
+        };
+        let sample = {
+            let s = rover.lock();
+            PathSample {
+                time: report.time,
+                pose: report.pose,
+                mode: zone_name(s.mode).to_string(),
+                strategy: strategy(&s),
+            }
+        };
+        {
+            let mut log = log.lock().unwrap_or_else(PoisonError::into_inner);
+            for e in &report.events {
+                if let SimEvent::Fault { time, transition } = e {
+                    log.faults.push(FaultEvent {
+                        time: *time,
+                        pose: report.pose,
+                        transition: transition.clone(),
+                    });
+                }
+            }
+            if tick.is_multiple_of(SAMPLE_EVERY) {
+                log.samples.push(sample.clone());
+            }
+        }
+        if tick.is_multiple_of(PROGRESS_EVERY)
+            && let Some(progress) = &progress
+        {
+            let distance_to_goal = rover.lock().sim.distance_to_goal();
+            progress(&Progress {
+                time: sample.time,
+                distance_to_goal,
+                mode: sample.mode,
+                strategy: sample.strategy,
+            });
+        }
+        rover.announce(tick);
+    }
+}
+
+fn zone_name(zone: Zone) -> &'static str {
+    match zone {
+        Zone::Flat => "flat",
+        Zone::Rough => "rough",
+    }
+}
+
+/// pos's navigation recipe and the map it runs on, from the recipes running now.
+fn strategy(s: &crate::agents::RoverState) -> String {
+    let Some(navigation) = s.active_recipes("pos").into_iter().next_back() else {
+        return String::new();
+    };
+    let map = if s.active_recipes("3DMap").contains(&"merge_stereo") {
+        "3DMap<-stereo"
+    } else if s.active_recipes("2DMap").contains(&"segments_from_laser") {
+        "2DMap<-laser2D"
+    } else if s.active_recipes("2DMap").contains(&"segments_from_stereo") {
+        "2DMap<-stereo"
+    } else {
+        "no map yet"
+    };
+    format!("{navigation} via {map}")
+}
+
+/// Every recipe that failed and the one chosen after it for the same task and agent.
+fn recoveries(records: &[Record]) -> Vec<Recovery> {
+    let mut failed: Vec<(String, String, String, String)> = Vec::new();
+    let mut out = Vec::new();
+    for r in records {
+        match &r.event {
+            Event::RecipeEnded {
+                task,
+                recipe,
+                failure: Some(f),
+            } => {
+                let cause = f
+                    .root_causes()
+                    .first()
+                    .map(|c| format!("{}: {}", c.agent, c.kind))
+                    .unwrap_or_default();
+                failed.push((r.agent.clone(), task.clone(), recipe.clone(), cause));
+            }
+            Event::RecipeChosen { task, recipe, .. } => {
+                if let Some(i) = failed
+                    .iter()
+                    .position(|(a, t, _, _)| *a == r.agent && t == task)
+                {
+                    let (agent, task, failed_recipe, cause) = failed.remove(i);
+                    out.push(Recovery {
+                        time: seconds(r.at_us),
+                        agent,
+                        task,
+                        failed: failed_recipe,
+                        chosen: recipe.clone(),
+                        cause,
+                    });
+                }
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+fn negotiations(records: &[Record]) -> Vec<Negotiation> {
+    records
+        .iter()
+        .filter_map(|r| match &r.event {
+            Event::NegotiationAnswered {
+                asked, switched_to, ..
+            } => Some(Negotiation {
+                time: seconds(r.at_us),
+                blocked_agent: r.agent.clone(),
+                asked: asked.clone(),
+                switched_to: switched_to.clone(),
+            }),
+            _ => None,
+        })
+        .collect()
+}
+
+fn seconds(at_us: u64) -> f64 {
+    at_us as f64 / 1e6
+}
