@@ -925,6 +925,12 @@ mod never_panics {
             check(&text);
         }
 
+        /// Random bytes, made text the way `SourceDb` does.
+        #[test]
+        fn on_random_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..300)) {
+            check(&String::from_utf8_lossy(&bytes));
+        }
+
         #[test]
         fn on_mutated_listings(cut in 0usize..400, len in 0usize..12, insert in 0..PIECES.len()) {
             for listing in [LISTING_1, LISTING_2_PRINTED, LISTING_3, AGENT] {
