@@ -236,3 +236,33 @@ fn no_colour_when_stderr_is_not_a_terminal() {
         "no colour with --color always"
     );
 }
+
+/// On a terminal (a pseudo-terminal from util-linux's `script`, part of every Debian
+/// base system), `auto` colours and `never` does not.
+#[test]
+fn colour_on_a_terminal_unless_told_never() {
+    let dir = scratch("terminal");
+    write(&dir, "laser2D.roar", LASER_TYPO);
+    let on_a_terminal = |color: &str| {
+        let command = format!(
+            "{} check --color {color} laser2D.roar",
+            env!("CARGO_BIN_EXE_roarc")
+        );
+        let out = Command::new("script")
+            .args(["-qec", &command, "/dev/null"])
+            .current_dir(&dir)
+            .env_remove("NO_COLOR")
+            .env("TERM", "xterm-256color")
+            .output()
+            .expect("run roarc under `script`");
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let auto = on_a_terminal("auto");
+    assert!(auto.contains("E0300"), "output: {auto}");
+    assert!(auto.contains('\u{1b}'), "no colour on a terminal: {auto}");
+    let never = on_a_terminal("never");
+    assert!(
+        never.contains("E0300") && !never.contains('\u{1b}'),
+        "output: {never}"
+    );
+}
