@@ -566,6 +566,7 @@ impl<'s> Builder<'s> {
                             self.report_cut(owner, &field);
                             cut_reported = true;
                         }
+                        owner.span = owner.span.to(field.span);
                         owner.fields.push(field);
                     }
                     _ => self.report_orphan(&field),

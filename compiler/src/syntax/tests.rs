@@ -359,6 +359,11 @@ fn printed_listing_2_points_at_the_stray_brace_first() {
     // And the body is still the recipe's: the checker sees all of it but the broken
     // statement.
     let recipe = recipe_of(&file);
+    assert!(
+        LISTING_2_PRINTED[file.items[0].span.range()]
+            .trim_end()
+            .ends_with("goalThreshold)\n}")
+    );
     let body: Vec<_> = recipe.body.stmts.iter().map(stmt_sexpr).collect();
     assert_eq!(body.len(), 5, "{body:?}");
     assert_eq!(body[1], "<error>");
