@@ -110,13 +110,14 @@ fn snapshot(outcome: &CheckOutcome) -> String {
     visible_controls(&out)
 }
 
-/// NUL and other control bytes (the lexical cases have some) written as escapes, so that
-/// snapshots stay text a reviewer can read.
+/// NUL, CR and other control characters, and the invisible byte-order mark (the lexical
+/// cases have all of them), written as escapes, so that snapshots stay text a reviewer
+/// can read.
 fn visible_controls(text: &str) -> String {
     text.chars()
         .map(|c| match c {
             '\n' | '\t' => c.to_string(),
-            c if c.is_control() => c.escape_unicode().to_string(),
+            c if c.is_control() || c == '\u{feff}' => c.escape_unicode().to_string(),
             c => c.to_string(),
         })
         .collect()
