@@ -13,11 +13,12 @@
 //!
 //! This is a shell around the IO-free core (like the CLI): it reads the spec files,
 //! prints `cargo:rerun-if-changed` for every one of them (imports included) and for the
-//! directories (a new file reruns the script), writes the module only when its bytes
-//! change (so an unchanged spec does not rebuild the crate), relays warnings as
-//! `cargo:warning`, and on an error returns a [`BuildError`] whose text is the rendered
-//! diagnostics and a one-line verdict. `BuildError`'s `Debug` is that text too, so
-//! `fn main() -> Result<(), BuildError>` stops the build with a readable message.
+//! existing spec directories (a new file reruns the script), writes the module only
+//! when its bytes change (so an unchanged spec does not rebuild the crate), relays
+//! warnings as `cargo:warning`, and on an error returns a [`BuildError`] whose text is
+//! the rendered diagnostics and a one-line verdict. `BuildError`'s `Debug` is that
+//! text too, so `fn main() -> Result<(), BuildError>` stops the build with a readable
+//! message.
 
 use std::fmt;
 use std::io::Write;
@@ -65,7 +66,8 @@ impl Builder {
     }
 
     /// Adds a directory: every `.roar` file under it. A directory that does not exist is
-    /// an empty spec set (a crate may start without specs).
+    /// an empty spec set (a crate may start without specs); it is not watched, so a build
+    /// sees it once it exists and something else reruns the script (`build.rs` changes).
     pub fn spec_dir(mut self, dir: impl AsRef<Path>) -> Self {
         self.paths.push(dir.as_ref().to_path_buf());
         self
@@ -98,8 +100,9 @@ impl Builder {
     pub fn generate(&self) -> Result<Generated, BuildError> {
         let existing: Vec<PathBuf> = self.paths.iter().filter(|p| p.exists()).cloned().collect();
         if self.cargo_directives {
-            for p in &self.paths {
-                // A missing directory is watched too: creating it must rerun the script.
+            // A missing path is not watched: cargo would count it as changed on every
+            // build and rebuild the crate each time.
+            for p in &existing {
                 println!("cargo:rerun-if-changed={}", p.display());
             }
         }

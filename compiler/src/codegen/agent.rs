@@ -228,7 +228,8 @@ impl Gen<'_> {
         let term = self.term(c)?;
         let mut vars = Vec::new();
         reads(c, &mut vars);
-        let typed = self.typed(c, Site::Condition { vars: &vars })?.tokens;
+        let typed = self.typed(c, Site::Condition { vars: &vars })?;
+        let result = evaluator_result(typed);
         let captures = vars.iter().enumerate().map(|(i, (a, v))| {
             let slot = format_ident!("v{i}");
             let agent = self.model.agent(*a);
@@ -242,7 +243,7 @@ impl Gen<'_> {
         } else {
             quote!(scope)
         };
-        let eval = quote!(move |#scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(#typed));
+        let eval = quote!(move |#scope: &dyn rt::expr::Scope, _: &rt::Domain| #result);
         let captures: Vec<TokenStream> = domain.into_iter().chain(captures).collect();
         Ok(if captures.is_empty() {
             quote!(rt::Condition::compiled(#term, #eval))
@@ -547,6 +548,24 @@ impl Gen<'_> {
                 }
             }
         })
+    }
+}
+
+/// The evaluator's `Result<bool, EvalError>`: `Ok(x)`, or `f(..)` itself when the
+/// condition is one fallible call `f(..)?` (clippy's `needless_question_mark`). In a
+/// condition every `?` is on an `EvalError`, so dropping the outermost one is exact.
+fn evaluator_result(typed: super::expr::Rust) -> TokenStream {
+    let tokens: Vec<proc_macro2::TokenTree> = typed.tokens.clone().into_iter().collect();
+    match tokens.split_last() {
+        Some((proc_macro2::TokenTree::Punct(p), rest))
+            if p.as_char() == '?' && typed.prec == Prec::Postfix =>
+        {
+            rest.iter().cloned().collect()
+        }
+        _ => {
+            let t = typed.tokens;
+            quote!(Ok(#t))
+        }
     }
 }
 

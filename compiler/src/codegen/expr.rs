@@ -187,7 +187,7 @@ impl Gen<'_> {
                 self.wrap_newtypes(base, e.ty)
             }
             K::Double(d) => self.wrap_newtypes(self.double_literal(*d), e.ty),
-            K::Str(s) => Rust::atom(quote!(String::from(#s))),
+            K::Str(s) => self.wrap_newtypes(Rust::atom(quote!(String::from(#s))), e.ty),
             K::Var { agent, var } => {
                 let ty = self.rust_type(e.ty)?;
                 match site {
@@ -366,7 +366,12 @@ impl Gen<'_> {
                 }
             }
             B::Eq | B::Ne => {
-                let (x, y) = (a.at(Prec::Sum), b.at(Prec::Sum));
+                // A string literal compares as `&str`: no `String` built to be compared.
+                let operand = |e: &Expr, r: &Rust| match &e.kind {
+                    ExprKind::Str(s) if e.ty == Type::String => quote!(#s),
+                    _ => r.at(Prec::Sum),
+                };
+                let (x, y) = (operand(lhs, &a), operand(rhs, &b));
                 let sym = if op == B::Eq { quote!(==) } else { quote!(!=) };
                 Rust {
                     tokens: quote!(#x #sym #y),
