@@ -8,7 +8,8 @@
 //! every primitive and constrain the neighbouring agent. The set checks without error,
 //! so the figures are those of the path a user's valid specs take.
 //!
-//! Run with `cargo bench -p roarc --bench check`; see `compiler/BENCHMARKS.md`.
+//! Each set is measured as `roarc check` runs it (files parsed on every core) and on one
+//! thread. Run with `cargo bench -p roarc --bench check`; see `compiler/BENCHMARKS.md`.
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -17,7 +18,7 @@ use std::io;
 use std::path::{Path, PathBuf};
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use roarc::driver;
+use roarc::driver::{self, CheckOptions};
 
 /// Tasks per agent; each comes with two recipes. About 500 lines per agent.
 const TASKS_PER_AGENT: usize = 13;
@@ -198,9 +199,20 @@ fn bench_check(c: &mut Criterion) {
             files.len()
         );
         group.throughput(Throughput::Elements(lines));
-        group.bench_function(label, |b| {
-            b.iter(|| black_box(driver::check_spec_set(black_box(&roots), &loader)))
-        });
+        // As `roarc check` runs: parsing on every core, then on one thread for comparison.
+        let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
+        for (name, jobs) in [(label.to_string(), jobs), (format!("{label}_1_thread"), 1)] {
+            let options = CheckOptions { jobs };
+            group.bench_function(name, |b| {
+                b.iter(|| {
+                    black_box(driver::check_spec_set_with(
+                        black_box(&roots),
+                        &loader,
+                        options,
+                    ))
+                })
+            });
+        }
     }
     group.finish();
 }

@@ -6,8 +6,14 @@
 //! [`SourceLoader`], which the shells implement over the file system ([`fs::FsLoader`])
 //! and the tests over a map of in-memory files. Imports are followed breadth-first, and a
 //! file is loaded once however many files import it, keyed by the loader's canonical path.
+//!
+//! Files are parsed a breadth-first level at a time (the roots, then what they import,
+//! ...), which lets [`CheckOptions::jobs`] threads parse the files of a level side by side:
+//! parsing is most of the time of a check and needs nothing but its own file. File ids,
+//! and so the order of the output, are assigned while loading, on one thread, so the
+//! outcome is the same whatever the number of jobs.
 
-use std::collections::{BTreeSet, VecDeque};
+use std::collections::BTreeSet;
 use std::io;
 use std::path::{Component, Path, PathBuf};
 
@@ -83,6 +89,21 @@ impl CheckOutcome {
     }
 }
 
+/// How to run a check.
+#[derive(Clone, Copy, Debug)]
+pub struct CheckOptions {
+    /// How many threads parse files at the same time; 1 parses on the calling thread.
+    /// The core does not ask the system for its parallelism (that reads the file
+    /// system): the shells do, with `std::thread::available_parallelism`.
+    pub jobs: usize,
+}
+
+impl Default for CheckOptions {
+    fn default() -> Self {
+        CheckOptions { jobs: 1 }
+    }
+}
+
 /// Loads the spec set made of `roots` (and whatever they import), parses every file and
 /// checks the whole. Files are named in diagnostics by the path they were given under,
 /// imports by the importing file's directory joined with the import's path.
@@ -90,12 +111,20 @@ pub fn check_spec_set(
     roots: &[PathBuf],
     loader: &impl SourceLoader,
 ) -> Result<CheckOutcome, UnreadableRoot> {
+    check_spec_set_with(roots, loader, CheckOptions::default())
+}
+
+/// [`check_spec_set`] with options: the same outcome, however many jobs parse.
+pub fn check_spec_set_with(
+    roots: &[PathBuf],
+    loader: &impl SourceLoader,
+    options: CheckOptions,
+) -> Result<CheckOutcome, UnreadableRoot> {
     let mut set = SpecSetLoader::new(loader);
     for root in roots {
         set.add_root(root)?;
     }
-    set.follow_imports();
-    Ok(set.check())
+    Ok(set.run(options))
 }
 
 /// Checks one in-memory file on its own (imports cannot be followed: they are reported
@@ -109,24 +138,18 @@ pub fn check_text(name: &str, bytes: &[u8]) -> CheckOutcome {
         normalize(Path::new(name)),
         bytes.to_vec(),
     );
-    set.follow_imports();
-    set.check()
+    set.run(CheckOptions::default())
 }
 
-/// A file waiting for its imports to be followed.
-struct Pending {
-    file: FileId,
-    path: PathBuf,
-}
-
-/// The state of one run: the files loaded so far and what is left to follow.
+/// The state of one run: the files loaded so far, with the path each was loaded from
+/// (the base of its imports), and the syntax trees of those parsed so far.
 struct SpecSetLoader<'l, L: SourceLoader + ?Sized> {
     loader: &'l L,
     db: SourceDb,
+    paths: Vec<PathBuf>,
     diagnostics: Diagnostics,
     asts: Vec<ast::File>,
     loaded: BTreeSet<PathBuf>,
-    pending: VecDeque<Pending>,
 }
 
 impl<'l, L: SourceLoader + ?Sized> SpecSetLoader<'l, L> {
@@ -134,10 +157,10 @@ impl<'l, L: SourceLoader + ?Sized> SpecSetLoader<'l, L> {
         SpecSetLoader {
             loader,
             db: SourceDb::new(),
+            paths: Vec::new(),
             diagnostics: Diagnostics::new(),
             asts: Vec::new(),
             loaded: BTreeSet::new(),
-            pending: VecDeque::new(),
         }
     }
 
@@ -155,10 +178,11 @@ impl<'l, L: SourceLoader + ?Sized> SpecSetLoader<'l, L> {
         Ok(())
     }
 
-    /// Parses a freshly read file and queues its imports.
+    /// Adds a freshly read file (parsed later, with the rest of its level).
     fn add_loaded(&mut self, path: PathBuf, key: PathBuf, bytes: Vec<u8>) {
         self.loaded.insert(key);
         let file = self.db.add(path.display().to_string(), bytes);
+        self.paths.push(path);
         let source = self.db.get(file);
         if let Some(offset) = source.invalid_utf8 {
             let bad = source.text[offset..]
@@ -175,18 +199,30 @@ impl<'l, L: SourceLoader + ?Sized> SpecSetLoader<'l, L> {
                 .with_note("the rest of the file is checked with the bad bytes replaced"),
             );
         }
-        let ast = syntax::parse(file, &self.db.get(file).text, &mut self.diagnostics);
-        self.asts.push(ast);
-        self.pending.push_back(Pending { file, path });
     }
 
-    fn follow_imports(&mut self) {
-        while let Some(Pending { file, path }) = self.pending.pop_front() {
-            let base = path.parent().unwrap_or(Path::new(""));
-            let imports = imports_of(&self.asts[file as usize]);
-            for (target, span) in imports {
-                self.import(&normalize(&base.join(target)), span);
+    /// Parses level after level until no import brings a new file, then checks.
+    fn run(mut self, options: CheckOptions) -> CheckOutcome {
+        while self.asts.len() < self.db.len() {
+            let level = self.asts.len()..self.db.len();
+            for (ast, diagnostics) in parse_files(&self.db, level.clone(), options.jobs) {
+                self.asts.push(ast);
+                self.diagnostics.extend(diagnostics);
             }
+            for file in level {
+                self.follow_imports(file);
+            }
+        }
+        self.check()
+    }
+
+    fn follow_imports(&mut self, file: usize) {
+        let base = self.paths[file]
+            .parent()
+            .unwrap_or(Path::new(""))
+            .to_path_buf();
+        for (target, span) in imports_of(&self.asts[file]) {
+            self.import(&normalize(&base.join(target)), span);
         }
     }
 
@@ -228,6 +264,49 @@ impl<'l, L: SourceLoader + ?Sized> SpecSetLoader<'l, L> {
             model,
         }
     }
+}
+
+type Parsed = (ast::File, Diagnostics);
+
+fn parse_file(db: &SourceDb, file: FileId) -> Parsed {
+    let mut diagnostics = Diagnostics::new();
+    let ast = syntax::parse(file, &db.get(file).text, &mut diagnostics);
+    (ast, diagnostics)
+}
+
+/// Parses the files of `level`, on up to `jobs` threads, and returns them in file order.
+/// Thread `k` takes files `k`, `k + jobs`, ... so that big and small files spread evenly.
+/// A thread the system refuses to start leaves its share to the calling thread.
+fn parse_files(db: &SourceDb, level: std::ops::Range<usize>, jobs: usize) -> Vec<Parsed> {
+    let files: Vec<FileId> = level.map(|f| f as FileId).collect();
+    let jobs = jobs.clamp(1, files.len().max(1));
+    if jobs == 1 {
+        return files.iter().map(|&f| parse_file(db, f)).collect();
+    }
+    let share = |k: usize| -> Vec<(FileId, Parsed)> {
+        let mine = files.iter().copied().skip(k).step_by(jobs);
+        mine.map(|f| (f, parse_file(db, f))).collect()
+    };
+    let mut parsed = std::thread::scope(|scope| {
+        let workers: Vec<_> = (1..jobs)
+            .map(|k| {
+                let worker = std::thread::Builder::new().spawn_scoped(scope, move || share(k));
+                worker.map_err(|_| k)
+            })
+            .collect();
+        let mut parsed = share(0);
+        for worker in workers {
+            match worker.map(|handle| handle.join()) {
+                Ok(Ok(more)) => parsed.extend(more),
+                // A panic in the parser is a bug: surface it as it would be without jobs.
+                Ok(Err(panic)) => std::panic::resume_unwind(panic),
+                Err(k) => parsed.extend(share(k)),
+            }
+        }
+        parsed
+    });
+    parsed.sort_by_key(|(f, _)| *f);
+    parsed.into_iter().map(|(_, p)| p).collect()
 }
 
 /// The imports of a file: the path as written and the span to report a missing file at.
@@ -456,6 +535,41 @@ mod tests {
         sorted.sort();
         assert_eq!(at, sorted);
         assert_eq!(at.len(), 3);
+    }
+
+    #[test]
+    fn parsing_on_several_threads_gives_the_same_outcome() {
+        let mut files = vec![("domain/geo.roar".to_string(), GEOMETRY.to_string())];
+        for i in 0..7 {
+            let text = format!(
+                "import \"../domain/geo.roar\";\nimport \"../domain/extra{i}.roar\";\n\
+                 laser{i} = agent {{ readable = {{ point nearest; doubel range{i}; }} }}\n"
+            );
+            files.push((format!("specs/laser{i}.roar"), text));
+            if i % 2 == 0 {
+                files.push((
+                    format!("domain/extra{i}.roar"),
+                    format!("struct cell{i} {{ intt x; }}\n"),
+                ));
+            }
+        }
+        let pairs: Vec<(&str, &str)> = files
+            .iter()
+            .map(|(p, t)| (p.as_str(), t.as_str()))
+            .collect();
+        let loader = memory(&pairs);
+        let roots: Vec<PathBuf> = (0..7)
+            .map(|i| PathBuf::from(format!("specs/laser{i}.roar")))
+            .collect();
+        let run =
+            |jobs| check_spec_set_with(&roots, &loader, CheckOptions { jobs }).expect("roots");
+        let one = run(1);
+        assert!(one.diagnostics.len() > 10, "{:?}", one.diagnostics);
+        for jobs in [2, 3, 16] {
+            let many = run(jobs);
+            assert_eq!(names(&many), names(&one), "jobs = {jobs}");
+            assert_eq!(many.diagnostics, one.diagnostics, "jobs = {jobs}");
+        }
     }
 
     #[test]

@@ -77,9 +77,13 @@ fn cases() -> Vec<Case> {
 }
 
 fn run(case: &Case) -> CheckOutcome {
+    run_with(case, 1)
+}
+
+fn run_with(case: &Case, jobs: usize) -> CheckOutcome {
     let root = golden_root();
     let loader = |path: &Path| std::fs::read(root.join(path));
-    driver::check_spec_set(&case.files, &loader)
+    driver::check_spec_set_with(&case.files, &loader, driver::CheckOptions { jobs })
         .unwrap_or_else(|e| panic!("case {}: {e}", case.name))
 }
 
@@ -132,6 +136,11 @@ fn golden_cases() {
     for case in &cases {
         let outcome = run(case);
         produced.extend(outcome.diagnostics.iter().map(|d| d.code));
+        // The CLI parses on several threads: the outcome must not depend on it.
+        let parallel = run_with(case, 3);
+        if parallel.diagnostics != outcome.diagnostics {
+            wrong.push(format!("{} differs when parsed on 3 threads", case.name));
+        }
         match (case.expect, outcome.has_errors()) {
             (Expect::Ok, true) => wrong.push(format!("{} must check without error", case.name)),
             (Expect::Err, false) => wrong.push(format!("{} must give an error", case.name)),
