@@ -93,17 +93,18 @@ fn accept_and_plan(m: &Map3D) -> Vec<Step> {
 
 /// A synthetic agent of `n` tasks whose goal needs a plan of depth 5.
 ///
-/// Five tasks form the chain `stage == k |- stage == k + 1` (k = 0..4). Of the other
-/// tasks, half are detours that also change `stage` (so the planner reaches them) but
-/// need a tool the agent does not have (`tool_i == true`, false); the other half
-/// change unrelated variables (`aux_i`), which the planner must never look at.
+/// Five tasks form the chain `stage == k |- stage == k + 1` (k = 0..4). With
+/// `detours`, half of the other tasks are detours that also change `stage` (so the
+/// planner reaches them) but need a tool the agent does not have (`tool_i == true`,
+/// false): the tasks reached grow with `n`. The other tasks change unrelated
+/// variables (`aux_i`), which the planner must never look at.
 pub struct Synthetic {
     pub logic: Logic,
     pub facts: Facts,
     pub goal: TermId,
 }
 
-pub fn synthetic(n: usize) -> Synthetic {
+pub fn synthetic(n: usize, detours: bool) -> Synthetic {
     let mut logic = Logic::new();
     let mut facts = Facts::new();
     let origin = Provenance::Asserted(FactOrigin(0));
@@ -126,7 +127,7 @@ pub fn synthetic(n: usize) -> Synthetic {
     }
     for i in 0..n.saturating_sub(5) {
         let t = logic.terms_mut();
-        if i % 2 == 0 {
+        if detours && i % 2 == 0 {
             let tool = t.var(&format!("tool_{i}"));
             let has_tool = t.eq(tool, yes);
             let k = i % 5;
@@ -164,22 +165,27 @@ fn bench_map3d(c: &mut Criterion) {
 }
 
 fn bench_synthetic(c: &mut Criterion) {
-    let mut group = c.benchmark_group("synthetic/plan_depth5");
-    for n in [10, 100, 1000] {
-        let s = synthetic(n);
-        let options = PlanOptions::default();
-        let plan = s.logic.plan(&s.facts, &[s.goal], &options).expect("a plan");
-        assert_eq!(plan.steps.len(), 5);
-        let reached = s.logic.reached_steps(&s.facts, &[s.goal], &[]).len();
-        eprintln!(
-            "synthetic n={n}: {reached} tasks reached, {} nodes",
-            plan.nodes
-        );
-        group.bench_with_input(BenchmarkId::from_parameter(n), &s, |b, s| {
-            b.iter(|| black_box(s.logic.plan(&s.facts, &[s.goal], &options)))
-        });
+    for (group_name, detours) in [
+        ("synthetic/reached_grows", true),
+        ("synthetic/reached_fixed", false),
+    ] {
+        let mut group = c.benchmark_group(group_name);
+        for n in [10, 100, 1000] {
+            let s = synthetic(n, detours);
+            let options = PlanOptions::default();
+            let plan = s.logic.plan(&s.facts, &[s.goal], &options).expect("a plan");
+            assert_eq!(plan.steps.len(), 5);
+            let reached = s.logic.reached_steps(&s.facts, &[s.goal], &[]).len();
+            eprintln!(
+                "{group_name} n={n}: {reached} tasks reached, {} nodes",
+                plan.nodes
+            );
+            group.bench_with_input(BenchmarkId::from_parameter(n), &s, |b, s| {
+                b.iter(|| black_box(s.logic.plan(&s.facts, &[s.goal], &options)))
+            });
+        }
+        group.finish();
     }
-    group.finish();
 }
 
 criterion_group!(benches, bench_map3d, bench_synthetic);

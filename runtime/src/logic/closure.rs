@@ -207,6 +207,15 @@ struct Lit {
     b: NodeId,
 }
 
+/// Per node: union-find parent, value, and whether its compound value was computed
+/// (so user functions run once).
+#[derive(Clone, Debug)]
+struct NodeState {
+    parent: NodeId,
+    evaluated: bool,
+    value: Option<Value>,
+}
+
 /// A numeric bound: `value`, excluded when `strict`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Bound {
@@ -260,11 +269,8 @@ pub(crate) struct Closure<'l> {
     ops: Vec<NodeId>,
     node_ids: SmallMap<NodeKey, NodeId>,
     term_nodes: SmallMap<TermId, NodeId>,
-    parent: Vec<NodeId>,
-    /// Per root: its value.
-    value: Vec<Option<Value>>,
-    /// Per node: its compound value was computed (so user functions run once).
-    evaluated: Vec<bool>,
+    /// Per node: union-find parent, value (meaningful at roots), evaluation done.
+    state: Vec<NodeState>,
     lits: Vec<Lit>,
     applied_eqs: usize,
     lit_seen: SmallMap<(Rel, NodeId, NodeId), ()>,
@@ -272,8 +278,8 @@ pub(crate) struct Closure<'l> {
     /// Signatures of compound nodes over roots, canonical after `propagate`.
     sig: SmallMap<(OpKey, Args), NodeId>,
     /// Per root: bounds, order successors, members.
-    lower: Vec<Option<Bound>>,
-    upper: Vec<Option<Bound>>,
+    /// Per root: lower and upper bounds.
+    bounds: Vec<(Option<Bound>, Option<Bound>)>,
     succ: Vec<Vec<(NodeId, bool)>>,
     members: Vec<Vec<NodeId>>,
     diseqs: Vec<(NodeId, NodeId)>,
@@ -290,16 +296,13 @@ impl<'l> Closure<'l> {
             ops: Vec::new(),
             node_ids: SmallMap::default(),
             term_nodes: SmallMap::default(),
-            parent: Vec::new(),
-            value: Vec::new(),
-            evaluated: Vec::new(),
+            state: Vec::new(),
             lits: Vec::new(),
             applied_eqs: 0,
             lit_seen: SmallMap::default(),
             clauses: Vec::new(),
             sig: SmallMap::default(),
-            lower: Vec::new(),
-            upper: Vec::new(),
+            bounds: Vec::new(),
             succ: Vec::new(),
             members: Vec::new(),
             diseqs: Vec::new(),
@@ -308,9 +311,7 @@ impl<'l> Closure<'l> {
         };
         let expected = 2 * inputs.facts.len() + 4 * inputs.extra.len() + 8;
         closure.nodes.reserve(expected);
-        closure.parent.reserve(expected);
-        closure.value.reserve(expected);
-        closure.evaluated.reserve(expected);
+        closure.state.reserve(expected);
         closure
             .lits
             .reserve(inputs.facts.len() + inputs.extra.len());
@@ -400,14 +401,16 @@ impl<'l> Closure<'l> {
         }
         self.nodes.push(key.clone());
         self.node_ids.insert_new(key, id);
-        self.parent.push(id);
-        self.value.push(value);
-        self.evaluated.push(false);
+        self.state.push(NodeState {
+            parent: id,
+            evaluated: false,
+            value,
+        });
         id
     }
 
     fn find(&self, mut node: NodeId) -> NodeId {
-        while let Some(&parent) = self.parent.get(node as usize) {
+        while let Some(&NodeState { parent, .. }) = self.state.get(node as usize) {
             if parent == node {
                 break;
             }
@@ -420,8 +423,8 @@ impl<'l> Closure<'l> {
         let root = self.find(node);
         let mut current = node;
         while current != root {
-            let next = self.parent[current as usize];
-            self.parent[current as usize] = root;
+            let next = self.state[current as usize].parent;
+            self.state[current as usize].parent = root;
             current = next;
         }
         root
@@ -442,8 +445,8 @@ impl<'l> Closure<'l> {
         }
         // The smaller id stays the root: roots are then stable across rebuilds.
         let (root, child) = if ra < rb { (ra, rb) } else { (rb, ra) };
-        let child_value = self.value[child as usize].take();
-        match (&self.value[root as usize], child_value) {
+        let child_value = self.state[child as usize].value.take();
+        match (&self.state[root as usize].value, child_value) {
             (Some(kept), Some(other)) if kept.same(&other) != Some(true) => {
                 let (value_a, value_b) = if ra == root {
                     (kept, &other)
@@ -457,10 +460,10 @@ impl<'l> Closure<'l> {
                 );
                 self.set_conflict(reason);
             }
-            (None, Some(other)) => self.value[root as usize] = Some(other),
+            (None, Some(other)) => self.state[root as usize].value = Some(other),
             _ => {}
         }
-        self.parent[child as usize] = root;
+        self.state[child as usize].parent = root;
         true
     }
 
@@ -669,13 +672,13 @@ impl<'l> Closure<'l> {
                 };
                 let op = *op;
                 let roots: Args = args.iter().map(|&arg| self.find(arg)).collect();
-                if !self.evaluated[node as usize] {
+                if !self.state[node as usize].evaluated {
                     let values: Option<Vec<Value>> = roots
                         .iter()
-                        .map(|&root| self.value[root as usize].clone())
+                        .map(|&root| self.state[root as usize].value.clone())
                         .collect();
                     if let Some(values) = values {
-                        self.evaluated[node as usize] = true;
+                        self.state[node as usize].evaluated = true;
                         if let Some(result) = self.eval_op(op, &values) {
                             changed |= self.set_value(node, result);
                         }
@@ -703,9 +706,9 @@ impl<'l> Closure<'l> {
 
     fn set_value(&mut self, node: NodeId, value: Value) -> bool {
         let root = self.find_compress(node);
-        match &self.value[root as usize] {
+        match &self.state[root as usize].value {
             None => {
-                self.value[root as usize] = Some(value);
+                self.state[root as usize].value = Some(value);
                 true
             }
             Some(known) => {
@@ -772,16 +775,16 @@ impl<'l> Closure<'l> {
                 self.succ[a as usize].push((b, strict));
             }
         }
-        self.lower = vec![None; n];
-        self.upper = vec![None; n];
+        self.bounds.clear();
+        self.bounds.resize(n, (None, None));
         for root in 0..n {
-            if let Some(number) = self.value[root].as_ref().and_then(Value::as_f64) {
+            if let Some(number) = self.state[root].value.as_ref().and_then(Value::as_f64) {
                 let exact = Some(Bound {
                     value: number,
                     strict: false,
                 });
-                self.lower[root] = exact;
-                self.upper[root] = exact;
+                self.bounds[root].0 = exact;
+                self.bounds[root].1 = exact;
             }
         }
         // Bellman-Ford: bounds only come from constants, so they settle within as
@@ -789,23 +792,23 @@ impl<'l> Closure<'l> {
         for _ in 0..=edges.len() {
             let mut changed = false;
             for &(a, b, strict) in &edges {
-                if let Some(up) = self.upper[b as usize] {
+                if let Some(up) = self.bounds[b as usize].1 {
                     let candidate = Bound {
                         value: up.value,
                         strict: up.strict || strict,
                     };
-                    if tighter_upper(candidate, self.upper[a as usize]) {
-                        self.upper[a as usize] = Some(candidate);
+                    if tighter_upper(candidate, self.bounds[a as usize].1) {
+                        self.bounds[a as usize].1 = Some(candidate);
                         changed = true;
                     }
                 }
-                if let Some(low) = self.lower[a as usize] {
+                if let Some(low) = self.bounds[a as usize].0 {
                     let candidate = Bound {
                         value: low.value,
                         strict: low.strict || strict,
                     };
-                    if tighter_lower(candidate, self.lower[b as usize]) {
-                        self.lower[b as usize] = Some(candidate);
+                    if tighter_lower(candidate, self.bounds[b as usize].0) {
+                        self.bounds[b as usize].0 = Some(candidate);
                         changed = true;
                     }
                 }
@@ -818,7 +821,7 @@ impl<'l> Closure<'l> {
 
     fn check_order(&mut self) {
         for root in 0..self.nodes.len() {
-            if let (Some(low), Some(up)) = (self.lower[root], self.upper[root])
+            if let (Some(low), Some(up)) = (self.bounds[root].0, self.bounds[root].1)
                 && (low.value > up.value || (low.value == up.value && (low.strict || up.strict)))
             {
                 {
@@ -854,7 +857,7 @@ impl<'l> Closure<'l> {
     fn check_disequalities(&mut self) {
         for i in 0..self.diseqs.len() {
             let (a, b) = self.diseqs[i];
-            let same_value = match (&self.value[a as usize], &self.value[b as usize]) {
+            let same_value = match (&self.state[a as usize].value, &self.state[b as usize].value) {
                 (Some(x), Some(y)) => x.same(y) == Some(true),
                 _ => false,
             };
@@ -949,7 +952,7 @@ impl<'l> Closure<'l> {
             let class = self.find(node);
             return Resolved {
                 class: Some(class),
-                value: self.value[class as usize].clone(),
+                value: self.state[class as usize].value.clone(),
             };
         }
         let store = self.logic.terms();
@@ -975,7 +978,7 @@ impl<'l> Closure<'l> {
                 let class = self.find(node);
                 return Resolved {
                     class: Some(class),
-                    value: self.value[class as usize].clone(),
+                    value: self.state[class as usize].value.clone(),
                 };
             }
             Some(Term::Hole(hole)) => return env_get(env, *hole).cloned().unwrap_or_default(),
@@ -999,7 +1002,7 @@ impl<'l> Closure<'l> {
         let class =
             roots.and_then(|roots| self.sig.get(&(key_op, roots)).map(|&node| self.find(node)));
         if let Some(class) = class
-            && let Some(value) = &self.value[class as usize]
+            && let Some(value) = &self.state[class as usize].value
         {
             return Resolved {
                 class: Some(class),
@@ -1071,8 +1074,8 @@ impl<'l> Closure<'l> {
         }
         match r.class {
             Some(class) => (
-                self.lower.get(class as usize).copied().flatten(),
-                self.upper.get(class as usize).copied().flatten(),
+                self.bounds.get(class as usize).and_then(|b| b.0),
+                self.bounds.get(class as usize).and_then(|b| b.1),
             ),
             None => (None, None),
         }
@@ -1249,7 +1252,7 @@ impl<'l> Closure<'l> {
     fn match_class(&self, pattern: TermId, class: NodeId, env: Env, out: &mut Vec<Env>) {
         let store = self.logic.terms();
         let class = self.find(class);
-        let class_value = self.value.get(class as usize).cloned().flatten();
+        let class_value = self.state.get(class as usize).and_then(|s| s.value.clone());
         match store.get(pattern) {
             Some(Term::Hole(hole)) => match env_get(&env, *hole) {
                 Some(bound) => {

@@ -167,6 +167,33 @@ impl Facts {
         });
     }
 
+    /// The facts whose variables are all among `vars` (sorted), and those without
+    /// variables.
+    pub(crate) fn restricted_to(&self, store: &TermStore, vars: &[Symbol]) -> Facts {
+        let values = self
+            .values
+            .iter()
+            .filter(|fact| vars.binary_search(&fact.var).is_ok())
+            .cloned()
+            .collect();
+        let mut scratch = Vec::new();
+        let atoms = self
+            .atoms
+            .iter()
+            .filter(|fact| {
+                scratch.clear();
+                store.collect_vars(fact.atom, &mut scratch);
+                scratch.iter().all(|var| vars.binary_search(var).is_ok())
+            })
+            .copied()
+            .collect();
+        Facts {
+            values,
+            atoms,
+            next_id: self.next_id,
+        }
+    }
+
     /// A key equal for two fact sets with the same values and the same atoms (in any
     /// order, whatever their provenance): planning's "state already seen".
     pub(crate) fn state_key(&self) -> StateKey {

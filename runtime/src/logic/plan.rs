@@ -290,7 +290,7 @@ impl Logic {
                 nodes: 0,
             });
         }
-        let steps = self.reached_steps(facts, goal, &options.excluded);
+        let (steps, vars) = self.reached_from(facts, goal, goal, &options.excluded);
         // A goal of one atom: its reach is the goal's, no need to walk it twice.
         let unproducible: Vec<TermId> = if steps.is_empty() {
             open
@@ -300,6 +300,7 @@ impl Logic {
             open.into_iter()
                 .filter(|&atom| {
                     self.reached_from(facts, &[atom], goal, &options.excluded)
+                        .0
                         .is_empty()
                 })
                 .collect()
@@ -318,7 +319,21 @@ impl Logic {
                 nodes: 0,
             });
         }
-        self.breadth_first(facts, root, goal, &steps, options)
+        // Facts over variables nothing reached mentions cannot change nor matter:
+        // states carry only the others, so their cost follows what is reached.
+        let relevant = facts.restricted_to(self.terms(), &vars);
+        if relevant.len() == facts.len() {
+            return self.breadth_first(facts, root, goal, &steps, options);
+        }
+        let root = Closure::build(
+            self,
+            &Inputs {
+                facts: &relevant,
+                keep: None,
+                extra: &[],
+            },
+        );
+        self.breadth_first(&relevant, &root, goal, &steps, options)
     }
 
     fn breadth_first<'l>(
@@ -521,7 +536,7 @@ impl Logic {
     /// The steps reached from `goal` (see the module doc), tasks by id then
     /// assignments.
     pub fn reached_steps(&self, facts: &Facts, goal: &[TermId], excluded: &[TaskId]) -> Vec<Step> {
-        self.reached_from(facts, goal, goal, excluded)
+        self.reached_from(facts, goal, goal, excluded).0
     }
 
     /// The steps reached from the variables of `seeds`, assignments taking their
@@ -532,7 +547,7 @@ impl Logic {
         seeds: &[TermId],
         goal: &[TermId],
         excluded: &[TaskId],
-    ) -> Vec<Step> {
+    ) -> (Vec<Step>, Vec<Symbol>) {
         let store = self.terms();
         // Sorted vectors: the sets are small and a binary search beats a tree.
         let mut vars: Vec<Symbol> = Vec::new();
@@ -573,7 +588,7 @@ impl Logic {
         }
         let mut steps: Vec<Step> = tasks.into_iter().map(Step::Task).collect();
         steps.extend(self.assignments(goal, |var| vars.binary_search(&var).is_ok()));
-        steps
+        (steps, vars)
     }
 
     /// The assignments of controllable variables that no task's post mentions, to
