@@ -290,14 +290,6 @@ pub fn _2dmap_model(actions: &::std::sync::Arc<impl _2DMapActions>) -> rt::Agent
                     }),
                 )
                 .implements("build_segments")
-                .pre(
-                    rt::Condition::compiled(
-                        t::no_failure(),
-                        move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                            scope.failure_is(None),
-                        ),
-                    ),
-                )
                 .post(
                     rt::Condition::compiled(
                         t::eq(t::var("2DMap", "fresh"), t::val(true)),
@@ -1098,7 +1090,6 @@ pub fn control_model(actions: &::std::sync::Arc<impl ControlActions>) -> rt::Age
                         },
                     ),
                 )
-                .constrains("3DPath")
                 .end(
                     rt::recipe({
                         let actions = ::std::sync::Arc::clone(actions);
@@ -1136,7 +1127,6 @@ pub fn control_model(actions: &::std::sync::Arc<impl ControlActions>) -> rt::Age
                         },
                     ),
                 )
-                .constrains("2DPath")
                 .end(
                     rt::recipe({
                         let actions = ::std::sync::Arc::clone(actions);
@@ -1160,7 +1150,6 @@ async fn control_track_arcs(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl ControlActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.ensure(t::eq(t::var("3DPath", "planning"), t::val(true))).await?;
     ctx.set("tracker", Follower::Arcs.to_value()).await?;
     ctx.action(actions.follow_arcs()).await?;
     Ok(())
@@ -1193,7 +1182,6 @@ async fn control_track_avoidance(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl ControlActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.ensure(t::eq(t::var("2DPath", "planning"), t::val(true))).await?;
     ctx.set("tracker", Follower::Avoidance.to_value()).await?;
     ctx.action(actions.follow_avoidance()).await?;
     Ok(())
@@ -1845,6 +1833,7 @@ async fn pos_3dpath_reach_goal(
     ctx.ensure(t::eq(t::var("nav", "selecting"), t::val(true))).await?;
     ctx.ensure(t::eq(t::var("3DMap", "fresh"), t::val(true))).await?;
     ctx.ensure(t::eq(t::var("3DPath", "goal"), t::var("pos", "goal"))).await?;
+    ctx.ensure(t::eq(t::var("3DPath", "planning"), t::val(true))).await?;
     ctx.ensure(
             t::eq(
                 t::var("control", "tracker"),
@@ -1910,6 +1899,7 @@ async fn pos_2dpath_reach_goal(
     ctx.ensure(t::eq(t::var("nav", "selecting"), t::val(true))).await?;
     ctx.ensure(t::eq(t::var("2DMap", "fresh"), t::val(true))).await?;
     ctx.ensure(t::eq(t::var("2DPath", "goal"), t::var("pos", "goal"))).await?;
+    ctx.ensure(t::eq(t::var("2DPath", "planning"), t::val(true))).await?;
     ctx.ensure(
             t::eq(
                 t::var("control", "tracker"),
@@ -1959,6 +1949,7 @@ async fn pos_2dpath_reach_goal_any_ground(
     ctx.ensure(t::eq(t::var("nav", "selecting"), t::val(true))).await?;
     ctx.ensure(t::eq(t::var("2DMap", "fresh"), t::val(true))).await?;
     ctx.ensure(t::eq(t::var("2DPath", "goal"), t::var("pos", "goal"))).await?;
+    ctx.ensure(t::eq(t::var("2DPath", "planning"), t::val(true))).await?;
     ctx.ensure(
             t::eq(
                 t::var("control", "tracker"),
@@ -2001,6 +1992,7 @@ async fn pos_2dpath_reach_goal_without_stereo(
     ctx.ensure(t::eq(t::var("nav", "selecting"), t::val(true))).await?;
     ctx.ensure(t::eq(t::var("2DMap", "fresh"), t::val(true))).await?;
     ctx.ensure(t::eq(t::var("2DPath", "goal"), t::var("pos", "goal"))).await?;
+    ctx.ensure(t::eq(t::var("2DPath", "planning"), t::val(true))).await?;
     ctx.ensure(
             t::eq(
                 t::var("control", "tracker"),
@@ -2209,14 +2201,6 @@ pub fn stereo_model(actions: &::std::sync::Arc<impl StereoActions>) -> rt::Agent
                     }),
                 )
                 .implements("stream")
-                .pre(
-                    rt::Condition::compiled(
-                        t::no_failure(),
-                        move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                            scope.failure_is(None),
-                        ),
-                    ),
-                )
                 .post(
                     rt::Condition::compiled(
                         t::eq(t::var("stereo", "streaming"), t::val(true)),
@@ -2244,9 +2228,9 @@ pub fn stereo_model(actions: &::std::sync::Arc<impl StereoActions>) -> rt::Agent
                 .implements("stream")
                 .pre(
                     rt::Condition::compiled(
-                        t::failure_is("stereo::Overexposed"),
+                        t::not(t::no_failure()),
                         move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                            scope.failure_is(Some("stereo::Overexposed")),
+                            !scope.failure_is(None),
                         ),
                     ),
                 )
@@ -2576,14 +2560,6 @@ pub fn travmap_model(actions: &::std::sync::Arc<impl TravmapActions>) -> rt::Age
                     }),
                 )
                 .implements("build_travmap")
-                .pre(
-                    rt::Condition::compiled(
-                        t::no_failure(),
-                        move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                            scope.failure_is(None),
-                        ),
-                    ),
-                )
                 .post(
                     rt::Condition::compiled(
                         t::eq(t::var("travmap", "fresh"), t::val(true)),
@@ -2616,9 +2592,9 @@ pub fn travmap_model(actions: &::std::sync::Arc<impl TravmapActions>) -> rt::Age
                 .implements("build_travmap")
                 .pre(
                     rt::Condition::compiled(
-                        t::not(t::no_failure()),
+                        t::failure_is("stereo::Overexposed"),
                         move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                            !scope.failure_is(None),
+                            scope.failure_is(Some("stereo::Overexposed")),
                         ),
                     ),
                 )

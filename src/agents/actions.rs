@@ -25,6 +25,8 @@ const LASER_PATIENCE: u32 = 100;
 const EXPOSURE_PATIENCE: u32 = 5;
 /// A planner output older than this many ticks is not followed any more.
 const COMMAND_LIFETIME: u64 = 5;
+/// The exposure of the bench in normal light.
+const NOMINAL_EXPOSURE: f64 = 1.0;
 /// The image level the exposure control aims at (the usable band is 0.4 to 1.6).
 const TARGET_LEVEL: f64 = 1.0;
 
@@ -348,6 +350,12 @@ impl StereoActions for FunctionalLayer {
     /// Depth at every tick. Fixed exposure fails on the first unusable frame;
     /// `adaptive` exposure re-aims at every frame and fails only when it cannot keep up.
     async fn acquire(&self, adaptive: bool) -> Result<bool, StereoError> {
+        if !adaptive {
+            let mut s = self.rover.lock();
+            s.sim
+                .set_stereo_exposure(NOMINAL_EXPOSURE)
+                .map_err(|_| StereoError::BenchStuck)?;
+        }
         let mut unusable = 0;
         self.every_tick(|s| {
             if s.bench_on_target

@@ -440,6 +440,10 @@ fn recoveries(records: &[Record]) -> Vec<Recovery> {
     let mut out = Vec::new();
     for r in records {
         match &r.event {
+            // A mode handover ends a leg without reaching the goal; it is no failure.
+            Event::RecipeEnded {
+                failure: Some(f), ..
+            } if matches!(f.kind, FailureKind::PostConditionNotReached { .. }) => {}
             Event::RecipeEnded {
                 task,
                 recipe,

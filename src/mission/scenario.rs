@@ -71,7 +71,7 @@ pub fn scenario(name: &str) -> Option<Scenario> {
             "the stereo bench is blinded on rough ground: pos falls back on 2DMap fed by \
              laser2D, not stereo (Figure 5)",
             Preset::Rough,
-            vec![Fault::stereo_over_exposed(12.0, None)],
+            vec![Fault::stereo_over_exposed(30.0, None)],
             None,
             200.0,
         ),
@@ -80,14 +80,14 @@ pub fn scenario(name: &str) -> Option<Scenario> {
              2DMap and targetPos gets the bench (Figure 6)",
             Preset::Rough,
             vec![],
-            Some(12.0),
+            Some(30.0),
             200.0,
         ),
         "path-not-found" => s(
             "3DPath finds no path for a while: the map is cleared, a panoramic view taken, \
              and 3D navigation resumes (Listing 3)",
             Preset::Rough,
-            vec![Fault::path_not_found(12.0, Some(1.5))],
+            vec![Fault::path_not_found(20.0, Some(1.2))],
             None,
             200.0,
         ),
