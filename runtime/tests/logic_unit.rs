@@ -681,3 +681,30 @@ fn inconsistent_facts_and_bad_tasks_are_refused() {
         Err(TaskError::LogicVariable { .. })
     ));
 }
+
+#[test]
+fn large_fact_sets_reason_like_small_ones() {
+    // Enough nodes that the closure switches from scans to hash indexes.
+    let mut logic = Logic::new();
+    let t = logic.terms_mut();
+    let vars: Vec<TermId> = (0..60).map(|i| t.var(&format!("x{i}"))).collect();
+    let mut facts = Facts::new();
+    for pair in vars.windows(2) {
+        let lt = t.lt(pair[0], pair[1]);
+        facts.assert(lt, origin(1));
+    }
+    let zero = t.constant(0i64);
+    let first_is_zero = t.eq(vars[0], zero);
+    facts.assert(first_is_zero, origin(2));
+    let last_positive = t.gt(vars[59], zero);
+    let middle_up = t.lt(vars[20], vars[40]);
+    let back = t.lt(vars[40], vars[20]);
+    let f59 = t.app("f", &[vars[59]]);
+    let f59_again = t.app("f", &[vars[59]]);
+    let same = t.eq(f59, f59_again);
+    assert_eq!(logic.holds(&facts, last_positive), Truth::True);
+    assert_eq!(logic.holds(&facts, middle_up), Truth::True);
+    assert_eq!(logic.holds(&facts, back), Truth::False);
+    assert_eq!(logic.holds(&facts, same), Truth::True);
+    assert!(logic.consistent(&facts, back).is_err());
+}

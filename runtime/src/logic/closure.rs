@@ -267,7 +267,8 @@ pub(crate) struct Closure<'l> {
     loose: Vec<(Symbol, Value)>,
     /// The compound nodes, the only ones congruence looks at.
     ops: Vec<NodeId>,
-    node_ids: SmallMap<NodeKey, NodeId>,
+    /// Index of `nodes` once they outgrow a scan.
+    node_ids: FxMap<NodeKey, NodeId>,
     term_nodes: SmallMap<TermId, NodeId>,
     /// Per node: union-find parent, value (meaningful at roots), evaluation done.
     state: Vec<NodeState>,
@@ -294,7 +295,7 @@ impl<'l> Closure<'l> {
             nodes: Vec::new(),
             loose: Vec::new(),
             ops: Vec::new(),
-            node_ids: SmallMap::default(),
+            node_ids: FxMap::default(),
             term_nodes: SmallMap::default(),
             state: Vec::new(),
             lits: Vec::new(),
@@ -387,8 +388,22 @@ impl<'l> Closure<'l> {
 
     // ---- nodes and union-find -------------------------------------------------
 
+    /// Nodes up to which look-ups scan `nodes` instead of hashing keys.
+    const SCANNED_NODES: usize = 24;
+
+    fn lookup(&self, key: &NodeKey) -> Option<NodeId> {
+        if self.nodes.len() <= Self::SCANNED_NODES {
+            return self
+                .nodes
+                .iter()
+                .position(|node| node == key)
+                .map(|i| i as NodeId);
+        }
+        self.node_ids.get(key).copied()
+    }
+
     fn intern(&mut self, key: NodeKey) -> NodeId {
-        if let Some(&id) = self.node_ids.get(&key) {
+        if let Some(id) = self.lookup(&key) {
             return id;
         }
         let id = self.nodes.len() as NodeId;
@@ -399,8 +414,17 @@ impl<'l> Closure<'l> {
         if matches!(key, NodeKey::Op(..)) {
             self.ops.push(id);
         }
-        self.nodes.push(key.clone());
-        self.node_ids.insert_new(key, id);
+        if self.nodes.len() < Self::SCANNED_NODES {
+            self.nodes.push(key);
+        } else {
+            if self.node_ids.is_empty() {
+                for (i, node) in self.nodes.iter().enumerate() {
+                    self.node_ids.insert(node.clone(), i as NodeId);
+                }
+            }
+            self.nodes.push(key.clone());
+            self.node_ids.insert(key, id);
+        }
         self.state.push(NodeState {
             parent: id,
             evaluated: false,
@@ -967,7 +991,7 @@ impl<'l> Closure<'l> {
                 };
             }
             Some(Term::Var(symbol)) => {
-                let Some(&node) = self.node_ids.get(&NodeKey::Var(*symbol)) else {
+                let Some(node) = self.lookup(&NodeKey::Var(*symbol)) else {
                     let value = self
                         .loose
                         .binary_search_by_key(symbol, |(var, _)| *var)
@@ -1023,6 +1047,10 @@ impl<'l> Closure<'l> {
             Some(Term::Binary(BinOp::Or, a, b)) => self.truth(*a, env).or(self.truth(*b, env)),
             Some(Term::Binary(op, a, b)) if op.is_comparison() => {
                 let (rel, a, b) = normalise(*op, *a, *b, true);
+                if a == b && !self.logic.terms().has_holes(a) {
+                    // The same term: reflexivity, even for a term no fact mentions.
+                    return Truth::from_bool(matches!(rel, Rel::Eq | Rel::Le));
+                }
                 self.relation(rel, &self.resolve(a, env), &self.resolve(b, env))
             }
             Some(Term::Const(Value::Bool(b))) => Truth::from_bool(*b),
@@ -1282,7 +1310,7 @@ impl<'l> Closure<'l> {
             }
             Some(Term::Const(_)) => {}
             Some(Term::Var(symbol)) => {
-                if let Some(&node) = self.node_ids.get(&NodeKey::Var(*symbol))
+                if let Some(node) = self.lookup(&NodeKey::Var(*symbol))
                     && self.find(node) == class
                 {
                     out.push(env);
