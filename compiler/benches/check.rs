@@ -8,8 +8,8 @@
 //! every primitive and constrain the neighbouring agent. The set checks without error,
 //! so the figures are those of the path a user's valid specs take.
 //!
-//! Each set is measured as `roarc check` runs it (files parsed on every core) and on one
-//! thread. Run with `cargo bench -p roarc --bench check`; see `compiler/BENCHMARKS.md`.
+//! Each set is measured as `roarc check` runs it (one thread) and with its files parsed
+//! on every core (`CheckOptions::jobs`). Run with `cargo bench -p roarc --bench check`; see `compiler/BENCHMARKS.md`.
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -199,9 +199,12 @@ fn bench_check(c: &mut Criterion) {
             files.len()
         );
         group.throughput(Throughput::Elements(lines));
-        // As `roarc check` runs: parsing on every core, then on one thread for comparison.
-        let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
-        for (name, jobs) in [(label.to_string(), jobs), (format!("{label}_1_thread"), 1)] {
+        // As `roarc check` runs (one thread), then parsing on every core for comparison.
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        for (name, jobs) in [
+            (label.to_string(), 1),
+            (format!("{label}_{cores}_jobs"), cores),
+        ] {
             let options = CheckOptions { jobs };
             group.bench_function(name, |b| {
                 b.iter(|| {

@@ -94,7 +94,9 @@ impl CheckOutcome {
 pub struct CheckOptions {
     /// How many threads parse files at the same time; 1 parses on the calling thread.
     /// The core does not ask the system for its parallelism (that reads the file
-    /// system): the shells do, with `std::thread::available_parallelism`.
+    /// system): a shell that wants it passes `std::thread::available_parallelism`.
+    /// `roarc check` uses 1: on the team's shared 2-core machine, 2 jobs measured slower
+    /// (`compiler/BENCHMARKS.md`).
     pub jobs: usize,
 }
 

@@ -94,7 +94,7 @@ fn main() -> ExitCode {
 /// for the build API, so a crate can start without specs.
 fn load(paths: &[PathBuf]) -> Result<CheckOutcome, ExitCode> {
     fs::collect_spec_files(paths)
-        .and_then(|files| driver::check_spec_set_with(&files, &fs::FsLoader, options()))
+        .and_then(|files| driver::check_spec_set(&files, &fs::FsLoader))
         .map_err(|e| usage_error(&e.to_string()))
 }
 
@@ -148,7 +148,7 @@ fn check(args: &CheckArgs) -> ExitCode {
         if files.is_empty() {
             return Ok(None);
         }
-        driver::check_spec_set_with(&files, &fs::FsLoader, options()).map(Some)
+        driver::check_spec_set(&files, &fs::FsLoader).map(Some)
     });
     let outcome = match outcome {
         Ok(Some(outcome)) => outcome,
@@ -186,12 +186,6 @@ fn report(outcome: &CheckOutcome, args: &CheckArgs) -> std::io::Result<()> {
         writeln!(std::io::stderr(), "{line}")?;
     }
     Ok(())
-}
-
-/// Parse on every core the system gives us (one when it cannot tell).
-fn options() -> driver::CheckOptions {
-    let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
-    driver::CheckOptions { jobs }
 }
 
 fn color_choice(color: Color) -> ColorChoice {
