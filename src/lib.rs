@@ -7,5 +7,7 @@
 //! See [`sim`] for the model and its simplifications.
 
 pub mod agents;
+pub mod cli;
 pub mod mission;
+pub mod report;
 pub mod sim;

@@ -1,0 +1,136 @@
+//! A mission's outcome as report input, and the words both the report and the CLI use
+//! for it (one summary, so the picture and the terminal never disagree).
+
+use nalgebra::Point2;
+
+use super::{MapView, Marker, MarkerKind, PathPoint, ReportInput};
+use crate::mission::{MissionOutcome, Negotiation, Recovery};
+use crate::sim::{FaultKind, FaultTransition};
+
+/// What a fault is called in the report and the terminal.
+pub fn fault_label(kind: &FaultKind) -> String {
+    match kind {
+        FaultKind::StereoOverExposed { glare } => format!("stereo over-exposed (glare x{glare})"),
+        FaultKind::LaserDown => "laser2D down".to_string(),
+        FaultKind::PathNotFound => "3DPath finds no path".to_string(),
+        FaultKind::AgentKilled { agent } => format!("agent {agent} killed"),
+    }
+}
+
+pub fn recovery_label(r: &Recovery) -> String {
+    format!("{}: {} failed, {} chosen", r.agent, r.failed, r.chosen)
+}
+
+pub fn negotiation_label(n: &Negotiation) -> String {
+    match &n.switched_to {
+        Some(recipe) => format!(
+            "{} asked {}: switched to {recipe}",
+            n.blocked_agent, n.asked
+        ),
+        None => format!("{} asked {}: could not give way", n.blocked_agent, n.asked),
+    }
+}
+
+/// The end-of-mission summary, one line per fact.
+pub fn summary_lines(outcome: &MissionOutcome) -> Vec<String> {
+    let verdict = if outcome.succeeded() {
+        "mission succeeded"
+    } else {
+        "mission FAILED"
+    };
+    let reached = if outcome.reached {
+        "goal reached".to_string()
+    } else {
+        format!("goal not reached ({:.1} m to go)", outcome.distance_to_goal)
+    };
+    let mut lines = vec![
+        format!(
+            "{verdict}: {reached} in {:.1} s of simulated time, {:.1} m driven, {} leg(s), {} collision(s)",
+            outcome.sim_time, outcome.distance, outcome.legs, outcome.collisions
+        ),
+        format!(
+            "{} recovery(ies), {} negotiation(s), {} fault transition(s){}",
+            outcome.recoveries.len(),
+            outcome.negotiations.len(),
+            outcome.faults.len(),
+            match outcome.target_tracked {
+                Some(true) => ", target tracked",
+                Some(false) => ", target NOT tracked",
+                None => "",
+            }
+        ),
+    ];
+    let strategies = outcome.strategies();
+    if !strategies.is_empty() {
+        lines.push(format!("strategies: {}", strategies.join(" → ")));
+    }
+    if !outcome.leaked.is_empty() {
+        lines.push(format!(
+            "{} constraint(s) still alive after the mission",
+            outcome.leaked.len()
+        ));
+    }
+    lines
+}
+
+impl ReportInput {
+    /// The report of a mission; `description` says what the scenario is about.
+    pub fn from_outcome(outcome: &MissionOutcome, description: &str) -> Self {
+        let path = outcome
+            .samples
+            .iter()
+            .map(|s| PathPoint {
+                time: s.time,
+                position: s.pose.position(),
+                mode: s.mode.clone(),
+                strategy: s.strategy.clone(),
+            })
+            .collect();
+        let mut markers: Vec<Marker> = outcome
+            .faults
+            .iter()
+            .map(|f| {
+                let (kind, fault) = match &f.transition {
+                    FaultTransition::Started { fault } => (MarkerKind::FaultStart, fault),
+                    FaultTransition::Ended { fault } => (MarkerKind::FaultEnd, fault),
+                };
+                let verb = if kind == MarkerKind::FaultStart {
+                    ""
+                } else {
+                    "end of "
+                };
+                Marker {
+                    time: f.time,
+                    kind,
+                    label: format!("{verb}{}", fault_label(&fault.kind)),
+                    at: Some(Point2::new(f.pose.x, f.pose.y)),
+                }
+            })
+            .collect();
+        markers.extend(outcome.recoveries.iter().map(|r| Marker {
+            time: r.time,
+            kind: MarkerKind::Recovery,
+            label: recovery_label(r),
+            at: None,
+        }));
+        markers.extend(outcome.negotiations.iter().map(|n| Marker {
+            time: n.time,
+            kind: MarkerKind::Negotiation,
+            label: negotiation_label(n),
+            at: None,
+        }));
+        markers.sort_by(|a, b| a.time.total_cmp(&b.time));
+        ReportInput {
+            title: format!(
+                "ROAR rover: scenario {} (seed {})",
+                outcome.scenario, outcome.seed
+            ),
+            description: description.to_string(),
+            summary: summary_lines(outcome),
+            map: MapView::of(&outcome.world),
+            path,
+            markers,
+            records: outcome.records.clone(),
+        }
+    }
+}

@@ -1,0 +1,124 @@
+//! The mission CLI as a user runs it: the root binary, its exit codes, its files.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use roar_rover::mission::SCENARIO_NAMES;
+use roar_rover::report::svg::check_well_formed;
+use roar_runtime::{MISSION, Recorder};
+
+fn rover(args: &[&str]) -> Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_roar-rover"))
+        .args(args)
+        .output();
+    match out {
+        Ok(out) => out,
+        Err(e) => panic!("the roar-rover binary runs: {e}"),
+    }
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// A fresh directory for one test's files.
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("cli")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        panic!("cannot create {}: {e}", dir.display());
+    }
+    dir
+}
+
+#[test]
+fn list_scenarios_names_every_scenario_with_its_summary() {
+    let out = rover(&["--list-scenarios"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    let names: Vec<&str> = stdout
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .collect();
+    assert_eq!(names, SCENARIO_NAMES);
+    assert!(
+        stdout.lines().all(|l| l.split_whitespace().count() > 3),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn an_unknown_scenario_is_a_usage_error_naming_the_valid_ones() {
+    let out = rover(&["--scenario", "moon-landing"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = text(&out.stderr);
+    assert!(stderr.contains("moon-landing"), "{stderr}");
+    assert!(stderr.contains("stereo-failure"), "{stderr}");
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn bad_options_are_usage_errors_and_help_is_not() {
+    assert_eq!(rover(&["--seed", "minus-one"]).status.code(), Some(2));
+    assert_eq!(rover(&["--time-limit", "-3"]).status.code(), Some(2));
+    assert_eq!(rover(&["--frobnicate"]).status.code(), Some(2));
+    let help = rover(&["--help"]);
+    assert_eq!(help.status.code(), Some(0));
+    assert!(text(&help.stdout).contains("--scenario"));
+}
+
+#[test]
+fn a_mission_writes_its_trace_and_its_report() {
+    let dir = scratch("reach");
+    let (trace, report) = (dir.join("reach.jsonl"), dir.join("out/reach.svg"));
+    let out = rover(&[
+        "--scenario",
+        "reach",
+        "--seed",
+        "3",
+        "--trace",
+        &trace.to_string_lossy(),
+        "--report",
+        &report.to_string_lossy(),
+    ]);
+    let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    assert!(
+        stdout.starts_with("mission succeeded: goal reached"),
+        "{stdout}"
+    );
+    assert!(
+        stderr.contains(&format!("report written to {}", report.display())),
+        "{stderr}"
+    );
+    // Off a terminal, progress is plain lines, never redrawn in place.
+    assert!(!stderr.contains('\r'));
+    assert!(stderr.contains("goal in"), "{stderr}");
+
+    let records =
+        match Recorder::read_json_lines(&std::fs::read_to_string(&trace).unwrap_or_default()) {
+            Ok(records) => records,
+            Err(e) => panic!("the trace is JSON lines of records: {e}"),
+        };
+    assert!(!records.is_empty());
+    assert!(records.windows(2).all(|w| w[0].seq < w[1].seq));
+    let mut agents: Vec<&str> = records.iter().map(|r| r.agent.as_str()).collect();
+    agents.sort();
+    agents.dedup();
+    assert!(
+        agents.contains(&MISSION) && agents.contains(&"pos"),
+        "{agents:?}"
+    );
+
+    let svg = std::fs::read_to_string(&report).unwrap_or_default();
+    assert_eq!(check_well_formed(&svg), Ok(()));
+    assert!(svg.contains("scenario reach (seed 3)"));
+    for agent in agents {
+        assert!(
+            svg.contains(&format!(">{agent}</text>")),
+            "the report draws {agent}"
+        );
+    }
+}
