@@ -87,9 +87,19 @@ pub struct Record {
 /// The shared event log of a system.
 #[derive(Clone)]
 pub struct Recorder {
-    inner: Arc<Mutex<Vec<Record>>>,
+    inner: Arc<Mutex<Log>>,
     start: Instant,
 }
+
+/// Records in fixed-size chunks: appending never moves what is already recorded
+/// (a growing `Vec` would copy the whole log on every reallocation).
+#[derive(Default)]
+struct Log {
+    chunks: Vec<Vec<Record>>,
+    len: u64,
+}
+
+const CHUNK: usize = 4096;
 
 impl Default for Recorder {
     fn default() -> Self {
@@ -109,20 +119,37 @@ impl Recorder {
         tracing::info!(target: "roar", agent, ?event);
         let at_us = u64::try_from(self.start.elapsed().as_micros()).unwrap_or(u64::MAX);
         let mut log = self.inner.lock().unwrap_or_else(PoisonError::into_inner);
-        let seq = log.len() as u64;
-        log.push(Record {
-            seq,
-            at_us,
-            agent: agent.to_string(),
-            event,
-        });
+        let seq = log.len;
+        log.len += 1;
+        if log.chunks.last().is_none_or(|c| c.len() == CHUNK) {
+            log.chunks.push(Vec::with_capacity(CHUNK));
+        }
+        if let Some(chunk) = log.chunks.last_mut() {
+            chunk.push(Record {
+                seq,
+                at_us,
+                agent: agent.to_string(),
+                event,
+            });
+        }
     }
 
+    /// Every record so far, in order.
     pub fn records(&self) -> Vec<Record> {
+        let log = self.inner.lock().unwrap_or_else(PoisonError::into_inner);
+        log.chunks.iter().flatten().cloned().collect()
+    }
+
+    /// How many records so far.
+    pub fn len(&self) -> u64 {
         self.inner
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
-            .clone()
+            .len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
     }
 
     pub fn write_json_lines(&self, out: &mut dyn Write) -> io::Result<()> {
