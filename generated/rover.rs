@@ -2696,6 +2696,7 @@ impl Agents {
 }
 
 /// The agents of the spec set over your domain and your actions.
+#[allow(clippy::too_many_arguments)]
 pub fn agents(
     domain: impl Domain,
     _2dmap: impl _2DMapActions,

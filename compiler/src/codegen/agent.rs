@@ -539,6 +539,7 @@ impl Gen<'_> {
             }
 
             /// The agents of the spec set over your domain and your actions.
+            #[allow(clippy::too_many_arguments)]
             pub fn agents(#domain_param: impl Domain, #(#params),*) -> Agents {
                 #domain_arc
                 #(#arcs)*
