@@ -153,9 +153,46 @@ pub fn synthetic(n: usize, detours: bool) -> Synthetic {
     }
 }
 
+/// CPU time (user + system) of this thread in seconds, from `/proc` (clock ticks of
+/// 10 ms): on a machine shared with builds, wall-clock medians include the time the
+/// benchmark waits for a core, and this says how much of it was work.
+fn thread_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    let fields: Vec<&str> = stat.rsplit_once(')')?.1.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
+/// Runs `f` for about two seconds and prints the CPU time per call.
+fn report_cpu_time(name: &str, mut f: impl FnMut()) {
+    let (Some(cpu_start), wall_start) = (thread_cpu_seconds(), std::time::Instant::now()) else {
+        return;
+    };
+    let mut calls = 0u64;
+    while wall_start.elapsed().as_secs_f64() < 2.0 {
+        for _ in 0..1000 {
+            f();
+        }
+        calls += 1000;
+    }
+    let Some(cpu_end) = thread_cpu_seconds() else {
+        return;
+    };
+    let wall = wall_start.elapsed().as_secs_f64();
+    eprintln!(
+        "{name}: {:.2} µs CPU per call, {:.2} µs wall ({calls} calls, {:.0}% of a core)",
+        (cpu_end - cpu_start) * 1e6 / calls as f64,
+        wall * 1e6 / calls as f64,
+        100.0 * (cpu_end - cpu_start) / wall
+    );
+}
+
 fn bench_map3d(c: &mut Criterion) {
     let m = map3d();
     assert_eq!(accept_and_plan(&m).len(), 1, "merge");
+    report_cpu_time("3dmap/accept_and_plan", || {
+        black_box(accept_and_plan(black_box(&m)));
+    });
     c.bench_function("3dmap/accept_and_plan", |b| {
         b.iter(|| black_box(accept_and_plan(black_box(&m))))
     });
@@ -180,6 +217,9 @@ fn bench_synthetic(c: &mut Criterion) {
                 "{group_name} n={n}: {reached} tasks reached, {} nodes",
                 plan.nodes
             );
+            report_cpu_time(&format!("{group_name}/{n}"), || {
+                black_box(s.logic.plan(&s.facts, &[s.goal], &options).is_ok());
+            });
             group.bench_with_input(BenchmarkId::from_parameter(n), &s, |b, s| {
                 b.iter(|| black_box(s.logic.plan(&s.facts, &[s.goal], &options)))
             });

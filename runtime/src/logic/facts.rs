@@ -167,6 +167,19 @@ impl Facts {
         });
     }
 
+    /// Whether every fact's variables are among `vars` (sorted).
+    pub(crate) fn all_within(&self, store: &TermStore, vars: &[Symbol]) -> bool {
+        let mut scratch = Vec::new();
+        self.values
+            .iter()
+            .all(|fact| vars.binary_search(&fact.var).is_ok())
+            && self.atoms.iter().all(|fact| {
+                scratch.clear();
+                store.collect_vars(fact.atom, &mut scratch);
+                scratch.iter().all(|var| vars.binary_search(var).is_ok())
+            })
+    }
+
     /// The facts whose variables are all among `vars` (sorted), and those without
     /// variables.
     pub(crate) fn restricted_to(&self, store: &TermStore, vars: &[Symbol]) -> Facts {

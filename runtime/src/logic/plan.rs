@@ -22,9 +22,10 @@
 //! a reached pre asks of `v` (`v == c`, `c == v`, `v`, `!v`).
 //!
 //! A *plan* is a sequence of applicable steps after which every goal atom holds. The
-//! planner returns a shortest one (breadth first, steps tried in the order: tasks by
-//! id, then assignments), never using an excluded task, within a depth and a node
-//! budget (a node is one step tried).
+//! planner returns a shortest one (breadth first; from each state, steps are tried in
+//! the order: tasks whose post contains a goal atom as written, by id, then the other
+//! tasks by id, then assignments), never using an excluded task, within a depth and
+//! a node budget (a node is one step tried).
 //!
 //! # Search
 //! Breadth first over states, with states already seen pruned (the future of a state
@@ -290,7 +291,18 @@ impl Logic {
                 nodes: 0,
             });
         }
-        let (steps, vars) = self.reached_from(facts, goal, goal, &options.excluded);
+        let (mut steps, vars) = self.reached_from(facts, goal, goal, &options.excluded);
+        // Producers of a goal atom first: the usual one-step plan is then found
+        // before any other successor is built. The sort is stable: ids stay in order.
+        steps.sort_by_key(|step| match step {
+            Step::Task(id) => {
+                let produces = self
+                    .task(*id)
+                    .is_some_and(|task| task.post.iter().any(|atom| goal.contains(atom)));
+                u8::from(!produces)
+            }
+            Step::Assign { .. } => 2,
+        });
         // A goal of one atom: its reach is the goal's, no need to walk it twice.
         let unproducible: Vec<TermId> = if steps.is_empty() {
             open
@@ -321,10 +333,10 @@ impl Logic {
         }
         // Facts over variables nothing reached mentions cannot change nor matter:
         // states carry only the others, so their cost follows what is reached.
-        let relevant = facts.restricted_to(self.terms(), &vars);
-        if relevant.len() == facts.len() {
+        if facts.all_within(self.terms(), &vars) {
             return self.breadth_first(facts, root, goal, &steps, options);
         }
+        let relevant = facts.restricted_to(self.terms(), &vars);
         let root = Closure::build(
             self,
             &Inputs {
