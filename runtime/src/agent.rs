@@ -29,7 +29,7 @@ use crate::context::{ContextParts, RecipeContext};
 use crate::expr::{Expr, Scope, VarRef};
 use crate::failure::{ErrorContext, Failure, FailureKind, ProvenanceLink};
 use crate::model::{AgentModel, VarKind};
-use crate::reasoner::{self, Step};
+use crate::reasoner::{Reasoner, Step};
 use crate::record::Event;
 use crate::system::Shared;
 use crate::value::{EvalError, Value};
@@ -216,6 +216,7 @@ struct Agent {
     name: Arc<str>,
     model: Arc<AgentModel>,
     shared: Arc<Shared>,
+    reasoner: Reasoner,
     inbox: Inbox,
     view: Arc<watch::Sender<View>>,
     subscribers: BTreeMap<Arc<str>, Vec<Inbox>>,
@@ -252,10 +253,12 @@ pub(crate) fn start(model: AgentModel, shared: Arc<Shared>) -> Inbox {
             )
         })
         .collect();
+    let reasoner = Reasoner::new(&model, &shared.domain);
     let agent = Agent {
         name,
         model: Arc::new(model),
         shared,
+        reasoner,
         inbox: inbox.clone(),
         view: Arc::new(watch::Sender::new(view)),
         subscribers: BTreeMap::new(),
@@ -530,13 +533,16 @@ impl Agent {
             Ok(true) => return self.reached(id),
             Ok(false) => {}
         }
-        let goal = &s.req.goal;
-        let clash = self.served.iter().find_map(|(other, o)| {
-            if *other == id || !o.state.is_live() || o.releasing {
-                return None;
-            }
-            reasoner::conflict(goal, &o.req.goal)
-                .map(|_| (*other, o.req.goal.to_string(), o.req.provenance.clone()))
+        let goal = s.req.goal.clone();
+        let active: Vec<(ConstraintId, &Expr)> = self
+            .served
+            .iter()
+            .filter(|(other, o)| **other != id && o.state.is_live() && !o.releasing)
+            .map(|(other, o)| (*other, &o.req.goal))
+            .collect();
+        let clash = self.reasoner.conflict(&goal, &active).and_then(|c| {
+            let o = self.served.get(&c.with)?;
+            Some((c.with, o.req.goal.to_string(), o.req.provenance.clone()))
         });
         if let Some((with, with_goal, provenance)) = clash {
             return self.fail(
@@ -556,13 +562,8 @@ impl Agent {
         let Some(s) = self.served.get_mut(&id) else {
             return;
         };
-        let planned = reasoner::plan(
-            &self.model,
-            &*self.view.borrow(),
-            &self.shared.domain,
-            &s.req.goal,
-            &s.excluded,
-        );
+        let view = self.view.borrow().clone();
+        let planned = self.reasoner.plan(&view, &s.req.goal, &s.excluded);
         match planned {
             Err(no) => {
                 let causes = s.failures.clone();

@@ -144,6 +144,11 @@ impl Domain {
         self
     }
 
+    /// The names of the functions, sorted.
+    pub fn names(&self) -> Vec<String> {
+        self.functions.keys().map(|k| k.to_string()).collect()
+    }
+
     pub fn call(&self, name: &str, args: &[Value]) -> Result<Value, EvalError> {
         let f = self
             .functions

@@ -1,16 +1,23 @@
-//! The agent's questions to its logic: does it hold, does it clash, how to reach it.
+//! The agent's questions to the logic engine: does it clash, and how to reach it.
 //!
-//! This is the narrow seam between the actor and logic reasoning (DESIGN.md §3.1,
-//! steps 1–3). It answers on the runtime's terms ([`Expr`]) with a deliberately
-//! simple theory: structural matching of conjuncts against task post-conditions,
-//! `v == c` bindings that later steps override, and clashes between bindings of one
-//! variable. The logic engine (`crate::logic`, issue 3) is the richer replacement;
-//! keeping every call behind these three functions makes the swap local.
+//! This is the seam between the actor and [`crate::logic`] (DESIGN.md §3.1, steps
+//! 2–3). Each agent owns one [`Reasoner`]: a [`Logic`] holding the agent's tasks (their
+//! pre/post terms), its controllable variables and the domain's pure functions. The
+//! runtime's terms ([`Expr`]) are interned into the engine's store on the way in;
+//! every variable is named `agent::var`, so third-agent references are ordinary
+//! variables whose values the agent knows through its subscriptions. Whether a goal
+//! holds on known values is the interpreter's business ([`Expr::holds`]); the engine
+//! answers consistency against the active constraints and plans from the values.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
+use std::sync::Arc;
 
-use crate::expr::{BinOp, Domain, Expr, Scope, UnOp, VarRef};
+use crate::constraint::ConstraintId;
+use crate::expr::{BinOp as EBin, Domain, Expr, UnOp as EUn, VarRef};
+use crate::logic::{
+    self, BinOp, FactOrigin, Facts, Logic, PlanOptions, Provenance, TaskId, TermId, UnOp,
+};
 use crate::model::{AgentModel, VarKind};
 use crate::value::Value;
 
@@ -46,40 +53,6 @@ impl Step {
     }
 }
 
-/// Bounds of the backward search.
-const MAX_DEPTH: usize = 6;
-const MAX_NODES: usize = 10_000;
-
-/// Whether `a` and `b` cannot hold together; `Some(reason)` when they clash.
-pub fn conflict(a: &Expr, b: &Expr) -> Option<String> {
-    for x in a.conjuncts() {
-        for y in b.conjuncts() {
-            if let Some(reason) = clash(x, y) {
-                return Some(reason);
-            }
-        }
-    }
-    None
-}
-
-fn clash(x: &Expr, y: &Expr) -> Option<String> {
-    if let (Some((v, c)), Some((w, d))) = (x.as_binding(), y.as_binding())
-        && v == w
-        && c.try_eq(d) == Ok(false)
-    {
-        return Some(format!("`{v}` cannot be both {c} and {d}"));
-    }
-    let negation = |p: &Expr, q: &Expr| match p {
-        Expr::Unary(UnOp::Not, inner) => **inner == *q,
-        Expr::Binary(BinOp::Ne, a, b) => {
-            *q == Expr::Binary(BinOp::Eq, a.clone(), b.clone())
-                || *q == Expr::Binary(BinOp::Eq, b.clone(), a.clone())
-        }
-        _ => false,
-    };
-    (negation(x, y) || negation(y, x)).then(|| format!("`{x}` contradicts `{y}`"))
-}
-
 /// Why no plan was found.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NoPlan {
@@ -92,135 +65,198 @@ impl fmt::Display for NoPlan {
     }
 }
 
-/// The current values, overridden by the bindings that earlier plan steps make true.
-struct Overlay<'a> {
-    base: &'a dyn Scope,
-    bindings: BTreeMap<VarRef, Value>,
+/// A clash between a new constraint and an active one.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Clash {
+    pub with: ConstraintId,
+    pub reason: String,
 }
 
-impl Scope for Overlay<'_> {
-    fn value(&self, var: &VarRef) -> Option<&Value> {
-        self.bindings.get(var).or_else(|| self.base.value(var))
-    }
-}
-
-struct Search<'a> {
-    model: &'a AgentModel,
-    domain: &'a Domain,
-    excluded: &'a BTreeSet<usize>,
-    depth_bound: usize,
-    /// Whether the last pass was cut by the depth bound (deeper may succeed).
-    bounded: bool,
-    nodes: usize,
-    reasons: Vec<String>,
-}
-
-#[derive(Clone)]
-struct Partial<'a> {
-    steps: Vec<Step>,
-    made: Vec<&'a Expr>,
-    bindings: BTreeMap<VarRef, Value>,
-}
-
-/// Backward chaining from `goal` over the agent's tasks (DESIGN.md §3.1 step 3).
-pub fn plan(
-    model: &AgentModel,
-    scope: &dyn Scope,
-    domain: &Domain,
-    goal: &Expr,
-    excluded: &BTreeSet<usize>,
-) -> Result<Vec<Step>, NoPlan> {
-    let mut search = Search {
-        model,
-        domain,
-        excluded,
-        depth_bound: 0,
-        bounded: false,
-        nodes: 0,
-        reasons: Vec::new(),
-    };
-    let atoms: Vec<&Expr> = goal.conjuncts();
-    // Iterative deepening: the first bound that admits a plan gives a shallowest one.
-    for bound in 1..=MAX_DEPTH {
-        search.depth_bound = bound;
-        search.reasons.clear();
-        let mut partial = Partial {
-            steps: Vec::new(),
-            made: Vec::new(),
-            bindings: BTreeMap::new(),
-        };
-        if search.achieve(&atoms, scope, &mut partial, 0) {
-            return Ok(partial.steps);
-        }
-        if !search.bounded {
-            break;
-        }
-        search.bounded = false;
-    }
-    let mut reasons = search.reasons;
-    reasons.sort();
-    reasons.dedup();
-    Err(NoPlan { reasons })
-}
-
-impl<'a> Search<'a> {
-    fn holds(&self, atom: &Expr, scope: &dyn Scope, partial: &Partial<'a>) -> bool {
-        if partial.made.iter().any(|m| **m == *atom) {
-            return true;
-        }
-        let overlay = Overlay {
-            base: scope,
-            bindings: partial.bindings.clone(),
-        };
-        atom.holds(&overlay, self.domain) == Ok(true)
-    }
-
-    fn achieve(
-        &mut self,
-        atoms: &[&'a Expr],
-        scope: &dyn Scope,
-        partial: &mut Partial<'a>,
-        depth: usize,
-    ) -> bool {
-        for atom in atoms {
-            if self.holds(atom, scope, partial) {
-                continue;
-            }
-            if !self.achieve_one(atom, scope, partial, depth) {
-                return false;
+fn to_logic(v: &Value) -> Option<logic::Value> {
+    Some(match v {
+        Value::Bool(b) => logic::Value::Bool(*b),
+        Value::Int(i) => logic::Value::Int(*i),
+        Value::Double(d) => logic::Value::Double(*d),
+        Value::Str(s) => logic::Value::Str(s.clone()),
+        Value::Enum { ty, variant } => logic::Value::Enum {
+            ty: ty.clone(),
+            variant: variant.clone(),
+        },
+        Value::Struct { ty, fields } => {
+            let fields: Option<Vec<(Arc<str>, logic::Value)>> = fields
+                .iter()
+                .map(|(n, v)| Some((n.clone(), to_logic(v)?)))
+                .collect();
+            logic::Value::Struct {
+                ty: ty.clone(),
+                fields: fields?.into(),
             }
         }
-        // Later steps may have undone an earlier atom (a binding overridden).
-        atoms.iter().all(|a| self.holds(a, scope, partial))
-    }
+        // Opaque values are never reasoned about.
+        Value::Opaque(_) => return None,
+    })
+}
 
-    /// `v == e` with `v` an own controllable and `e` known now (a constant, or a live
-    /// reference to another agent's variable): assign `v` directly.
-    fn assignment(
-        &self,
-        atom: &Expr,
-        scope: &dyn Scope,
-        partial: &Partial<'a>,
-    ) -> Option<(VarRef, Value)> {
-        let Expr::Binary(BinOp::Eq, a, b) = atom else {
-            return None;
-        };
-        // A task that makes the atom true says how it is done (LANGUAGE.md §5).
-        if self
-            .model
+fn from_logic(v: &logic::Value) -> Value {
+    match v {
+        logic::Value::Bool(b) => Value::Bool(*b),
+        logic::Value::Int(i) => Value::Int(*i),
+        logic::Value::Double(d) => Value::Double(*d),
+        logic::Value::Str(s) => Value::Str(s.clone()),
+        logic::Value::Enum { ty, variant } => Value::Enum {
+            ty: ty.clone(),
+            variant: variant.clone(),
+        },
+        logic::Value::Struct { ty, fields } => Value::Struct {
+            ty: ty.clone(),
+            fields: fields
+                .iter()
+                .map(|(n, v)| (n.clone(), from_logic(v)))
+                .collect::<Vec<_>>()
+                .into(),
+        },
+    }
+}
+
+/// One agent's logic: its tasks and controllables in an engine of its own.
+pub struct Reasoner {
+    logic: Logic,
+    /// Model task index -> engine task id (`None`: a condition could not be expressed).
+    tasks: Vec<Option<TaskId>>,
+    agent: Arc<str>,
+    controllables: BTreeSet<VarRef>,
+    /// Every task post-condition, to know which atoms a task produces.
+    posts: Vec<Expr>,
+    domain: Domain,
+}
+
+impl Reasoner {
+    pub fn new(model: &AgentModel, domain: &Domain) -> Reasoner {
+        let mut logic = Logic::new();
+        for name in domain.names() {
+            let (domain, fname) = (domain.clone(), name.clone());
+            logic.register_function(&name, move |args| {
+                let args: Vec<Value> = args.iter().map(from_logic).collect();
+                domain.call(&fname, &args).ok().as_ref().and_then(to_logic)
+            });
+        }
+        for v in &model.variables {
+            if v.kind == VarKind::Controllable {
+                let symbol = logic
+                    .terms_mut()
+                    .symbol(&format!("{}::{}", model.name, v.name));
+                logic.set_controllable(symbol);
+            }
+        }
+        let controllables = model
+            .variables
+            .iter()
+            .filter(|v| v.kind == VarKind::Controllable)
+            .map(|v| VarRef {
+                agent: model.name.clone(),
+                var: v.name.clone(),
+            })
+            .collect();
+        let posts = model
             .tasks
             .iter()
-            .any(|t| t.post.iter().any(|p| p.term == *atom))
-        {
+            .flat_map(|t| t.post.iter().map(|c| c.term.clone()))
+            .collect();
+        let mut reasoner = Reasoner {
+            logic,
+            tasks: Vec::new(),
+            agent: model.name.clone(),
+            controllables,
+            posts,
+            domain: domain.clone(),
+        };
+        for task in &model.tasks {
+            let pre: Option<Vec<TermId>> =
+                task.pre.iter().map(|c| reasoner.term(&c.term)).collect();
+            let post: Option<Vec<TermId>> =
+                task.post.iter().map(|c| reasoner.term(&c.term)).collect();
+            let id = match (pre, post) {
+                (Some(pre), Some(post)) => reasoner.logic.add_task(&task.name, &pre, &post).ok(),
+                _ => None,
+            };
+            reasoner.tasks.push(id);
+        }
+        reasoner
+    }
+
+    /// Interns a term; `None` for what the engine cannot represent (opaque constants,
+    /// `failure` tests).
+    fn term(&mut self, e: &Expr) -> Option<TermId> {
+        let t = self.logic.terms_mut();
+        Some(match e {
+            Expr::Const(v) => {
+                let v = to_logic(v)?;
+                t.constant(v)
+            }
+            Expr::Var(r) => t.var(&r.to_string()),
+            Expr::Call(f, args) => {
+                let args: Option<Vec<TermId>> = args.iter().map(|a| self.term(a)).collect();
+                let args = args?;
+                self.logic.terms_mut().app(f, &args)
+            }
+            Expr::Field(base, name) => {
+                let base = self.term(base)?;
+                self.logic.terms_mut().field(base, name)
+            }
+            Expr::Unary(op, a) => {
+                let a = self.term(a)?;
+                let op = match op {
+                    EUn::Not => UnOp::Not,
+                    EUn::Neg => UnOp::Neg,
+                };
+                self.logic.terms_mut().unary(op, a)
+            }
+            Expr::Binary(op, a, b) => {
+                let (a, b) = (self.term(a)?, self.term(b)?);
+                let op = match op {
+                    EBin::Or => BinOp::Or,
+                    EBin::And => BinOp::And,
+                    EBin::Eq => BinOp::Eq,
+                    EBin::Ne => BinOp::Ne,
+                    EBin::Lt => BinOp::Lt,
+                    EBin::Le => BinOp::Le,
+                    EBin::Gt => BinOp::Gt,
+                    EBin::Ge => BinOp::Ge,
+                    EBin::Add => BinOp::Add,
+                    EBin::Sub => BinOp::Sub,
+                    EBin::Mul => BinOp::Mul,
+                    EBin::Div => BinOp::Div,
+                };
+                self.logic.terms_mut().binary(op, a, b)
+            }
+            Expr::Failure(_) => return None,
+        })
+    }
+
+    /// The known values as facts.
+    fn facts(&mut self, view: &BTreeMap<VarRef, Value>) -> Facts {
+        let mut facts = Facts::new();
+        for (var, value) in view {
+            if let Some(v) = to_logic(value) {
+                let symbol = self.logic.terms_mut().symbol(&var.to_string());
+                facts.set_value(symbol, v, Provenance::Query);
+            }
+        }
+        facts
+    }
+
+    /// `v == e` with `v` an own controllable, `e` known now (a constant, or a live
+    /// reference to another agent's variable) and no task producing the atom: `v` is
+    /// assigned directly (LANGUAGE.md §5, "when no task says otherwise").
+    fn assignment(&self, atom: &Expr, view: &BTreeMap<VarRef, Value>) -> Option<(VarRef, Value)> {
+        let Expr::Binary(EBin::Eq, a, b) = atom else {
+            return None;
+        };
+        if self.posts.iter().any(|p| p == atom) {
             return None;
         }
         let own = |e: &Expr| match e {
-            Expr::Var(v)
-                if *v.agent == *self.model.name
-                    && self.model.var_kind(&v.var) == Some(VarKind::Controllable) =>
-            {
-                Some(v.clone())
-            }
+            Expr::Var(v) if self.controllables.contains(v) => Some(v.clone()),
             _ => None,
         };
         let (v, e) = match (own(a), own(b)) {
@@ -228,68 +264,95 @@ impl<'a> Search<'a> {
             (None, Some(v)) => (v, &**a),
             (None, None) => return None,
         };
-        if e.reads().contains(&v) {
+        if e.reads().iter().any(|r| r.agent == self.agent) {
             return None;
         }
-        let overlay = Overlay {
-            base: scope,
-            bindings: partial.bindings.clone(),
-        };
-        e.eval(&overlay, self.domain).ok().map(|value| (v, value))
+        e.eval(view, &self.domain).ok().map(|value| (v, value))
     }
 
-    fn achieve_one(
+    /// The first active constraint that `goal` contradicts (DESIGN.md §3.1 step 2).
+    pub fn conflict(&mut self, goal: &Expr, active: &[(ConstraintId, &Expr)]) -> Option<Clash> {
+        let goal = self.term(goal)?;
+        let mut facts = Facts::new();
+        for (id, e) in active {
+            if let Some(atom) = self.term(e) {
+                facts.assert(atom, Provenance::Asserted(FactOrigin(id.0)));
+            }
+        }
+        let conflict = self.logic.consistent(&facts, goal).err()?;
+        let with = conflict.origins().first().map(|o| ConstraintId(o.0))?;
+        Some(Clash {
+            with,
+            reason: conflict.reason.clone(),
+        })
+    }
+
+    /// A shortest plan for `goal` from the known values, without the excluded tasks
+    /// (DESIGN.md §3.1 step 3).
+    pub fn plan(
         &mut self,
-        atom: &'a Expr,
-        scope: &dyn Scope,
-        partial: &mut Partial<'a>,
-        depth: usize,
-    ) -> bool {
-        if depth >= self.depth_bound {
-            self.bounded = true;
-            return false;
-        }
-        if self.nodes >= MAX_NODES {
-            self.reasons
-                .push(format!("search budget of {MAX_NODES} nodes exhausted"));
-            return false;
-        }
-        let model = self.model;
-        for (t, task) in model.tasks.iter().enumerate() {
-            if !task.post.iter().any(|p| p.term == *atom) {
-                continue;
-            }
-            if self.excluded.contains(&t) {
-                self.reasons
-                    .push(format!("task {} already failed", task.name));
-                continue;
-            }
-            self.nodes += 1;
-            let saved = partial.clone();
-            let pres: Vec<&'a Expr> = task.pre.iter().map(|c| &c.term).collect();
-            if self.achieve(&pres, scope, partial, depth + 1) {
-                partial.steps.push(Step::Task(t));
-                for p in &task.post {
-                    if let Some((v, c)) = p.term.as_binding() {
-                        partial.bindings.insert(v.clone(), c.clone());
-                    }
-                    partial.made.retain(|m| conflict(m, &p.term).is_none());
-                    partial.made.push(&p.term);
+        view: &BTreeMap<VarRef, Value>,
+        goal: &Expr,
+        excluded: &BTreeSet<usize>,
+    ) -> Result<Vec<Step>, NoPlan> {
+        let mut steps = Vec::new();
+        let mut after = view.clone();
+        let mut rest = Vec::new();
+        for atom in goal.conjuncts() {
+            match self.assignment(atom, view) {
+                Some((var, value)) => {
+                    after.insert(var.clone(), value.clone());
+                    steps.push(Step::Assign(var, value));
                 }
-                return true;
+                None => rest.push(atom),
             }
-            *partial = saved;
         }
-        if let Some((v, c)) = self.assignment(atom, scope, partial) {
-            partial.steps.push(Step::Assign(v.clone(), c.clone()));
-            partial.bindings.insert(v, c);
-            partial.made.retain(|m| conflict(m, atom).is_none());
-            partial.made.push(atom);
-            return true;
+        if rest
+            .iter()
+            .all(|a| a.holds(&after, &self.domain) == Ok(true))
+        {
+            return Ok(steps);
         }
-        self.reasons
-            .push(format!("no task of {} makes `{atom}` true", model.name));
-        false
+        let unexpressible = || NoPlan {
+            reasons: vec![format!("`{goal}` cannot be reasoned about")],
+        };
+        let atoms: Option<Vec<TermId>> = rest.into_iter().map(|a| self.term(a)).collect();
+        let atoms = atoms.ok_or_else(unexpressible)?;
+        let facts = self.facts(&after);
+        let options = PlanOptions {
+            excluded: excluded
+                .iter()
+                .filter_map(|t| self.tasks.get(*t).copied().flatten())
+                .collect(),
+            ..PlanOptions::default()
+        };
+        let plan = self.logic.plan(&facts, &atoms, &options).map_err(|no| {
+            let mut reasons = vec![no.to_string()];
+            let failed: Vec<&str> = options
+                .excluded
+                .iter()
+                .filter_map(|id| self.logic.task(*id).map(|t| t.name.as_str()))
+                .collect();
+            if !failed.is_empty() {
+                reasons.push(format!("already failed: {}", failed.join(", ")));
+            }
+            NoPlan { reasons }
+        })?;
+        steps.extend(plan.steps.iter().filter_map(|step| {
+            match step {
+                logic::Step::Task(id) => self
+                    .tasks
+                    .iter()
+                    .position(|t| *t == Some(*id))
+                    .map(Step::Task),
+                logic::Step::Assign { var, value } => {
+                    let name = self.logic.terms().name(*var);
+                    let (agent, var) = name.split_once("::").unwrap_or((&self.agent, name));
+                    Some(Step::Assign(VarRef::new(agent, var), from_logic(value)))
+                }
+            }
+        }));
+        Ok(steps)
     }
 }
 
@@ -299,92 +362,93 @@ mod tests {
     use crate::expr::build::*;
     use crate::model::TaskDecl;
 
+    fn empty(b: bool) -> Expr {
+        eq(var("3DMap", "isEmpty"), val(b))
+    }
+
+    fn near() -> Expr {
+        lt(var("3DMap", "lastMerged"), val(1))
+    }
+
+    /// Listing 1's 3DMap.
     fn map_model() -> AgentModel {
-        let empty = |b: bool| eq(var("3DMap", "isEmpty"), val(b));
-        let near = lt(var("3DMap", "lastMerged"), val(1));
         AgentModel::new("3DMap")
             .controllable("isEmpty", true)
             .readable("lastMerged", 10)
+            .controllable("mode", 0)
             .task(TaskDecl::new("clear").pre(empty(false)).post(empty(true)))
             .task(
                 TaskDecl::new("merge")
                     .pre(empty(false))
                     .post(empty(false))
-                    .post(near.clone()),
+                    .post(near()),
             )
             .task(
                 TaskDecl::new("panoramicView")
                     .pre(empty(true))
                     .post(empty(false))
-                    .post(near),
+                    .post(near()),
             )
     }
 
-    fn scope(empty: bool) -> BTreeMap<VarRef, Value> {
-        let mut s = BTreeMap::new();
-        s.insert(VarRef::new("3DMap", "isEmpty"), Value::Bool(empty));
-        s.insert(VarRef::new("3DMap", "lastMerged"), Value::Int(10));
-        s
+    fn view(is_empty: bool) -> BTreeMap<VarRef, Value> {
+        BTreeMap::from([
+            (VarRef::new("3DMap", "isEmpty"), Value::Bool(is_empty)),
+            (VarRef::new("3DMap", "lastMerged"), Value::Int(10)),
+            (VarRef::new("3DMap", "mode"), Value::Int(0)),
+            (VarRef::new("pos", "mode"), Value::Int(4)),
+        ])
     }
 
     #[test]
-    fn plans_listing_1() {
-        let m = map_model();
-        let d = Domain::new();
-        let near = lt(var("3DMap", "lastMerged"), val(1));
+    fn plans_listing_1_through_the_engine() {
+        let mut r = Reasoner::new(&map_model(), &Domain::new());
         let none = BTreeSet::new();
+        assert_eq!(r.plan(&view(true), &near(), &none), Ok(vec![Step::Task(2)]));
         assert_eq!(
-            plan(&m, &scope(true), &d, &near, &none),
-            Ok(vec![Step::Task(2)])
-        );
-        assert_eq!(
-            plan(&m, &scope(false), &d, &near, &none),
+            r.plan(&view(false), &near(), &none),
             Ok(vec![Step::Task(1)])
         );
-        let empty = eq(var("3DMap", "isEmpty"), val(true));
         assert_eq!(
-            plan(&m, &scope(false), &d, &empty, &none),
+            r.plan(&view(false), &empty(true), &none),
             Ok(vec![Step::Task(0)])
         );
-        assert_eq!(plan(&m, &scope(true), &d, &empty, &none), Ok(vec![]));
-        // Without merge, a non-empty map is cleared first, then viewed.
-        let no_merge = BTreeSet::from([1]);
-        assert_eq!(
-            plan(&m, &scope(false), &d, &near, &no_merge),
-            Ok(vec![Step::Task(0), Step::Task(2)])
+        assert_eq!(r.plan(&view(true), &empty(true), &none), Ok(vec![]));
+        let err = r
+            .plan(&view(true), &near(), &BTreeSet::from([1, 2]))
+            .expect_err("excluded");
+        assert!(
+            err.to_string()
+                .contains("already failed: merge, panoramicView"),
+            "{err}"
         );
     }
 
     #[test]
-    fn assigns_controllables_and_explains_failures() {
-        let m = AgentModel::new("a").controllable("x", 0).readable("y", 0);
-        let d = Domain::new();
-        let s = BTreeMap::new();
-        let goal = eq(var("a", "x"), val(3));
+    fn assigns_controllables_from_constants_and_live_values() {
+        let mut r = Reasoner::new(&map_model(), &Domain::new());
+        let mode = VarRef::new("3DMap", "mode");
+        let goal = eq(var("3DMap", "mode"), val(3));
         assert_eq!(
-            plan(&m, &s, &d, &goal, &BTreeSet::new()),
-            Ok(vec![Step::Assign(VarRef::new("a", "x"), Value::Int(3))])
+            r.plan(&view(true), &goal, &BTreeSet::new()),
+            Ok(vec![Step::Assign(mode.clone(), Value::Int(3))])
         );
-        let err =
-            plan(&m, &s, &d, &eq(var("a", "y"), val(3)), &BTreeSet::new()).expect_err("readable");
+        let follow = eq(var("3DMap", "mode"), var("pos", "mode"));
         assert_eq!(
-            err.reasons,
-            vec!["no task of a makes `a::y == 3` true".to_string()]
+            r.plan(&view(true), &follow, &BTreeSet::new()),
+            Ok(vec![Step::Assign(mode, Value::Int(4))])
         );
     }
 
     #[test]
-    fn bindings_of_one_variable_clash() {
-        let fwd = eq(
-            var("stereo", "orientation"),
-            val(Value::enumeration("o", "forward")),
+    fn a_clash_names_the_active_constraint() {
+        let mut r = Reasoner::new(&map_model(), &Domain::new());
+        let (a, b) = (empty(true), eq(var("3DMap", "mode"), val(1)));
+        let active = [(ConstraintId(7), &a), (ConstraintId(8), &b)];
+        assert_eq!(
+            r.conflict(&empty(false), &active).map(|c| c.with),
+            Some(ConstraintId(7))
         );
-        let tgt = eq(
-            var("stereo", "orientation"),
-            val(Value::enumeration("o", "target")),
-        );
-        assert!(conflict(&fwd, &tgt).is_some());
-        assert!(conflict(&fwd, &fwd).is_none());
-        assert!(conflict(&not(fwd.clone()), &fwd).is_some());
+        assert_eq!(r.conflict(&eq(var("3DMap", "mode"), val(1)), &active), None);
     }
 }

@@ -187,8 +187,8 @@ async fn a_violated_assertion_fails_the_recipe_and_the_failure_reaches_the_missi
     };
     assert_eq!(
         f.to_string(),
-        "oven #1 `oven::baking == true`: unsatisfiable: no task of oven makes `oven::baking == true` true; \
-         task bake already failed\n  caused by: oven task bake: unsatisfiable: no recipe left for task bake; \
+        "oven #1 `oven::baking == true`: unsatisfiable: no plan (0 nodes explored); no task can \
+         make true: oven::baking == true; already failed: bake\n  caused by: oven task bake: unsatisfiable: no recipe left for task bake; \
          bake_r: already tried for this task\n    caused by: oven task bake recipe bake_r: assertion violated: \
          `oven::temperature < 250`"
     );

@@ -132,7 +132,8 @@ async fn unsatisfiable_goals_fail_with_reasons_and_unknown_agents_are_rejected()
     );
     assert_eq!(
         err.to_string(),
-        "loco #1 `loco::pos == 7`: unsatisfiable: no task of loco makes `loco::pos == 7` true"
+        "loco #1 `loco::pos == 7`: unsatisfiable: no plan (4 nodes explored); every reachable state \
+         explored, the tasks never apply"
     );
     let err = system
         .make(eq(var("nobody", "x"), val(1)))

@@ -634,8 +634,8 @@ async fn an_unresolvable_conflict_fails_with_a_tree_that_reaches_the_top() {
     let tree = err.to_string();
     assert_eq!(
         tree,
-        "targetPos #4 `targetPos::tracking == true`: unsatisfiable: no task of targetPos makes \
-         `targetPos::tracking == true` true; task track already failed\n\
+        "targetPos #4 `targetPos::tracking == true`: unsatisfiable: no plan (0 nodes explored); \
+         no task can make true: targetPos::tracking == true; already failed: track\n\
          \x20 caused by: targetPos task track: unsatisfiable: no recipe left for task track; \
          stereo_on_target: already tried for this task\n\
          \x20   caused by: targetPos task track recipe stereo_on_target #5 \
