@@ -170,8 +170,8 @@ impl Gen<'_> {
                     quote!(#x.to_value())
                 }
                 None => {
-                    let ty = self.rust_type(v.ty)?;
-                    quote!(<#ty as Default>::default().to_value())
+                    let value = self.default_value(v.ty)?;
+                    quote!(#value.to_value())
                 }
             };
             vars.push(quote!(.variable(#name, rt::VarKind::#kind, #initial)));

@@ -35,7 +35,51 @@ impl Gen<'_> {
         } else {
             quote!()
         };
-        quote!(#[derive(Clone, #copy Debug, Default, #plain)])
+        // `identifier` (the runtime's `ConstraintId`) has no `Default`: such a struct
+        // gets a written one (`manual_default`).
+        let default = if self.has_identifier_field(id) {
+            quote!()
+        } else {
+            quote!(Default,)
+        };
+        quote!(#[derive(Clone, #copy Debug, #default #plain)])
+    }
+
+    fn has_identifier_field(&self, id: TypeId) -> bool {
+        matches!(&self.model.ty(id).kind, TypeKind::Struct { fields }
+            if fields.iter().any(|f| f.ty == Type::Identifier))
+    }
+
+    /// The value a variable or field of type `ty` starts at without an initial value.
+    pub(super) fn default_value(&self, ty: Type) -> Result<TokenStream, CodegenError> {
+        if ty == Type::Identifier {
+            return Ok(quote!(rt::ConstraintId(0)));
+        }
+        let t = self.rust_type(ty)?;
+        Ok(quote!(<#t as Default>::default()))
+    }
+
+    fn manual_default(
+        &self,
+        id: TypeId,
+        fields: &[crate::model::Field],
+    ) -> Result<TokenStream, CodegenError> {
+        if !self.has_identifier_field(id) {
+            return Ok(quote!());
+        }
+        let name = &self.names.types[id.index()];
+        let idents = &self.names.fields[id.index()];
+        let values = fields
+            .iter()
+            .map(|f| self.default_value(f.ty))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(quote! {
+            impl Default for #name {
+                fn default() -> Self {
+                    #name { #(#idents: #values,)* }
+                }
+            }
+        })
     }
 
     fn type_def(&self, id: TypeId, def: &TypeDef) -> Result<TokenStream, CodegenError> {
@@ -54,10 +98,13 @@ impl Gen<'_> {
                 }
                 let spec_fields = fields.iter().map(|f| &f.name);
                 let spec_fields2 = spec_fields.clone();
+                let default = self.manual_default(id, fields)?;
                 quote! {
                     #[doc = #doc]
                     #derives
                     pub struct #name { #(#decls,)* }
+
+                    #default
 
                     impl support::SpecValue for #name {
                         fn to_value(&self) -> rt::Value {
