@@ -12,7 +12,8 @@
 //!   constructors, which is what generated code calls.
 //! - [`facts`]: fact sets. A variable's value is replaced in place
 //!   ([`Facts::set_value`]); nothing is derived until a query asks.
-//! - Reasoning (`closure`, private) is built per query over a fact set: a union-find
+//! - Reasoning (`closure`, private) is built per query over a fact set (values of
+//!   variables no atom mentions stay plain look-ups outside it): a union-find
 //!   with congruence closure for `==`, ground evaluation through the registered domain
 //!   functions ([`Logic::register_function`]) and arithmetic, per-class numeric bounds
 //!   and an order graph for `< <= > >=`, then bounded forward saturation of the
@@ -35,6 +36,9 @@
 //!   clauses are present) when adding `!p` is inconsistent; `False` symmetrically;
 //!   `Unknown` otherwise. On an inconsistent fact set every query answers `Unknown`:
 //!   ask [`Logic::check`] first.
+//! - Not (yet) covered: `a <= b` and `b <= a` do not merge `a` and `b`; bounds are
+//!   real-valued, so `n > 2 && n < 3` on an `int` is not seen as empty; no arithmetic
+//!   reasoning on unknown terms (`x + 1 > x` is unknown).
 //!
 //! # Rules (LANGUAGE.md §6)
 //! A rule `premises |- conclusions` has holes (logic variables) that match any class.

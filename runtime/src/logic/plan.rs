@@ -37,8 +37,17 @@
 //! only mentions variables unrelated to the goal, so (for conditions whose variables
 //! are linked only through facts, tasks and rules) it cannot change whether the goal
 //! or a reached pre holds: the search stays exact while touching only what is reached.
+//! For the same reason the search states carry only the facts over reached
+//! variables, so a state's cost follows what is reached, not the agent's size.
 //! Goal atoms whose own reach contains no step can never change; when one of them
 //! does not hold, the answer is [`NoPlanReason::Unproducible`] without any search.
+//!
+//! Limits of exactness: variables are linked through facts, tasks and rules, not
+//! through shared constants; so a domain function without evaluator applied to two
+//! unrelated variables that happen to hold the same value (`f(a)`, `f(b)`, `a == b`
+//! only because both are 3) may see the planner miss a link a forward search over
+//! every task would use. The property test `planner_agrees_with_brute_force` checks
+//! the exactness on random domains of value, equality and order conditions.
 
 use std::fmt;
 
