@@ -468,6 +468,8 @@ impl Agent {
 
     fn on_constrain(&mut self, req: Request) {
         let id = req.id;
+        // Watch the requester too: if it disappears, what it asked for is released.
+        self.peer(&req.from.name.clone());
         let reads = req.goal.reads();
         let known = self.subscribe(&reads);
         self.served.insert(

@@ -181,6 +181,18 @@ impl System {
         })
     }
 
+    /// Stops an agent, as if its process had died: what depends on it fails with
+    /// *agent down* (DESIGN.md §6). False if there is no such agent.
+    pub fn stop(&self, agent: &str) -> bool {
+        let removed = self
+            .shared
+            .directory
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .remove(agent);
+        removed.is_some_and(|inbox| inbox.send(Msg::Stop))
+    }
+
     /// Every constraint alive in the system, sorted by id.
     pub async fn live_constraints(&self) -> Vec<LiveConstraint> {
         let mut out = Vec::new();

@@ -354,3 +354,106 @@ async fn the_senders_variables_are_snapshots_and_a_third_agents_are_live() {
     flying.release().await;
     assert_no_leak(&system).await;
 }
+
+/// DESIGN.md §6: an agent that disappears turns what depends on it into *agent
+/// down* failures, and recovery proceeds as for any failure; nothing hangs.
+#[tokio::test(start_paused = true)]
+async fn an_agent_that_disappears_fails_what_depends_on_it_and_recovery_follows() {
+    let via = |name: &str, helper: &'static str, prefer: i64| {
+        RecipeDecl::new(
+            name,
+            recipe(move |ctx: RecipeContext| async move {
+                ctx.ensure(is_true(helper, "on")).await?;
+                ctx.sleep(Duration::from_millis(50)).await?;
+                ctx.set("done", true).await
+            }),
+        )
+        .implements("work")
+        .constrains(helper)
+        .prefer(prefer)
+    };
+    let boss = AgentModel::new("boss")
+        .readable("done", false)
+        .task(TaskDecl::new("work").post(is_true("boss", "done")))
+        .recipe(via("with_left", "left", 2))
+        .recipe(via("with_right", "right", 1));
+    let system = System::new(Domain::new());
+    system.spawn(boss).expect("valid");
+    system
+        .spawn(AgentModel::new("left").controllable("on", false))
+        .expect("valid");
+    system
+        .spawn(AgentModel::new("right").controllable("on", false))
+        .expect("valid");
+    let (done, stopped) = tokio::join!(system.make(is_true("boss", "done")), async {
+        tokio::time::sleep(Duration::from_millis(10)).await;
+        system.stop("left")
+    });
+    assert!(stopped);
+    done.expect("boss recovers through right");
+    assert_eq!(
+        chosen(&system),
+        pairs(&[("boss", "with_left"), ("boss", "with_right")])
+    );
+    let records = system.recorder().records();
+    let down = records.iter().find_map(|r| match &r.event {
+        roar_runtime::Event::RecipeEnded {
+            recipe,
+            failure: Some(f),
+            ..
+        } if recipe == "with_left" => Some(f.to_string()),
+        _ => None,
+    });
+    assert_eq!(
+        down.as_deref(),
+        Some(
+            "boss task work recipe with_left #2 `left::on == true`: a constraint it needs failed\n  \
+             caused by: left: agent `left` is down"
+        )
+    );
+    assert_no_leak(&system).await;
+}
+
+/// The other direction: when a requester disappears, the constraints it held on
+/// others are released, so nothing leaks.
+#[tokio::test(start_paused = true)]
+async fn the_constraints_of_an_agent_that_disappears_are_released() {
+    let holder = AgentModel::new("holder")
+        .readable("holding", false)
+        .task(TaskDecl::new("hold").post(is_true("holder", "holding")))
+        .recipe(
+            RecipeDecl::new(
+                "hold_r",
+                recipe(|ctx: RecipeContext| async move {
+                    ctx.ensure(is_true("door", "open")).await?;
+                    ctx.set("holding", true).await?;
+                    loop {
+                        ctx.sleep(Duration::from_millis(10)).await?;
+                    }
+                }),
+            )
+            .implements("hold")
+            .constrains("door"),
+        );
+    let system = System::new(Domain::new());
+    system.spawn(holder).expect("valid");
+    system
+        .spawn(AgentModel::new("door").controllable("open", false))
+        .expect("valid");
+    let mut held = system
+        .ensure(is_true("holder", "holding"))
+        .await
+        .expect("holds");
+    assert_eq!(system.live_constraints().await.len(), 2);
+    assert!(system.stop("holder"));
+    assert_eq!(
+        held.next_update().await,
+        None,
+        "the mission sees its target go"
+    );
+    assert_eq!(
+        states(&system, "door::open == true"),
+        vec![LifeState::Pending, LifeState::Holding, LifeState::Released]
+    );
+    assert_no_leak(&system).await;
+}
