@@ -498,4 +498,70 @@ mod tests {
         assert_eq!(e.holds(&scope, &Domain::new()), Ok(true));
         assert_eq!(e.conjuncts().len(), 2);
     }
+
+    mod properties {
+        use super::*;
+        use proptest::prelude::*;
+
+        const OPS: [BinOp; 12] = [
+            BinOp::Or,
+            BinOp::And,
+            BinOp::Eq,
+            BinOp::Ne,
+            BinOp::Lt,
+            BinOp::Le,
+            BinOp::Gt,
+            BinOp::Ge,
+            BinOp::Add,
+            BinOp::Sub,
+            BinOp::Mul,
+            BinOp::Div,
+        ];
+
+        fn value() -> impl Strategy<Value = Value> {
+            prop_oneof![
+                any::<bool>().prop_map(Value::Bool),
+                any::<i64>().prop_map(Value::Int),
+                any::<f64>().prop_map(Value::Double),
+                "[a-z]{0,3}".prop_map(|s| Value::str(&s)),
+            ]
+        }
+
+        fn expr() -> impl Strategy<Value = Expr> {
+            let leaf = prop_oneof![
+                value().prop_map(Expr::Const),
+                "[ab]".prop_map(|v| var("a", &v)),
+                "[ab]".prop_map(|v| var("other", &v)),
+            ];
+            leaf.prop_recursive(4, 32, 3, |inner| {
+                prop_oneof![
+                    (inner.clone(), inner.clone(), 0..OPS.len())
+                        .prop_map(|(a, b, op)| Expr::Binary(OPS[op], Box::new(a), Box::new(b))),
+                    inner.clone().prop_map(not),
+                    inner.clone().prop_map(neg),
+                    proptest::collection::vec(inner, 0..3).prop_map(|args| call("first", args)),
+                ]
+            })
+        }
+
+        proptest! {
+            /// Bad terms never panic, and a snapshot evaluates like the live term.
+            #[test]
+            fn evaluation_is_total_and_snapshots_agree(e in expr(), a in value(), b in value()) {
+                let scope = BTreeMap::from([
+                    (VarRef::new("a", "a"), a),
+                    (VarRef::new("a", "b"), b.clone()),
+                    (VarRef::new("other", "a"), b),
+                ]);
+                let domain = Domain::new().with_function("first", |args| {
+                    args.first().cloned().ok_or_else(|| "no argument".to_string())
+                });
+                let live = e.eval(&scope, &domain);
+                let _ = e.to_string();
+                let snap = e.snapshot("a", &scope).expect("every variable of `a` is known");
+                prop_assert!(snap.reads().iter().all(|r| &*r.agent != "a"));
+                prop_assert_eq!(snap.eval(&scope, &domain), live);
+            }
+        }
+    }
 }
