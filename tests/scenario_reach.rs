@@ -1,19 +1,34 @@
-//! `reach`: coordinates on flat ground among rocks.
+//! `reach`: coordinates on flat ground among rocks, by 2D navigation on stereo depth.
 
 use roar_rover::mission::{MissionOptions, run_mission, scenario};
 
 #[tokio::test(start_paused = true)]
-async fn reach_gets_to_the_goal_on_flat_ground_with_2d_navigation() {
+async fn reach_gets_to_the_goal_by_2d_navigation_without_collision_or_leak() {
     let s = scenario("reach").expect("a scenario");
     let outcome = run_mission(&s, 1, &MissionOptions::default()).await;
-    eprintln!(
-        "reached {} t={} d={} legs={} fail={:?}",
-        outcome.reached, outcome.sim_time, outcome.distance, outcome.legs, outcome.failure
+    assert!(outcome.succeeded(), "{:?}", outcome.failure);
+    assert!(
+        outcome.distance_to_goal < 1.5,
+        "{}",
+        outcome.distance_to_goal
     );
-    eprintln!("strategies {:?}", outcome.strategies());
-    eprintln!("recoveries {:?}", outcome.recoveries);
-    eprintln!("leaked {:?}", outcome.leaked);
-    eprintln!("records {}", outcome.records.len());
-    std::fs::write("/tmp/rv/reach.jsonl", outcome.trace_json_lines()).ok();
-    assert!(outcome.reached);
+    assert_eq!(outcome.collisions, 0);
+    assert_eq!(
+        outcome.strategies(),
+        ["2DPath_reach_goal via 2DMap<-stereo"],
+        "flat ground all the way"
+    );
+    assert!(
+        outcome.chosen("3DMap").is_empty(),
+        "no terrain model on flat ground"
+    );
+    assert!(outcome.recoveries.is_empty() && outcome.negotiations.is_empty());
+    assert!(outcome.leaked.is_empty(), "{:?}", outcome.leaked);
+    // It went round the rock that sits on the straight line.
+    let offset = outcome
+        .samples
+        .iter()
+        .map(|p| (p.pose.y - 10.0).abs())
+        .fold(0.0, f64::max);
+    assert!(offset > 1.0, "never left the straight line: {offset}");
 }

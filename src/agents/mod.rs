@@ -5,7 +5,7 @@
 //! the traversability map, the target tracker...) live in one [`RoverState`] behind a
 //! mutex, shared by the implementations: a real rover's modules share the robot the
 //! same way. Time belongs to the mission: a world task steps the simulator every
-//! [`TICK`] on tokio's clock and announces the tick on a `watch` channel, and every
+//! [`TICK`] on tokio's clock and announces the tick to whoever waits for it, and every
 //! long-running action (a sensor acquiring, a map merging, a planner planning) does one
 //! step of its work per tick. Nothing sleeps on the wall clock, so a mission on a
 //! paused clock takes the time of its computations only.
@@ -25,7 +25,7 @@ use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 use roar_runtime::{AgentModel, Failure, RecipeContext, Value, model::RecipeFn};
-use tokio::sync::watch;
+use tokio::sync::Notify;
 
 use crate::sim::{
     ArcPlanner, Avoid, DepthPatch, Dtm, LaserScan, ModeSelector, MotionArc, Pose, SegmentMap,
@@ -119,14 +119,16 @@ impl RoverState {
 #[derive(Clone)]
 pub struct Rover {
     state: Arc<Mutex<RoverState>>,
-    ticks: watch::Sender<u64>,
+    /// Not a `watch` channel: its receivers wait on one of several notifiers chosen at
+    /// random, so the actions would wake in a different order from run to run.
+    ticks: Arc<Notify>,
 }
 
 impl Rover {
     pub fn new(sim: Simulator) -> Self {
         Rover {
             state: Arc::new(Mutex::new(RoverState::new(sim))),
-            ticks: watch::Sender::new(0),
+            ticks: Arc::new(Notify::new()),
         }
     }
 
@@ -147,16 +149,13 @@ impl Rover {
     /// Announces that the world advanced to `tick`.
     pub fn announce(&self, tick: u64) {
         self.lock().tick = tick;
-        self.ticks.send_replace(tick);
+        self.ticks.notify_waiters();
     }
 
     /// Waits for the next tick of the world; the tick number.
     pub async fn next_tick(&self) -> u64 {
-        let mut rx = self.ticks.subscribe();
-        rx.mark_unchanged();
-        // The sender lives as long as `self`: `changed` cannot fail here.
-        let _ = rx.changed().await;
-        *rx.borrow_and_update()
+        self.ticks.notified().await;
+        self.lock().tick
     }
 }
 

@@ -255,7 +255,9 @@ pub async fn run_mission(
         tokio::pin!(reach, track);
         let mut tracking = None;
         let result = loop {
+            // Biased: tokio's default random branch order would make runs differ.
             tokio::select! {
+                biased;
                 r = &mut reach => break r,
                 t = &mut track, if tracking.is_none() => tracking = Some(t),
             }
@@ -497,4 +499,54 @@ fn negotiations(records: &[Record]) -> Vec<Negotiation> {
 
 fn seconds(at_us: u64) -> f64 {
     at_us as f64 / 1e6
+}
+
+impl MissionOutcome {
+    /// The recipes `agent` chose, in order.
+    pub fn chosen(&self, agent: &str) -> Vec<String> {
+        self.records
+            .iter()
+            .filter(|r| r.agent == agent)
+            .filter_map(|r| match &r.event {
+                Event::RecipeChosen { recipe, .. } => Some(recipe.clone()),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// The life cycle of every constraint sent with exactly this goal text, in order.
+    pub fn states_of_goal(&self, goal: &str) -> Vec<Vec<roar_runtime::LifeState>> {
+        let ids: Vec<_> = self
+            .records
+            .iter()
+            .filter_map(|r| match &r.event {
+                Event::ConstraintSent { id, goal: g, .. } if g == goal => Some(*id),
+                _ => None,
+            })
+            .collect();
+        let mut out: Vec<Vec<roar_runtime::LifeState>> = Vec::new();
+        for id in ids {
+            let states = self
+                .records
+                .iter()
+                .filter_map(|r| match &r.event {
+                    Event::Transition { id: i, state, .. } if *i == id => Some(*state),
+                    _ => None,
+                })
+                .collect();
+            // A constraint retried after a negotiation is sent twice with one id.
+            if !out.is_empty() && out.last() == Some(&states) {
+                continue;
+            }
+            out.push(states);
+        }
+        out
+    }
+
+    /// The path sample nearest to `time`.
+    pub fn sample_at(&self, time: f64) -> Option<&PathSample> {
+        self.samples
+            .iter()
+            .min_by(|a, b| (a.time - time).abs().total_cmp(&(b.time - time).abs()))
+    }
 }
