@@ -498,7 +498,7 @@ impl Expr {
     /// fingerprints. Lets task matching find candidates by lookup instead of by scan.
     pub fn fingerprint(&self) -> u64 {
         use std::hash::Hasher;
-        let mut hasher = std::collections::hash_map::DefaultHasher::new();
+        let mut hasher = rustc_hash::FxHasher::default();
         self.hash_meaning(&mut hasher);
         hasher.finish()
     }

@@ -51,7 +51,7 @@ pub(super) struct Locals {
     pub types: Vec<Option<Type>>,
     pub read: Vec<bool>,
     /// The locals in scope at this point of the block, by name (no shadowing exists).
-    pub visible: std::collections::HashMap<String, LocalId>,
+    pub visible: rustc_hash::FxHashMap<String, LocalId>,
 }
 
 /// What an expression may see.

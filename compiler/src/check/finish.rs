@@ -7,7 +7,7 @@
 //! [`Expr::fingerprint`], so a recipe only looks at the tasks that share one of its
 //! `Post` conditions, and [`Expr::same_as`] confirms.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 use crate::diagnostics::{Code, Diagnostic};
 use crate::model::{self, AgentId, Expr, RecipeId, TaskId, VarKind};
@@ -16,31 +16,44 @@ use super::analysis::{self, Edge};
 use super::body::CheckedRecipe;
 use super::{AgentInfo, Checker};
 
-/// How many of a task's post-conditions a recipe's `Post` holds.
-fn matched_posts(task: &[Expr], post_index: &HashMap<u64, Vec<usize>>, post: &[Expr]) -> usize {
+/// Post-conditions indexed by [`Expr::fingerprint`]: fingerprint to positions.
+type PostIndex<T> = FxHashMap<u64, Vec<T>>;
+
+/// How many of a task's post-conditions (with their fingerprints) a recipe's `Post`
+/// holds.
+fn matched_posts(
+    task: &[Expr],
+    prints: &[u64],
+    post_index: &PostIndex<usize>,
+    post: &[Expr],
+) -> usize {
     task.iter()
-        .filter(|q| {
+        .zip(prints)
+        .filter(|(q, print)| {
             post_index
-                .get(&q.fingerprint())
+                .get(print)
                 .is_some_and(|ps| ps.iter().any(|&p| post[p].same_as(q)))
         })
         .count()
 }
 
 /// The tasks a recipe implements by its `Post`, in declaration order; otherwise the
-/// task that comes closest (most of its post matched), for the hint.
+/// task that comes closest (most of its post matched), for the hint. `task_prints`
+/// holds the fingerprints of each task's post-conditions, computed once per agent.
 fn implemented_tasks(
     info: &AgentInfo<'_>,
-    task_index: &HashMap<u64, Vec<TaskId>>,
+    task_index: &PostIndex<TaskId>,
+    task_prints: &[Vec<u64>],
     post: &[Expr],
 ) -> Result<Vec<TaskId>, Option<TaskId>> {
-    let mut post_index: HashMap<u64, Vec<usize>> = HashMap::new();
-    for (i, p) in post.iter().enumerate() {
-        post_index.entry(p.fingerprint()).or_default().push(i);
+    let prints: Vec<u64> = post.iter().map(Expr::fingerprint).collect();
+    let mut post_index: PostIndex<usize> = FxHashMap::default();
+    for (i, &print) in prints.iter().enumerate() {
+        post_index.entry(print).or_default().push(i);
     }
-    let mut candidates: Vec<TaskId> = post
+    let mut candidates: Vec<TaskId> = prints
         .iter()
-        .filter_map(|p| task_index.get(&p.fingerprint()))
+        .filter_map(|print| task_index.get(print))
         .flatten()
         .copied()
         .collect();
@@ -50,7 +63,7 @@ fn implemented_tasks(
     let mut closest: Option<(usize, TaskId)> = None;
     for task in candidates {
         let posts = &info.model.tasks[task.index()].post;
-        let matched = matched_posts(posts, &post_index, post);
+        let matched = matched_posts(posts, &task_prints[task.index()], &post_index, post);
         if matched == posts.len() {
             implemented.push(task);
         } else if matched > 0 && closest.is_none_or(|(best, _)| matched > best) {
@@ -116,10 +129,16 @@ impl<'a> Checker<'a> {
     /// The tasks of each recipe (E0504 when none), and W0002 for tasks without one.
     fn match_recipes(&mut self, agent: AgentId) -> Vec<Vec<TaskId>> {
         let info = &self.agents[agent.index()];
-        let mut task_index: HashMap<u64, Vec<TaskId>> = HashMap::new();
-        for (i, task) in info.model.tasks.iter().enumerate() {
-            for q in &task.post {
-                let ids = task_index.entry(q.fingerprint()).or_default();
+        let task_prints: Vec<Vec<u64>> = info
+            .model
+            .tasks
+            .iter()
+            .map(|task| task.post.iter().map(Expr::fingerprint).collect())
+            .collect();
+        let mut task_index: PostIndex<TaskId> = FxHashMap::default();
+        for (i, prints) in task_prints.iter().enumerate() {
+            for &print in prints {
+                let ids = task_index.entry(print).or_default();
                 if ids.last() != Some(&TaskId::from_index(i)) {
                     ids.push(TaskId::from_index(i));
                 }
@@ -145,7 +164,7 @@ impl<'a> Checker<'a> {
                 Some(Some(task)) => vec![task],
                 Some(None) => Vec::new(),
                 None if !checked.post_complete || !all_posts_typed => Vec::new(),
-                None => match implemented_tasks(info, &task_index, &checked.post) {
+                None => match implemented_tasks(info, &task_index, &task_prints, &checked.post) {
                     Ok(tasks) => tasks,
                     Err(closest) => {
                         let recipe = RecipeId::from_index(r);

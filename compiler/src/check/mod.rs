@@ -31,7 +31,7 @@ mod types;
 #[cfg(test)]
 mod tests;
 
-use std::collections::HashMap;
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 use crate::diagnostics::{Code, Diagnostic, Diagnostics, Span, closest};
 use crate::model::{
@@ -89,9 +89,9 @@ enum TypeDecl<'a> {
 /// uses them is checked without expectations and typed as the error type.
 #[derive(Default)]
 struct Broken {
-    functions: std::collections::HashSet<FunctionId>,
-    actions: std::collections::HashSet<(AgentId, ActionId)>,
-    fields: std::collections::HashSet<(TypeId, model::FieldId)>,
+    functions: HashSet<FunctionId>,
+    actions: HashSet<(AgentId, ActionId)>,
+    fields: HashSet<(TypeId, model::FieldId)>,
 }
 
 /// One agent while it is being checked.
@@ -609,9 +609,9 @@ impl<'a> AgentInfo<'a> {
                 tasks: Vec::new(),
                 recipes: Vec::new(),
             },
-            members: HashMap::new(),
-            callables: HashMap::new(),
-            task_names: HashMap::new(),
+            members: HashMap::default(),
+            callables: HashMap::default(),
+            task_names: HashMap::default(),
             var_decls: Vec::new(),
             var_types: Vec::new(),
             action_decls: Vec::new(),
