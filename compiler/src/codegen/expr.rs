@@ -179,14 +179,7 @@ impl Gen<'_> {
         use ExprKind as K;
         Ok(match &e.kind {
             K::Bool(b) => Rust::atom(quote!(#b)),
-            K::Int(i) => {
-                let base = match self.base(e.ty) {
-                    Base::Double => self.double_literal(*i as f64),
-                    _ => self.int_literal(*i),
-                };
-                self.wrap_newtypes(base, e.ty)
-            }
-            K::Double(d) => self.wrap_newtypes(self.double_literal(*d), e.ty),
+            K::Int(_) | K::Double(_) => self.wrap_newtypes(self.base_value(e, site)?, e.ty),
             K::Str(s) => self.wrap_newtypes(Rust::atom(quote!(String::from(#s))), e.ty),
             K::Var { agent, var } => {
                 let ty = self.rust_type(e.ty)?;
@@ -309,33 +302,57 @@ impl Gen<'_> {
         ty: Type,
         site: Site<'_>,
     ) -> Result<Rust, CodegenError> {
-        let x = self.typed(operand, site)?;
         Ok(match op {
             UnaryOp::Not => {
-                let t = x.at(Prec::Prefix);
+                let t = self.typed(operand, site)?.at(Prec::Prefix);
                 Rust {
                     tokens: quote!(!#t),
                     prec: Prec::Prefix,
                 }
             }
-            UnaryOp::Neg => {
-                let base = self.unwrap_newtypes(x, ty);
-                let negated = match self.base(ty) {
-                    Base::Int => {
-                        let t = base.at(Prec::Postfix);
-                        Rust::atom(quote!(#t.wrapping_neg()))
-                    }
-                    _ => {
-                        let t = base.at(Prec::Prefix);
-                        Rust {
-                            tokens: quote!(-#t),
-                            prec: Prec::Prefix,
-                        }
-                    }
-                };
-                self.wrap_newtypes(negated, ty)
+            UnaryOp::Neg => self.wrap_newtypes(self.negation(operand, ty, site)?, ty),
+        })
+    }
+
+    /// `-e` as a base value.
+    fn negation(&self, operand: &Expr, ty: Type, site: Site<'_>) -> Result<Rust, CodegenError> {
+        let base = self.base_value(operand, site)?;
+        Ok(match self.base(ty) {
+            Base::Int => {
+                let t = base.at(Prec::Postfix);
+                Rust::atom(quote!(#t.wrapping_neg()))
+            }
+            _ => {
+                let t = base.at(Prec::Prefix);
+                Rust {
+                    tokens: quote!(-#t),
+                    prec: Prec::Prefix,
+                }
             }
         })
+    }
+
+    /// `e` as its base value (`f64` for a `dist`), computed without building the
+    /// newtype when `e` is a literal or arithmetic: `a.0 + b.0`, not `Dist(a.0 + b.0).0`.
+    fn base_value(&self, e: &Expr, site: Site<'_>) -> Result<Rust, CodegenError> {
+        use BinaryOp as B;
+        match &e.kind {
+            ExprKind::Int(i) => Ok(match self.base(e.ty) {
+                Base::Double => self.double_literal(*i as f64),
+                _ => self.int_literal(*i),
+            }),
+            ExprKind::Double(d) => Ok(self.double_literal(*d)),
+            ExprKind::Binary {
+                op: op @ (B::Add | B::Sub | B::Mul | B::Div),
+                lhs,
+                rhs,
+            } => self.arithmetic(*op, lhs, rhs, e.ty, site),
+            ExprKind::Unary {
+                op: UnaryOp::Neg,
+                operand,
+            } => self.negation(operand, e.ty, site),
+            _ => Ok(self.unwrap_newtypes(self.typed(e, site)?, e.ty)),
+        }
     }
 
     fn binary(
@@ -350,10 +367,9 @@ impl Gen<'_> {
         if let Some(failure) = self.failure_test(op, lhs, rhs)? {
             return Ok(failure);
         }
-        let a = self.typed(lhs, site)?;
-        let b = self.typed(rhs, site)?;
         Ok(match op {
             B::Or | B::And => {
+                let (a, b) = (self.typed(lhs, site)?, self.typed(rhs, site)?);
                 let (p, sym) = if op == B::Or {
                     (Prec::Or, quote!(||))
                 } else {
@@ -366,6 +382,7 @@ impl Gen<'_> {
                 }
             }
             B::Eq | B::Ne => {
+                let (a, b) = (self.typed(lhs, site)?, self.typed(rhs, site)?);
                 // A string literal compares as `&str`: no `String` built to be compared.
                 let operand = |e: &Expr, r: &Rust| match &e.kind {
                     ExprKind::Str(s) if e.ty == Type::String => quote!(#s),
@@ -379,12 +396,8 @@ impl Gen<'_> {
                 }
             }
             B::Lt | B::Le | B::Gt | B::Ge => {
-                let operand_ty = lhs.ty;
-                let (x, y) = (
-                    self.unwrap_newtypes(a, operand_ty),
-                    self.unwrap_newtypes(b, operand_ty),
-                );
-                if self.base(operand_ty) == Base::Double {
+                let (x, y) = (self.base_value(lhs, site)?, self.base_value(rhs, site)?);
+                if self.base(lhs.ty) == Base::Double {
                     let f = match op {
                         B::Lt => quote!(lt),
                         B::Le => quote!(le),
@@ -408,33 +421,46 @@ impl Gen<'_> {
                 }
             }
             B::Add | B::Sub | B::Mul | B::Div => {
-                let (x, y) = (self.unwrap_newtypes(a, ty), self.unwrap_newtypes(b, ty));
-                let value = if self.base(ty) == Base::Int {
-                    let recv = x.at(Prec::Postfix);
-                    let arg = y.tokens;
-                    match op {
-                        B::Add => Rust::atom(quote!(#recv.wrapping_add(#arg))),
-                        B::Sub => Rust::atom(quote!(#recv.wrapping_sub(#arg))),
-                        B::Mul => Rust::atom(quote!(#recv.wrapping_mul(#arg))),
-                        _ => {
-                            let x = x.tokens;
-                            site.unwrap(quote!(support::int_div(#x, #arg)))
-                        }
-                    }
-                } else {
-                    let (p, sym) = match op {
-                        B::Add => (Prec::Sum, quote!(+)),
-                        B::Sub => (Prec::Sum, quote!(-)),
-                        B::Mul => (Prec::Product, quote!(*)),
-                        _ => (Prec::Product, quote!(/)),
-                    };
-                    let (x, y) = (x.at(p), y.at(next(p)));
-                    Rust {
-                        tokens: quote!(#x #sym #y),
-                        prec: p,
-                    }
-                };
-                self.wrap_newtypes(value, ty)
+                self.wrap_newtypes(self.arithmetic(op, lhs, rhs, ty, site)?, ty)
+            }
+        })
+    }
+
+    /// Arithmetic on base values: wrapping for ints (as the interpreter), a checked
+    /// division.
+    fn arithmetic(
+        &self,
+        op: BinaryOp,
+        lhs: &Expr,
+        rhs: &Expr,
+        ty: Type,
+        site: Site<'_>,
+    ) -> Result<Rust, CodegenError> {
+        use BinaryOp as B;
+        let (x, y) = (self.base_value(lhs, site)?, self.base_value(rhs, site)?);
+        Ok(if self.base(ty) == Base::Int {
+            let recv = x.at(Prec::Postfix);
+            let arg = y.tokens;
+            match op {
+                B::Add => Rust::atom(quote!(#recv.wrapping_add(#arg))),
+                B::Sub => Rust::atom(quote!(#recv.wrapping_sub(#arg))),
+                B::Mul => Rust::atom(quote!(#recv.wrapping_mul(#arg))),
+                _ => {
+                    let x = x.tokens;
+                    site.unwrap(quote!(support::int_div(#x, #arg)))
+                }
+            }
+        } else {
+            let (p, sym) = match op {
+                B::Add => (Prec::Sum, quote!(+)),
+                B::Sub => (Prec::Sum, quote!(-)),
+                B::Mul => (Prec::Product, quote!(*)),
+                _ => (Prec::Product, quote!(/)),
+            };
+            let (x, y) = (x.at(p), y.at(next(p)));
+            Rust {
+                tokens: quote!(#x #sym #y),
+                prec: p,
             }
         })
     }
