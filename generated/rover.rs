@@ -1644,6 +1644,7 @@ pub fn pos_model(
                         },
                     ),
                 )
+                .prefer(1i64)
                 .constrains("3DMap")
                 .constrains("3DPath")
                 .constrains("control")
@@ -1783,6 +1784,57 @@ pub fn pos_model(
                         t::failure_is("stereo::Overexposed"),
                         move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
                             scope.failure_is(Some("stereo::Overexposed")),
+                        ),
+                    ),
+                )
+                .post(
+                    rt::Condition::compiled(
+                        t::lt(
+                            t::call(
+                                "distance",
+                                vec![t::var("pos", "goal"), t::var("pos", "current")],
+                            ),
+                            t::var("pos", "goalThreshold"),
+                        ),
+                        {
+                            let domain = ::std::sync::Arc::clone(domain);
+                            let v0 = rt::VarRef::new("pos", "goal");
+                            let v1 = rt::VarRef::new("pos", "current");
+                            let v2 = rt::VarRef::new("pos", "goalThreshold");
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| support::lt(
+                                domain
+                                    .distance(
+                                        support::read::<Point>(scope, &v0)?,
+                                        support::read::<Point>(scope, &v1)?,
+                                    )
+                                    .0,
+                                support::read::<Dist>(scope, &v2)?.0,
+                            )
+                        },
+                    ),
+                )
+                .constrains("2DMap")
+                .constrains("2DPath")
+                .constrains("control")
+                .constrains("nav"),
+        )
+        .recipe(
+            rt::RecipeDecl::new(
+                    "2DPath_reach_goal_without_3dpath",
+                    rt::recipe({
+                        let actions = ::std::sync::Arc::clone(actions);
+                        move |ctx: rt::RecipeContext| pos_2dpath_reach_goal_without_3dpath(
+                            ctx,
+                            ::std::sync::Arc::clone(&actions),
+                        )
+                    }),
+                )
+                .implements("reach_goal")
+                .pre(
+                    rt::Condition::compiled(
+                        t::failure_is("3DPath::Path_not_found"),
+                        move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
+                            scope.failure_is(Some("3DPath::Path_not_found")),
                         ),
                     ),
                 )
@@ -1986,6 +2038,49 @@ async fn pos_2dpath_reach_goal_any_ground(
     clippy::nonminimal_bool
 )]
 async fn pos_2dpath_reach_goal_without_stereo(
+    ctx: rt::RecipeContext,
+    actions: ::std::sync::Arc<impl PosActions>,
+) -> Result<(), rt::Failure> {
+    ctx.ensure(t::eq(t::var("nav", "selecting"), t::val(true))).await?;
+    ctx.ensure(t::eq(t::var("2DMap", "fresh"), t::val(true))).await?;
+    ctx.ensure(t::eq(t::var("2DPath", "goal"), t::var("pos", "goal"))).await?;
+    ctx.ensure(t::eq(t::var("2DPath", "planning"), t::val(true))).await?;
+    ctx.ensure(
+            t::eq(
+                t::var("control", "tracker"),
+                t::val(rt::Value::enumeration("follower", "avoidance")),
+            ),
+        )
+        .await?;
+    ctx.action(
+            actions
+                .localise_to(
+                    support::get::<Point>(&ctx, "pos", "goal")?,
+                    support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
+                ),
+        )
+        .await?;
+    ctx.wait(
+            t::lt(
+                t::call(
+                    "distance",
+                    vec![t::var("pos", "goal"), t::var("pos", "current")],
+                ),
+                t::var("pos", "goalThreshold"),
+            ),
+        )
+        .await?;
+    Ok(())
+}
+
+/// The body of recipe `2DPath_reach_goal_without_3dpath`.
+#[allow(
+    clippy::bool_comparison,
+    clippy::eq_op,
+    clippy::identity_op,
+    clippy::nonminimal_bool
+)]
+async fn pos_2dpath_reach_goal_without_3dpath(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl PosActions>,
 ) -> Result<(), rt::Failure> {
