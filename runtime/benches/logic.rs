@@ -163,8 +163,13 @@ fn thread_cpu_seconds() -> Option<f64> {
     Some(ticks / 100.0)
 }
 
-/// Runs `f` for about two seconds and prints the CPU time per call.
+/// Runs `f` for about two seconds and prints the CPU time per call, unless the
+/// command line filters the benchmarks and `name` does not match.
 fn report_cpu_time(name: &str, mut f: impl FnMut()) {
+    let filter = std::env::args().skip(1).find(|arg| !arg.starts_with('-'));
+    if filter.is_some_and(|filter| !name.contains(&filter)) {
+        return;
+    }
     let (Some(cpu_start), wall_start) = (thread_cpu_seconds(), std::time::Instant::now()) else {
         return;
     };
