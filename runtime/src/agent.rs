@@ -643,6 +643,7 @@ impl Agent {
                 self.transition(id, LifeState::Succeeded, None);
                 self.notify(id, Update::Succeeded);
                 self.served.remove(&id);
+                self.reasoner.forget(id);
             }
             (ConstraintKind::Ensure, LifeState::Pending) => {
                 self.transition(id, LifeState::Holding, None);
@@ -678,6 +679,7 @@ impl Agent {
             .with_causes(causes);
         self.transition(id, LifeState::Failed, Some(failure.clone()));
         self.notify(id, Update::Failed(failure));
+        self.reasoner.forget(id);
         if let Some(s) = self.served.remove(&id)
             && let Some(run) = s.run
         {
@@ -707,6 +709,7 @@ impl Agent {
     }
 
     fn finish_release(&mut self, id: ConstraintId) {
+        self.reasoner.forget(id);
         if let Some(s) = self.served.remove(&id) {
             for ack in s.release_acks {
                 let _ = ack.send(());

@@ -128,6 +128,8 @@ pub struct Reasoner {
     /// Every task post-condition, to know which atoms a task produces.
     posts: Vec<Expr>,
     domain: Domain,
+    /// Interned goals of the active constraints (they are checked on every decision).
+    active_terms: BTreeMap<ConstraintId, Option<TermId>>,
 }
 
 impl Reasoner {
@@ -169,6 +171,7 @@ impl Reasoner {
             controllables,
             posts,
             domain: domain.clone(),
+            active_terms: BTreeMap::new(),
         };
         for task in &model.tasks {
             let pre: Option<Vec<TermId>> =
@@ -233,6 +236,21 @@ impl Reasoner {
         })
     }
 
+    /// The interned goal of an active constraint, interned once for its lifetime.
+    fn constraint_term(&mut self, id: ConstraintId, e: &Expr) -> Option<TermId> {
+        if let Some(t) = self.active_terms.get(&id) {
+            return *t;
+        }
+        let t = self.term(e);
+        self.active_terms.insert(id, t);
+        t
+    }
+
+    /// The constraint ended: its interned goal is no longer needed.
+    pub fn forget(&mut self, id: ConstraintId) {
+        self.active_terms.remove(&id);
+    }
+
     /// The known values as facts.
     fn facts(&mut self, view: &BTreeMap<VarRef, Value>) -> Facts {
         let mut facts = Facts::new();
@@ -275,7 +293,7 @@ impl Reasoner {
         let goal = self.term(goal)?;
         let mut facts = Facts::new();
         for (id, e) in active {
-            if let Some(atom) = self.term(e) {
+            if let Some(atom) = self.constraint_term(*id, e) {
                 facts.assert(atom, Provenance::Asserted(FactOrigin(id.0)));
             }
         }
