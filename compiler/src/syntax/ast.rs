@@ -368,6 +368,12 @@ impl Expr {
         Expr { kind, span, depth }
     }
 
+    /// A node whose depth the caller has computed from its children (the builder,
+    /// which walks them anyway to bound the depth).
+    pub(crate) fn with_depth(kind: ExprKind, span: Span, depth: u32) -> Expr {
+        Expr { kind, span, depth }
+    }
+
     /// An [`ExprKind::Error`] node.
     pub fn error(span: Span) -> Expr {
         Expr::new(ExprKind::Error, span)

@@ -230,18 +230,18 @@ impl<'s> Builder<'s> {
         })
     }
 
-    pub fn block(&self, stmts: Vec<Box<Stmt>>, start: usize, end: usize) -> Box<Block> {
+    pub fn block(&self, stmts: Vec<Stmt>, start: usize, end: usize) -> Box<Block> {
         Box::new(Block {
             key: None,
-            stmts: stmts.into_iter().map(|s| *s).collect(),
+            stmts,
             span: self.span(start, end),
         })
     }
 
-    pub fn cond_block(&self, conds: Vec<Box<Expr>>, start: usize, end: usize) -> Box<CondBlock> {
+    pub fn cond_block(&self, conds: Vec<Expr>, start: usize, end: usize) -> Box<CondBlock> {
         Box::new(CondBlock {
             key: None,
-            conds: conds.into_iter().map(|c| *c).collect(),
+            conds,
             span: self.span(start, end),
         })
     }
@@ -249,15 +249,15 @@ impl<'s> Builder<'s> {
     pub fn rule(
         &self,
         label: Option<Ident>,
-        premises: Vec<Box<Expr>>,
-        conclusions: Vec<Box<Expr>>,
+        premises: Vec<Expr>,
+        conclusions: Vec<Expr>,
         start: usize,
         end: usize,
     ) -> Box<Rule> {
         Box::new(Rule {
             label,
-            premises: premises.into_iter().map(|e| *e).collect(),
-            conclusions: conclusions.into_iter().map(|e| *e).collect(),
+            premises,
+            conclusions,
             span: self.span(start, end),
         })
     }
@@ -296,7 +296,7 @@ impl<'s> Builder<'s> {
             absorbed |= child.is_too_deep();
         }
         if deepest < MAX_EXPR_DEPTH {
-            return Box::new(Expr::new(kind, span));
+            return Box::new(Expr::with_depth(kind, span, deepest + 1));
         }
         if !absorbed {
             self.diagnostics.push(
@@ -317,11 +317,10 @@ impl<'s> Builder<'s> {
     pub fn call(
         &mut self,
         callee: Path,
-        args: Vec<Box<Expr>>,
+        args: Vec<Expr>,
         start: usize,
         end: usize,
     ) -> Box<Expr> {
-        let args = args.into_iter().map(|a| *a).collect();
         self.expr(ExprKind::Call { callee, args }, start, end)
     }
 
