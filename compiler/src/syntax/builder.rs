@@ -314,13 +314,7 @@ impl<'s> Builder<'s> {
         Box::new(Expr::too_deep(span))
     }
 
-    pub fn call(
-        &mut self,
-        callee: Path,
-        args: Vec<Expr>,
-        start: usize,
-        end: usize,
-    ) -> Box<Expr> {
+    pub fn call(&mut self, callee: Path, args: Vec<Expr>, start: usize, end: usize) -> Box<Expr> {
         self.expr(ExprKind::Call { callee, args }, start, end)
     }
 
