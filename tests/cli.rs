@@ -122,3 +122,63 @@ fn a_mission_writes_its_trace_and_its_report() {
         );
     }
 }
+
+#[test]
+fn the_same_seed_gives_the_same_report_bytes() {
+    let dir = scratch("determinism");
+    let report = |name: &str| {
+        let path = dir.join(name);
+        let out = rover(&[
+            "--scenario",
+            "reach",
+            "--seed",
+            "5",
+            "--report",
+            &path.to_string_lossy(),
+        ]);
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        std::fs::read(&path).unwrap_or_default()
+    };
+    let (a, b) = (report("a.svg"), report("b.svg"));
+    assert!(!a.is_empty());
+    assert!(a == b, "two runs with seed 5 drew different reports");
+}
+
+#[test]
+fn a_failed_mission_exits_1_and_prints_its_failure_tree() {
+    let dir = scratch("failed");
+    let report = dir.join("failed.svg");
+    let out = rover(&[
+        "--scenario",
+        "reach",
+        "--time-limit",
+        "3",
+        "--report",
+        &report.to_string_lossy(),
+    ]);
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(
+        stdout.starts_with("mission FAILED: goal not reached"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("failure tree:"), "{stdout}");
+    assert!(stdout.contains("time limit"), "{stdout}");
+    // The report is written even when the mission fails.
+    let svg = std::fs::read_to_string(&report).unwrap_or_default();
+    assert_eq!(check_well_formed(&svg), Ok(()));
+    assert!(svg.contains("mission FAILED"));
+}
+
+#[test]
+fn an_unwritable_report_is_an_error_not_a_panic() {
+    let dir = scratch("unwritable");
+    // A directory where the file should be.
+    let out = rover(&["--scenario", "reach", "--report", &dir.to_string_lossy()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("cannot write"),
+        "{}",
+        text(&out.stderr)
+    );
+}

@@ -55,7 +55,20 @@ pub struct GraphPanel {
 pub struct Episode {
     pub figure: Figure,
     pub before: GraphPanel,
+    /// While the repair was under way, when constraints were seen failing temporarily
+    /// or paused (the paper's Figure 4): the instant with the most of them.
+    pub during: Option<GraphPanel>,
     pub after: GraphPanel,
+}
+
+impl Episode {
+    /// The panels in time order.
+    pub fn panels(&self) -> Vec<&GraphPanel> {
+        let mut out = vec![&self.before];
+        out.extend(&self.during);
+        out.push(&self.after);
+        out
+    }
 }
 
 /// A fault's start as the report knows it: when, and what to call it.
@@ -164,18 +177,78 @@ fn recovery_episode(records: &[Record], fault: &FaultStart) -> Option<Episode> {
         format!("before: {} at {:.1} s", fault.label, fault.time),
         Vec::new(),
     );
-    let upto = settled_after(records, index)?;
-    let after = panel(
-        records,
-        upto,
-        format!("after: {}", recovery_caption(records, index, upto)),
-        Vec::new(),
-    );
+    let cascade = recovery_cascade(records, index);
+    let settle_from = cascade.last().map_or(index, |(i, _)| *i);
+    let upto = settled_after(records, settle_from)?;
+    let caption = if cascade.is_empty() {
+        recovery_caption(records, index, upto)
+    } else {
+        // The last recovery is the most upstream one: it leads.
+        let steps: Vec<&str> = cascade.iter().rev().map(|(_, s)| s.as_str()).collect();
+        format!("recovered: {}", steps.join("; "))
+    };
+    let after = panel(records, upto, format!("after: {caption}"), Vec::new());
+    let during = most_troubled(records, disturbance.seq, upto).map(|(at, n)| {
+        let what = format!("while repairing: {n} constraint(s) failing temporarily or paused");
+        panel(records, at, what, Vec::new())
+    });
     Some(Episode {
         figure: Figure::Recovery,
         before,
+        during,
         after,
     })
+}
+
+/// The instant in `from..upto` with the most constraints failing temporarily or paused,
+/// and how many; `None` when there is none.
+fn most_troubled(records: &[Record], from: u64, upto: u64) -> Option<(u64, usize)> {
+    let mut best: Option<(u64, usize)> = None;
+    for at in from + 1..upto {
+        let n = ConstraintGraph::at(records, at)
+            .edges
+            .values()
+            .filter(|e| matches!(e.state, LifeState::TemporarilyFailed | LifeState::Paused))
+            .count();
+        if n > 0 && best.is_none_or(|(_, m)| n > m) {
+            best = Some((at, n));
+        }
+    }
+    best
+}
+
+/// The recoveries that follow the disturbance at `from` within the window: each recipe
+/// chosen for a task whose recipe failed since, as its index and `agent: failed → chosen`.
+/// A failure climbs the graph, so the last one is the requester furthest up.
+fn recovery_cascade(records: &[Record], from: usize) -> Vec<(usize, String)> {
+    let Some(start) = records.get(from).map(seconds) else {
+        return Vec::new();
+    };
+    let mut failed: Vec<(&str, &str, &str)> = Vec::new();
+    let mut out = Vec::new();
+    for (i, r) in records.iter().enumerate().skip(from) {
+        if seconds(r) > start + SETTLE_WINDOW {
+            break;
+        }
+        match &r.event {
+            Event::RecipeEnded {
+                task,
+                recipe,
+                failure: Some(_),
+            } => failed.push((&r.agent, task, recipe)),
+            Event::RecipeChosen { task, recipe, .. } => {
+                if let Some(k) = failed
+                    .iter()
+                    .position(|(a, t, _)| *a == r.agent && t == task)
+                {
+                    let (agent, _, old) = failed.remove(k);
+                    out.push((i, format!("{agent}: {old} → {recipe}")));
+                }
+            }
+            _ => {}
+        }
+    }
+    out
 }
 
 /// The recipes chosen between the disturbance and the settled instant, or what held again.
@@ -271,6 +344,7 @@ fn negotiation_episode(records: &[Record], asked: usize, blocked: ConstraintId) 
     Some(Episode {
         figure: Figure::Negotiation,
         before,
+        during: None,
         after,
     })
 }
@@ -364,6 +438,62 @@ pub(crate) mod tests {
         );
         assert!(e.before.caption.contains("stereo over-exposed"));
         assert!((e.after.time - 5.2).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_temporary_failure_shows_the_graph_while_it_is_repaired() {
+        use ConstraintKind::{Ensure, Make};
+        let events = [
+            (0.0, "mission", sent(1, "pos", Make)),
+            (0.1, "pos", sent(2, "2DMap", Ensure)),
+            (0.2, "2DMap", sent(3, "stereo", Ensure)),
+            (0.3, "stereo", state(3, LifeState::Holding)),
+            (0.3, "2DMap", state(2, LifeState::Holding)),
+            (8.0, "stereo", state(3, LifeState::TemporarilyFailed)),
+            (8.0, "2DMap", state(2, LifeState::Paused)),
+            (8.0, "stereo", chosen("adjust_exposure")),
+            (8.5, "stereo", state(3, LifeState::HoldingAgain)),
+            (8.5, "2DMap", state(2, LifeState::HoldingAgain)),
+        ];
+        let records: Vec<Record> = events
+            .into_iter()
+            .enumerate()
+            .map(|(i, (t, a, e))| rec(i as u64, t, a, e))
+            .collect();
+        let faults = [FaultStart {
+            time: 8.0,
+            label: "glare".to_string(),
+        }];
+        let eps = episodes(&records, &faults);
+        assert_eq!(eps.len(), 1);
+        let Some(during) = &eps[0].during else {
+            panic!("the repair is shown");
+        };
+        let states: Vec<LifeState> = during.graph.edges.values().map(|e| e.state).collect();
+        assert_eq!(
+            states,
+            [
+                LifeState::Pending,
+                LifeState::Paused,
+                LifeState::TemporarilyFailed
+            ]
+        );
+        assert!(during.caption.contains("2 constraint(s)"));
+        let after: Vec<LifeState> = eps[0].after.graph.edges.values().map(|e| e.state).collect();
+        assert_eq!(
+            after[1..],
+            [LifeState::HoldingAgain, LifeState::HoldingAgain]
+        );
+        assert_eq!(eps[0].panels().len(), 3);
+        // The stereo failure of Figure 5 has nothing in between.
+        let fig5 = episodes(
+            &stereo_failure_records(),
+            &[FaultStart {
+                time: 4.9,
+                label: String::new(),
+            }],
+        );
+        assert!(fig5[0].during.is_none());
     }
 
     #[test]

@@ -61,13 +61,18 @@ impl MapView {
     }
 }
 
+/// The navigation modes the path is coloured by ([`PathPoint::mode`]); any other
+/// mode is drawn grey under its own name.
+pub const MODE_2D: &str = "2D";
+pub const MODE_3D: &str = "3D";
+
 /// One sample of the rover's path.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PathPoint {
     /// Simulated time, s.
     pub time: f64,
     pub position: Point2<f64>,
-    /// The navigation mode (`flat`: 2D navigation, `rough`: 3D), colours the path.
+    /// The navigation mode in use ([`MODE_2D`], [`MODE_3D`]), colours the path.
     pub mode: String,
     /// The active strategy (pos's recipe and the map it runs on).
     pub strategy: String,
@@ -109,23 +114,23 @@ const MARGIN: f64 = 20.0;
 const MAP_MAX_HEIGHT: f64 = 520.0;
 const PANEL_WIDTH: f64 = 570.0;
 const PANEL_GAP: f64 = 20.0;
-const LAYER_GAP: f64 = 64.0;
+const LAYER_GAP: f64 = 72.0;
 const NODE_HEIGHT: f64 = 24.0;
-const PANEL_TOP: f64 = 34.0;
+const PANEL_TOP: f64 = 46.0;
 
 /// The colour of a navigation mode's stretch of path.
 fn mode_colour(mode: &str) -> &'static str {
     match mode {
-        "flat" => "#1f6fb4",
-        "rough" => "#e0660f",
+        MODE_2D => "#1f6fb4",
+        MODE_3D => "#e0660f",
         _ => "#777777",
     }
 }
 
 fn mode_name(mode: &str) -> &str {
     match mode {
-        "flat" => "2D navigation (flat)",
-        "rough" => "3D navigation (rough)",
+        MODE_2D => "2D navigation",
+        MODE_3D => "3D navigation",
         other => other,
     }
 }
@@ -286,7 +291,8 @@ fn map_section(svg: &mut Svg, input: &ReportInput, top: f64) -> f64 {
     path_runs(svg, &frame, &input.path);
     markers(svg, &frame, input);
     svg.close_group();
-    legend(svg, input, top + h + 18.0)
+    let y = legend(svg, input, top + h + 18.0);
+    marker_list(svg, input, y + 14.0)
 }
 
 fn start_marker(svg: &mut Svg, frame: &MapFrame, start: &Pose) {
@@ -385,6 +391,8 @@ fn marker_glyph(svg: &mut Svg, kind: MarkerKind, (x, y): (f64, f64)) {
     }
 }
 
+/// Markers are numbered on the map and the timeline and listed under the legend: their
+/// labels would overlap where several happen close together.
 fn markers(svg: &mut Svg, frame: &MapFrame, input: &ReportInput) {
     for (i, m) in input.markers.iter().enumerate() {
         let Some(at) = m.at.or_else(|| position_at(&input.path, m.time)) else {
@@ -392,11 +400,51 @@ fn markers(svg: &mut Svg, frame: &MapFrame, input: &ReportInput) {
         };
         let (x, y) = frame.at(&at);
         marker_glyph(svg, m.kind, (x, y));
-        // Alternate labels above and below so that neighbours do not overlap.
-        let dy = if i % 2 == 0 { -12.0 } else { 20.0 };
-        let label = format!("{:.1} s {}", m.time, m.label);
-        svg.text(x + 8.0, y + dy, Anchor::Start, "font-size=\"10\" fill=\"#222222\" stroke=\"#ffffff\" stroke-width=\"3\" paint-order=\"stroke\"", &truncate(&label, 48));
+        // Alternate numbers above and below so that neighbours do not overlap.
+        let dy = if i % 2 == 0 { -10.0 } else { 19.0 };
+        svg.text(
+            x,
+            y + dy,
+            Anchor::Middle,
+            MARKER_NUMBER_STYLE,
+            &(i + 1).to_string(),
+        );
     }
+}
+
+const MARKER_NUMBER_STYLE: &str = "font-size=\"10\" font-weight=\"bold\" fill=\"#222222\" \
+     stroke=\"#ffffff\" stroke-width=\"3\" paint-order=\"stroke\"";
+
+/// A time as the report prints it.
+fn time_text(t: f64) -> String {
+    if t.is_finite() {
+        format!("{t:.1} s")
+    } else {
+        "(no time)".to_string()
+    }
+}
+
+/// The numbered list of markers, in two columns; returns the y below it.
+fn marker_list(svg: &mut Svg, input: &ReportInput, top: f64) -> f64 {
+    if input.markers.is_empty() {
+        return top;
+    }
+    let rows = input.markers.len().div_ceil(2);
+    let column = (PAGE_WIDTH - 2.0 * MARGIN) / 2.0;
+    for (i, m) in input.markers.iter().enumerate() {
+        let (col, row) = (i / rows, i % rows);
+        let (x, y) = (MARGIN + col as f64 * column, top + row as f64 * 16.0);
+        marker_glyph(svg, m.kind, (x + 7.0, y - 4.0));
+        let line = format!("{}. {}  {}", i + 1, time_text(m.time), m.label);
+        svg.text(
+            x + 20.0,
+            y,
+            Anchor::Start,
+            "font-size=\"11\"",
+            &truncate(&line, 88),
+        );
+    }
+    top + rows as f64 * 16.0
 }
 
 /// The legend row; returns the y below it.
@@ -530,7 +578,7 @@ fn timeline(svg: &mut Svg, input: &ReportInput, top: f64) -> f64 {
         );
         marker_glyph(svg, m.kind, (x, band + 33.0));
     }
-    let axis = band + 52.0;
+    let axis = band + 56.0;
     let step = nice_step(end);
     let mut t = 0.0;
     while t <= end + 1e-9 {
@@ -576,10 +624,8 @@ fn panels(input: &ReportInput) -> Vec<(String, Vec<GraphPanel>)> {
                     instants::Figure::Recovery => "a failure and its recovery",
                     instants::Figure::Negotiation => "a conflict and its negotiation",
                 };
-                (
-                    format!("Figure {}: {heading}", e.figure.number()),
-                    vec![e.before, e.after],
-                )
+                let panels = e.panels().into_iter().cloned().collect();
+                (format!("Figure {}: {heading}", e.figure.number()), panels)
             })
             .collect();
     }
@@ -617,23 +663,15 @@ fn busiest_panel(records: &[Record]) -> Option<GraphPanel> {
     })
 }
 
-/// One layout for all the panels: every agent the records name, every edge drawn.
-fn shared_layout(records: &[Record], rows: &[(String, Vec<GraphPanel>)]) -> GraphLayout {
+/// One layout for all the panels, over every constraint the run sent: the hierarchy
+/// of the whole run, so that an agent idle at one instant still sits where it works.
+fn shared_layout(records: &[Record]) -> GraphLayout {
     let mut nodes: Vec<String> = records.iter().map(|r| r.agent.clone()).collect();
     let mut edges: Vec<(String, String)> = Vec::new();
-    for (_, panels) in rows {
-        for p in panels {
-            edges.extend(
-                p.graph
-                    .edges
-                    .values()
-                    .map(|e| (e.from.clone(), e.to.clone())),
-            );
-        }
-    }
     for r in records {
         if let roar_runtime::Event::ConstraintSent { to, .. } = &r.event {
             nodes.push(to.clone());
+            edges.push((r.agent.clone(), to.clone()));
         }
     }
     nodes.sort();
@@ -655,7 +693,7 @@ fn graph_section(svg: &mut Svg, input: &ReportInput, top: f64) -> f64 {
         );
         return top + 6.0;
     }
-    let layout = shared_layout(&input.records, &rows);
+    let layout = shared_layout(&input.records);
     let panel_height = PANEL_TOP + layout.layers as f64 * LAYER_GAP;
     let mut y = top;
     for (heading, panels) in &rows {
@@ -667,11 +705,14 @@ fn graph_section(svg: &mut Svg, input: &ReportInput, top: f64) -> f64 {
             heading,
         );
         y += 10.0;
+        // Two panels a row, in time order.
         for (i, panel) in panels.iter().enumerate() {
-            let x = MARGIN + i as f64 * (PANEL_WIDTH + PANEL_GAP);
-            draw_panel(svg, &layout, panel, (x, y), panel_height);
+            let x = MARGIN + (i % 2) as f64 * (PANEL_WIDTH + PANEL_GAP);
+            let top = y + (i / 2) as f64 * (panel_height + PANEL_GAP);
+            draw_panel(svg, &layout, panel, (x, top), panel_height);
         }
-        y += panel_height + 30.0;
+        let rows = panels.len().div_ceil(2) as f64;
+        y += rows * panel_height + (rows - 1.0).max(0.0) * PANEL_GAP + 30.0;
     }
     edge_legend(svg, y - 10.0)
 }
@@ -746,15 +787,17 @@ fn edge_style(
     }
 }
 
+/// The first goal of an edge, without its target's name (the arrow says it).
 fn edge_label(edges: &[&Edge]) -> String {
     let first = edges.first().map_or(String::new(), |e| {
         let kind = match e.kind {
             ConstraintKind::Make => "make",
             ConstraintKind::Ensure => "ensure",
         };
-        format!("{kind} {}", e.goal)
+        let goal = e.goal.replace(&format!("{}::", e.to), "");
+        format!("{kind} {goal}")
     });
-    let mut label = truncate(&first, 34);
+    let mut label = truncate(&first, 26);
     if edges.len() > 1 {
         label.push_str(&format!(" (+{})", edges.len() - 1));
     }
@@ -776,12 +819,24 @@ fn draw_panel(
         height,
         "fill=\"#fafafa\" stroke=\"#bbbbbb\" rx=\"6\"",
     );
+    // "before: what" as a bold heading and a line of detail.
+    let (head, detail) = panel
+        .caption
+        .split_once(": ")
+        .unwrap_or((panel.caption.as_str(), ""));
     svg.text(
         px + 10.0,
-        py + 18.0,
+        py + 17.0,
         Anchor::Start,
         "font-size=\"12\" font-weight=\"bold\"",
-        &truncate(&format!("t = {:.1} s, {}", panel.time, panel.caption), 86),
+        &truncate(&format!("{}, t = {}", head, time_text(panel.time)), 80),
+    );
+    svg.text(
+        px + 10.0,
+        py + 32.0,
+        Anchor::Start,
+        "font-size=\"11\"",
+        &truncate(detail, 84),
     );
     // Edges grouped by (from, to), in id order within a group.
     let mut groups: Vec<((&str, &str), Vec<&Edge>)> = Vec::new();
@@ -846,9 +901,19 @@ fn draw_edge(
     let (d, mid) = if b.1 > a.1 + 1.0 {
         // Downwards, the usual case: from the bottom of one box to the top of the other.
         let (s, e) = ((a.0, a.1 + half), (b.0, b.1 - half));
+        // The label just above the target, where fanned-out edges are apart; on two
+        // rows alternating between neighbouring targets so that labels do not collide.
+        let stagger = layout
+            .nodes
+            .iter()
+            .filter(|n| layout.place(to).is_some_and(|t| t.layer == n.layer))
+            .position(|n| n.name == to)
+            .unwrap_or(0);
+        let ly = e.1 - if stagger % 2 == 0 { 7.0 } else { 19.0 };
+        let f = ((ly - s.1) / (e.1 - s.1)).clamp(0.0, 1.0);
         (
             format!("M{},{} L{},{}", num(s.0), num(s.1), num(e.0), num(e.1)),
-            ((s.0 + e.0) / 2.0, (s.1 + e.1) / 2.0),
+            (s.0 + (e.0 - s.0) * f, ly),
         )
     } else {
         // Sideways or upwards (a cycle): a curve below both boxes.

@@ -3,7 +3,7 @@
 
 use nalgebra::Point2;
 
-use super::{MapView, Marker, MarkerKind, PathPoint, ReportInput};
+use super::{MODE_2D, MODE_3D, MapView, Marker, MarkerKind, PathPoint, ReportInput};
 use crate::mission::{MissionOutcome, Negotiation, Recovery};
 use crate::sim::{FaultKind, FaultTransition};
 
@@ -23,12 +23,26 @@ pub fn recovery_label(r: &Recovery) -> String {
 
 pub fn negotiation_label(n: &Negotiation) -> String {
     match &n.switched_to {
-        Some(recipe) => format!(
-            "{} asked {}: switched to {recipe}",
-            n.blocked_agent, n.asked
-        ),
-        None => format!("{} asked {}: could not give way", n.blocked_agent, n.asked),
+        Some(recipe) => format!("{} gave way: switched to {recipe}", n.asked),
+        None => format!("{} could not give way", n.asked),
     }
+}
+
+/// The navigation a sample was driven in: the planner pos runs (its strategy names
+/// it), else the mode `Nav` selected (`flat` is driven in 2D, `rough` in 3D).
+pub fn navigation_mode(strategy: &str, selected: &str) -> String {
+    let mode = if strategy.starts_with("3DPath") {
+        MODE_3D
+    } else if strategy.starts_with("2DPath") {
+        MODE_2D
+    } else {
+        match selected {
+            "flat" => MODE_2D,
+            "rough" => MODE_3D,
+            other => other,
+        }
+    };
+    mode.to_string()
 }
 
 /// The end-of-mission summary, one line per fact.
@@ -73,6 +87,15 @@ pub fn summary_lines(outcome: &MissionOutcome) -> Vec<String> {
     lines
 }
 
+fn marker_rank(kind: MarkerKind) -> u8 {
+    match kind {
+        MarkerKind::FaultStart => 0,
+        MarkerKind::FaultEnd => 1,
+        MarkerKind::Recovery => 2,
+        MarkerKind::Negotiation => 3,
+    }
+}
+
 impl ReportInput {
     /// The report of a mission; `description` says what the scenario is about.
     pub fn from_outcome(outcome: &MissionOutcome, description: &str) -> Self {
@@ -82,7 +105,7 @@ impl ReportInput {
             .map(|s| PathPoint {
                 time: s.time,
                 position: s.pose.position(),
-                mode: s.mode.clone(),
+                mode: navigation_mode(&s.strategy, &s.mode),
                 strategy: s.strategy.clone(),
             })
             .collect();
@@ -119,7 +142,12 @@ impl ReportInput {
             label: negotiation_label(n),
             at: None,
         }));
-        markers.sort_by(|a, b| a.time.total_cmp(&b.time));
+        // In time order; at the same instant the fault first, then what it caused.
+        markers.sort_by(|a, b| {
+            a.time
+                .total_cmp(&b.time)
+                .then_with(|| marker_rank(a.kind).cmp(&marker_rank(b.kind)))
+        });
         ReportInput {
             title: format!(
                 "ROAR rover: scenario {} (seed {})",

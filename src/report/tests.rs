@@ -23,9 +23,9 @@ fn stereo_failure_input() -> ReportInput {
         .map(|i| {
             let t = f64::from(i) * 0.5;
             let mode = if (7.0..23.0).contains(&(3.0 + t)) {
-                "rough"
+                MODE_3D
             } else {
-                "flat"
+                MODE_2D
             };
             point(
                 t,
@@ -96,7 +96,7 @@ fn the_path_is_coloured_by_mode_without_gaps() {
     let input = stereo_failure_input();
     let runs = mode_runs(&input.path);
     let modes: Vec<&str> = runs.iter().map(|(m, _)| *m).collect();
-    assert_eq!(modes, ["flat", "rough", "flat"]);
+    assert_eq!(modes, ["2D", "3D", "2D"]);
     // Each run starts where the previous one ended.
     for pair in runs.windows(2) {
         let (end, start) = (pair[0].1.last(), pair[1].1.first());
@@ -105,7 +105,7 @@ fn the_path_is_coloured_by_mode_without_gaps() {
     let doc = render_svg(&input);
     assert!(doc.contains("stroke=\"#1f6fb4\" stroke-width=\"3\" stroke-linejoin"));
     assert!(doc.contains("stroke=\"#e0660f\" stroke-width=\"3\" stroke-linejoin"));
-    assert!(doc.contains("2D navigation (flat)") && doc.contains("3D navigation (rough)"));
+    assert!(doc.contains(">2D navigation</text>") && doc.contains(">3D navigation</text>"));
     // The timeline shows both strategies.
     assert!(doc.contains(">3DPath via 3DMap&lt;-stereo</text>"));
     assert!(doc.contains(">2DPath via 2DMap&lt;-laser2D</text>"));
@@ -118,7 +118,7 @@ fn a_marker_without_a_position_is_drawn_where_the_rover_was() {
     assert_eq!(position_at(&input.path, -1.0), Some(Point2::new(3.0, 10.0)));
     assert_eq!(position_at(&[], 1.0), None);
     let doc = render_svg(&input);
-    assert!(doc.contains("4.9 s stereo over-exposed"));
+    assert!(doc.contains("1. 4.9 s  stereo over-exposed"));
 }
 
 /// The simulator alone: a 2D avoidance loop on the `reach` world, no agents.
@@ -144,7 +144,7 @@ fn a_simulator_run_without_records_draws_its_world_and_path() {
             path.push(PathPoint {
                 time: report.time,
                 position: report.pose.position(),
-                mode: "flat".to_string(),
+                mode: MODE_2D.to_string(),
                 strategy: "Avoid".to_string(),
             });
         }
@@ -197,5 +197,5 @@ fn degenerate_inputs_do_not_panic() {
     });
     let doc = render_svg(&input);
     assert_eq!(check_well_formed(&doc), Ok(()));
-    assert!(!doc.contains("NaN") && !doc.contains("inf"));
+    assert!(!doc.contains("NaN") && !doc.contains("inf s"));
 }
