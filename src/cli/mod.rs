@@ -70,6 +70,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>, stdout: &mut dyn Write, liv
             };
         }
     };
+    init_tracing();
     if args.list_scenarios {
         return match list_scenarios(stdout) {
             Ok(()) => EXIT_SUCCESS,
@@ -88,6 +89,21 @@ pub fn run(args: impl IntoIterator<Item = OsString>, stdout: &mut dyn Write, liv
         return EXIT_USAGE;
     };
     fly(&args, &scenario, stdout, live)
+}
+
+/// With `RUST_LOG` set (e.g. `RUST_LOG=roar=info`), the runtime's decision events and
+/// the simulator's are logged to stderr as they happen.
+fn init_tracing() {
+    if std::env::var_os("RUST_LOG").is_none() {
+        return;
+    }
+    let filter = tracing_subscriber::EnvFilter::from_default_env();
+    // A second initialisation (run called twice in one process) keeps the first.
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .try_init();
 }
 
 fn list_scenarios(out: &mut dyn Write) -> io::Result<()> {

@@ -178,11 +178,36 @@ fn header(svg: &mut Svg, input: &ReportInput) -> f64 {
             &input.description,
         );
     }
-    for line in &input.summary {
+    for line in input
+        .summary
+        .iter()
+        .flat_map(|l| wrap(l, SUMMARY_LINE_CHARS))
+    {
         y += 18.0;
-        svg.text(MARGIN, y, Anchor::Start, "font-size=\"13\"", line);
+        svg.text(MARGIN, y, Anchor::Start, "font-size=\"13\"", &line);
     }
     y
+}
+
+/// The most characters of a summary line that fit the page.
+const SUMMARY_LINE_CHARS: usize = 145;
+
+/// `text` cut at spaces into lines of at most `width` characters (a longer word stands
+/// alone on its line).
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines = Vec::new();
+    let mut line = String::new();
+    for word in text.split(' ') {
+        if !line.is_empty() && line.chars().count() + 1 + word.chars().count() > width {
+            lines.push(std::mem::take(&mut line));
+            line.push_str("    ");
+        } else if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(word);
+    }
+    lines.push(line);
+    lines
 }
 
 /// World to page coordinates for the map.
@@ -849,8 +874,16 @@ fn draw_panel(
     }
     groups.sort_by(|a, b| a.0.cmp(&b.0));
     let active: Vec<&str> = groups.iter().flat_map(|((a, b), _)| [*a, *b]).collect();
-    for ((from, to), edges) in &groups {
-        draw_edge(svg, layout, (px, py), (from, to), edges, &panel.blocked);
+    for (i, ((from, to), edges)) in groups.iter().enumerate() {
+        // Edges into the same agent take turns for the label rows.
+        let sharing = groups[..i].iter().filter(|((_, t), _)| t == to).count();
+        let edge = DrawnEdge {
+            from,
+            to,
+            edges,
+            sharing,
+        };
+        draw_edge(svg, layout, (px, py), &edge, &panel.blocked);
     }
     for place in &layout.nodes {
         let Some((cx, cy)) = node_centre(layout, &place.name, (px, py)) else {
@@ -882,14 +915,28 @@ fn draw_panel(
     svg.close_group();
 }
 
+/// The constraints from one agent to another, drawn as one arrow.
+struct DrawnEdge<'a> {
+    from: &'a str,
+    to: &'a str,
+    edges: &'a [&'a Edge],
+    /// How many arrows into `to` were drawn before this one.
+    sharing: usize,
+}
+
 fn draw_edge(
     svg: &mut Svg,
     layout: &GraphLayout,
     origin: (f64, f64),
-    (from, to): (&str, &str),
-    edges: &[&Edge],
+    edge: &DrawnEdge,
     blocked: &[roar_runtime::ConstraintId],
 ) {
+    let DrawnEdge {
+        from,
+        to,
+        edges,
+        sharing,
+    } = *edge;
     let (Some(a), Some(b)) = (
         node_centre(layout, from, origin),
         node_centre(layout, to, origin),
@@ -908,7 +955,8 @@ fn draw_edge(
             .iter()
             .filter(|n| layout.place(to).is_some_and(|t| t.layer == n.layer))
             .position(|n| n.name == to)
-            .unwrap_or(0);
+            .unwrap_or(0)
+            + sharing;
         let ly = e.1 - if stagger % 2 == 0 { 7.0 } else { 19.0 };
         let f = ((ly - s.1) / (e.1 - s.1)).clamp(0.0, 1.0);
         (

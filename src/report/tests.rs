@@ -199,3 +199,10 @@ fn degenerate_inputs_do_not_panic() {
     assert_eq!(check_well_formed(&doc), Ok(()));
     assert!(!doc.contains("NaN") && !doc.contains("inf s"));
 }
+
+#[test]
+fn long_summary_lines_wrap_at_spaces() {
+    assert_eq!(wrap("a bb ccc dddd", 6), ["a bb", "    ccc", "    dddd"]);
+    assert_eq!(wrap("short", 80), ["short"]);
+    assert_eq!(wrap("", 80), [""]);
+}
