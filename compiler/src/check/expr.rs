@@ -955,19 +955,17 @@ impl<'a> Checker<'a> {
             CallTarget::Function(f) => {
                 let function = &self.functions[f.index()];
                 let (decl, ret) = (function.span, function.ret);
-                let params: Vec<Type> = function.params.iter().map(|p| p.ty).collect();
-                let args = self.args(cx, callee, args, &params, decl, span)?;
+                let args = self.args(cx, callee, args, target, decl, span)?;
                 typed(ExprKind::Call { function: f, args }, ret, span)
             }
             CallTarget::Action(agent, action) => {
                 let what = &self.agents[agent.index()].model.actions[action.index()];
                 let (decl, ret) = (what.span, what.ret);
-                let params: Vec<Type> = what.params.iter().map(|p| p.ty).collect();
                 let allowed = stands_alone && !cx.place.is_pure();
                 if !allowed {
                     self.impure_call("an action", callee, cx.place, decl);
                 }
-                let args = self.args(cx, callee, args, &params, decl, span)?;
+                let args = self.args(cx, callee, args, target, decl, span)?;
                 if !allowed {
                     return None;
                 }
@@ -1015,6 +1013,17 @@ impl<'a> Checker<'a> {
         );
     }
 
+    /// The parameters of what a call names (a recipe takes none).
+    fn params(&self, target: CallTarget) -> &[model::Param] {
+        match target {
+            CallTarget::Function(f) => &self.functions[f.index()].params,
+            CallTarget::Action(agent, action) => {
+                &self.agents[agent.index()].model.actions[action.index()].params
+            }
+            CallTarget::Recipe(..) => &[],
+        }
+    }
+
     /// The arguments of a call, each checked against its parameter's type (E0401 for a
     /// wrong count).
     fn args(
@@ -1022,23 +1031,24 @@ impl<'a> Checker<'a> {
         cx: &mut Cx,
         callee: &ast::Path,
         args: &[ast::Expr],
-        params: &[Type],
+        target: CallTarget,
         decl: Span,
         span: Span,
     ) -> Option<Vec<Expr>> {
-        if args.len() != params.len() {
-            let plural = if params.len() == 1 { "" } else { "s" };
+        let count = self.params(target).len();
+        if args.len() != count {
+            let plural = if count == 1 { "" } else { "s" };
             self.report(
                 Diagnostic::new(
                     Code::WrongArity,
                     format!(
                         "`{}` takes {} argument{plural}, but {} were given",
                         callee.to_text(),
-                        params.len(),
+                        count,
                         args.len()
                     ),
                     span,
-                    format!("expected {} argument{plural}", params.len()),
+                    format!("expected {count} argument{plural}"),
                 )
                 .with_secondary(decl, "declared here"),
             );
@@ -1049,7 +1059,10 @@ impl<'a> Checker<'a> {
         }
         let mut typed_args = Vec::with_capacity(args.len());
         let mut ok = true;
-        for (arg, &param) in args.iter().zip(params) {
+        for (index, arg) in args.iter().enumerate() {
+            // Looked up per argument: `expect` borrows `self` mutably, and copying the
+            // types out first allocated on every call.
+            let param = self.params(target)[index].ty;
             match self.expect(cx, arg, param) {
                 Some(a) => typed_args.push(a),
                 None => ok = false,
