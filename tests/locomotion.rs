@@ -18,10 +18,15 @@ struct NoFunctions;
 
 impl loco::Domain for NoFunctions {}
 
-/// `goal == pos` is written the way the task's post-condition is: the runtime's planner
-/// satisfies `pos == goal` by assigning the controllable `goal` instead (see the report
-/// of issue 5).
-fn reached() -> roar_runtime::Expr {
+/// Issue 5's goal, `pos == goal`. `goal` is controllable, but `move`'s post
+/// (`goal == pos`) mentions it, so the planner reaches it through the tasks rather than
+/// by assigning `goal := pos` (LANGUAGE.md §10, Runtime).
+fn pos_equals_goal() -> roar_runtime::Expr {
+    eq(var("loco", "pos"), var("loco", "goal"))
+}
+
+/// The same goal written as `move`'s post.
+fn goal_equals_pos() -> roar_runtime::Expr {
     eq(var("loco", "goal"), var("loco", "pos"))
 }
 
@@ -48,12 +53,17 @@ async fn pos_equals_goal_plans_init_then_move_and_ends_at_the_goal() {
         .await
         .expect("goal is controllable");
     system
-        .make(reached())
+        .make(pos_equals_goal())
         .await
         .expect("init then move reach the goal");
 
     let pos = system.value(&VarRef::new("loco", "pos")).await;
     assert!(matches!(pos, Some(Value::Int(5))), "pos is {pos:?}");
+    let goal = system.value(&VarRef::new("loco", "goal")).await;
+    assert!(
+        matches!(goal, Some(Value::Int(5))),
+        "the goal is reached, not moved to pos: {goal:?}"
+    );
     assert!(
         system.value(&VarRef::new("loco", "init")).await.is_none(),
         "init is private"
@@ -90,7 +100,7 @@ async fn the_private_flag_is_not_readable_from_outside_and_init_runs_once() {
             .make(eq(var("loco", "goal"), val(goal)))
             .await
             .expect("goal is controllable");
-        system.make(reached()).await.expect("reachable");
+        system.make(pos_equals_goal()).await.expect("reachable");
         let pos = system.value(&VarRef::new("loco", "pos")).await;
         assert!(
             matches!(pos, Some(Value::Int(p)) if p == goal),
@@ -104,4 +114,33 @@ async fn the_private_flag_is_not_readable_from_outside_and_init_runs_once() {
         .filter(|(_, t, _)| t == "init")
         .count();
     assert_eq!(inits, 1, "init is planned only while the flag is false");
+}
+
+#[tokio::test(start_paused = true)]
+async fn goal_equals_pos_written_as_the_post_plans_the_same() {
+    let system = loco::agents(NoFunctions)
+        .spawn()
+        .expect("the generated model is valid");
+    system
+        .make(eq(var("loco", "goal"), val(5i64)))
+        .await
+        .expect("goal is controllable");
+    system
+        .make(goal_equals_pos())
+        .await
+        .expect("init then move reach the goal");
+    let pos = system.value(&VarRef::new("loco", "pos")).await;
+    assert!(matches!(pos, Some(Value::Int(5))), "pos is {pos:?}");
+    let goal = system.value(&VarRef::new("loco", "goal")).await;
+    assert!(
+        matches!(goal, Some(Value::Int(5))),
+        "goal is kept: {goal:?}"
+    );
+    assert_eq!(
+        plans(&system),
+        [
+            vec!["set goal 5".to_string()],
+            vec!["init".into(), "move".into()]
+        ]
+    );
 }

@@ -4,8 +4,8 @@
 
 use proptest::prelude::*;
 use roar_runtime::logic::{
-    FactOrigin, Facts, Logic, NoPlanReason, PlanOptions, Provenance, Step, TaskId, TermId, Truth,
-    Value,
+    FactOrigin, Facts, Logic, NoPlanReason, PlanOptions, Provenance, Step, Symbol, TaskId, TermId,
+    Truth, Value,
 };
 
 /// `var op constant` with a small alphabet, so that tasks interact often.
@@ -157,6 +157,30 @@ struct Built {
     facts: Facts,
     goal: Vec<TermId>,
     excluded: Vec<TaskId>,
+    /// The variables LANGUAGE.md §5's rule lets a plan assign, read off the spec
+    /// rather than asked of the engine: controllable, and no task's post mentions them.
+    assignable: Vec<Symbol>,
+}
+
+/// The rule "assign a controllable only when no task says otherwise", as the spec
+/// states it: a task says how a variable changes when its post mentions it.
+fn assignable(domain: &Domain, var: usize) -> bool {
+    domain.controllable[var]
+        && !domain
+            .tasks
+            .iter()
+            .any(|task| task.post.iter().any(|atom| atom.var == var))
+}
+
+/// Fails when `step` assigns a variable the rule does not let a plan assign.
+fn check_assignment_rule(b: &Built, step: &Step) {
+    if let Step::Assign { var, .. } = step {
+        assert!(
+            b.assignable.contains(var),
+            "`{}` is assigned, but it is not controllable or a task's post mentions it",
+            b.logic.terms().name(*var)
+        );
+    }
 }
 
 fn build_atom(logic: &mut Logic, spec: &AtomSpec) -> TermId {
@@ -208,11 +232,16 @@ fn build(domain: &Domain) -> Built {
         .iter()
         .map(|a| build_atom(&mut logic, a))
         .collect();
+    let assignable = (0..VARS)
+        .filter(|&var| assignable(domain, var))
+        .map(|var| logic.terms_mut().symbol(&format!("v{var}")))
+        .collect();
     Built {
         logic,
         facts,
         goal,
         excluded,
+        assignable,
     }
 }
 
@@ -220,6 +249,9 @@ fn build(domain: &Domain) -> Built {
 /// enumeration of every sequence (iterative deepening).
 fn brute_force(b: &Built, max_depth: usize) -> Option<usize> {
     let steps = b.logic.all_steps(&b.goal, &b.excluded);
+    for step in &steps {
+        check_assignment_rule(b, step);
+    }
     (0..=max_depth).find(|&depth| exists(b, &steps, &b.facts, depth))
 }
 
@@ -242,6 +274,7 @@ fn exists(b: &Built, steps: &[Step], state: &Facts, depth: usize) -> bool {
 fn assert_valid(b: &Built, steps: &[Step]) {
     let mut state = b.facts.clone();
     for step in steps {
+        check_assignment_rule(b, step);
         if let Step::Task(id) = step {
             assert!(!b.excluded.contains(id), "excluded task {id:?} used");
             let task = b.logic.task(*id).expect("a task of the logic");

@@ -565,6 +565,81 @@ fn a_controllable_variable_a_task_changes_goes_through_the_task() {
     assert_eq!(plan.steps, [Step::Task(r.switch)]);
 }
 
+/// Issue 5's locomotion agent: `goal` is controllable, but `move` (post
+/// `goal == pos`) mentions it, so the tasks say how it changes.
+struct Locomotion {
+    logic: Logic,
+    facts: Facts,
+    init: roar_runtime::logic::TaskId,
+    move_: roar_runtime::logic::TaskId,
+    goal_eq_pos: TermId,
+    pos_eq_goal: TermId,
+    goal_eq_7: TermId,
+}
+
+fn locomotion() -> Locomotion {
+    let mut logic = Logic::new();
+    let t = logic.terms_mut();
+    let (goal, pos, flag) = (t.var("goal"), t.var("pos"), t.var("init"));
+    let (yes, no, seven) = (t.constant(true), t.constant(false), t.constant(7i64));
+    let (not_init, is_init) = (t.eq(flag, no), t.eq(flag, yes));
+    let (goal_eq_pos, pos_eq_goal) = (t.eq(goal, pos), t.eq(pos, goal));
+    let goal_ne_pos = t.ne(goal, pos);
+    let goal_eq_7 = t.eq(goal, seven);
+    let init = logic.add_task("init", &[not_init], &[is_init]).unwrap();
+    let move_ = logic
+        .add_task("move", &[is_init, goal_ne_pos], &[goal_eq_pos])
+        .unwrap();
+    let symbols = ["goal", "pos", "init"].map(|name| logic.terms_mut().symbol(name));
+    logic.set_controllable(symbols[0]);
+    let mut facts = Facts::new();
+    facts.set_value(symbols[0], Value::Int(5), origin(1));
+    facts.set_value(symbols[1], Value::Int(0), origin(2));
+    facts.set_value(symbols[2], Value::Bool(false), origin(3));
+    Locomotion {
+        logic,
+        facts,
+        init,
+        move_,
+        goal_eq_pos,
+        pos_eq_goal,
+        goal_eq_7,
+    }
+}
+
+#[test]
+fn a_controllable_a_task_post_mentions_is_reached_through_the_tasks_in_either_order() {
+    let l = locomotion();
+    for goal in [l.pos_eq_goal, l.goal_eq_pos] {
+        let plan = l
+            .logic
+            .plan(&l.facts, &[goal], &PlanOptions::default())
+            .unwrap();
+        assert_eq!(plan.steps, [Step::Task(l.init), Step::Task(l.move_)]);
+        assert!(l.logic.replay(&l.facts, &plan.steps, &[goal]).is_ok());
+    }
+    let goal = l.logic.terms().find_symbol("goal").unwrap();
+    assert!(
+        l.logic
+            .all_steps(&[l.goal_eq_7], &[])
+            .iter()
+            .all(|step| matches!(step, Step::Task(_))),
+        "no assignment of `goal` is ever a step"
+    );
+    let assign = Step::Assign {
+        var: goal,
+        value: Value::Int(7),
+    };
+    let no_plan = l
+        .logic
+        .plan(&l.facts, &[l.goal_eq_7], &PlanOptions::default())
+        .unwrap_err();
+    assert_eq!(no_plan.reasons, [NoPlanReason::Exhausted]);
+    // Asked explicitly, the assignment still applies: replay checks the semantics of a
+    // step, the rule decides which steps a plan offers.
+    assert!(l.logic.replay(&l.facts, &[assign], &[l.goal_eq_7]).is_ok());
+}
+
 #[test]
 fn plans_chain_tasks_and_combine_with_assignments() {
     let r = rover();

@@ -17,9 +17,27 @@
 //! facts it contradicts (they mention its variables), and never invalidates a fact it
 //! does not talk about.
 //!
-//! An assignment `v := c` exists for a controllable `v` that no task's post mentions
-//! (LANGUAGE.md §5: "when no task says otherwise"), for each value `c` that a goal or
-//! a reached pre asks of `v` (`v == c`, `c == v`, `v`, `!v`).
+//! ## When a controllable is assigned
+//! LANGUAGE.md §5: a constraint on a controllable `v` "can be satisfied by assigning
+//! `v` when no task says otherwise". The rule here: *a task says otherwise about `v`
+//! when its post mentions `v`*. So the step `v := c` exists only for a controllable
+//! `v` that no task's post mentions, for each constant `c` that the goal or a task's
+//! pre asks of `v` (`v == c`, `c == v`, `v`, `!v`, `v != b` for a boolean `b`).
+//! A post that mentions `v` is how the agent's author says `v` changes, and a
+//! shortest plan must not bypass it: with `move` posting `goal == pos`, the goal
+//! `pos == goal` (or `goal == pos`) plans the tasks that reach `move`, never
+//! `goal := pos`, even though the assignment would be shorter. An assignment is always
+//! to a constant, never to another variable's value, and the rule looks at the
+//! variable only (not at the goal atom as written), so `c == v` and `v == c` are
+//! planned alike. [`Logic::apply_step`] and [`Logic::replay`] still accept any
+//! assignment: they check what a step does, the rule decides which steps a plan
+//! offers ([`Logic::all_steps`] applies it too).
+//!
+//! The runtime's reasoner (`crate::reasoner`) adds one case before it calls the
+//! planner: a goal conjunct `v == e` that a requester states on its own, with `e`
+//! known now and reading none of the agent's own variables, is met by assigning `v`
+//! unless a task's post is that very atom. That is how a mission sets an input such
+//! as `loco::goal == 5`; `pos == goal` reads the agent's own `pos`, so it comes here.
 //!
 //! A *plan* is a sequence of applicable steps after which every goal atom holds. The
 //! planner returns a shortest one (breadth first; from each state, steps are tried in
