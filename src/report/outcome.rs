@@ -162,3 +162,42 @@ impl ReportInput {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_path_shows_the_navigation_in_use_not_only_the_ground() {
+        // Blinded on rough ground, pos drives in 2D: the path says so.
+        assert_eq!(
+            navigation_mode(
+                "2DPath_reach_goal_without_stereo via 2DMap<-laser2D",
+                "rough"
+            ),
+            MODE_2D
+        );
+        assert_eq!(
+            navigation_mode("3DPath_reach_goal via 3DMap<-stereo", "flat"),
+            MODE_3D
+        );
+        // Before pos has chosen, the mode Nav selected.
+        assert_eq!(navigation_mode("", "rough"), MODE_3D);
+        assert_eq!(navigation_mode("", "flat"), MODE_2D);
+        assert_eq!(navigation_mode("", "unknown"), "unknown");
+    }
+
+    #[test]
+    fn fault_labels_name_the_fault() {
+        assert_eq!(
+            fault_label(&FaultKind::AgentKilled {
+                agent: "laser2D".to_string()
+            }),
+            "agent laser2D killed"
+        );
+        assert_eq!(
+            fault_label(&FaultKind::PathNotFound),
+            "3DPath finds no path"
+        );
+    }
+}
