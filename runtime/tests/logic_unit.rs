@@ -641,6 +641,37 @@ fn a_controllable_a_task_post_mentions_is_reached_through_the_tasks_in_either_or
 }
 
 #[test]
+fn a_task_sets_a_value_only_when_its_post_gives_the_variable_one() {
+    let l = locomotion();
+    let symbol = |name| l.logic.terms().find_symbol(name).unwrap();
+    assert!(
+        !l.logic.task_sets_value_of(symbol("goal")),
+        "`goal == pos` reads goal"
+    );
+    assert!(l.logic.task_sets_value_of(symbol("init")));
+    assert!(
+        !l.logic.task_sets_value_of(symbol("pos")),
+        "`goal == pos` gives pos no value of its own"
+    );
+    let r = rover();
+    let light = r.logic.terms().find_symbol("light").unwrap();
+    let mode = r.logic.terms().find_symbol("mode").unwrap();
+    assert!(
+        r.logic.task_sets_value_of(light),
+        "`switch` posts light == true"
+    );
+    assert!(!r.logic.task_sets_value_of(mode), "no task mentions mode");
+    // Written the other way round, a post still sets the value.
+    let mut logic = Logic::new();
+    let t = logic.terms_mut();
+    let (empty, yes) = (t.var("isEmpty"), t.constant(true));
+    let reversed = t.eq(yes, empty);
+    logic.add_task("clear", &[], &[reversed]).unwrap();
+    let empty = logic.terms().find_symbol("isEmpty").unwrap();
+    assert!(logic.task_sets_value_of(empty));
+}
+
+#[test]
 fn plans_chain_tasks_and_combine_with_assignments() {
     let r = rover();
     let goal = [r.pos[2], r.mode_fast];

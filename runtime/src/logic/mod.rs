@@ -232,6 +232,24 @@ impl Logic {
         self.producers.get(&var).map_or(&[], Vec::as_slice)
     }
 
+    /// Whether some task's post gives `var` a value of its own (`var == c`,
+    /// `c == var`, `var`, `!var`, `var != b` for a boolean `b`), whichever way the
+    /// post is written. The runtime asks it before assigning a controllable that a
+    /// requester set to a value: a task that sets `var` says how it changes, a post
+    /// that only relates `var` to other variables (`goal == pos`) reads it as an input.
+    pub fn task_sets_value_of(&self, var: Symbol) -> bool {
+        let mut asked = Vec::new();
+        self.producers_of(var).iter().any(|&id| {
+            self.task(id).is_some_and(|task| {
+                task.post.iter().any(|&atom| {
+                    asked.clear();
+                    plan::asked_values(&self.terms, atom, true, &mut asked);
+                    asked.iter().any(|(v, _)| *v == var)
+                })
+            })
+        })
+    }
+
     /// Declares `var` controllable: planning may assign it directly, as a builtin
     /// step, when no task's post mentions it (LANGUAGE.md §5: "when no task says
     /// otherwise").
