@@ -277,6 +277,12 @@ impl<'s> Builder<'s> {
         }
     }
 
+    /// Whether the parser had to recover from an error (then [`Builder::finish`] needs
+    /// the token positions).
+    pub fn has_recoveries(&self) -> bool {
+        !self.recoveries.is_empty()
+    }
+
     /// Keeps an error recovery to report in [`Builder::finish`], and returns `value`.
     pub fn recovered<T>(&mut self, recovery: Recovery<'s>, context: Context, value: T) -> T {
         self.recoveries.push((recovery, context));

@@ -39,15 +39,24 @@ lalrpop_util::lalrpop_mod!(
 /// tree holds `Error` nodes and `sink` the diagnostics, in source order.
 pub fn parse(file: FileId, text: &str, sink: &mut Diagnostics) -> ast::File {
     let mut report = lexer::LexReport::default();
-    let mut starts = Vec::new();
     let mut builder = builder::Builder::new(file, text);
-    let tokens = lexer::Tokens::new(file, text, &mut report).inspect(|t| starts.push(t.0));
+    let tokens = lexer::Tokens::new(file, text, &mut report);
     let tops = match grammar::FileParser::new().parse(&mut builder, tokens) {
         Ok(tops) => tops,
         Err(error) => {
             builder.fatal(error);
             Vec::new()
         }
+    };
+    // Where each token starts, to name the recoveries; a valid file has none, so the
+    // tokens are lexed again (the same ones: lexing is deterministic) only then.
+    let starts: Vec<usize> = if builder.has_recoveries() {
+        let mut scratch = lexer::LexReport::default();
+        lexer::Tokens::new(file, text, &mut scratch)
+            .map(|t| t.0)
+            .collect()
+    } else {
+        Vec::new()
     };
     let (items, mut diagnostics) = builder.finish(tops, &starts, report.unterminated_comment);
     diagnostics.append(&mut report.diagnostics);
