@@ -60,8 +60,9 @@ pub(crate) struct Request {
     pub kind: ConstraintKind,
     pub goal: Expr,
     pub from: Inbox,
-    /// Who asked, nearest first, up to the mission.
-    pub provenance: Vec<ProvenanceLink>,
+    /// Who asked, nearest first, up to the mission. Shared: the sender keeps it too,
+    /// and a make would otherwise copy every link (a `String` each) once more.
+    pub provenance: Arc<[ProvenanceLink]>,
     pub context: ErrorContext,
 }
 
@@ -208,7 +209,7 @@ struct Sent {
     paused: bool,
     waiter: Option<oneshot::Sender<Result<ConstraintId, Failure>>>,
     negotiated: bool,
-    provenance: Vec<ProvenanceLink>,
+    provenance: Arc<[ProvenanceLink]>,
     context: ErrorContext,
 }
 
@@ -544,7 +545,7 @@ impl Agent {
             .collect();
         let clash = self.reasoner.conflict(&goal, &active).and_then(|c| {
             let o = self.served.get(&c.with)?;
-            Some((c.with, o.req.goal.to_string(), o.req.provenance.clone()))
+            Some((c.with, o.req.goal.to_string(), o.req.provenance.to_vec()))
         });
         if let Some((with, with_goal, provenance)) = clash {
             return self.fail(
@@ -1226,6 +1227,7 @@ impl Agent {
         if let Some(s) = self.served.get(&r.serving) {
             provenance.extend(s.req.provenance.iter().cloned());
         }
+        let provenance: Arc<[ProvenanceLink]> = provenance.into();
         r.sent.push(id);
         let context = r.context.clone();
         let recipe = self.model.recipes[r.recipe].name.to_string();
@@ -1263,7 +1265,7 @@ impl Agent {
         target: Arc<str>,
         goal: Expr,
         kind: ConstraintKind,
-        provenance: Vec<ProvenanceLink>,
+        provenance: Arc<[ProvenanceLink]>,
         context: ErrorContext,
     ) {
         let req = Request {

@@ -164,10 +164,10 @@ impl System {
                 name: MISSION.into(),
                 tx,
             },
-            provenance: vec![ProvenanceLink {
+            provenance: Arc::new([ProvenanceLink {
                 agent: MISSION.into(),
                 serving: None,
-            }],
+            }]),
             context: ErrorContext::default(),
         };
         let target_inbox = inbox.clone();
