@@ -22,8 +22,12 @@ use std::time::Duration;
 
 use roar_runtime::expr::build::{call, eq, lt, val, var};
 use roar_runtime::record::{Event, Record};
-use roar_runtime::{ConstraintKind, Expr, Failure, FailureKind, LiveConstraint, System, Update};
+use roar_runtime::{
+    ConstraintId, ConstraintKind, Expr, Failure, FailureKind, LiveConstraint, MissionConstraint,
+    System, Update,
+};
 use serde::Serialize;
+use tokio::sync::watch;
 
 use crate::agents::spec::support::SpecValue;
 use crate::agents::{Rover, TICK, with_functional_layer};
@@ -33,6 +37,10 @@ pub use scenario::{SCENARIO_NAMES, Scenario, scenario, scenarios};
 
 /// How many times the operator asks again after a change of navigation mode.
 pub const MAX_LEGS: usize = 12;
+/// How many times the operator asks for the target, the first request included.
+pub const MAX_TRACKING_REQUESTS: usize = 6;
+/// How long the operator waits before asking for the target again, simulated seconds.
+const TRACKING_RETRY: f64 = 5.0;
 /// The world is sampled every this many ticks (0.5 s).
 const SAMPLE_EVERY: u64 = 5;
 /// Progress is reported every this many ticks (1 s).
@@ -235,35 +243,28 @@ pub async fn run_mission(
 
     let goal = crate::agents::point(world.goal.x, world.goal.y).to_value();
     let mut legs = 0;
-    let (result, tracking) = {
-        let reach = async {
+    let (done_tx, done_rx) = watch::channel(false);
+    let reach = async {
+        let result = async {
             system
                 .make(eq(var("pos", "goal"), val(goal)))
                 .await
                 .map_err(|f| f.to_string())?;
             reach_goal(&system, &rover, time_limit, &mut legs).await
-        };
-        let track = async {
-            match scenario.track_target_at {
-                Some(at) => {
-                    tokio::time::sleep(Duration::from_secs_f64(at)).await;
-                    system.ensure(tracked_expr()).await
-                }
-                None => std::future::pending().await,
-            }
-        };
-        tokio::pin!(reach, track);
-        let mut tracking = None;
-        let result = loop {
-            // Biased: tokio's default random branch order would make runs differ.
-            tokio::select! {
-                biased;
-                r = &mut reach => break r,
-                t = &mut track, if tracking.is_none() => tracking = Some(t),
-            }
-        };
-        (result, tracking)
+        }
+        .await;
+        // Nobody listens once every tracking request ended: nothing to report.
+        let _ = done_tx.send(true);
+        result
     };
+    let track = async {
+        match scenario.track_target_at {
+            Some(at) => Some(keep_tracking(&system, at, done_rx).await),
+            None => None,
+        }
+    };
+    // `join!` polls in a fixed rotation: runs do not differ.
+    let (result, tracking) = tokio::join!(reach, track);
     outcome.legs = legs;
     match result {
         Ok(()) => outcome.reached = true,
@@ -276,7 +277,7 @@ pub async fn run_mission(
         outcome.target_tracked = Some(tracked == Some(roar_runtime::Value::Bool(true)));
     }
     match tracking {
-        Some(Ok(held)) => held.release().await,
+        Some(Ok(Some(held))) => held.release().await,
         Some(Err(f)) if outcome.failure.is_none() => {
             outcome.failure = Some(format!("tracking the target failed: {f}"));
         }
@@ -301,6 +302,50 @@ pub async fn run_mission(
     outcome.recoveries = recoveries(&outcome.records);
     outcome.negotiations = negotiations(&outcome.records);
     outcome
+}
+
+/// Asks `targetPos` to track the target from `at` until `done`, and asks again, up to
+/// [`MAX_TRACKING_REQUESTS`] times in all, when the tracking fails (a blinded bench
+/// loses the target: once the bench streams again, the operator wants it back). Returns
+/// the request still held when the mission ended, or the last failure.
+async fn keep_tracking(
+    system: &System,
+    at: f64,
+    mut done: watch::Receiver<bool>,
+) -> Result<Option<MissionConstraint>, String> {
+    let mut wait = at;
+    let mut last_failure = String::new();
+    for _ in 0..MAX_TRACKING_REQUESTS {
+        tokio::select! {
+            biased;
+            _ = done.wait_for(|d| *d) => return Ok(None),
+            () = tokio::time::sleep(Duration::from_secs_f64(wait)) => {}
+        }
+        let asked = tokio::select! {
+            biased;
+            _ = done.wait_for(|d| *d) => return Ok(None),
+            asked = system.ensure(tracked_expr()) => asked,
+        };
+        match asked {
+            Ok(mut held) => loop {
+                tokio::select! {
+                    biased;
+                    _ = done.wait_for(|d| *d) => return Ok(Some(held)),
+                    update = held.next_update() => match update {
+                        Some(Update::Failed(f)) => {
+                            last_failure = f.to_string();
+                            break;
+                        }
+                        Some(_) => {}
+                        None => return Err("targetPos is down".to_string()),
+                    },
+                }
+            },
+            Err(f) => last_failure = f.to_string(),
+        }
+        wait = TRACKING_RETRY;
+    }
+    Err(last_failure)
 }
 
 /// What the operator asks of `targetPos`.
@@ -436,43 +481,84 @@ fn strategy(s: &crate::agents::RoverState) -> String {
     format!("{navigation} via {map}")
 }
 
-/// Every recipe that failed and the one chosen after it for the same task and agent.
+/// Every recipe that failed and the one chosen after it for the same constraint.
+///
+/// Pairing by the constraint served, not by agent and task alone: a new request for the
+/// same task (the operator asking again, another agent's constraint) is no recovery.
 fn recoveries(records: &[Record]) -> Vec<Recovery> {
-    let mut failed: Vec<(String, String, String, String)> = Vec::new();
+    struct Running {
+        agent: String,
+        task: String,
+        recipe: String,
+        serving: Option<ConstraintId>,
+    }
+    struct Failed {
+        agent: String,
+        task: String,
+        recipe: String,
+        serving: Option<ConstraintId>,
+        cause: String,
+    }
+    let mut running: Vec<Running> = Vec::new();
+    let mut failed: Vec<Failed> = Vec::new();
     let mut out = Vec::new();
     for r in records {
         match &r.event {
-            // A mode handover ends a leg without reaching the goal; it is no failure.
-            Event::RecipeEnded {
-                failure: Some(f), ..
-            } if matches!(f.kind, FailureKind::PostConditionNotReached { .. }) => {}
             Event::RecipeEnded {
                 task,
                 recipe,
-                failure: Some(f),
+                failure,
             } => {
-                let cause = f
-                    .root_causes()
-                    .first()
-                    .map(|c| format!("{}: {}", c.agent, c.kind))
-                    .unwrap_or_default();
-                failed.push((r.agent.clone(), task.clone(), recipe.clone(), cause));
+                let Some(i) = running
+                    .iter()
+                    .position(|x| x.agent == r.agent && x.task == *task && x.recipe == *recipe)
+                else {
+                    continue;
+                };
+                let ended = running.remove(i);
+                match failure {
+                    // A mode handover ends a leg without reaching the goal; it is no failure.
+                    Some(f) if matches!(f.kind, FailureKind::PostConditionNotReached { .. }) => {}
+                    Some(f) => failed.push(Failed {
+                        agent: ended.agent,
+                        task: ended.task,
+                        recipe: ended.recipe,
+                        serving: ended.serving,
+                        cause: f
+                            .root_causes()
+                            .first()
+                            .map(|c| format!("{}: {}", c.agent, c.kind))
+                            .unwrap_or_default(),
+                    }),
+                    None => {}
+                }
             }
-            Event::RecipeChosen { task, recipe, .. } => {
+            Event::RecipeChosen {
+                serving,
+                task,
+                recipe,
+                ..
+            } => {
                 if let Some(i) = failed
                     .iter()
-                    .position(|(a, t, _, _)| *a == r.agent && t == task)
+                    .position(|f| f.agent == r.agent && f.task == *task && f.serving == *serving)
                 {
-                    let (agent, task, failed_recipe, cause) = failed.remove(i);
+                    let f = failed.remove(i);
                     out.push(Recovery {
                         time: seconds(r.at_us),
-                        agent,
-                        task,
-                        failed: failed_recipe,
+                        agent: f.agent,
+                        task: f.task,
+                        failed: f.recipe,
                         chosen: recipe.clone(),
-                        cause,
+                        cause: f.cause,
                     });
                 }
+                running.push(Running {
+                    agent: r.agent.clone(),
+                    task: task.clone(),
+                    recipe: recipe.clone(),
+                    serving: *serving,
+                });
             }
             _ => {}
         }

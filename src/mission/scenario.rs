@@ -8,6 +8,11 @@ use crate::sim::{Fault, FaultKind, Preset};
 /// [`FaultKind::StereoOverExposed`]).
 const COMPENSABLE_GLARE: f64 = 3.0;
 
+/// When `tour` asks for the target: pos drives on 3DMap, in the rough band.
+const TOUR_TARGET_AT: f64 = 21.0;
+/// When the glare blinds the bench in `tour`: targetPos holds it by then.
+const TOUR_GLARE_AT: f64 = 24.0;
+
 /// One mission: where, what goes wrong and when, and what is asked of the system.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Scenario {
@@ -106,11 +111,16 @@ pub fn scenario(name: &str) -> Option<Scenario> {
             150.0,
         ),
         "tour" => s(
-            "flat ground, a rough band, a blinding glare in it, then a moving target to \
-             track on the way to the goal",
+            "flat ground, then a rough band where a moving target must be tracked while \
+             3DMap holds the stereo bench (pos switches to 2DMap, Figure 6) and a \
+             blinding glare then hits the bench (travmap goes on without stereo, the \
+             operator asks for the target again once the bench streams)",
             Preset::Tour,
-            vec![Fault::stereo_over_exposed(24.0, Some(15.0))],
-            Some(50.0),
+            // The target is asked just inside the rough band, while pos runs its 3D
+            // strategy; its 2D fallback on laser data still finds its way there (2D on
+            // laser data can get stuck further on, against what the laser cannot see).
+            vec![Fault::stereo_over_exposed(TOUR_GLARE_AT, Some(15.0))],
+            Some(TOUR_TARGET_AT),
             320.0,
         ),
         _ => return None,
