@@ -111,10 +111,8 @@ pub fn scenario(name: &str) -> Option<Scenario> {
             150.0,
         ),
         "tour" => s(
-            "flat ground, then a rough band where a moving target must be tracked while \
-             3DMap holds the stereo bench (pos switches to 2DMap, Figure 6) and a \
-             blinding glare then hits the bench (travmap goes on without stereo, the \
-             operator asks for the target again once the bench streams)",
+            "flat ground, a rough band where the target is asked while 3DMap holds the \
+             stereo bench (pos gives it up, Figure 6), then a blinding glare on the bench",
             Preset::Tour,
             // The target is asked just inside the rough band, while pos runs its 3D
             // strategy; its 2D fallback on laser data still finds its way there (2D on
