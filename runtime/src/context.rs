@@ -195,9 +195,15 @@ impl RecipeContext {
 
     async fn post(&self, kind: ConstraintKind, goal: Expr) -> Result<ConstraintId, Failure> {
         self.gated().await?;
-        let goal = goal
-            .snapshot(&self.inner.agent, &*self.inner.view.borrow())
-            .map_err(|e| self.eval_failure(e))?;
+        // LANGUAGE.md §8: the sender's variables are snapshotted and the target's stay
+        // symbolic. A sub-goal of the agent itself (no other agent named) has the sender
+        // as its target, so its own variables are what it reasons about: no snapshot.
+        let goal = if goal.target(&self.inner.agent).is_some() {
+            goal.snapshot(&self.inner.agent, &*self.inner.view.borrow())
+                .map_err(|e| self.eval_failure(e))?
+        } else {
+            goal
+        };
         let id = self.inner.shared.next_id();
         let (tx, rx) = oneshot::channel();
         self.send(RecipeMsg::Post {

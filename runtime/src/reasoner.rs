@@ -270,9 +270,6 @@ impl Reasoner {
         let Expr::Binary(EBin::Eq, a, b) = atom else {
             return None;
         };
-        if self.posts.iter().any(|p| p == atom) {
-            return None;
-        }
         let own = |e: &Expr| match e {
             Expr::Var(v) if self.controllables.contains(v) => Some(v.clone()),
             _ => None,
@@ -285,7 +282,13 @@ impl Reasoner {
         if e.reads().iter().any(|r| r.agent == self.agent) {
             return None;
         }
-        e.eval(view, &self.domain).ok().map(|value| (v, value))
+        let value = e.eval(view, &self.domain).ok()?;
+        // A task whose post gives `v` this very value says how it gets there, whichever
+        // way the post is written (`v == c`, `c == v`, a bare boolean `v` or `!v`).
+        let produced_by_task = self.posts.iter().any(|post| {
+            post == atom || post_value(post).is_some_and(|(pv, pc)| *pv == v && pc.same(&value))
+        });
+        (!produced_by_task).then_some((v, value))
     }
 
     /// The first active constraint that `goal` contradicts (DESIGN.md §3.1 step 2).
@@ -468,5 +471,21 @@ mod tests {
             Some(ConstraintId(7))
         );
         assert_eq!(r.conflict(&eq(var("3DMap", "mode"), val(1)), &active), None);
+    }
+}
+
+/// The value a post-condition gives one variable, if it is of that simple form.
+fn post_value(post: &Expr) -> Option<(&VarRef, Value)> {
+    match post {
+        Expr::Var(v) => Some((v, Value::Bool(true))),
+        Expr::Unary(EUn::Not, inner) => match &**inner {
+            Expr::Var(v) => Some((v, Value::Bool(false))),
+            _ => None,
+        },
+        Expr::Binary(EBin::Eq, a, b) => match (&**a, &**b) {
+            (Expr::Var(v), Expr::Const(c)) | (Expr::Const(c), Expr::Var(v)) => Some((v, c.clone())),
+            _ => None,
+        },
+        _ => None,
     }
 }

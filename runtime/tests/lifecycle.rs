@@ -261,3 +261,61 @@ async fn an_ensure_is_monitored_and_repaired() {
     );
     assert_no_leak(&system).await;
 }
+
+/// A map agent whose `survey` recipe first makes a sub-goal of its own (`isEmpty ==
+/// true`, LANGUAGE.md §8: no other agent named), then fills the map. Its `clear` task's
+/// post is written `true == isEmpty`, the other way round from the requests.
+fn map_with_sub_goal() -> AgentModel {
+    let empty = |b: bool| eq(var("map", "isEmpty"), val(b));
+    AgentModel::new("map")
+        .controllable("isEmpty", false)
+        .readable("surveyed", false)
+        .task(
+            TaskDecl::new("clear")
+                .pre(empty(false))
+                .post(eq(val(true), var("map", "isEmpty"))),
+        )
+        .task(TaskDecl::new("survey").post(eq(var("map", "surveyed"), val(true))))
+        .recipe(
+            RecipeDecl::new(
+                "wipe",
+                recipe(|ctx: RecipeContext| async move { ctx.set("isEmpty", true).await }),
+            )
+            .implements("clear"),
+        )
+        .recipe(
+            RecipeDecl::new(
+                "fresh_survey",
+                recipe(|ctx: RecipeContext| async move {
+                    ctx.make(eq(var("map", "isEmpty"), val(true))).await?;
+                    ctx.set("isEmpty", false).await?;
+                    ctx.set("surveyed", true).await
+                }),
+            )
+            .implements("survey"),
+        )
+}
+
+#[tokio::test(start_paused = true)]
+async fn a_sub_goal_on_the_agent_itself_stays_symbolic_and_a_reversed_post_is_a_task() {
+    let system = System::new(Domain::new());
+    system.spawn(map_with_sub_goal()).expect("valid model");
+    system
+        .make(eq(var("map", "surveyed"), val(true)))
+        .await
+        .expect("the sub-goal is planned, not snapshotted into `false == true`");
+    assert_eq!(
+        states(&system, "map::isEmpty == true"),
+        vec![LifeState::Pending, LifeState::Succeeded]
+    );
+    assert_eq!(
+        chosen(&system),
+        pairs(&[("map", "fresh_survey"), ("map", "wipe")]),
+        "`clear` (post written `true == isEmpty`) runs instead of a direct assignment"
+    );
+    assert_eq!(
+        system.value(&VarRef::new("map", "surveyed")).await,
+        Some(Value::Bool(true))
+    );
+    assert_no_leak(&system).await;
+}
