@@ -377,6 +377,22 @@ impl Reasoner {
     }
 }
 
+/// The value a post-condition gives one variable, if it is of that simple form.
+fn post_value(post: &Expr) -> Option<(&VarRef, Value)> {
+    match post {
+        Expr::Var(v) => Some((v, Value::Bool(true))),
+        Expr::Unary(EUn::Not, inner) => match &**inner {
+            Expr::Var(v) => Some((v, Value::Bool(false))),
+            _ => None,
+        },
+        Expr::Binary(EBin::Eq, a, b) => match (&**a, &**b) {
+            (Expr::Var(v), Expr::Const(c)) | (Expr::Const(c), Expr::Var(v)) => Some((v, c.clone())),
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -471,21 +487,5 @@ mod tests {
             Some(ConstraintId(7))
         );
         assert_eq!(r.conflict(&eq(var("3DMap", "mode"), val(1)), &active), None);
-    }
-}
-
-/// The value a post-condition gives one variable, if it is of that simple form.
-fn post_value(post: &Expr) -> Option<(&VarRef, Value)> {
-    match post {
-        Expr::Var(v) => Some((v, Value::Bool(true))),
-        Expr::Unary(EUn::Not, inner) => match &**inner {
-            Expr::Var(v) => Some((v, Value::Bool(false))),
-            _ => None,
-        },
-        Expr::Binary(EBin::Eq, a, b) => match (&**a, &**b) {
-            (Expr::Var(v), Expr::Const(c)) | (Expr::Const(c), Expr::Var(v)) => Some((v, c.clone())),
-            _ => None,
-        },
-        _ => None,
     }
 }
