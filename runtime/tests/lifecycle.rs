@@ -12,49 +12,6 @@ use roar_runtime::{
 };
 use support::*;
 
-/// Issue 5's one-dimensional locomotion agent, as generated code would build it.
-fn locomotion() -> AgentModel {
-    let init = |b: bool| eq(var("loco", "init"), val(b));
-    AgentModel::new("loco")
-        .controllable("goal", 0)
-        .readable("pos", 0)
-        .private("init", false)
-        .task(TaskDecl::new("init").pre(init(false)).post(init(true)))
-        .task(
-            TaskDecl::new("move")
-                .pre(init(true))
-                .pre(ne(var("loco", "goal"), var("loco", "pos")))
-                .post(eq(var("loco", "goal"), var("loco", "pos"))),
-        )
-        .recipe(
-            RecipeDecl::new(
-                "initialise",
-                recipe(|ctx: RecipeContext| async move { ctx.set("init", true).await }),
-            )
-            .implements("init"),
-        )
-        .recipe(
-            RecipeDecl::new(
-                "step",
-                recipe(|ctx: RecipeContext| async move {
-                    loop {
-                        let (Some(Value::Int(pos)), Some(Value::Int(goal))) =
-                            (ctx.get("pos"), ctx.get("goal"))
-                        else {
-                            return Err(ctx.fail("Broken"));
-                        };
-                        if pos == goal {
-                            return Ok(());
-                        }
-                        ctx.sleep(Duration::from_millis(10)).await?;
-                        ctx.set("pos", pos + (goal - pos).signum()).await?;
-                    }
-                }),
-            )
-            .implements("move"),
-        )
-}
-
 #[tokio::test(start_paused = true)]
 async fn make_plans_init_then_move_and_assigns_controllables() {
     let system = System::new(Domain::new());

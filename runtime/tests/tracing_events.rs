@@ -5,56 +5,9 @@
 
 mod support;
 
-use std::time::Duration;
-
 use roar_runtime::expr::build::*;
-use roar_runtime::{
-    AgentModel, Domain, RecipeContext, RecipeDecl, System, TaskDecl, Value, recipe,
-};
+use roar_runtime::{Domain, System};
 use support::*;
-
-/// Issue 5's one-dimensional locomotion agent, as generated code would build it.
-fn locomotion() -> AgentModel {
-    let init = |b: bool| eq(var("loco", "init"), val(b));
-    AgentModel::new("loco")
-        .controllable("goal", 0)
-        .readable("pos", 0)
-        .private("init", false)
-        .task(TaskDecl::new("init").pre(init(false)).post(init(true)))
-        .task(
-            TaskDecl::new("move")
-                .pre(init(true))
-                .pre(ne(var("loco", "goal"), var("loco", "pos")))
-                .post(eq(var("loco", "goal"), var("loco", "pos"))),
-        )
-        .recipe(
-            RecipeDecl::new(
-                "initialise",
-                recipe(|ctx: RecipeContext| async move { ctx.set("init", true).await }),
-            )
-            .implements("init"),
-        )
-        .recipe(
-            RecipeDecl::new(
-                "step",
-                recipe(|ctx: RecipeContext| async move {
-                    loop {
-                        let (Some(Value::Int(pos)), Some(Value::Int(goal))) =
-                            (ctx.get("pos"), ctx.get("goal"))
-                        else {
-                            return Err(ctx.fail("Broken"));
-                        };
-                        if pos == goal {
-                            return Ok(());
-                        }
-                        ctx.sleep(Duration::from_millis(10)).await?;
-                        ctx.set("pos", pos + (goal - pos).signum()).await?;
-                    }
-                }),
-            )
-            .implements("move"),
-        )
-}
 
 /// A `tracing` writer that keeps what it is given.
 #[derive(Clone, Default)]

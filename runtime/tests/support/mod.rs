@@ -5,8 +5,13 @@
 
 #![allow(dead_code)]
 
+use std::time::Duration;
+
+use roar_runtime::expr::build::*;
 use roar_runtime::record::Event;
-use roar_runtime::{ConstraintId, LifeState, System};
+use roar_runtime::{
+    AgentModel, ConstraintId, LifeState, RecipeContext, RecipeDecl, System, TaskDecl, Value, recipe,
+};
 
 /// Every test ends here: no constraint outlives the recipe (or mission) that made it.
 pub async fn assert_no_leak(system: &System) {
@@ -68,4 +73,47 @@ pub fn seq_of(system: &System, id: ConstraintId, state: LifeState) -> u64 {
         .find(|r| matches!(&r.event, Event::Transition { id: i, state: s, .. } if *i == id && *s == state))
         .map(|r| r.seq)
         .unwrap_or_else(|| panic!("{id} never reached {state:?}; log:\n{}", log(system)))
+}
+
+/// Issue 5's one-dimensional locomotion agent, as generated code would build it.
+pub fn locomotion() -> AgentModel {
+    let init = |b: bool| eq(var("loco", "init"), val(b));
+    AgentModel::new("loco")
+        .controllable("goal", 0)
+        .readable("pos", 0)
+        .private("init", false)
+        .task(TaskDecl::new("init").pre(init(false)).post(init(true)))
+        .task(
+            TaskDecl::new("move")
+                .pre(init(true))
+                .pre(ne(var("loco", "goal"), var("loco", "pos")))
+                .post(eq(var("loco", "goal"), var("loco", "pos"))),
+        )
+        .recipe(
+            RecipeDecl::new(
+                "initialise",
+                recipe(|ctx: RecipeContext| async move { ctx.set("init", true).await }),
+            )
+            .implements("init"),
+        )
+        .recipe(
+            RecipeDecl::new(
+                "step",
+                recipe(|ctx: RecipeContext| async move {
+                    loop {
+                        let (Some(Value::Int(pos)), Some(Value::Int(goal))) =
+                            (ctx.get("pos"), ctx.get("goal"))
+                        else {
+                            return Err(ctx.fail("Broken"));
+                        };
+                        if pos == goal {
+                            return Ok(());
+                        }
+                        ctx.sleep(Duration::from_millis(10)).await?;
+                        ctx.set("pos", pos + (goal - pos).signum()).await?;
+                    }
+                }),
+            )
+            .implements("move"),
+        )
 }
