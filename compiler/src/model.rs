@@ -365,27 +365,8 @@ pub struct Expr {
     pub span: Span,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum UnaryOp {
-    Neg,
-    Not,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum BinaryOp {
-    Or,
-    And,
-    Eq,
-    Ne,
-    Lt,
-    Le,
-    Gt,
-    Ge,
-    Add,
-    Sub,
-    Mul,
-    Div,
-}
+/// The operators are the syntax's: one set of operators, one place.
+pub use crate::syntax::ast::{BinaryOp, UnaryOp};
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum ExprKind {

@@ -94,31 +94,6 @@ fn is_literal_tree(e: &ast::Expr) -> bool {
     }
 }
 
-fn unary_op(op: ast::UnaryOp) -> UnaryOp {
-    match op {
-        ast::UnaryOp::Neg => UnaryOp::Neg,
-        ast::UnaryOp::Not => UnaryOp::Not,
-    }
-}
-
-fn binary_op(op: ast::BinaryOp) -> BinaryOp {
-    use ast::BinaryOp as A;
-    match op {
-        A::Or => BinaryOp::Or,
-        A::And => BinaryOp::And,
-        A::Eq => BinaryOp::Eq,
-        A::Ne => BinaryOp::Ne,
-        A::Lt => BinaryOp::Lt,
-        A::Le => BinaryOp::Le,
-        A::Gt => BinaryOp::Gt,
-        A::Ge => BinaryOp::Ge,
-        A::Add => BinaryOp::Add,
-        A::Sub => BinaryOp::Sub,
-        A::Mul => BinaryOp::Mul,
-        A::Div => BinaryOp::Div,
-    }
-}
-
 /// Whether a value is a literal (or literals under `-` and arithmetic) that may be
 /// given type `to` instead of its own: then retypes it, and every literal under it.
 fn retype_literal(types: &[model::TypeDef], e: &mut Expr, to: Type) -> bool {
@@ -303,7 +278,7 @@ impl<'a> Checker<'a> {
         let ty = value.ty;
         typed(
             ExprKind::Unary {
-                op: unary_op(op),
+                op,
                 operand: Box::new(value),
             },
             ty,
@@ -434,14 +409,13 @@ impl<'a> Checker<'a> {
         span: Span,
     ) -> Option<Expr> {
         use ast::BinaryOp as B;
-        let model_op = binary_op(op);
         if matches!(op, B::And | B::Or) {
             let l = self.bool_operand(cx, op.as_str(), op_span, lhs);
             let r = self.bool_operand(cx, op.as_str(), op_span, rhs);
             let (l, r) = (l?, r?);
             return typed(
                 ExprKind::Binary {
-                    op: model_op,
+                    op,
                     lhs: Box::new(l),
                     rhs: Box::new(r),
                 },
@@ -452,10 +426,10 @@ impl<'a> Checker<'a> {
         if matches!(op, B::Eq | B::Ne) {
             match (&lhs.kind, &rhs.kind) {
                 (ast::ExprKind::Failure, _) => {
-                    return self.failure_test(cx, model_op, lhs.span, rhs, span);
+                    return self.failure_test(cx, op, lhs.span, rhs, span);
                 }
                 (_, ast::ExprKind::Failure) => {
-                    return self.failure_test(cx, model_op, rhs.span, lhs, span);
+                    return self.failure_test(cx, op, rhs.span, lhs, span);
                 }
                 _ => {}
             }
@@ -509,7 +483,7 @@ impl<'a> Checker<'a> {
         let result = if op.is_comparison() { Type::Bool } else { ty };
         typed(
             ExprKind::Binary {
-                op: model_op,
+                op,
                 lhs: Box::new(l),
                 rhs: Box::new(r),
             },
