@@ -312,9 +312,9 @@ impl<'a> Checker<'a> {
                 Diagnostic::new(
                     Code::WrongArity,
                     format!(
-                        "the recipe `{}` takes no argument, but {} were given",
+                        "the recipe `{}` takes no argument, but {}",
                         callee.name.name,
-                        args.len()
+                        super::expr::given(args.len())
                     ),
                     span,
                     "expected no argument",

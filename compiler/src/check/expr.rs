@@ -73,6 +73,12 @@ impl Cx {
     }
 }
 
+/// "1 was given", "2 were given": the count of arguments a call supplied.
+pub(super) fn given(count: usize) -> String {
+    let verb = if count == 1 { "was" } else { "were" };
+    format!("{count} {verb} given")
+}
+
 fn typed(kind: ExprKind, ty: Type, span: Span) -> Option<Expr> {
     Some(Expr { kind, ty, span })
 }
@@ -1016,10 +1022,10 @@ impl<'a> Checker<'a> {
                 Diagnostic::new(
                     Code::WrongArity,
                     format!(
-                        "`{}` takes {} argument{plural}, but {} were given",
+                        "`{}` takes {} argument{plural}, but {}",
                         callee.to_text(),
                         count,
-                        args.len()
+                        given(args.len())
                     ),
                     span,
                     format!("expected {count} argument{plural}"),
