@@ -8,6 +8,8 @@
 
 pub mod agents;
 pub mod cli;
+#[cfg(feature = "zenoh")]
+pub mod distributed;
 pub mod mission;
 pub mod report;
 pub mod sim;

@@ -18,6 +18,13 @@
 //! calling agent's variables through it, exactly as a `set` in the body would (same
 //! gate, same events). The same scope records which recipe each agent is running, for
 //! the mission's "active strategy".
+//!
+//! Several processes. When the action runs in the robot process on behalf of an agent
+//! elsewhere (`crate::distributed`), there is no recipe context here: the call is run
+//! in a [`PublishScope::Relay`] that sends each publication back to the caller, whose
+//! forwarder publishes it in the caller's own recipe scope. Likewise the recipes run
+//! elsewhere are noted as active through a [`RecipeLog`] that reaches the robot. In one
+//! process neither indirection is taken: publishing is the `set` it always was.
 
 mod actions;
 
@@ -159,8 +166,21 @@ impl Rover {
     }
 }
 
+/// Where the publications of the actions running in a task go.
+#[derive(Clone)]
+pub enum PublishScope {
+    /// The calling recipe's own agent: a publication is a `set`.
+    Recipe(RecipeContext),
+    /// A caller in another process: a publication is handed to the relay, which sends
+    /// it there (it cannot fail here; a caller gone cancels the call anyway).
+    Relay(PublishRelay),
+}
+
+/// Sends one publication (variable, value) to where the calling agent runs.
+pub type PublishRelay = Arc<dyn Fn(&str, Value) + Send + Sync>;
+
 tokio::task_local! {
-    static RECIPE: RecipeContext;
+    static PUBLISH: PublishScope;
 }
 
 /// Sets one of the calling agent's variables from inside one of its actions.
@@ -168,9 +188,51 @@ tokio::task_local! {
 /// Outside a recipe (an action called by hand) there is no agent to publish to and
 /// this does nothing.
 pub async fn publish(var: &str, value: impl Into<Value>) -> Result<(), Failure> {
-    match RECIPE.try_with(RecipeContext::clone) {
-        Ok(ctx) => ctx.set(var, value).await,
+    match PUBLISH.try_with(PublishScope::clone) {
+        Ok(PublishScope::Recipe(ctx)) => ctx.set(var, value).await,
+        Ok(PublishScope::Relay(relay)) => {
+            relay(var, value.into());
+            Ok(())
+        }
         Err(_) => Ok(()),
+    }
+}
+
+/// Runs `work` (an action called from another process) with its publications handed
+/// to `relay`.
+pub async fn with_publish_relay<T>(relay: PublishRelay, work: impl Future<Output = T>) -> T {
+    PUBLISH.scope(PublishScope::Relay(relay), work).await
+}
+
+/// Notes which recipes each agent is running, for the mission's "active strategy".
+pub trait RecipeLog: Send + Sync + 'static {
+    /// `agent` started `recipe`: the number of this run.
+    fn started(&self, agent: &str, recipe: &str) -> u64;
+    /// Run `run` of `agent` ended (or was cancelled).
+    fn ended(&self, agent: &str, run: u64);
+}
+
+impl RecipeLog for Rover {
+    fn started(&self, agent: &str, recipe: &str) -> u64 {
+        let mut state = self.lock();
+        state.next_active += 1;
+        let run = state.next_active;
+        state
+            .active
+            .entry(agent.to_string())
+            .or_default()
+            .push((run, recipe.to_string()));
+        run
+    }
+
+    fn ended(&self, agent: &str, run: u64) {
+        let mut state = self.lock();
+        if let Some(runs) = state.active.get_mut(agent) {
+            runs.retain(|(id, _)| *id != run);
+            if runs.is_empty() {
+                state.active.remove(agent);
+            }
+        }
     }
 }
 
@@ -178,7 +240,7 @@ pub async fn publish(var: &str, value: impl Into<Value>) -> Result<(), Failure> 
 /// recipe body and `end` block runs in the publishing scope (module docs).
 pub fn with_functional_layer(rover: &Rover) -> spec::Agents {
     let layer = FunctionalLayer::new(rover.clone());
-    let mut agents = spec::agents(
+    let agents = spec::agents(
         layer.clone(),
         layer.clone(),
         layer.clone(),
@@ -192,28 +254,34 @@ pub fn with_functional_layer(rover: &Rover) -> spec::Agents {
         layer.clone(),
         layer,
     );
+    in_publishing_scope(agents, Arc::new(rover.clone()))
+}
+
+/// `agents` with every recipe body and `end` block run in the publishing scope, and
+/// every body noted in `log` while it runs.
+pub fn in_publishing_scope(mut agents: spec::Agents, log: Arc<dyn RecipeLog>) -> spec::Agents {
     for model in &mut agents.models {
-        scope_recipes(model, rover);
+        scope_recipes(model, &log);
     }
     agents
 }
 
-fn scope_recipes(model: &mut AgentModel, rover: &Rover) {
+fn scope_recipes(model: &mut AgentModel, log: &Arc<dyn RecipeLog>) {
     for recipe in &mut model.recipes {
-        recipe.body = scoped(recipe.body.clone(), Some(rover.clone()));
+        recipe.body = scoped(recipe.body.clone(), Some(log.clone()));
         recipe.end = recipe.end.clone().map(|end| scoped(end, None));
     }
 }
 
-/// `f` run in the publishing scope; with `rover`, also noted as its agent's active
+/// `f` run in the publishing scope; with `log`, also noted as its agent's active
 /// recipe while it runs.
-fn scoped(f: RecipeFn, rover: Option<Rover>) -> RecipeFn {
+fn scoped(f: RecipeFn, log: Option<Arc<dyn RecipeLog>>) -> RecipeFn {
     Arc::new(move |ctx: RecipeContext| {
         let body = f(ctx.clone());
-        let active = rover
+        let active = log
             .clone()
-            .map(|rover| ActiveRecipe::start(rover, ctx.agent(), ctx.recipe()));
-        Box::pin(RECIPE.scope(ctx, async move {
+            .map(|log| ActiveRecipe::start(log, ctx.agent(), ctx.recipe()));
+        Box::pin(PUBLISH.scope(PublishScope::Recipe(ctx), async move {
             let _active = active;
             body.await
         }))
@@ -222,40 +290,24 @@ fn scoped(f: RecipeFn, rover: Option<Rover>) -> RecipeFn {
 
 /// Notes a recipe as running from its start until it is dropped (ended or cancelled).
 struct ActiveRecipe {
-    rover: Rover,
+    log: Arc<dyn RecipeLog>,
     agent: String,
-    id: u64,
+    run: u64,
 }
 
 impl ActiveRecipe {
-    fn start(rover: Rover, agent: &str, recipe: &str) -> Self {
-        let id = {
-            let mut state = rover.lock();
-            state.next_active += 1;
-            let id = state.next_active;
-            state
-                .active
-                .entry(agent.to_string())
-                .or_default()
-                .push((id, recipe.to_string()));
-            id
-        };
+    fn start(log: Arc<dyn RecipeLog>, agent: &str, recipe: &str) -> Self {
+        let run = log.started(agent, recipe);
         ActiveRecipe {
-            rover,
+            log,
             agent: agent.to_string(),
-            id,
+            run,
         }
     }
 }
 
 impl Drop for ActiveRecipe {
     fn drop(&mut self) {
-        let mut state = self.rover.lock();
-        if let Some(runs) = state.active.get_mut(&self.agent) {
-            runs.retain(|(id, _)| *id != self.id);
-            if runs.is_empty() {
-                state.active.remove(&self.agent);
-            }
-        }
+        self.log.ended(&self.agent, self.run);
     }
 }

@@ -9,6 +9,13 @@
 //!
 //! Exit codes: 0 when the mission succeeds, 1 when it fails, 2 for a usage error or a
 //! file that cannot be written.
+//!
+//! Several processes (`--transport zenoh`): each process runs the agents `--agents`
+//! names; the one started with `--robot` also owns the simulated robot, the world task
+//! and the operator, and prints the summary and the report; the others serve until the
+//! mission ends (see [`crate::distributed`]). Combinations that cannot work (a subset
+//! of agents in one process, endpoints without Zenoh, a time scale on the paused clock)
+//! are refused as clap usage errors.
 
 mod progress;
 
@@ -17,8 +24,9 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use clap::Parser;
 use clap::builder::PossibleValuesParser;
+use clap::error::ErrorKind;
+use clap::{CommandFactory, Parser, ValueEnum};
 
 use crate::mission::{self, MissionOptions, MissionOutcome, SCENARIO_NAMES, Scenario};
 use crate::report::{self, ReportInput, outcome::summary_lines};
@@ -53,12 +61,145 @@ pub struct Args {
     /// Override the scenario's time limit, in simulated seconds.
     #[arg(long, value_name = "SECONDS")]
     pub time_limit: Option<f64>,
+    /// How this process's agents reach the others: all in this process, or over Zenoh.
+    #[arg(long, value_enum, default_value_t = TransportKind::Inproc)]
+    pub transport: TransportKind,
+    /// The agents this process runs (default: all of them).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "AGENT,...",
+        value_parser = PossibleValuesParser::new(AGENT_NAMES)
+    )]
+    pub agents: Vec<String>,
+    /// This process owns the simulated robot and the world task, and runs the mission
+    /// (the operator); the other processes serve their agents until it ends.
+    #[arg(long)]
+    pub robot: bool,
+    /// A Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// The Zenoh endpoint this process listens on, e.g. tcp/127.0.0.1:7447.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Option<String>,
+    /// A Zenoh configuration file (router or client mode, TLS, access control); it
+    /// replaces the loopback defaults of --listen and --connect.
+    #[arg(long, value_name = "FILE.json5", conflicts_with_all = ["listen", "connect"])]
+    pub zenoh_config: Option<PathBuf>,
+    /// Where the robot process serves the agents' actions: it listens there, the other
+    /// processes connect (e.g. tcp/127.0.0.1:7450).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub robot_endpoint: Option<String>,
+    /// The name the processes of one mission share (the Zenoh keys' prefix).
+    #[arg(long, default_value = "rover", value_name = "NAME")]
+    pub system: String,
+    /// Simulated seconds per real second, for a mission on the real clock
+    /// (--transport zenoh); default 10.
+    #[arg(long, value_name = "N")]
+    pub time_scale: Option<f64>,
+    /// How long to wait for the other processes' agents to appear, real seconds.
+    #[arg(long, value_name = "SECONDS", default_value_t = 30.0)]
+    pub wait_agents: f64,
+}
+
+/// How the agents of a mission reach each other.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum TransportKind {
+    /// Every agent in this process, on a paused clock (deterministic).
+    Inproc,
+    /// Agents in several processes over Zenoh, on the real clock.
+    Zenoh,
+}
+
+/// The agents of `specs/`, as `--agents` names them.
+pub const AGENT_NAMES: [&str; 11] = [
+    "2DMap",
+    "2DPath",
+    "3DMap",
+    "3DPath",
+    "control",
+    "laser2D",
+    "nav",
+    "pos",
+    "stereo",
+    "targetPos",
+    "travmap",
+];
+
+/// The time scale of a distributed mission when `--time-scale` is not given.
+pub const DEFAULT_TIME_SCALE: f64 = 10.0;
+
+impl Args {
+    /// The agents this process runs, in [`AGENT_NAMES`] order.
+    pub fn local_agents(&self) -> Vec<&'static str> {
+        AGENT_NAMES
+            .into_iter()
+            .filter(|a| self.agents.is_empty() || self.agents.iter().any(|x| x == a))
+            .collect()
+    }
+
+    /// Refuses the combinations of options that cannot work, as clap would.
+    fn check(&self) -> Result<(), clap::Error> {
+        let refuse = |kind, msg: String| Err(Args::command().error(kind, msg));
+        if self.transport == TransportKind::Inproc {
+            let zenoh_only = [
+                ("--agents", !self.agents.is_empty()),
+                ("--robot", self.robot),
+                ("--connect", !self.connect.is_empty()),
+                ("--listen", self.listen.is_some()),
+                ("--zenoh-config", self.zenoh_config.is_some()),
+                ("--robot-endpoint", self.robot_endpoint.is_some()),
+                ("--time-scale", self.time_scale.is_some()),
+            ];
+            if let Some((flag, _)) = zenoh_only.iter().find(|(_, given)| *given) {
+                return refuse(
+                    ErrorKind::MissingRequiredArgument,
+                    format!(
+                        "{flag} needs --transport zenoh (in one process every agent runs \
+                         here, on a paused clock)"
+                    ),
+                );
+            }
+        }
+        if let Some(scale) = self.time_scale
+            && !(scale.is_finite() && scale > 0.0)
+        {
+            return refuse(
+                ErrorKind::InvalidValue,
+                format!("--time-scale must be a positive number, not {scale}"),
+            );
+        }
+        if !(self.wait_agents.is_finite() && self.wait_agents > 0.0) {
+            return refuse(
+                ErrorKind::InvalidValue,
+                format!(
+                    "--wait-agents must be a positive number of seconds, not {}",
+                    self.wait_agents
+                ),
+            );
+        }
+        if self.transport == TransportKind::Zenoh && self.robot_endpoint.is_none() {
+            return refuse(
+                ErrorKind::MissingRequiredArgument,
+                "--transport zenoh needs --robot-endpoint (where the robot process serves \
+                 the actions)"
+                    .into(),
+            );
+        }
+        if self.transport == TransportKind::Zenoh && self.list_scenarios {
+            return refuse(
+                ErrorKind::ArgumentConflict,
+                "--list-scenarios runs no mission: it takes no --transport zenoh".into(),
+            );
+        }
+        Ok(())
+    }
 }
 
 /// Runs the CLI on `args` (the program name first); progress goes to stderr, shown as
 /// a live line when `live` (stderr is a terminal).
 pub fn run(args: impl IntoIterator<Item = OsString>, stdout: &mut dyn Write, live: bool) -> u8 {
-    let args = match Args::try_parse_from(args) {
+    let args = match Args::try_parse_from(args).and_then(|a| a.check().map(|()| a)) {
         Ok(args) => args,
         Err(e) => {
             // Help and version are printed on stdout and are not errors.
@@ -88,7 +229,100 @@ pub fn run(args: impl IntoIterator<Item = OsString>, stdout: &mut dyn Write, liv
         eprintln!("error: unknown scenario {:?}", args.scenario);
         return EXIT_USAGE;
     };
-    fly(&args, &scenario, stdout, live)
+    match args.transport {
+        TransportKind::Inproc => fly(&args, &scenario, stdout, live),
+        TransportKind::Zenoh => fly_distributed(&args, &scenario, stdout, live),
+    }
+}
+
+/// One process of a distributed mission: the robot's flies it and concludes as
+/// [`fly`] does; the others serve their agents until it ends.
+#[cfg(feature = "zenoh")]
+fn fly_distributed(args: &Args, scenario: &Scenario, stdout: &mut dyn Write, live: bool) -> u8 {
+    use crate::distributed::{self, ProcessPlan, ServedUntil};
+    let plan = match ProcessPlan::from_args(args) {
+        Ok(plan) => plan,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_USAGE;
+        }
+    };
+    let runtime = match distributed::runtime() {
+        Ok(runtime) => runtime,
+        Err(e) => {
+            eprintln!("error: cannot start the mission's runtime: {e}");
+            return EXIT_MISSION_FAILED;
+        }
+    };
+    let scale = args.time_scale.unwrap_or(DEFAULT_TIME_SCALE);
+    eprintln!(
+        "{} process of system {:?}: agents {}",
+        if plan.robot { "robot" } else { "agent" },
+        plan.system,
+        plan.agents.join(",")
+    );
+    if plan.robot {
+        let line = Arc::new(ProgressLine::new(live));
+        let shown = line.clone();
+        let options = MissionOptions {
+            time_limit: args.time_limit,
+            progress: Some(Arc::new(move |p| shown.show(p))),
+            time_scale: Some(scale),
+            recorder_started: None,
+        };
+        eprintln!(
+            "scenario {} (seed {}, {scale}x real time): {}",
+            scenario.name, args.seed, scenario.summary
+        );
+        let outcome =
+            runtime.block_on(distributed::run_robot(&plan, scenario, args.seed, &options));
+        line.finish();
+        return match outcome {
+            Ok(outcome) => conclude(args, scenario, &outcome, stdout),
+            Err(e) => {
+                eprintln!("error: {e}");
+                EXIT_MISSION_FAILED
+            }
+        };
+    }
+    let served = runtime.block_on(distributed::serve_agents(&plan, scenario, args.seed));
+    let (until, records) = match served {
+        Ok(served) => served,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_MISSION_FAILED;
+        }
+    };
+    if let Some(path) = &args.trace {
+        let trace = mission::trace_json_lines(&records);
+        if let Err(e) = write_file(path, &trace) {
+            return io_failure(path, &e);
+        }
+        eprintln!("trace written to {}", path.display());
+    }
+    match until {
+        ServedUntil::MissionEnded(ended) => {
+            eprintln!("the mission ended: {}", ended.summary);
+            if ended.succeeded {
+                EXIT_SUCCESS
+            } else {
+                EXIT_MISSION_FAILED
+            }
+        }
+        ServedUntil::RobotGone => {
+            eprintln!("error: the robot process went away before the mission ended");
+            EXIT_MISSION_FAILED
+        }
+    }
+}
+
+#[cfg(not(feature = "zenoh"))]
+fn fly_distributed(_: &Args, _: &Scenario, _: &mut dyn Write, _: bool) -> u8 {
+    eprintln!(
+        "error: this roar-rover was built without Zenoh; build it with \
+         `cargo build --release --features zenoh` for --transport zenoh"
+    );
+    EXIT_USAGE
 }
 
 /// With `RUST_LOG` set (e.g. `RUST_LOG=roar=info`), the runtime's decision events and
@@ -125,6 +359,8 @@ fn fly(args: &Args, scenario: &Scenario, stdout: &mut dyn Write, live: bool) -> 
     let options = MissionOptions {
         time_limit: args.time_limit,
         progress: Some(Arc::new(move |p| shown.show(p))),
+        time_scale: None,
+        recorder_started: None,
     };
     eprintln!(
         "scenario {} (seed {}): {}",
@@ -139,18 +375,28 @@ fn fly(args: &Args, scenario: &Scenario, stdout: &mut dyn Write, live: bool) -> 
         }
     };
     line.finish();
+    conclude(args, scenario, &outcome, stdout)
+}
+
+/// Writes the trace and the report of `outcome`, prints its summary: the exit code.
+pub(crate) fn conclude(
+    args: &Args,
+    scenario: &Scenario,
+    outcome: &MissionOutcome,
+    stdout: &mut dyn Write,
+) -> u8 {
     if let Some(path) = &args.trace {
         if let Err(e) = write_file(path, &outcome.trace_json_lines()) {
             return io_failure(path, &e);
         }
         eprintln!("trace written to {}", path.display());
     }
-    let svg = report::render_svg(&ReportInput::from_outcome(&outcome, scenario.summary));
+    let svg = report::render_svg(&ReportInput::from_outcome(outcome, scenario.summary));
     if let Err(e) = write_file(&args.report, &svg) {
         return io_failure(&args.report, &e);
     }
     eprintln!("report written to {}", args.report.display());
-    match print_summary(stdout, &outcome) {
+    match print_summary(stdout, outcome) {
         Ok(()) if outcome.succeeded() => EXIT_SUCCESS,
         Ok(()) => EXIT_MISSION_FAILED,
         Err(e) => io_failure(Path::new("stdout"), &e),

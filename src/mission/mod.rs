@@ -14,6 +14,13 @@
 //! with `start_paused`, as [`run_mission_blocking`] builds, or `#[tokio::test(start_paused
 //! = true)]`): the runtime then jumps from one timer to the next, and a mission takes
 //! the time of its computations, not of its simulated minutes.
+//!
+//! Several processes. Zenoh needs a multi-thread runtime, where the clock cannot be
+//! paused: a distributed mission ([`operate`] on a system whose agents are partly
+//! elsewhere) runs on the real clock, sped up by [`MissionOptions::time_scale`]. Only
+//! the world task and the operator's own delays are scaled: the world steps every
+//! `TICK / time_scale` and every action works per tick, so the agents see simulated
+//! time; the recorder's stamps are scaled back to simulated time at the end.
 
 pub mod scenario;
 
@@ -64,6 +71,25 @@ pub struct MissionOptions {
     pub time_limit: Option<f64>,
     /// Called every simulated second.
     pub progress: Option<ProgressFn>,
+    /// Simulated seconds per second of tokio's clock (`None`: 1, the paused clock's
+    /// natural rate; a distributed mission on the real clock uses more).
+    pub time_scale: Option<f64>,
+    /// When the system's recorder started (the origin of its stamps), if before the
+    /// mission: the stamps are then moved to the mission's start, as on a paused
+    /// clock where the mission starts with the system.
+    pub recorder_started: Option<tokio::time::Instant>,
+}
+
+impl MissionOptions {
+    /// Simulated seconds per second of tokio's clock.
+    pub fn scale(&self) -> f64 {
+        self.time_scale.unwrap_or(1.0)
+    }
+
+    /// `simulated` seconds as a duration of tokio's clock.
+    fn clock(&self, simulated: f64) -> Duration {
+        Duration::from_secs_f64((simulated / self.scale()).max(0.0))
+    }
 }
 
 /// One sample of the rover's path.
@@ -143,15 +169,7 @@ pub struct MissionOutcome {
 impl MissionOutcome {
     /// The recorder's events as JSON lines (what `--trace` writes).
     pub fn trace_json_lines(&self) -> String {
-        let mut out = String::new();
-        for r in &self.records {
-            // A record is plain data: serialising it cannot fail.
-            if let Ok(line) = serde_json::to_string(r) {
-                out.push_str(&line);
-                out.push('\n');
-            }
-        }
-        out
+        trace_json_lines(&self.records)
     }
 
     /// Whether the mission did what was asked: the goal, and the target when asked.
@@ -168,6 +186,28 @@ impl MissionOutcome {
             }
         }
         out
+    }
+}
+
+/// `records` as JSON lines (what `--trace` writes).
+pub fn trace_json_lines(records: &[Record]) -> String {
+    let mut out = String::new();
+    for r in records {
+        // A record is plain data: serialising it cannot fail.
+        if let Ok(line) = serde_json::to_string(r) {
+            out.push_str(&line);
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// Stamps `records` in simulated time: `late` after their origin is the mission's
+/// start, and `scale` simulated seconds pass per second of the clock.
+pub fn to_simulated_time(records: &mut [Record], late: Duration, scale: f64) {
+    let late = u64::try_from(late.as_micros()).unwrap_or(u64::MAX);
+    for r in records {
+        r.at_us = (r.at_us.saturating_sub(late) as f64 * scale) as u64;
     }
 }
 
@@ -191,54 +231,84 @@ struct Log {
     faults: Vec<FaultEvent>,
 }
 
+/// The simulated robot of `scenario` with `seed`: its world, faults and sensors.
+pub fn new_rover(scenario: &Scenario, seed: u64) -> Result<Rover, String> {
+    let world = scenario.preset.build(seed);
+    let schedule = FaultSchedule::new(scenario.faults.clone())
+        .map_err(|e| format!("invalid fault schedule: {e}"))?;
+    Ok(Rover::new(Simulator::new(world, schedule, seed)))
+}
+
 /// Runs one mission (on a paused clock: see the module docs).
 pub async fn run_mission(
     scenario: &Scenario,
     seed: u64,
     options: &MissionOptions,
 ) -> MissionOutcome {
-    let world = scenario.preset.build(seed);
-    let schedule = FaultSchedule::new(scenario.faults.clone());
-    let time_limit = options.time_limit.unwrap_or(scenario.time_limit);
-    let mut outcome = MissionOutcome {
-        scenario: scenario.name.to_string(),
-        seed,
-        reached: false,
-        sim_time: 0.0,
-        distance: 0.0,
-        distance_to_goal: world.start.distance_to(&world.goal),
-        collisions: 0,
-        legs: 0,
-        world: world.clone(),
-        samples: Vec::new(),
-        faults: Vec::new(),
-        recoveries: Vec::new(),
-        negotiations: Vec::new(),
-        target_tracked: scenario.track_target_at.map(|_| false),
-        failure: None,
-        leaked: Vec::new(),
-        records: Vec::new(),
+    let rover = match new_rover(scenario, seed) {
+        Ok(rover) => rover,
+        Err(e) => return not_started(scenario, seed, e),
     };
-    let schedule = match schedule {
-        Ok(s) => s,
-        Err(e) => {
-            outcome.failure = Some(format!("invalid fault schedule: {e}"));
-            return outcome;
-        }
-    };
-    let rover = Rover::new(Simulator::new(world.clone(), schedule, seed));
     let system = match with_functional_layer(&rover).spawn() {
         Ok(system) => system,
         Err(e) => {
-            outcome.failure = Some(format!("the generated agents do not run: {e}"));
-            return outcome;
+            let e = format!("the generated agents do not run: {e}");
+            return not_started(scenario, seed, e);
         }
     };
+    operate(scenario, seed, options, &rover, &system).await
+}
+
+/// The outcome of a mission that could not start, for `failure`.
+fn not_started(scenario: &Scenario, seed: u64, failure: String) -> MissionOutcome {
+    let mut outcome = MissionOutcome::start(scenario, seed, scenario.preset.build(seed));
+    outcome.failure = Some(failure);
+    outcome
+}
+
+impl MissionOutcome {
+    fn start(scenario: &Scenario, seed: u64, world: World) -> Self {
+        MissionOutcome {
+            scenario: scenario.name.to_string(),
+            seed,
+            reached: false,
+            sim_time: 0.0,
+            distance: 0.0,
+            distance_to_goal: world.start.distance_to(&world.goal),
+            collisions: 0,
+            legs: 0,
+            world,
+            samples: Vec::new(),
+            faults: Vec::new(),
+            recoveries: Vec::new(),
+            negotiations: Vec::new(),
+            target_tracked: scenario.track_target_at.map(|_| false),
+            failure: None,
+            leaked: Vec::new(),
+            records: Vec::new(),
+        }
+    }
+}
+
+/// The operator and the world task of `scenario` on `rover`, asking `system`: the
+/// mission once the agents run (here, or partly in other processes).
+pub async fn operate(
+    scenario: &Scenario,
+    seed: u64,
+    options: &MissionOptions,
+    rover: &Rover,
+    system: &System,
+) -> MissionOutcome {
+    let began = tokio::time::Instant::now();
+    let world = rover.lock().sim.world().clone();
+    let time_limit = options.time_limit.unwrap_or(scenario.time_limit);
+    let mut outcome = MissionOutcome::start(scenario, seed, world.clone());
     let log = Arc::new(Mutex::new(Log::default()));
     let world_task = tokio::spawn(drive_world(
         rover.clone(),
         log.clone(),
         options.progress.clone(),
+        options.clock(TICK),
     ));
 
     let goal = crate::agents::point(world.goal.x, world.goal.y).to_value();
@@ -250,7 +320,7 @@ pub async fn run_mission(
                 .make(eq(var("pos", "goal"), val(goal)))
                 .await
                 .map_err(|f| f.to_string())?;
-            reach_goal(&system, &rover, time_limit, &mut legs).await
+            reach_goal(system, rover, time_limit, options, &mut legs).await
         }
         .await;
         // Nobody listens once every tracking request ended: nothing to report.
@@ -259,7 +329,7 @@ pub async fn run_mission(
     };
     let track = async {
         match scenario.track_target_at {
-            Some(at) => Some(keep_tracking(&system, at, done_rx).await),
+            Some(at) => Some(keep_tracking(system, at, options, done_rx).await),
             None => None,
         }
     };
@@ -299,6 +369,10 @@ pub async fn run_mission(
     outcome.samples = log.samples;
     outcome.faults = log.faults;
     outcome.records = system.recorder().records();
+    if let Some(origin) = options.recorder_started {
+        let late = began.saturating_duration_since(origin);
+        to_simulated_time(&mut outcome.records, late, options.scale());
+    }
     outcome.recoveries = recoveries(&outcome.records);
     outcome.negotiations = negotiations(&outcome.records);
     outcome
@@ -311,6 +385,7 @@ pub async fn run_mission(
 async fn keep_tracking(
     system: &System,
     at: f64,
+    options: &MissionOptions,
     mut done: watch::Receiver<bool>,
 ) -> Result<Option<MissionConstraint>, String> {
     let mut wait = at;
@@ -319,7 +394,7 @@ async fn keep_tracking(
         tokio::select! {
             biased;
             _ = done.wait_for(|d| *d) => return Ok(None),
-            () = tokio::time::sleep(Duration::from_secs_f64(wait)) => {}
+            () = tokio::time::sleep(options.clock(wait)) => {}
         }
         let asked = tokio::select! {
             biased;
@@ -366,6 +441,7 @@ async fn reach_goal(
     system: &System,
     rover: &Rover,
     time_limit: f64,
+    options: &MissionOptions,
     legs: &mut usize,
 ) -> Result<(), String> {
     loop {
@@ -377,7 +453,7 @@ async fn reach_goal(
         let mut request = system
             .constrain(ConstraintKind::Make, reach_goal_expr())
             .map_err(|f| f.to_string())?;
-        let answer = tokio::time::timeout(Duration::from_secs_f64(remaining), async {
+        let answer = tokio::time::timeout(options.clock(remaining), async {
             loop {
                 match request.next_update().await {
                     Some(Update::Succeeded) => return Ok(()),
@@ -409,9 +485,14 @@ fn is_mode_handover(f: &Failure) -> bool {
 }
 
 /// Steps the world every tick, samples it, and reports progress.
-async fn drive_world(rover: Rover, log: Arc<Mutex<Log>>, progress: Option<ProgressFn>) {
+/// `period`: one [`TICK`] on tokio's clock.
+async fn drive_world(
+    rover: Rover,
+    log: Arc<Mutex<Log>>,
+    progress: Option<ProgressFn>,
+    period: Duration,
+) {
     let mut tick = 0u64;
-    let period = Duration::from_secs_f64(TICK);
     loop {
         tokio::time::sleep(period).await;
         tick += 1;
