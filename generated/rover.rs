@@ -222,11 +222,25 @@ pub enum _2DMapError {
     NoData,
 }
 
-impl rt::AgentError for _2DMapError {
-    fn name(&self) -> &str {
+impl _2DMapError {
+    /// The error's name in the spec, without the agent.
+    pub fn name(&self) -> &'static str {
         match *self {
             _2DMapError::NoData => "No_data",
         }
+    }
+    /// The error the spec names `name` (without the agent), if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "No_data" => Some(_2DMapError::NoData),
+            _ => None,
+        }
+    }
+}
+
+impl rt::AgentError for _2DMapError {
+    fn name(&self) -> &str {
+        _2DMapError::name(self)
     }
 }
 
@@ -417,11 +431,25 @@ pub enum _2DPathError {
     Blocked,
 }
 
-impl rt::AgentError for _2DPathError {
-    fn name(&self) -> &str {
+impl _2DPathError {
+    /// The error's name in the spec, without the agent.
+    pub fn name(&self) -> &'static str {
         match *self {
             _2DPathError::Blocked => "Blocked",
         }
+    }
+    /// The error the spec names `name` (without the agent), if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "Blocked" => Some(_2DPathError::Blocked),
+            _ => None,
+        }
+    }
+}
+
+impl rt::AgentError for _2DPathError {
+    fn name(&self) -> &str {
+        _2DPathError::name(self)
     }
 }
 
@@ -539,12 +567,27 @@ pub enum _3DMapError {
     Incoherent,
 }
 
-impl rt::AgentError for _3DMapError {
-    fn name(&self) -> &str {
+impl _3DMapError {
+    /// The error's name in the spec, without the agent.
+    pub fn name(&self) -> &'static str {
         match *self {
             _3DMapError::NoData => "No_data",
             _3DMapError::Incoherent => "Incoherent",
         }
+    }
+    /// The error the spec names `name` (without the agent), if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "No_data" => Some(_3DMapError::NoData),
+            "Incoherent" => Some(_3DMapError::Incoherent),
+            _ => None,
+        }
+    }
+}
+
+impl rt::AgentError for _3DMapError {
+    fn name(&self) -> &str {
+        _3DMapError::name(self)
     }
 }
 
@@ -857,12 +900,27 @@ pub enum _3DPathError {
     NoMap,
 }
 
-impl rt::AgentError for _3DPathError {
-    fn name(&self) -> &str {
+impl _3DPathError {
+    /// The error's name in the spec, without the agent.
+    pub fn name(&self) -> &'static str {
         match *self {
             _3DPathError::PathNotFound => "Path_not_found",
             _3DPathError::NoMap => "No_map",
         }
+    }
+    /// The error the spec names `name` (without the agent), if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "Path_not_found" => Some(_3DPathError::PathNotFound),
+            "No_map" => Some(_3DPathError::NoMap),
+            _ => None,
+        }
+    }
+}
+
+impl rt::AgentError for _3DPathError {
+    fn name(&self) -> &str {
+        _3DPathError::name(self)
     }
 }
 
@@ -983,11 +1041,25 @@ pub enum ControlError {
     Blocked,
 }
 
-impl rt::AgentError for ControlError {
-    fn name(&self) -> &str {
+impl ControlError {
+    /// The error's name in the spec, without the agent.
+    pub fn name(&self) -> &'static str {
         match *self {
             ControlError::Blocked => "Blocked",
         }
+    }
+    /// The error the spec names `name` (without the agent), if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "Blocked" => Some(ControlError::Blocked),
+            _ => None,
+        }
+    }
+}
+
+impl rt::AgentError for ControlError {
+    fn name(&self) -> &str {
+        ControlError::name(self)
     }
 }
 
@@ -1209,11 +1281,25 @@ pub enum Laser2DError {
     Down,
 }
 
-impl rt::AgentError for Laser2DError {
-    fn name(&self) -> &str {
+impl Laser2DError {
+    /// The error's name in the spec, without the agent.
+    pub fn name(&self) -> &'static str {
         match *self {
             Laser2DError::Down => "Down",
         }
+    }
+    /// The error the spec names `name` (without the agent), if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "Down" => Some(Laser2DError::Down),
+            _ => None,
+        }
+    }
+}
+
+impl rt::AgentError for Laser2DError {
+    fn name(&self) -> &str {
+        Laser2DError::name(self)
     }
 }
 
@@ -1326,11 +1412,25 @@ pub enum NavError {
     NoMap,
 }
 
-impl rt::AgentError for NavError {
-    fn name(&self) -> &str {
+impl NavError {
+    /// The error's name in the spec, without the agent.
+    pub fn name(&self) -> &'static str {
         match *self {
             NavError::NoMap => "No_map",
         }
+    }
+    /// The error the spec names `name` (without the agent), if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "No_map" => Some(NavError::NoMap),
+            _ => None,
+        }
+    }
+}
+
+impl rt::AgentError for NavError {
+    fn name(&self) -> &str {
+        NavError::name(self)
     }
 }
 
@@ -1446,11 +1546,25 @@ pub enum PosError {
     Lost,
 }
 
-impl rt::AgentError for PosError {
-    fn name(&self) -> &str {
+impl PosError {
+    /// The error's name in the spec, without the agent.
+    pub fn name(&self) -> &'static str {
         match *self {
             PosError::Lost => "Lost",
         }
+    }
+    /// The error the spec names `name` (without the agent), if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "Lost" => Some(PosError::Lost),
+            _ => None,
+        }
+    }
+}
+
+impl rt::AgentError for PosError {
+    fn name(&self) -> &str {
+        PosError::name(self)
     }
 }
 
@@ -2124,13 +2238,29 @@ pub enum StereoError {
     BenchStuck,
 }
 
-impl rt::AgentError for StereoError {
-    fn name(&self) -> &str {
+impl StereoError {
+    /// The error's name in the spec, without the agent.
+    pub fn name(&self) -> &'static str {
         match *self {
             StereoError::Overexposed => "Overexposed",
             StereoError::Underexposed => "Underexposed",
             StereoError::BenchStuck => "Bench_stuck",
         }
+    }
+    /// The error the spec names `name` (without the agent), if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "Overexposed" => Some(StereoError::Overexposed),
+            "Underexposed" => Some(StereoError::Underexposed),
+            "Bench_stuck" => Some(StereoError::BenchStuck),
+            _ => None,
+        }
+    }
+}
+
+impl rt::AgentError for StereoError {
+    fn name(&self) -> &str {
+        StereoError::name(self)
     }
 }
 
@@ -2444,11 +2574,25 @@ pub enum TargetPosError {
     TargetLost,
 }
 
-impl rt::AgentError for TargetPosError {
-    fn name(&self) -> &str {
+impl TargetPosError {
+    /// The error's name in the spec, without the agent.
+    pub fn name(&self) -> &'static str {
         match *self {
             TargetPosError::TargetLost => "Target_lost",
         }
+    }
+    /// The error the spec names `name` (without the agent), if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "Target_lost" => Some(TargetPosError::TargetLost),
+            _ => None,
+        }
+    }
+}
+
+impl rt::AgentError for TargetPosError {
+    fn name(&self) -> &str {
+        TargetPosError::name(self)
     }
 }
 
@@ -2587,11 +2731,25 @@ pub enum TravmapError {
     NoData,
 }
 
-impl rt::AgentError for TravmapError {
-    fn name(&self) -> &str {
+impl TravmapError {
+    /// The error's name in the spec, without the agent.
+    pub fn name(&self) -> &'static str {
         match *self {
             TravmapError::NoData => "No_data",
         }
+    }
+    /// The error the spec names `name` (without the agent), if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "No_data" => Some(TravmapError::NoData),
+            _ => None,
+        }
+    }
+}
+
+impl rt::AgentError for TravmapError {
+    fn name(&self) -> &str {
+        TravmapError::name(self)
     }
 }
 
@@ -2829,6 +2987,395 @@ pub fn agents(
     }
 }
 
+/// Every agent's actions: what `dispatch` runs calls on.
+pub trait AllActions: _2DMapActions + _2DPathActions + _3DMapActions + _3DPathActions + ControlActions + Laser2DActions + NavActions + PosActions + StereoActions + TargetPosActions + TravmapActions {}
+
+impl<
+    A: _2DMapActions + _2DPathActions + _3DMapActions + _3DPathActions + ControlActions
+        + Laser2DActions + NavActions + PosActions + StereoActions + TargetPosActions
+        + TravmapActions,
+> AllActions for A {}
+
+/// The agents' actions, run where the functional layer lives: each call goes
+/// through the forwarder (see `roar_runtime::remote`), and its answer comes
+/// back as the action's result or one of its agent's spec errors. A failure
+/// the spec cannot express (the transport's, a refused call, an answer of
+/// the wrong type or an undeclared error) ends the action with a panic that
+/// names the call; in a recipe the runtime contains it as the recipe's
+/// `Panic` failure, and the agent chooses again as for any failed recipe.
+#[derive(Clone, Debug)]
+pub struct Forwarded<F>(pub F);
+
+impl<F: rt::remote::ActionForwarder> _2DMapActions for Forwarded<F> {
+    fn merge_depth_segments(
+        &self,
+    ) -> impl ::std::future::Future<Output = Result<bool, _2DMapError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("2DMap", "merge_depth_segments", Vec::new()),
+            _2DMapError::from_name,
+        )
+    }
+    fn merge_scan_segments(
+        &self,
+    ) -> impl ::std::future::Future<Output = Result<bool, _2DMapError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("2DMap", "merge_scan_segments", Vec::new()),
+            _2DMapError::from_name,
+        )
+    }
+}
+
+impl<F: rt::remote::ActionForwarder> _2DPathActions for Forwarded<F> {
+    fn avoid(
+        &self,
+        towards: Point,
+    ) -> impl ::std::future::Future<Output = Result<bool, _2DPathError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("2DPath", "avoid", vec![towards.to_value()]),
+            _2DPathError::from_name,
+        )
+    }
+}
+
+impl<F: rt::remote::ActionForwarder> _3DMapActions for Forwarded<F> {
+    fn clear_dtm(
+        &self,
+    ) -> impl ::std::future::Future<Output = Result<bool, _3DMapError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("3DMap", "clear_dtm", Vec::new()),
+            _3DMapError::from_name,
+        )
+    }
+    fn panorama(
+        &self,
+    ) -> impl ::std::future::Future<Output = Result<Point, _3DMapError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("3DMap", "panorama", Vec::new()),
+            _3DMapError::from_name,
+        )
+    }
+    fn merge_dtm(
+        &self,
+    ) -> impl ::std::future::Future<Output = Result<bool, _3DMapError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("3DMap", "merge_dtm", Vec::new()),
+            _3DMapError::from_name,
+        )
+    }
+}
+
+impl<F: rt::remote::ActionForwarder> _3DPathActions for Forwarded<F> {
+    fn select_arcs(
+        &self,
+        towards: Point,
+    ) -> impl ::std::future::Future<Output = Result<bool, _3DPathError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new(
+                "3DPath",
+                "select_arcs",
+                vec![towards.to_value()],
+            ),
+            _3DPathError::from_name,
+        )
+    }
+}
+
+impl<F: rt::remote::ActionForwarder> ControlActions for Forwarded<F> {
+    fn follow_arcs(
+        &self,
+    ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("control", "follow_arcs", Vec::new()),
+            ControlError::from_name,
+        )
+    }
+    fn follow_avoidance(
+        &self,
+    ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("control", "follow_avoidance", Vec::new()),
+            ControlError::from_name,
+        )
+    }
+    fn halt(
+        &self,
+    ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("control", "halt", Vec::new()),
+            ControlError::from_name,
+        )
+    }
+}
+
+impl<F: rt::remote::ActionForwarder> Laser2DActions for Forwarded<F> {
+    fn sweep(
+        &self,
+    ) -> impl ::std::future::Future<Output = Result<bool, Laser2DError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("laser2D", "sweep", Vec::new()),
+            Laser2DError::from_name,
+        )
+    }
+}
+
+impl<F: rt::remote::ActionForwarder> NavActions for Forwarded<F> {
+    fn select_mode(
+        &self,
+    ) -> impl ::std::future::Future<Output = Result<bool, NavError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("nav", "select_mode", Vec::new()),
+            NavError::from_name,
+        )
+    }
+}
+
+impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
+    fn localise_in(
+        &self,
+        goal: Point,
+        within: Dist,
+        keep: Terrain,
+    ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new(
+                "pos",
+                "localise_in",
+                vec![goal.to_value(), within.to_value(), keep.to_value()],
+            ),
+            PosError::from_name,
+        )
+    }
+    fn localise_to(
+        &self,
+        goal: Point,
+        within: Dist,
+    ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new(
+                "pos",
+                "localise_to",
+                vec![goal.to_value(), within.to_value()],
+            ),
+            PosError::from_name,
+        )
+    }
+}
+
+impl<F: rt::remote::ActionForwarder> StereoActions for Forwarded<F> {
+    fn rotate(
+        &self,
+        towards: Orientation,
+    ) -> impl ::std::future::Future<Output = Result<bool, StereoError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("stereo", "rotate", vec![towards.to_value()]),
+            StereoError::from_name,
+        )
+    }
+    fn acquire(
+        &self,
+        adaptive: bool,
+    ) -> impl ::std::future::Future<Output = Result<bool, StereoError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("stereo", "acquire", vec![adaptive.to_value()]),
+            StereoError::from_name,
+        )
+    }
+    fn expose(
+        &self,
+    ) -> impl ::std::future::Future<Output = Result<f64, StereoError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("stereo", "expose", Vec::new()),
+            StereoError::from_name,
+        )
+    }
+}
+
+impl<F: rt::remote::ActionForwarder> TargetPosActions for Forwarded<F> {
+    fn track_target(
+        &self,
+    ) -> impl ::std::future::Future<Output = Result<bool, TargetPosError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("targetPos", "track_target", Vec::new()),
+            TargetPosError::from_name,
+        )
+    }
+}
+
+impl<F: rt::remote::ActionForwarder> TravmapActions for Forwarded<F> {
+    fn merge_travmap(
+        &self,
+    ) -> impl ::std::future::Future<Output = Result<bool, TravmapError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("travmap", "merge_travmap", Vec::new()),
+            TravmapError::from_name,
+        )
+    }
+    fn keep_travmap(
+        &self,
+    ) -> impl ::std::future::Future<Output = Result<bool, TravmapError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new("travmap", "keep_travmap", Vec::new()),
+            TravmapError::from_name,
+        )
+    }
+}
+
+/// Runs a forwarded call on your implementations, in the process that owns
+/// the functional layer. An unknown agent or action, a wrong number of
+/// arguments or an argument of the wrong type is a `BadCall`; a spec error
+/// travels by its name.
+pub async fn dispatch<A: AllActions>(
+    actions: &A,
+    call: rt::remote::ActionCall,
+) -> Result<rt::Value, rt::remote::ActionFailure> {
+    match (call.agent.as_str(), call.action.as_str()) {
+        ("2DMap", "merge_depth_segments") => {
+            support::remote_arity(&call, 0)?;
+            support::remote_answer(_2DMapActions::merge_depth_segments(actions).await)
+        }
+        ("2DMap", "merge_scan_segments") => {
+            support::remote_arity(&call, 0)?;
+            support::remote_answer(_2DMapActions::merge_scan_segments(actions).await)
+        }
+        ("2DPath", "avoid") => {
+            support::remote_arity(&call, 1)?;
+            support::remote_answer(
+                _2DPathActions::avoid(actions, support::remote_arg(&call, 0)?).await,
+            )
+        }
+        ("3DMap", "clear_dtm") => {
+            support::remote_arity(&call, 0)?;
+            support::remote_answer(_3DMapActions::clear_dtm(actions).await)
+        }
+        ("3DMap", "panorama") => {
+            support::remote_arity(&call, 0)?;
+            support::remote_answer(_3DMapActions::panorama(actions).await)
+        }
+        ("3DMap", "merge_dtm") => {
+            support::remote_arity(&call, 0)?;
+            support::remote_answer(_3DMapActions::merge_dtm(actions).await)
+        }
+        ("3DPath", "select_arcs") => {
+            support::remote_arity(&call, 1)?;
+            support::remote_answer(
+                _3DPathActions::select_arcs(actions, support::remote_arg(&call, 0)?)
+                    .await,
+            )
+        }
+        ("control", "follow_arcs") => {
+            support::remote_arity(&call, 0)?;
+            support::remote_answer(ControlActions::follow_arcs(actions).await)
+        }
+        ("control", "follow_avoidance") => {
+            support::remote_arity(&call, 0)?;
+            support::remote_answer(ControlActions::follow_avoidance(actions).await)
+        }
+        ("control", "halt") => {
+            support::remote_arity(&call, 0)?;
+            support::remote_answer(ControlActions::halt(actions).await)
+        }
+        ("laser2D", "sweep") => {
+            support::remote_arity(&call, 0)?;
+            support::remote_answer(Laser2DActions::sweep(actions).await)
+        }
+        ("nav", "select_mode") => {
+            support::remote_arity(&call, 0)?;
+            support::remote_answer(NavActions::select_mode(actions).await)
+        }
+        ("pos", "localise_in") => {
+            support::remote_arity(&call, 3)?;
+            support::remote_answer(
+                PosActions::localise_in(
+                        actions,
+                        support::remote_arg(&call, 0)?,
+                        support::remote_arg(&call, 1)?,
+                        support::remote_arg(&call, 2)?,
+                    )
+                    .await,
+            )
+        }
+        ("pos", "localise_to") => {
+            support::remote_arity(&call, 2)?;
+            support::remote_answer(
+                PosActions::localise_to(
+                        actions,
+                        support::remote_arg(&call, 0)?,
+                        support::remote_arg(&call, 1)?,
+                    )
+                    .await,
+            )
+        }
+        ("stereo", "rotate") => {
+            support::remote_arity(&call, 1)?;
+            support::remote_answer(
+                StereoActions::rotate(actions, support::remote_arg(&call, 0)?).await,
+            )
+        }
+        ("stereo", "acquire") => {
+            support::remote_arity(&call, 1)?;
+            support::remote_answer(
+                StereoActions::acquire(actions, support::remote_arg(&call, 0)?).await,
+            )
+        }
+        ("stereo", "expose") => {
+            support::remote_arity(&call, 0)?;
+            support::remote_answer(StereoActions::expose(actions).await)
+        }
+        ("targetPos", "track_target") => {
+            support::remote_arity(&call, 0)?;
+            support::remote_answer(TargetPosActions::track_target(actions).await)
+        }
+        ("travmap", "merge_travmap") => {
+            support::remote_arity(&call, 0)?;
+            support::remote_answer(TravmapActions::merge_travmap(actions).await)
+        }
+        ("travmap", "keep_travmap") => {
+            support::remote_arity(&call, 0)?;
+            support::remote_answer(TravmapActions::keep_travmap(actions).await)
+        }
+        _ => {
+            Err(
+                support::no_such_action(
+                    &call,
+                    &[
+                        "2DMap",
+                        "2DPath",
+                        "3DMap",
+                        "3DPath",
+                        "control",
+                        "laser2D",
+                        "nav",
+                        "pos",
+                        "stereo",
+                        "targetPos",
+                        "travmap",
+                    ],
+                ),
+            )
+        }
+    }
+}
+
 /// The domain's functions as the runtime's interpreter calls them.
 pub fn runtime_domain(domain: &::std::sync::Arc<impl Domain>) -> rt::Domain {
     rt::Domain::new()
@@ -2989,5 +3536,93 @@ pub mod support {
     }
     pub fn arity(function: &str, expected: usize, found: usize) -> String {
         format!("`{function}` takes {expected} argument(s), {found} given")
+    }
+    /// Runs an action where the functional layer lives and reads the answer as
+    /// the action's result. What the spec's errors cannot express ends the
+    /// action (`rt::remote::unexpressible`).
+    pub async fn forward<F, T, E>(
+        forwarder: F,
+        call: rt::remote::ActionCall,
+        error: fn(&str) -> Option<E>,
+    ) -> Result<T, E>
+    where
+        F: rt::remote::ActionForwarder,
+        T: SpecValue,
+    {
+        use rt::remote::ActionFailure;
+        let name = format!("{}.{}", call.agent, call.action);
+        let agent = call.agent.clone();
+        let failure = match forwarder.call(call).await {
+            Ok(value) => {
+                match T::from_value(&value) {
+                    Ok(result) => return Ok(result),
+                    Err(e) => ActionFailure::BadCall(format!("the answer {value}: {e}")),
+                }
+            }
+            Err(ActionFailure::Spec(spec)) => {
+                match error(&spec) {
+                    Some(e) => return Err(e),
+                    None => {
+                        ActionFailure::BadCall(
+                            format!("`{spec}` is not an error of `{agent}`"),
+                        )
+                    }
+                }
+            }
+            Err(other) => other,
+        };
+        rt::remote::unexpressible(&name, &failure)
+    }
+    /// A remote call has as many arguments as its action has parameters.
+    pub fn remote_arity(
+        call: &rt::remote::ActionCall,
+        expected: usize,
+    ) -> Result<(), rt::remote::ActionFailure> {
+        if call.args.len() == expected {
+            Ok(())
+        } else {
+            let what = arity(
+                &format!("{}.{}", call.agent, call.action),
+                expected,
+                call.args.len(),
+            );
+            Err(rt::remote::ActionFailure::BadCall(what))
+        }
+    }
+    /// Argument `index` of a remote call, as its parameter's type.
+    pub fn remote_arg<T: SpecValue>(
+        call: &rt::remote::ActionCall,
+        index: usize,
+    ) -> Result<T, rt::remote::ActionFailure> {
+        let bad = |what: String| {
+            rt::remote::ActionFailure::BadCall(
+                format!(
+                    "argument {} of `{}.{}`: {what}", index + 1, call.agent, call.action
+                ),
+            )
+        };
+        let value = call.args.get(index).ok_or_else(|| bad("missing".to_string()))?;
+        T::from_value(value).map_err(|e| bad(e.to_string()))
+    }
+    /// The answer to a remote call: the result as a value, or the spec error by
+    /// its name.
+    pub fn remote_answer<T: SpecValue, E: rt::AgentError>(
+        result: Result<T, E>,
+    ) -> Result<Value, rt::remote::ActionFailure> {
+        result
+            .map(|value| value.to_value())
+            .map_err(|e| rt::remote::ActionFailure::Spec(e.name().to_string()))
+    }
+    /// A remote call to no action of this spec set.
+    pub fn no_such_action(
+        call: &rt::remote::ActionCall,
+        agents: &[&str],
+    ) -> rt::remote::ActionFailure {
+        let what = if agents.contains(&call.agent.as_str()) {
+            format!("agent `{}` has no action `{}`", call.agent, call.action)
+        } else {
+            format!("no agent `{}` with actions in this spec set", call.agent)
+        };
+        rt::remote::ActionFailure::BadCall(what)
     }
 }

@@ -20,6 +20,7 @@ pub mod logic;
 pub mod model;
 pub mod reasoner;
 pub mod record;
+pub mod remote;
 pub mod system;
 pub mod value;
 

@@ -366,6 +366,9 @@ impl<'a> Checker<'a> {
                     None => TypeKind::Newtype { base: Type::Double },
                 },
                 TypeDecl::Enum(e) => {
+                    if e.variants.is_empty() {
+                        self.report(empty_enum(e));
+                    }
                     let id = TypeId::from_index(index);
                     let mut values: Vec<model::EnumValue> = Vec::new();
                     for v in &e.variants {
@@ -629,4 +632,19 @@ impl<'a> AgentInfo<'a> {
             Member::Error(e) => self.model.errors[e.index()].span,
         })
     }
+}
+
+/// E0408: an enum is a closed set of values, and every variable starts at one, so an
+/// enum without values could type nothing a spec can hold.
+fn empty_enum(e: &ast::Enum) -> Diagnostic {
+    Diagnostic::new(
+        Code::EmptyEnum,
+        format!("enum `{}` has no values", e.name.name),
+        e.name.span,
+        "an enum without values",
+    )
+    .with_hint(
+        "give it at least one value (a variable of it starts at the first one); \
+         a type whose values only Rust makes is `opaque`",
+    )
 }

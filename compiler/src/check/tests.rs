@@ -601,6 +601,17 @@ fn newtype_over_a_struct() {
 }
 
 #[test]
+fn an_enum_without_values_is_rejected_and_gives_no_model() {
+    let c = run(&["enum fault {}", "a = agent { readable = { fault f; } }"]);
+    assert_eq!(c.primary(Code::EmptyEnum), "fault");
+    assert!(
+        c.model.is_none(),
+        "nothing to generate for a variable of no value"
+    );
+    assert!(c.hint(Code::EmptyEnum).contains("at least one value"));
+}
+
+#[test]
 fn initial_value_is_a_constant() {
     let c = with_domain("a = agent { readable = { dist g = 0.2; dist t = g * 5.0; } }");
     assert_eq!(c.primary(Code::NonConstantInit), "g");

@@ -56,6 +56,23 @@ impl Gen<'_> {
             .iter()
             .map(|e| format!("{}::{e}", agent.name))
             .collect();
+        // An agent without errors names none (`match` with one arm is a lint).
+        let from_name = if spec.is_empty() {
+            quote!(
+                pub fn from_name(_name: &str) -> Option<Self> {
+                    None
+                }
+            )
+        } else {
+            quote! {
+                pub fn from_name(name: &str) -> Option<Self> {
+                    match name {
+                        #(#spec => Some(#name::#variants),)*
+                        _ => None,
+                    }
+                }
+            }
+        };
         let doc = format!(
             " The errors of `{}`, as its actions report them.",
             agent.name
@@ -65,9 +82,19 @@ impl Gen<'_> {
             #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
             pub enum #name { #(#variants,)* }
 
+            impl #name {
+                /// The error's name in the spec, without the agent.
+                pub fn name(&self) -> &'static str {
+                    match *self { #(#name::#variants => #spec,)* }
+                }
+
+                /// The error the spec names `name` (without the agent), if there is one.
+                #from_name
+            }
+
             impl rt::AgentError for #name {
                 fn name(&self) -> &str {
-                    match *self { #(#name::#variants => #spec,)* }
+                    #name::name(self)
                 }
             }
 

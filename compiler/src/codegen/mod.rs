@@ -11,9 +11,10 @@
 //! The module is laid out for its reader: the domain's types, the `Domain` trait of
 //! pure functions, then per agent its error enum, its action trait, its model (each
 //! condition as a logic term and as a compiled evaluator) and its recipe bodies, then
-//! the constructor `agents(...)`, and last the `support` glue. The generator is split
-//! the same way: [`types`] (types and the domain), [`agent`] (agents and the
-//! constructor), [`expr`] (terms and typed Rust), [`support`].
+//! the constructor `agents(...)`, the remote forwarding of actions (`Forwarded`,
+//! `dispatch`), and last the `support` glue. The generator is split the same way:
+//! [`types`] (types and the domain), [`agent`] (agents and the constructor),
+//! [`remote`], [`expr`] (terms and typed Rust), [`support`].
 //!
 //! The core does no IO: [`generate`] is a pure function; the CLI and the build API
 //! write the result.
@@ -21,6 +22,7 @@
 mod agent;
 mod expr;
 pub mod names;
+mod remote;
 mod support;
 mod types;
 
@@ -162,6 +164,8 @@ struct AgentNames {
 /// Type-namespace names the module uses itself or that would shadow the prelude.
 const RESERVED_TYPES: &[&str] = &[
     "Agents",
+    "AllActions",
+    "Forwarded",
     "Domain",
     "Self",
     "Result",
@@ -198,7 +202,7 @@ const RESERVED_TYPES: &[&str] = &[
 ];
 
 /// Value-namespace names the module declares itself.
-const RESERVED_VALUES: &[&str] = &["agents", "runtime_domain"];
+const RESERVED_VALUES: &[&str] = &["agents", "dispatch", "runtime_domain"];
 
 /// Names a recipe body uses itself.
 const RESERVED_LOCALS: &[&str] = &["ctx", "domain", "actions", "scope", "t", "rt", "support"];
@@ -393,6 +397,7 @@ impl<'m> Gen<'m> {
             .map(|a| self.agent(crate::model::AgentId::from_index(a)))
             .collect::<Result<Vec<_>, _>>()?;
         let constructor = self.constructor()?;
+        let remote = self.remote()?;
         let support = support::module();
         Ok(quote! {
             use ::roar_runtime as rt;
@@ -405,6 +410,7 @@ impl<'m> Gen<'m> {
             #domain
             #(#agents)*
             #constructor
+            #remote
             #runtime_domain
             #support
         })

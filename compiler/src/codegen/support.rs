@@ -165,6 +165,88 @@ pub fn module() -> TokenStream {
             pub fn arity(function: &str, expected: usize, found: usize) -> String {
                 format!("`{function}` takes {expected} argument(s), {found} given")
             }
+
+            /// Runs an action where the functional layer lives and reads the answer as
+            /// the action's result. What the spec's errors cannot express ends the
+            /// action (`rt::remote::unexpressible`).
+            pub async fn forward<F, T, E>(
+                forwarder: F,
+                call: rt::remote::ActionCall,
+                error: fn(&str) -> Option<E>,
+            ) -> Result<T, E>
+            where
+                F: rt::remote::ActionForwarder,
+                T: SpecValue,
+            {
+                use rt::remote::ActionFailure;
+                let name = format!("{}.{}", call.agent, call.action);
+                let agent = call.agent.clone();
+                let failure = match forwarder.call(call).await {
+                    Ok(value) => match T::from_value(&value) {
+                        Ok(result) => return Ok(result),
+                        Err(e) => ActionFailure::BadCall(format!("the answer {value}: {e}")),
+                    },
+                    Err(ActionFailure::Spec(spec)) => match error(&spec) {
+                        Some(e) => return Err(e),
+                        None => ActionFailure::BadCall(format!("`{spec}` is not an error of `{agent}`")),
+                    },
+                    Err(other) => other,
+                };
+                rt::remote::unexpressible(&name, &failure)
+            }
+
+            /// A remote call has as many arguments as its action has parameters.
+            pub fn remote_arity(
+                call: &rt::remote::ActionCall,
+                expected: usize,
+            ) -> Result<(), rt::remote::ActionFailure> {
+                if call.args.len() == expected {
+                    Ok(())
+                } else {
+                    let what = arity(&format!("{}.{}", call.agent, call.action), expected, call.args.len());
+                    Err(rt::remote::ActionFailure::BadCall(what))
+                }
+            }
+
+            /// Argument `index` of a remote call, as its parameter's type.
+            pub fn remote_arg<T: SpecValue>(
+                call: &rt::remote::ActionCall,
+                index: usize,
+            ) -> Result<T, rt::remote::ActionFailure> {
+                let bad = |what: String| {
+                    rt::remote::ActionFailure::BadCall(format!(
+                        "argument {} of `{}.{}`: {what}",
+                        index + 1,
+                        call.agent,
+                        call.action
+                    ))
+                };
+                let value = call.args.get(index).ok_or_else(|| bad("missing".to_string()))?;
+                T::from_value(value).map_err(|e| bad(e.to_string()))
+            }
+
+            /// The answer to a remote call: the result as a value, or the spec error by
+            /// its name.
+            pub fn remote_answer<T: SpecValue, E: rt::AgentError>(
+                result: Result<T, E>,
+            ) -> Result<Value, rt::remote::ActionFailure> {
+                result
+                    .map(|value| value.to_value())
+                    .map_err(|e| rt::remote::ActionFailure::Spec(e.name().to_string()))
+            }
+
+            /// A remote call to no action of this spec set.
+            pub fn no_such_action(
+                call: &rt::remote::ActionCall,
+                agents: &[&str],
+            ) -> rt::remote::ActionFailure {
+                let what = if agents.contains(&call.agent.as_str()) {
+                    format!("agent `{}` has no action `{}`", call.agent, call.action)
+                } else {
+                    format!("no agent `{}` with actions in this spec set", call.agent)
+                };
+                rt::remote::ActionFailure::BadCall(what)
+            }
         }
     }
 }

@@ -151,7 +151,9 @@ impl Gen<'_> {
             }
             TypeKind::Enum { values } => {
                 if values.is_empty() {
-                    return Err(CodegenError::unsupported("an enum without values"));
+                    return Err(CodegenError::internal(
+                        "an enum without values (the checker rejects it: E0408)",
+                    ));
                 }
                 let idents = &self.names.variants[id.index()];
                 let spec_values: Vec<&String> = values.iter().map(|v| &v.name).collect();
