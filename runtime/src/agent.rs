@@ -165,6 +165,9 @@ struct Served {
     waiting_values: bool,
     release_acks: Vec<oneshot::Sender<()>>,
     releasing: bool,
+    /// Agents this constraint gave up constraining in a negotiation that re-planned it
+    /// (§5): no recipe chosen for it from then on constrains them.
+    avoid: BTreeSet<String>,
 }
 
 enum Cancel {
@@ -174,6 +177,27 @@ enum Cancel {
         to: usize,
         reply: oneshot::Sender<Option<String>>,
     },
+    /// A negotiation's other plan: run `steps` instead of the task given up, and
+    /// constrain `avoid` no more.
+    Replan {
+        steps: Vec<Step>,
+        avoid: String,
+        reply: oneshot::Sender<Option<String>>,
+    },
+}
+
+impl Cancel {
+    /// A negotiation's switch, which a stronger reason to cancel overrides.
+    fn is_switch(&self) -> bool {
+        matches!(self, Cancel::Switch { .. } | Cancel::Replan { .. })
+    }
+
+    /// Tells the asker of an overridden switch that it did not happen.
+    fn refuse(self) {
+        if let Cancel::Switch { reply, .. } | Cancel::Replan { reply, .. } = self {
+            let _ = reply.send(None);
+        }
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -487,6 +511,7 @@ impl Agent {
                 waiting_values: false,
                 release_acks: Vec::new(),
                 releasing: false,
+                avoid: BTreeSet::new(),
             },
         );
         self.record(Event::Transition {
@@ -566,7 +591,9 @@ impl Agent {
             return;
         };
         let view = self.view.borrow().clone();
-        let planned = self.reasoner.plan(&view, &s.req.goal, &s.excluded);
+        let mut excluded = s.excluded.clone();
+        excluded.extend(unavoidable_tasks(&self.model, &s.avoid));
+        let planned = self.reasoner.plan(&view, &s.req.goal, &excluded);
         match planned {
             Err(no) => {
                 let causes = s.failures.clone();
@@ -823,7 +850,7 @@ impl Agent {
         task: usize,
         context: &ErrorContext,
         skip: &BTreeSet<usize>,
-        avoid: Option<&str>,
+        avoid: &BTreeSet<String>,
     ) -> (Option<usize>, Vec<(String, String)>) {
         let view = self.view.borrow();
         let scope = PreScope {
@@ -862,7 +889,7 @@ impl Agent {
                 rejected.push((name, format!("constrains failing agent {agent}")));
                 continue;
             }
-            if let Some(agent) = avoid.filter(|a| recipe.constrains.iter().any(|c| &**c == *a)) {
+            if let Some(agent) = recipe.constrains.iter().find(|c| avoid.contains(&***c)) {
                 rejected.push((
                     name,
                     format!("constrains {agent}, which the negotiation avoids"),
@@ -897,7 +924,7 @@ impl Agent {
         };
         let Some(exec) = &s.exec else { return };
         let task = exec.task;
-        let (chosen, rejected) = self.choose(task, &exec.context, &exec.tried, None);
+        let (chosen, rejected) = self.choose(task, &exec.context, &exec.tried, &s.avoid);
         let task_name = self.model.tasks[task].name.to_string();
         match chosen {
             Some(r) => {
@@ -981,11 +1008,11 @@ impl Agent {
         };
         match (&r.cancel, &cancel) {
             (Some(Cancel::Released), _) => return,
-            (Some(Cancel::Switch { .. }), Cancel::Failed(_)) => return,
+            (Some(c), Cancel::Failed(_)) if c.is_switch() => return,
             _ => {}
         }
-        if let Some(Cancel::Switch { reply, .. }) = r.cancel.replace(cancel) {
-            let _ = reply.send(None);
+        if let Some(overridden) = r.cancel.replace(cancel) {
+            overridden.refuse();
         }
         if r.phase == Phase::Body
             && let Some(handle) = &r.abort
@@ -1116,6 +1143,27 @@ impl Agent {
                 });
                 self.start_run(r.serving, r.task, to, r.context);
                 let _ = reply.send(Some(self.model.recipes[to].name.to_string()));
+            }
+            Some(Cancel::Replan {
+                steps,
+                avoid,
+                reply,
+            }) => {
+                let Some(s) = self.served.get_mut(&r.serving) else {
+                    let _ = reply.send(None);
+                    return;
+                };
+                s.avoid.insert(avoid);
+                s.exec = None;
+                let names: Vec<String> = steps.iter().map(|st| st.describe(&self.model)).collect();
+                let answer = plan_answer(&names);
+                s.plan = steps.into();
+                self.record(Event::Planned {
+                    id: r.serving,
+                    steps: names,
+                });
+                self.advance(r.serving);
+                let _ = reply.send(Some(answer));
             }
             _ => self.task_result(r.serving, r.recipe, outcome),
         }
@@ -1507,8 +1555,9 @@ impl Agent {
         self.deliver(id, target, goal, kind, provenance, context);
     }
 
-    /// A dry run: another recipe for the task that serves `serving` and does not
-    /// constrain `avoid`. Nothing running is disturbed unless the answer is yes.
+    /// A dry run: another recipe for the task that serves `serving`, or else another
+    /// plan for `serving`, that does not constrain `avoid` (DESIGN.md §5). Nothing
+    /// running is disturbed unless the answer is yes.
     fn on_negotiate(
         &mut self,
         serving: ConstraintId,
@@ -1516,28 +1565,75 @@ impl Agent {
         blocked: ConstraintId,
         reply: oneshot::Sender<Option<String>>,
     ) {
-        let found = self.served.get(&serving).and_then(|s| {
-            let run = s.run?;
-            let r = self.runs.get(&run)?;
-            let exec = s.exec.as_ref()?;
-            let mut skip = exec.tried.clone();
-            skip.insert(r.recipe);
-            let (alt, _) = self.choose(exec.task, &exec.context, &skip, Some(avoid));
-            alt.map(|alt| (run, alt))
-        });
+        let found = match self.other_recipe(serving, avoid) {
+            Some((run, to)) => Some((run, Alternative::Recipe(to))),
+            None => self
+                .other_plan(serving, avoid)
+                .map(|(run, steps)| (run, Alternative::Plan(steps))),
+        };
         let asker = self.name.to_string();
         self.record(Event::NegotiationAnswered {
             blocked,
             asked: asker,
             serving,
-            switched_to: found.map(|(_, alt)| self.model.recipes[alt].name.to_string()),
+            switched_to: found.as_ref().map(|(_, alt)| alt.describe(&self.model)),
         });
         match found {
-            Some((run, to)) => self.cancel_run(run, Cancel::Switch { to, reply }),
+            Some((run, Alternative::Recipe(to))) => {
+                self.cancel_run(run, Cancel::Switch { to, reply })
+            }
+            Some((run, Alternative::Plan(steps))) => self.cancel_run(
+                run,
+                Cancel::Replan {
+                    steps,
+                    avoid: avoid.to_string(),
+                    reply,
+                },
+            ),
             None => {
                 let _ = reply.send(None);
             }
         }
+    }
+
+    /// Another recipe for the task running for `serving`, not constraining `avoid`.
+    fn other_recipe(&self, serving: ConstraintId, avoid: &str) -> Option<(RunId, usize)> {
+        let s = self.served.get(&serving)?;
+        let run = s.run?;
+        let r = self.runs.get(&run)?;
+        let exec = s.exec.as_ref()?;
+        let mut skip = exec.tried.clone();
+        skip.insert(r.recipe);
+        let mut avoided = s.avoid.clone();
+        avoided.insert(avoid.to_string());
+        let (alt, _) = self.choose(exec.task, &exec.context, &skip, &avoided);
+        alt.map(|alt| (run, alt))
+    }
+
+    /// Another plan for `serving` without the task running for it, nor any task whose
+    /// every recipe constrains `avoid`. It is planned from the values as they would be
+    /// once that task stops: what the task's post says is no longer counted on (the
+    /// planner's frame rule), so a goal that holds only thanks to the task given up
+    /// is planned for again, and an empty plan is no alternative.
+    fn other_plan(&mut self, serving: ConstraintId, avoid: &str) -> Option<(RunId, Vec<Step>)> {
+        let s = self.served.get(&serving)?;
+        let run = s.run?;
+        let task = s.exec.as_ref()?.task;
+        let mut avoided = s.avoid.clone();
+        avoided.insert(avoid.to_string());
+        let mut excluded = s.excluded.clone();
+        excluded.insert(task);
+        excluded.extend(unavoidable_tasks(&self.model, &avoided));
+        let given_up: BTreeSet<VarRef> = self.model.tasks[task]
+            .post
+            .iter()
+            .flat_map(|c| c.term.reads())
+            .collect();
+        let mut view = self.view.borrow().clone();
+        view.retain(|var, _| !given_up.contains(var));
+        let goal = s.req.goal.clone();
+        let steps = self.reasoner.plan(&view, &goal, &excluded).ok()?;
+        (!steps.is_empty()).then_some((run, steps))
     }
 
     fn live(&self) -> Vec<LiveConstraint> {
@@ -1554,4 +1650,49 @@ impl Agent {
             })
             .collect()
     }
+}
+
+/// What a negotiation's dry run found instead of the work that leads to the blocking
+/// constraint.
+enum Alternative {
+    /// Another recipe for the same task.
+    Recipe(usize),
+    /// Another plan for the constraint served.
+    Plan(Vec<Step>),
+}
+
+impl Alternative {
+    /// As the negotiation's answer names it.
+    fn describe(&self, model: &AgentModel) -> String {
+        match self {
+            Alternative::Recipe(r) => model.recipes[*r].name.to_string(),
+            Alternative::Plan(steps) => {
+                let names: Vec<String> = steps.iter().map(|st| st.describe(model)).collect();
+                plan_answer(&names)
+            }
+        }
+    }
+}
+
+/// A negotiation's answer for a switch to another plan: `plan unfold, navigate_2d`.
+fn plan_answer(steps: &[String]) -> String {
+    format!("plan {}", steps.join(", "))
+}
+
+/// Tasks every recipe of which constrains one of `avoid` (so a task without recipes
+/// too): a plan that must not lead to those agents cannot use them.
+fn unavoidable_tasks(model: &AgentModel, avoid: &BTreeSet<String>) -> Vec<usize> {
+    if avoid.is_empty() {
+        return Vec::new();
+    }
+    (0..model.tasks.len())
+        .filter(|&t| {
+            model.recipes_of(t).iter().all(|&r| {
+                model.recipes[r]
+                    .constrains
+                    .iter()
+                    .any(|a| avoid.contains(&**a))
+            })
+        })
+        .collect()
 }

@@ -9,6 +9,17 @@
 //! (DESIGN.md §3.3). Cancelling the task (abort, release, negotiation) drops whatever
 //! the body was awaiting, actions included.
 //!
+//! The gate also reaches inside an action already running: [`RecipeContext::action`]
+//! polls the action's future only while the gate is open, so a paused action makes no
+//! progress and resumes where it stopped (its `await` point) when the gate opens. For
+//! a robot this means the functional layer sees no more calls from a paused recipe;
+//! it is not told to stop. An action that must stop the hardware on a pause is the
+//! spec's business (e.g. a recipe that ensures a stopped state, or an action that is
+//! short and called in a loop). Timers an action awaits keep running on the clock
+//! while it is paused: an action that sleeps sees the deadline passed when it resumes.
+//! Cancellation is not gated: an abort or release drops the action at once, paused or
+//! not, and the `end` block runs with its gate always open.
+//!
 //! Generated code maps statements one to one:
 //!
 //! | spec                 | generated                                         |
@@ -300,12 +311,40 @@ impl RecipeContext {
     }
 
     /// Calls one of the agent's actions; its error `E` becomes the failure `A::E`.
+    ///
+    /// The action is polled only while the gate is open: a pause reaches an action
+    /// already running, which resumes where it was when the gate opens again.
     pub async fn action<T, E: AgentError>(
         &self,
         action: impl Future<Output = Result<T, E>>,
     ) -> Result<T, Failure> {
         self.gated().await?;
-        action.await.map_err(|e| self.fail(e.name()))
+        self.while_open(action)
+            .await?
+            .map_err(|e| self.fail(e.name()))
+    }
+
+    /// Drives `work` only while the gate is open; waits at the gate, without polling
+    /// `work`, while it is closed. Dropping the result (cancellation) drops `work`.
+    async fn while_open<T>(&self, work: impl Future<Output = T>) -> Result<T, Failure> {
+        let mut gate = self.inner.gate.clone();
+        let mut work = std::pin::pin!(work);
+        loop {
+            if *gate.borrow_and_update() {
+                tokio::select! {
+                    biased;
+                    out = &mut work => return Ok(out),
+                    changed = gate.changed() => {
+                        // No one can close the gate any more (an `end` block's).
+                        if changed.is_err() {
+                            return Ok(work.await);
+                        }
+                    }
+                }
+            } else {
+                gate.changed().await.map_err(|_| self.down())?;
+            }
+        }
     }
 
     /// Sleeps on the runtime's clock (simulated functional layers use it).

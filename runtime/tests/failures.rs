@@ -14,23 +14,16 @@ use roar_runtime::{
 };
 use support::*;
 
-fn is_true(agent: &str, v: &str) -> roar_runtime::Expr {
-    eq(var(agent, v), val(true))
-}
-
-/// Sets a flag when dropped: shows that a cancelled action's future was dropped.
-struct DropFlag(Arc<AtomicBool>);
-
-impl Drop for DropFlag {
-    fn drop(&mut self) {
-        self.0.store(true, Ordering::SeqCst);
-    }
-}
-
 /// The user's action implementation for the arm: a slow move.
 async fn slow_move(cancelled: Arc<AtomicBool>) -> Result<(), &'static str> {
     let _guard = DropFlag(cancelled);
     tokio::time::sleep(Duration::from_secs(10)).await;
+    Ok(())
+}
+
+/// The arm's action that parks it, in its `end` block.
+async fn park() -> Result<(), &'static str> {
+    tokio::time::sleep(Duration::from_millis(5)).await;
     Ok(())
 }
 
@@ -58,6 +51,8 @@ async fn abort_cancels_the_recipe_and_its_action_and_runs_the_end_block() {
             .implements("grip")
             .constrains("gripper")
             .end(recipe(|ctx: RecipeContext| async move {
+                // An action in the `end` block runs to its end, never gated.
+                ctx.action(park()).await?;
                 ctx.set("busy", false).await
             })),
         );

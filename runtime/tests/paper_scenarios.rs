@@ -6,19 +6,17 @@
 
 mod support;
 
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use roar_runtime::expr::build::*;
 use roar_runtime::record::{ConstraintGraph, Event};
 use roar_runtime::{
-    AgentModel, Domain, LifeState, RecipeContext, RecipeDecl, System, TaskDecl, Value, VarRef,
-    recipe,
+    AgentModel, ConstraintKind, Domain, LifeState, RecipeContext, RecipeDecl, System, TaskDecl,
+    Value, VarRef, recipe,
 };
 use support::*;
-
-fn is_true(agent: &str, v: &str) -> roar_runtime::Expr {
-    eq(var(agent, v), val(true))
-}
 
 fn int(ctx: &RecipeContext, v: &str) -> i64 {
     match ctx.get(v) {
@@ -151,6 +149,127 @@ async fn figure_4_a_temporary_failure_pauses_then_resumes_later_constraints() {
         system.value(&VarRef::new("follow", "steps")).await,
         Some(Value::Int(10))
     );
+    assert_no_leak(&system).await;
+}
+
+/// When each step of [`counting_action`] happened, since the mission started.
+type StepLog = Arc<Mutex<Vec<Duration>>>;
+
+/// A functional-layer action of ten steps of 10 ms that logs when each step ends.
+async fn counting_action(
+    log: StepLog,
+    start: tokio::time::Instant,
+    dropped: Arc<AtomicBool>,
+) -> Result<(), &'static str> {
+    let _guard = DropFlag(dropped);
+    for _ in 0..10 {
+        tokio::time::sleep(Duration::from_millis(10)).await;
+        log.lock().map_err(|_| "poisoned")?.push(start.elapsed());
+    }
+    Ok(())
+}
+
+/// Figure 4's agents, with `follow`'s steps made by one long action.
+fn figure4_with_action(log: StepLog, dropped: Arc<AtomicBool>) -> Vec<AgentModel> {
+    let start = tokio::time::Instant::now();
+    let follow = AgentModel::new("follow")
+        .readable("following", false)
+        .readable("steps", 0)
+        .task(TaskDecl::new("track").post(is_true("follow", "following")))
+        .recipe(
+            RecipeDecl::new(
+                "track_r",
+                recipe(move |ctx: RecipeContext| {
+                    let (log, dropped) = (log.clone(), dropped.clone());
+                    async move {
+                        ctx.ensure(is_true("camera", "on")).await?;
+                        ctx.set("following", true).await?;
+                        ctx.action(counting_action(log, start, dropped)).await?;
+                        ctx.set("steps", 10).await?;
+                        // Keep following until released.
+                        ctx.wait(val(false)).await
+                    }
+                }),
+            )
+            .implements("track")
+            .constrains("camera"),
+        );
+    let mut agents = figure4_agents();
+    agents[2] = follow;
+    agents
+}
+
+fn steps_ms(log: &StepLog) -> Vec<u128> {
+    log.lock()
+        .map(|l| l.iter().map(|d| d.as_millis()).collect())
+        .unwrap_or_default()
+}
+
+/// DESIGN §3.3 inside an action: the pause reaches the action already running, which
+/// stops counting while `map` repairs and goes on from where it was after the resume.
+#[tokio::test(start_paused = true)]
+async fn figure_4_a_running_action_is_suspended_while_paused_and_resumes() {
+    let (steps, dropped) = (StepLog::default(), Arc::new(AtomicBool::new(false)));
+    let system = System::new(Domain::new());
+    for a in figure4_with_action(steps.clone(), dropped.clone()) {
+        system.spawn(a).expect("valid model");
+    }
+    let start = tokio::time::Instant::now();
+    let (mission, glitch) = tokio::join!(system.make(is_true("nav", "done")), async {
+        tokio::time::sleep(Duration::from_millis(35)).await;
+        system.make(is_true("map", "glitch")).await
+    });
+    mission.expect("nav gets done");
+    glitch.expect("glitch is controllable");
+    use LifeState::*;
+    assert_eq!(
+        states(&system, "follow::following == true"),
+        vec![Pending, Holding, Paused, Holding, Released]
+    );
+    // Three steps before the glitch at 35 ms; none while `map` repairs (until 135 ms);
+    // the step whose sleep ended at 40 ms completes at the resume, then six more.
+    assert_eq!(
+        steps_ms(&steps),
+        vec![10, 20, 30, 135, 145, 155, 165, 175, 185, 195],
+        "{}",
+        log(&system)
+    );
+    assert_eq!(start.elapsed(), Duration::from_millis(195));
+    assert!(dropped.load(Ordering::SeqCst), "the action ended");
+    assert_no_leak(&system).await;
+}
+
+/// A paused action is still cancelled at once when what it serves is released.
+#[tokio::test(start_paused = true)]
+async fn a_paused_action_is_cancelled_at_once_by_a_release() {
+    let (steps, dropped) = (StepLog::default(), Arc::new(AtomicBool::new(false)));
+    let system = System::new(Domain::new());
+    for a in figure4_with_action(steps.clone(), dropped.clone()) {
+        system.spawn(a).expect("valid model");
+    }
+    let nav = system
+        .constrain(ConstraintKind::Ensure, is_true("nav", "done"))
+        .expect("sent");
+    tokio::time::sleep(Duration::from_millis(35)).await;
+    system
+        .make(is_true("map", "glitch"))
+        .await
+        .expect("glitch is controllable");
+    tokio::time::sleep(Duration::from_millis(25)).await;
+    let follow = sent(&system, "follow::following == true");
+    assert_eq!(
+        system.recorder().states_of(follow).last(),
+        Some(&LifeState::Paused)
+    );
+    assert!(!dropped.load(Ordering::SeqCst), "paused, not cancelled");
+    let released_at = tokio::time::Instant::now();
+    nav.release().await;
+    assert!(
+        dropped.load(Ordering::SeqCst),
+        "the paused action was dropped"
+    );
+    assert_eq!(released_at.elapsed(), Duration::ZERO, "at once");
+    assert_eq!(steps_ms(&steps), vec![10, 20, 30]);
     assert_no_leak(&system).await;
 }
 
@@ -442,89 +561,18 @@ async fn listing_3_the_recipe_for_path_not_found_runs_after_that_failure() {
 
 // ----- Figure 6 ------------------------------------------------------------------
 
-fn orientation(o: &str) -> roar_runtime::Expr {
-    eq(
-        var("stereo", "orientation"),
-        val(Value::enumeration("orientation", o)),
-    )
-}
-
 /// `pos` navigates through 3DMap (stereo forward) or, if it has `with_2d`, 2DMap.
 fn figure6_agents(with_2d: bool) -> Vec<AgentModel> {
-    let moving = |name: &str, map: &'static str, prefer: i64| {
-        RecipeDecl::new(
-            name,
-            recipe(move |ctx: RecipeContext| async move {
-                ctx.ensure(is_true(map, "fresh")).await?;
-                ctx.set("moving", true).await?;
-                loop {
-                    ctx.sleep(Duration::from_millis(10)).await?;
-                }
-            }),
-        )
-        .implements("navigate")
-        .constrains(map)
-        .prefer(prefer)
-    };
     let mut pos = AgentModel::new("pos")
         .readable("moving", false)
         .task(TaskDecl::new("navigate").post(is_true("pos", "moving")))
-        .recipe(moving("via_3DMap", "3DMap", 2));
+        .recipe(navigating("via_3DMap", "navigate", "3DMap").prefer(2));
     if with_2d {
-        pos = pos.recipe(moving("via_2DMap", "2DMap", 1));
+        pos = pos.recipe(navigating("via_2DMap", "navigate", "2DMap").prefer(1));
     }
-    let needs =
-        |agent: &str, name: &str, goal: roar_runtime::Expr, flag: &'static str, on: &str| {
-            RecipeDecl::new(
-                name,
-                recipe(move |ctx: RecipeContext| {
-                    let goal = goal.clone();
-                    async move {
-                        ctx.ensure(goal).await?;
-                        ctx.set(flag, true).await?;
-                        loop {
-                            ctx.sleep(Duration::from_millis(10)).await?;
-                        }
-                    }
-                }),
-            )
-            .implements(agent)
-            .constrains(on)
-        };
-    let map3d = AgentModel::new("3DMap")
-        .readable("fresh", false)
-        .task(TaskDecl::new("build3d").post(is_true("3DMap", "fresh")))
-        .recipe(needs(
-            "build3d",
-            "stereo_forward",
-            orientation("forward"),
-            "fresh",
-            "stereo",
-        ));
-    let map2d = AgentModel::new("2DMap")
-        .readable("fresh", false)
-        .task(TaskDecl::new("build2d").post(is_true("2DMap", "fresh")))
-        .recipe(needs(
-            "build2d",
-            "laser",
-            is_true("laser2D", "on"),
-            "fresh",
-            "laser2D",
-        ));
-    let target = AgentModel::new("targetPos")
-        .readable("tracking", false)
-        .task(TaskDecl::new("track").post(is_true("targetPos", "tracking")))
-        .recipe(needs(
-            "track",
-            "stereo_on_target",
-            orientation("target"),
-            "tracking",
-            "stereo",
-        ));
-    let stereo = AgentModel::new("stereo")
-        .controllable("orientation", Value::enumeration("orientation", "down"));
-    let laser = AgentModel::new("laser2D").controllable("on", false);
-    vec![pos, map3d, map2d, target, stereo, laser]
+    let mut agents = vec![pos];
+    agents.extend(figure6_resources());
+    agents
 }
 
 #[tokio::test(start_paused = true)]
@@ -553,15 +601,7 @@ async fn figure_6_pos_switches_to_2dmap_and_both_activities_run() {
         .expect("negotiated");
 
     let records = system.recorder().records();
-    let negotiation: Vec<(String, Option<String>)> = records
-        .iter()
-        .filter_map(|r| match &r.event {
-            Event::NegotiationAnswered {
-                asked, switched_to, ..
-            } => Some((asked.clone(), switched_to.clone())),
-            _ => None,
-        })
-        .collect();
+    let negotiation = negotiation_answers(&system);
     assert_eq!(
         negotiation,
         vec![
@@ -643,17 +683,7 @@ async fn an_unresolvable_conflict_fails_with_a_tree_that_reaches_the_top() {
          \x20     caused by: stereo #5 `stereo::orientation == orientation::target`: conflict with #3 \
          `stereo::orientation == orientation::forward`, held for 3DMap <- pos <- mission"
     );
-    let answers: Vec<(String, Option<String>)> = system
-        .recorder()
-        .records()
-        .iter()
-        .filter_map(|r| match &r.event {
-            Event::NegotiationAnswered {
-                asked, switched_to, ..
-            } => Some((asked.clone(), switched_to.clone())),
-            _ => None,
-        })
-        .collect();
+    let answers = negotiation_answers(&system);
     assert_eq!(
         answers,
         vec![("3DMap".to_string(), None), ("pos".to_string(), None)]
