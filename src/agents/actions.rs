@@ -237,10 +237,29 @@ impl _3DPathActions for FunctionalLayer {
     }
 }
 
+/// Folds the contacts since the `felt` first into the segment map, at the pose the
+/// rover thinks it is at (it stopped there: the estimate of the moment is the stop's).
+fn merge_new_contacts(s: &mut RoverState, felt: &mut usize) {
+    let state = &mut *s;
+    for contact in state.sim.contacts().get(*felt..).unwrap_or_default() {
+        state.segments.merge_contact(&state.estimate, contact.time);
+    }
+    *felt = state.sim.contacts().len();
+}
+
+impl FunctionalLayer {
+    /// How many contacts the simulator has reported so far: a map starts from there.
+    fn contacts_so_far(&self) -> usize {
+        self.rover.lock().sim.contacts().len()
+    }
+}
+
 impl _2DMapActions for FunctionalLayer {
     async fn merge_depth_segments(&self) -> Result<bool, _2DMapError> {
         let mut seen = 0;
+        let mut felt = self.contacts_so_far();
         self.every_tick(|s| {
+            merge_new_contacts(s, &mut felt);
             if let Some(patch) = new_depth(s, &mut seen)
                 && !s.bench_on_target
             {
@@ -253,7 +272,9 @@ impl _2DMapActions for FunctionalLayer {
 
     async fn merge_scan_segments(&self) -> Result<bool, _2DMapError> {
         let mut seen = 0;
+        let mut felt = self.contacts_so_far();
         self.every_tick(|s| {
+            merge_new_contacts(s, &mut felt);
             if let Some(scan) = s.scan.as_ref().filter(|d| d.tick > seen) {
                 seen = scan.tick;
                 let scan = scan.value.clone();

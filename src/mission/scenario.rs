@@ -115,8 +115,8 @@ pub fn scenario(name: &str) -> Option<Scenario> {
              stereo bench (pos gives it up, Figure 6), then a blinding glare on the bench",
             Preset::Tour,
             // The target is asked just inside the rough band, while pos runs its 3D
-            // strategy; its 2D fallback on laser data still finds its way there (2D on
-            // laser data can get stuck further on, against what the laser cannot see).
+            // strategy; its 2D fallback on laser data crosses the rest of the band by
+            // getting round the slopes the rover felt (the laser sweeps over them).
             vec![Fault::stereo_over_exposed(TOUR_GLARE_AT, Some(15.0))],
             Some(TOUR_TARGET_AT),
             320.0,

@@ -192,6 +192,55 @@ fn the_3d_loop_crosses_rough_terrain_without_collision() {
     }
 }
 
+/// The 2D loop on rough ground, with or without the obstacles the rover felt.
+fn run_2d_feeling(sim: &mut Simulator, max_time: f64, feel: bool) -> Run {
+    let (mut map, avoid, mut run) = (SegmentMap::new(), Avoid::default(), Run::default());
+    let mut felt = 0;
+    while sim.time() < max_time && !run.reached() {
+        if feel {
+            let pose = sim.localise();
+            for contact in &sim.contacts()[felt..] {
+                map.merge_contact(&pose, contact.time);
+            }
+            felt = sim.contacts().len();
+        }
+        tick_2d(sim, &mut map, &avoid);
+        run.record(sim.step(DT).expect("valid step"));
+    }
+    run
+}
+
+#[test]
+fn the_2d_loop_on_rough_ground_is_stopped_by_slopes_it_cannot_see_and_gets_round_what_it_felt() {
+    // Seed 3's rough band has a steep mound near the straight line to the goal.
+    let mut blind = Simulator::preset(Preset::Rough, 3);
+    let run = run_2d_feeling(&mut blind, 120.0, false);
+    assert!(!run.reached(), "the laser sweeps over the mounds");
+    assert!(
+        run.collisions().iter().any(|e| matches!(
+            e,
+            SimEvent::Collision {
+                collision: Collision::Slope,
+                ..
+            }
+        )),
+        "{:?}",
+        run.collisions()
+    );
+    assert_eq!(blind.contacts().len(), run.collisions().len());
+
+    let mut feeling = Simulator::preset(Preset::Rough, 3);
+    let run = run_2d_feeling(&mut feeling, 200.0, true);
+    assert!(
+        run.reached(),
+        "stopped {:.1} m from the goal at {:?}: {:?}",
+        feeling.distance_to_goal(),
+        feeling.true_pose(),
+        feeling.contacts()
+    );
+    assert!(run.collisions().len() <= 10, "{:?}", run.collisions());
+}
+
 #[test]
 fn listing_3_recovery_clear_and_panoramic_view_rebuilds_the_model_around_the_rover() {
     // After `3DPath` fails, Listing 3 clears the map and takes new information: the

@@ -78,6 +78,9 @@ use target::Target;
 /// Longest interval integrated in one go: collisions are checked at this granularity
 /// whatever the caller's step.
 pub const MAX_SUBSTEP: f64 = 0.05;
+/// A rover stopped again after turning on the spot by more than this feels a new
+/// place of the obstacle, rad.
+const NEW_CONTACT_TURN: f64 = 0.3;
 /// Longest step accepted by [`Simulator::step`], s.
 pub const MAX_STEP: f64 = 60.0;
 
@@ -100,6 +103,17 @@ pub enum SimEvent {
         time: f64,
         transition: FaultTransition,
     },
+}
+
+/// Where the rover's safety stopped it (its tilt sensor or bumpers felt what its
+/// exteroceptive sensors may have missed): the 2D map learns obstacles from these, as a
+/// real rover's bumper layer does, since its laser sweeps a plane above the relief.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Contact {
+    pub time: f64,
+    /// The true pose at the stop (the obstacle is ahead of it).
+    pub pose: Pose,
+    pub collision: Collision,
 }
 
 /// The outcome of one [`Simulator::step`].
@@ -171,8 +185,10 @@ pub struct Simulator {
     /// Fault transitions up to this time have been reported (before 0 at first, so
     /// that faults starting at 0 are reported by the first step).
     faults_reported_until: f64,
-    in_contact: bool,
-    collisions: usize,
+    /// The pose of the last stop while the rover stays against what stopped it: a
+    /// contact is reported once, unless the rover turned enough to feel another place.
+    in_contact: Option<Pose>,
+    contacts: Vec<Contact>,
 }
 
 impl Simulator {
@@ -198,8 +214,8 @@ impl Simulator {
             target_rng: random::stream(seed, Stream::Target),
             goal_reported: false,
             faults_reported_until: -1.0,
-            in_contact: false,
-            collisions: 0,
+            in_contact: None,
+            contacts: Vec::new(),
         }
     }
 
@@ -249,7 +265,13 @@ impl Simulator {
 
     /// Number of collisions so far.
     pub fn collisions(&self) -> usize {
-        self.collisions
+        self.contacts.len()
+    }
+
+    /// Every stop by the rover's safety so far, oldest first (one per contact, however
+    /// long the rover stays against the obstacle).
+    pub fn contacts(&self) -> &[Contact] {
+        &self.contacts
     }
 
     pub fn faults(&self) -> &FaultSchedule {
@@ -459,22 +481,29 @@ impl Simulator {
             Some(collision) => {
                 self.velocity = VelocityCommand::STOP;
                 self.controller.stop();
-                if !self.in_contact {
-                    self.collisions += 1;
+                let felt_before = self.in_contact.is_some_and(|at| {
+                    geometry::wrap_angle(at.heading - self.pose.heading).abs() < NEW_CONTACT_TURN
+                });
+                if !felt_before {
+                    self.contacts.push(Contact {
+                        time: self.time,
+                        pose: self.pose,
+                        collision,
+                    });
                     events.push(SimEvent::Collision {
                         time: self.time,
                         collision,
                         pose: self.pose,
                     });
                 }
-                self.in_contact = true;
+                self.in_contact = Some(self.pose);
             }
             None => {
                 self.pose = next;
                 self.velocity = velocity;
                 self.odometer += moved;
                 if moved > 1e-12 {
-                    self.in_contact = false;
+                    self.in_contact = None;
                 }
                 if self.controller.advance(moved) {
                     events.push(SimEvent::ArcCompleted { time: self.time });

@@ -7,12 +7,15 @@
 //! scan first forgets the old segments the scan could see (they are either observed
 //! again or gone), so the map stays small and follows the world, and segments that
 //! drop out of view are kept for a while (`max_age`) so the rover remembers the rock
-//! beside it while turning. `Avoid` scores arcs of a fan by progress towards the goal
+//! beside it while turning. Obstacles the rover *felt* (its safety stopped it against a
+//! slope the laser sweeps over, see [`super::Contact`]) are kept apart: no scan can
+//! show them gone, so they stay until they age out (`felt_max_age`) or the map is
+//! cleared, as a costmap's bumper layer keeps its hits. `Avoid` scores arcs of a fan by progress towards the goal
 //! and clearance from the segments, in the spirit of the dynamic window approach.
 //!
 //! Why it is good enough: it is a working 2D loop (the rover reaches goals among
 //! rocks), cheap enough to run at 10 Hz in a debug build, and blind to what the paper's
-//! 2D mode is blind to (terrain relief). It has no global planner: dead ends larger
+//! 2D mode is blind to (terrain relief) until it bumps into it. It has no global planner: dead ends larger
 //! than the rocks of the preset worlds can trap it, which the supervision layer may
 //! then see as a navigation failure.
 
@@ -30,6 +33,15 @@ pub struct MappedSegment {
 
 /// Maximum distance of a hit from the segment fitted through its cluster.
 const FIT_TOLERANCE: f64 = 0.06;
+/// Half the width of the obstacle a contact leaves in the map. The safety stops the
+/// rover when its centre would enter the steep place, so the obstacle stands for the
+/// place ahead of the centre, which `Avoid` keeps its body clear of: a wide one would
+/// close the gaps between mounds that the rover can drive through.
+const FELT_HALF_WIDTH: f64 = 0.2;
+/// How far ahead of the rover's centre a felt obstacle is placed: where its centre
+/// stopped, plus its body's radius (`Avoid` keeps the body clear of obstacles).
+const FELT_AHEAD: f64 = 0.45;
+
 /// Stereo points this much above the ground nearer in their column are obstacles.
 const STEREO_OBSTACLE_HEIGHT: f64 = 0.25;
 
@@ -85,20 +97,26 @@ fn fit_cluster(points: &[Point2<f64>], out: &mut Vec<Segment>) {
 #[derive(Clone, Debug, PartialEq)]
 pub struct SegmentMap {
     segments: Vec<MappedSegment>,
+    /// Obstacles felt by contact (see the module documentation).
+    felt: Vec<MappedSegment>,
     last_merged: Option<Pose>,
     /// Segments not observed for this long are forgotten, s.
     pub max_age: f64,
     /// Segments farther than this from the last merge are forgotten, m.
     pub radius: f64,
+    /// Felt obstacles are forgotten after this long, s.
+    pub felt_max_age: f64,
 }
 
 impl Default for SegmentMap {
     fn default() -> Self {
         Self {
             segments: Vec::new(),
+            felt: Vec::new(),
             last_merged: None,
             max_age: 20.0,
             radius: 25.0,
+            felt_max_age: 120.0,
         }
     }
 }
@@ -110,6 +128,7 @@ impl SegmentMap {
 
     pub fn clear(&mut self) {
         self.segments.clear();
+        self.felt.clear();
         self.last_merged = None;
     }
 
@@ -124,8 +143,39 @@ impl SegmentMap {
         self.last_merged
     }
 
+    /// The segments seen by the sensors.
     pub fn segments(&self) -> &[MappedSegment] {
         &self.segments
+    }
+
+    /// The obstacles felt by contact.
+    pub fn felt(&self) -> &[MappedSegment] {
+        &self.felt
+    }
+
+    fn all(&self) -> impl Iterator<Item = &Segment> {
+        self.segments.iter().chain(&self.felt).map(|s| &s.segment)
+    }
+
+    /// Records an obstacle felt at `time` right ahead of `pose` (where the rover thinks
+    /// it is when its safety stopped it): a segment across its heading at its front.
+    pub fn merge_contact(&mut self, pose: &Pose, time: f64) {
+        let (sin, cos) = pose.heading.sin_cos();
+        let (ahead, across) = (
+            nalgebra::Vector2::new(cos, sin),
+            nalgebra::Vector2::new(-sin, cos),
+        );
+        let centre = pose.position() + ahead * FELT_AHEAD;
+        if !(centre.x.is_finite() && centre.y.is_finite() && time.is_finite()) {
+            return;
+        }
+        self.felt.push(MappedSegment {
+            segment: Segment::new(
+                centre - across * FELT_HALF_WIDTH,
+                centre + across * FELT_HALF_WIDTH,
+            ),
+            observed_at: time,
+        });
     }
 
     /// Folds a scan into the map.
@@ -142,6 +192,10 @@ impl SegmentMap {
         self.segments.retain(|s| {
             scan.time - s.observed_at <= max_age && s.segment.distance_to(&origin) <= radius
         });
+        let felt_max_age = self.felt_max_age;
+        self.felt.retain(|s| {
+            scan.time - s.observed_at <= felt_max_age && s.segment.distance_to(&origin) <= radius
+        });
         self.last_merged = Some(scan.pose);
     }
 
@@ -155,15 +209,14 @@ impl SegmentMap {
 
     /// Distance from `p` to the nearest mapped obstacle (infinite on an empty map).
     pub fn clearance(&self, p: &Point2<f64>) -> f64 {
-        clearance(self.segments.iter().map(|s| &s.segment), p)
+        clearance(self.all(), p)
     }
 
     /// The segments that come within `radius` of `p`.
     pub fn segments_near(&self, p: &Point2<f64>, radius: f64) -> Vec<Segment> {
-        self.segments
-            .iter()
-            .map(|s| s.segment)
+        self.all()
             .filter(|s| s.distance_to(p) <= radius)
+            .copied()
             .collect()
     }
 }
@@ -221,23 +274,48 @@ const TURN_IN_PLACE_BEARING: f64 = 100.0 * PI / 180.0;
 
 impl Avoid {
     /// The command that makes progress towards `goal` while keeping clear of the map's
-    /// obstacles; a turn in place when no arc is free or the goal is behind.
+    /// obstacles; a turn in place when no arc is free, or when the goal is behind and
+    /// some arc would be free once facing it (else the rover goes on along the
+    /// obstacle: turning to a blocked goal and away again would never end).
     pub fn command(&self, map: &SegmentMap, pose: &Pose, goal: &Point2<f64>) -> VelocityCommand {
         let bearing = pose.bearing_to(goal);
         let distance = pose.distance_to(goal);
         if !(bearing.is_finite() && distance.is_finite()) {
             return VelocityCommand::STOP;
         }
-        if bearing.abs() > TURN_IN_PLACE_BEARING {
-            return VelocityCommand::new(0.0, self.max_turn_rate.copysign(bearing));
-        }
         // Only the segments an arc can reach matter.
         let nearby = map.segments_near(&pose.position(), self.horizon + self.rover_radius + 2.0);
-        let here = clearance(&nearby, &pose.position()) - self.rover_radius;
+        if bearing.abs() > TURN_IN_PLACE_BEARING {
+            let facing = Pose::new(pose.x, pose.y, pose.heading + bearing);
+            if self.best_arc(&nearby, &facing, goal, distance).is_some() {
+                return VelocityCommand::new(0.0, self.max_turn_rate.copysign(bearing));
+            }
+        }
+        match self.best_arc(&nearby, pose, goal, distance) {
+            Some((curvature, clearance)) => {
+                let room = (0.3 + clearance.min(1.0)).min(1.0);
+                let arrival = (0.8 * distance).max(0.15);
+                let v = (self.max_speed * room / (1.0 + curvature.abs())).min(arrival);
+                let w = (v * curvature).clamp(-self.max_turn_rate, self.max_turn_rate);
+                VelocityCommand::new(v, w)
+            }
+            None => self.turn_away(&nearby, pose, bearing),
+        }
+    }
+
+    /// The free arc of the fan that best trades progress towards `goal` for clearance,
+    /// as its curvature and the clearance along it.
+    fn best_arc(
+        &self,
+        nearby: &[Segment],
+        pose: &Pose,
+        goal: &Point2<f64>,
+        distance: f64,
+    ) -> Option<(f64, f64)> {
+        let here = clearance(nearby, &pose.position()) - self.rover_radius;
         let required = self.safety_margin.min(here) - 1e-3;
         let length = self.horizon.min(distance + 0.3).max(0.5);
-        let best = self
-            .curvatures
+        self.curvatures
             .iter()
             .filter_map(|&curvature| {
                 let arc = MotionArc {
@@ -248,7 +326,7 @@ impl Avoid {
                 let mut free = f64::INFINITY;
                 let mut closest = distance;
                 for p in arc.poses(*pose, 0.2) {
-                    free = free.min(clearance(&nearby, &p.position()) - self.rover_radius);
+                    free = free.min(clearance(nearby, &p.position()) - self.rover_radius);
                     closest = closest.min(p.distance_to(goal));
                 }
                 (free >= required).then(|| {
@@ -257,17 +335,8 @@ impl Avoid {
                     (score, curvature, free)
                 })
             })
-            .max_by(|a, b| a.0.total_cmp(&b.0));
-        match best {
-            Some((_, curvature, clearance)) => {
-                let room = (0.3 + clearance.min(1.0)).min(1.0);
-                let arrival = (0.8 * distance).max(0.15);
-                let v = (self.max_speed * room / (1.0 + curvature.abs())).min(arrival);
-                let w = (v * curvature).clamp(-self.max_turn_rate, self.max_turn_rate);
-                VelocityCommand::new(v, w)
-            }
-            None => self.turn_away(&nearby, pose, bearing),
-        }
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, curvature, free)| (curvature, free))
     }
 
     /// Boxed in: turn on the spot away from the nearest obstacle, so that the fan
@@ -345,6 +414,30 @@ mod tests {
         map.merge_scan(&straight_scan(vec![20.0; 181]));
         assert!(map.segments().is_empty());
         assert!(!map.is_empty(), "merged, though nothing is in view");
+    }
+
+    #[test]
+    fn a_felt_obstacle_stays_through_scans_that_see_past_it_until_it_ages_out() {
+        let mut map = SegmentMap::new();
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        map.merge_contact(&pose, 1.0);
+        assert_eq!(map.felt().len(), 1);
+        // Right ahead of the rover's front, across its heading.
+        assert!(map.clearance(&Point2::new(FELT_AHEAD, 0.0)) < 1e-9);
+        assert!((map.clearance(&Point2::origin()) - FELT_AHEAD).abs() < 1e-9);
+        // The laser sweeps over the slope: a scan seeing nothing does not clear it.
+        let mut scan = straight_scan(vec![20.0; 181]);
+        scan.time = 2.0;
+        map.merge_scan(&scan);
+        assert_eq!(map.felt().len(), 1);
+        // A goal straight ahead: Avoid does not drive into it.
+        let cmd = Avoid::default().command(&map, &pose, &Point2::new(5.0, 0.0));
+        assert!(cmd.v < 1e-9, "{cmd:?}");
+        scan.time = 1.0 + map.felt_max_age + 0.1;
+        map.merge_scan(&scan);
+        assert!(map.felt().is_empty());
+        map.merge_contact(&Pose::new(f64::NAN, 0.0, 0.0), 1.0);
+        assert!(map.felt().is_empty(), "a non-finite pose is no obstacle");
     }
 
     #[test]
