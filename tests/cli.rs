@@ -182,3 +182,89 @@ fn an_unwritable_report_is_an_error_not_a_panic() {
         text(&out.stderr)
     );
 }
+
+#[test]
+fn options_of_several_processes_need_zenoh_and_bad_values_are_refused() {
+    for (args, says) in [
+        (
+            &["--agents", "pos,nav"][..],
+            "--agents needs --transport zenoh",
+        ),
+        (&["--robot"][..], "--robot needs --transport zenoh"),
+        (
+            &["--connect", "tcp/127.0.0.1:7447"][..],
+            "--connect needs --transport zenoh",
+        ),
+        (
+            &["--time-scale", "10"][..],
+            "--time-scale needs --transport zenoh",
+        ),
+        (
+            &["--transport", "zenoh", "--robot"][..],
+            "needs --robot-endpoint",
+        ),
+        (
+            &[
+                "--transport",
+                "zenoh",
+                "--robot-endpoint",
+                "tcp/127.0.0.1:1",
+                "--time-scale",
+                "0",
+            ][..],
+            "--time-scale must be a positive number",
+        ),
+        (&["--transport", "zenoh", "--agents", "pos,arm"][..], "arm"),
+        (&["--transport", "carrier-pigeon"][..], "carrier-pigeon"),
+    ] {
+        let out = rover(args);
+        let stderr = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+        assert!(out.stdout.is_empty(), "{args:?}");
+    }
+}
+
+#[cfg(not(feature = "zenoh"))]
+#[test]
+fn without_the_zenoh_feature_the_transport_is_a_usage_error_that_says_how_to_build_it() {
+    let out = rover(&[
+        "--transport",
+        "zenoh",
+        "--robot-endpoint",
+        "tcp/127.0.0.1:1",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("--features zenoh"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[cfg(feature = "zenoh")]
+#[test]
+fn an_agent_process_that_never_sees_the_robot_gives_up_in_bounded_time() {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .unwrap_or(1);
+    let system = format!("lonely-{}", std::process::id());
+    let started = std::time::Instant::now();
+    let out = rover(&[
+        "--transport",
+        "zenoh",
+        "--system",
+        &system,
+        "--agents",
+        "3DPath",
+        "--robot-endpoint",
+        &format!("tcp/127.0.0.1:{port}"),
+        "--wait-agents",
+        "1",
+    ]);
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("no robot process seen"), "{stderr}");
+    assert!(started.elapsed() < std::time::Duration::from_secs(20));
+}

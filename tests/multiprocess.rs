@@ -1,6 +1,7 @@
 //! The rover's agents split over three processes on loopback, over Zenoh
 //! (`--transport zenoh`): the `stereo-failure` scenario ends as in one process, and a
-//! process killed mid-mission is an *agent down* the others recover from.
+//! process killed mid-mission is an *agent down* that ends the mission cleanly (the
+//! specs have no recipe for driving on rough ground without 3DPath).
 //!
 //! Every child is killed when its guard drops, and every wait is bounded, so a failing
 //! test never leaves processes behind nor hangs. Ports are taken free from the OS and
@@ -308,22 +309,24 @@ fn stereo_failure_across_three_processes_ends_as_in_one() {
 }
 
 #[test]
-fn a_process_killed_mid_mission_is_an_agent_down_that_pos_recovers_from() {
+fn a_process_killed_mid_mission_is_an_agent_down_and_the_mission_ends_cleanly() {
     let mut m = Mission::start(
         "killed",
-        "reach",
+        "rough",
         "pos,nav,control,2DPath,targetPos",
         &[
             ("maps", "3DMap,2DMap,stereo,laser2D,travmap"),
             ("3dpath", "3DPath"),
         ],
     );
-    // Mid-mission: pos drives on 3DPath's arcs.
+    // Mid-mission: pos drives on 3DPath's arcs over the rough band.
     let driving = m.robot.wait_line(MISSION_DEADLINE, |l| {
         l.contains("strategy 3DPath_reach_goal via 3DMap<-stereo")
     });
     assert!(driving, "{}", m.logs());
-    let _ = m.others[1].child.kill();
+    if let Err(e) = m.others[1].child.kill() {
+        panic!("cannot kill the 3DPath process: {e}");
+    }
     let status = m.robot.wait_exit(MISSION_DEADLINE);
     let stdout = m.robot.stdout();
     let maps = m.others[0].wait_exit(Duration::from_secs(10));
@@ -333,7 +336,7 @@ fn a_process_killed_mid_mission_is_an_agent_down_that_pos_recovers_from() {
         maps.is_some(),
         "the maps process ends with the mission\n{logs}"
     );
-    // The failure reported is 3DPath down; pos goes on without it.
+    // What depended on 3DPath learnt it is down.
     let robot = records(&m.dir.join("robot.jsonl"));
     let down = robot.iter().any(|r| match &r.event {
         Event::RecipeEnded {
@@ -342,9 +345,20 @@ fn a_process_killed_mid_mission_is_an_agent_down_that_pos_recovers_from() {
         _ => false,
     });
     assert!(down, "{stdout}\n{logs}");
+    // No recipe of pos goes on without 3DPath on rough ground (their Pre name other
+    // failures): the mission fails at once, with the cause in its tree, and the other
+    // process hears that it ended.
+    assert_eq!(status.and_then(|s| s.code()), Some(1), "{stdout}\n{logs}");
     assert!(
-        stdout.contains("pos: 3DPath_reach_goal failed, 2DPath_reach_goal"),
-        "{stdout}\n{logs}"
+        stdout.starts_with("mission FAILED: goal not reached"),
+        "{stdout}"
     );
-    assert_eq!(status.and_then(|s| s.code()), Some(0), "{stdout}\n{logs}");
+    let tree = stdout.split("failure tree:").nth(1).unwrap_or_default();
+    assert!(tree.contains("3DPath: agent `3DPath` is down"), "{stdout}");
+    assert!(
+        tree.contains("no recipe left for task reach_goal"),
+        "{stdout}"
+    );
+    assert_eq!(maps.and_then(|s| s.code()), Some(1), "{logs}");
+    assert!(logs.contains("the mission ended: mission FAILED"), "{logs}");
 }

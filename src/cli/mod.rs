@@ -439,3 +439,39 @@ fn print_summary(out: &mut dyn Write, outcome: &MissionOutcome) -> io::Result<()
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agents::with_functional_layer;
+
+    #[test]
+    fn agent_names_are_the_specs_agents() {
+        let s = mission::scenario("reach").expect("a scenario");
+        let rover = mission::new_rover(&s, 1).expect("a rover");
+        let mut names: Vec<String> = with_functional_layer(&rover)
+            .models
+            .iter()
+            .map(|m| m.name.to_string())
+            .collect();
+        names.sort();
+        let mut ours: Vec<String> = AGENT_NAMES.iter().map(|n| n.to_string()).collect();
+        ours.sort();
+        assert_eq!(ours, names);
+    }
+
+    #[test]
+    fn a_process_runs_the_agents_it_is_given_in_one_order() {
+        let args = Args::try_parse_from([
+            "roar-rover",
+            "--transport",
+            "zenoh",
+            "--agents",
+            "travmap,pos",
+        ])
+        .expect("parses");
+        assert_eq!(args.local_agents(), ["pos", "travmap"]);
+        let all = Args::try_parse_from(["roar-rover"]).expect("parses");
+        assert_eq!(all.local_agents(), AGENT_NAMES);
+    }
+}
