@@ -38,7 +38,9 @@ use tokio::sync::watch;
 
 use crate::agents::spec::support::SpecValue;
 use crate::agents::{Rover, TICK, with_functional_layer};
-use crate::sim::{FaultSchedule, FaultTransition, Pose, SimEvent, Simulator, World, Zone};
+use crate::sim::{
+    Fault, FaultKind, FaultSchedule, FaultTransition, Pose, SimEvent, Simulator, World, Zone,
+};
 
 pub use scenario::{SCENARIO_NAMES, Scenario, scenario, scenarios};
 
@@ -88,7 +90,7 @@ impl MissionOptions {
 
     /// `simulated` seconds as a duration of tokio's clock.
     fn clock(&self, simulated: f64) -> Duration {
-        Duration::from_secs_f64((simulated / self.scale()).max(0.0))
+        Duration::try_from_secs_f64((simulated / self.scale()).max(0.0)).unwrap_or(Duration::MAX)
     }
 }
 
@@ -327,6 +329,7 @@ pub async fn operate(
         let _ = done_tx.send(true);
         result
     };
+    let kills = kill_agents(system, &scenario.faults, options, done_rx.clone());
     let track = async {
         match scenario.track_target_at {
             Some(at) => Some(keep_tracking(system, at, options, done_rx).await),
@@ -334,7 +337,7 @@ pub async fn operate(
         }
     };
     // `join!` polls in a fixed rotation: runs do not differ.
-    let (result, tracking) = tokio::join!(reach, track);
+    let (result, tracking, ()) = tokio::join!(reach, track, kills);
     outcome.legs = legs;
     match result {
         Ok(()) => outcome.reached = true,
@@ -421,6 +424,35 @@ async fn keep_tracking(
         wait = TRACKING_RETRY;
     }
     Err(last_failure)
+}
+
+/// Stops the agents that the scenario's faults kill, each at its time, as if its
+/// process had died: what depends on it fails with *agent down* (DESIGN.md §6).
+async fn kill_agents(
+    system: &System,
+    faults: &[Fault],
+    options: &MissionOptions,
+    mut done: watch::Receiver<bool>,
+) {
+    let mut kills: Vec<(f64, &str)> = faults
+        .iter()
+        .filter_map(|f| match &f.kind {
+            FaultKind::AgentKilled { agent } => Some((f.at, agent.as_str())),
+            _ => None,
+        })
+        .collect();
+    kills.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let start = tokio::time::Instant::now();
+    for (at, agent) in kills {
+        let due = start + options.clock(at);
+        tokio::select! {
+            biased;
+            _ = done.wait_for(|d| *d) => return,
+            () = tokio::time::sleep_until(due) => {}
+        }
+        tracing::info!(agent, at, "fault: agent killed");
+        system.stop(agent);
+    }
 }
 
 /// What the operator asks of `targetPos`.
