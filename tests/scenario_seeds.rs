@@ -4,6 +4,7 @@
 //! (Figures 5 and 6) cross mounds their laser sweeps over, by getting round the
 //! slopes the rover felt (`sim::Contact`). On virtual time, each seed on a fresh paused
 //! runtime, as the CLI runs it; one test per scenario so the harness spreads them.
+//! (`agent-killed` is meant to fail: `tests/scenario_agent_killed.rs`.)
 
 use roar_rover::mission::{MissionOptions, run_mission_blocking, scenario};
 
@@ -58,6 +59,13 @@ fn path_not_found_succeeds_on_seeds_1_to_4() {
 #[test]
 fn temporary_failure_succeeds_on_seeds_1_to_4() {
     succeeds_on_every_seed("temporary-failure");
+}
+
+#[test]
+fn every_scenario_but_agent_killed_is_checked_here() {
+    let names = roar_rover::mission::SCENARIO_NAMES;
+    assert_eq!(names.len(), 8, "a new scenario: add its test here");
+    assert!(names.contains(&"agent-killed"));
 }
 
 #[test]

@@ -10,6 +10,11 @@ const COMPENSABLE_GLARE: f64 = 3.0;
 
 /// When `tour` asks for the target: pos drives on 3DMap, in the rough band.
 const TOUR_TARGET_AT: f64 = 21.0;
+/// When `agent-killed` blinds the bench: pos drives on 3DMap, in the rough band.
+const KILLED_GLARE_AT: f64 = 30.0;
+/// When `agent-killed` kills laser2D: pos drives on 2DMap fed by it by then.
+const LASER_KILLED_AT: f64 = 40.0;
+
 /// When the glare blinds the bench in `tour`: targetPos holds it by then.
 const TOUR_GLARE_AT: f64 = 24.0;
 
@@ -28,13 +33,14 @@ pub struct Scenario {
 }
 
 /// The names of every scenario, in the CLI's order.
-pub const SCENARIO_NAMES: [&str; 7] = [
+pub const SCENARIO_NAMES: [&str; 8] = [
     "reach",
     "rough",
     "stereo-failure",
     "target-conflict",
     "path-not-found",
     "temporary-failure",
+    "agent-killed",
     "tour",
 ];
 
@@ -109,6 +115,17 @@ pub fn scenario(name: &str) -> Option<Scenario> {
             }],
             None,
             150.0,
+        ),
+        "agent-killed" => s(
+            "the stereo bench is blinded on rough ground, pos goes on with laser2D, and \
+             laser2D's process dies: the mission fails with agent down, and stops cleanly",
+            Preset::Rough,
+            vec![
+                Fault::stereo_over_exposed(KILLED_GLARE_AT, None),
+                Fault::agent_killed(LASER_KILLED_AT, "laser2D"),
+            ],
+            None,
+            200.0,
         ),
         "tour" => s(
             "flat ground, a rough band where the target is asked while 3DMap holds the \
