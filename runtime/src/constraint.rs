@@ -62,7 +62,8 @@ impl LifeState {
 }
 
 /// What the target tells the requester about a constraint.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Update {
     Holding,
     TemporarilyFailed,

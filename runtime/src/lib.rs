@@ -5,6 +5,7 @@
 //! - [`model`]: an agent's static model, the shape generated code emits.
 //! - [`context`]: the recipe context, one method per body statement.
 //! - [`System`]: agents running in one process, and the mission's requests.
+//! - [`transport`]: the same agents over several processes (Zenoh, `zenoh` feature).
 //! - [`failure`], [`record`]: failure trees and error contexts; decision events, their
 //!   JSON-lines recording and the constraint graph rebuilt from them.
 //!
@@ -22,6 +23,7 @@ pub mod reasoner;
 pub mod record;
 pub mod remote;
 pub mod system;
+pub mod transport;
 pub mod value;
 
 pub use constraint::{ConstraintId, ConstraintKind, LifeState, LiveConstraint, Update};
@@ -31,4 +33,5 @@ pub use failure::{ErrorContext, Failure, FailureKind};
 pub use model::{AgentModel, Condition, RecipeDecl, TaskDecl, VarKind, recipe};
 pub use record::{ConstraintGraph, Event, Record, Recorder};
 pub use system::{MISSION, MissionConstraint, System};
+pub use transport::{Link, TransportError, WireStats, ZenohConfig};
 pub use value::{Opaque, Value};

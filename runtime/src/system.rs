@@ -6,10 +6,16 @@
 //! only deadlock). Nothing here blocks a thread; everything runs on whatever tokio
 //! runtime calls [`System::spawn`], and a current-thread runtime is the fast default
 //! on a small machine (CRATES.md trap 6).
+//!
+//! The directory has a remote half once the system is connected
+//! ([`System::connect`], [`crate::transport`]): a name not found among the local agents
+//! is looked up there, and comes back as a proxy inbox, so agents never know whether
+//! a peer runs in this process.
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
+use std::time::Duration;
 
 use tokio::sync::{mpsc, oneshot};
 
@@ -19,6 +25,9 @@ use crate::expr::{Domain, Expr, VarRef};
 use crate::failure::{ErrorContext, Failure, FailureKind, ProvenanceLink};
 use crate::model::{AgentModel, ModelError};
 use crate::record::{Event, Recorder};
+use crate::transport::{
+    self, Link, REMOTE_ANSWER_TIMEOUT, RemoteAgents, TransportError, ZenohConfig,
+};
 use crate::value::Value;
 
 /// The name the operator's requests are recorded under.
@@ -28,15 +37,26 @@ pub(crate) struct Shared {
     directory: Mutex<BTreeMap<Arc<str>, Inbox>>,
     pub(crate) recorder: Recorder,
     next_id: AtomicU64,
+    /// Added to every id: a range of its own per process once connected.
+    id_base: AtomicU64,
     pub(crate) domain: Arc<Domain>,
+    remote: Mutex<Option<Arc<dyn RemoteAgents>>>,
 }
 
 impl Shared {
     pub(crate) fn next_id(&self) -> ConstraintId {
-        ConstraintId(self.next_id.fetch_add(1, Ordering::Relaxed) + 1)
+        let n = self.next_id.fetch_add(1, Ordering::Relaxed) + 1;
+        ConstraintId(self.id_base.load(Ordering::Relaxed) + n)
     }
 
+    /// A local agent's inbox, or a proxy for a remote one.
     pub(crate) fn inbox(&self, agent: &str) -> Option<Inbox> {
+        self.local_inbox(agent)
+            .or_else(|| self.remote().and_then(|r| r.inbox(agent)))
+    }
+
+    /// The inbox of an agent spawned in this process.
+    pub(crate) fn local_inbox(&self, agent: &str) -> Option<Inbox> {
         self.directory
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
@@ -44,13 +64,48 @@ impl Shared {
             .cloned()
     }
 
-    fn inboxes(&self) -> Vec<Inbox> {
+    fn remote(&self) -> Option<Arc<dyn RemoteAgents>> {
+        self.remote
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+
+    /// Plugs in (or, with `None`, unplugs) the remote half of the directory; false if
+    /// one is already plugged in.
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub(crate) fn set_remote(&self, remote: Option<Arc<dyn RemoteAgents>>) -> bool {
+        let mut slot = self.remote.lock().unwrap_or_else(PoisonError::into_inner);
+        if slot.is_some() && remote.is_some() {
+            return false;
+        }
+        *slot = remote;
+        true
+    }
+
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub(crate) fn is_connected(&self) -> bool {
+        self.remote().is_some()
+    }
+
+    /// Moves the ids allocated from now on to the range of `base`.
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub(crate) fn set_id_base(&self, base: u64) {
+        self.id_base.store(base, Ordering::Relaxed);
+    }
+
+    /// The inboxes of the agents spawned in this process, sorted by name.
+    pub(crate) fn local_inboxes(&self) -> Vec<Inbox> {
         self.directory
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
             .values()
             .cloned()
             .collect()
+    }
+
+    fn remote_inboxes(&self) -> Vec<Inbox> {
+        self.remote().map(|r| r.inboxes()).unwrap_or_default()
     }
 }
 
@@ -66,7 +121,9 @@ impl System {
                 directory: Mutex::default(),
                 recorder: Recorder::new(),
                 next_id: AtomicU64::new(0),
+                id_base: AtomicU64::new(0),
                 domain: Arc::new(domain),
+                remote: Mutex::default(),
             }),
         }
     }
@@ -83,8 +140,20 @@ impl System {
             return Err(ModelError::DuplicateAgent(model.name.to_string()));
         }
         let inbox = agent::start(model, self.shared.clone());
-        dir.insert(inbox.name.clone(), inbox);
+        dir.insert(inbox.name.clone(), inbox.clone());
+        drop(dir);
+        if let Some(remote) = self.shared.remote() {
+            remote.spawned(&inbox);
+        }
         Ok(())
+    }
+
+    /// Joins the distributed system: the agents spawned here become reachable from the
+    /// other processes of `config.system`, and agents not spawned here are looked up
+    /// remotely. Needs a multi-threaded tokio runtime, and the `zenoh` feature (without
+    /// it: [`TransportError::NotBuilt`]).
+    pub async fn connect(&self, config: ZenohConfig) -> Result<Link, TransportError> {
+        transport::connect(&self.shared, config).await
     }
 
     pub fn recorder(&self) -> &Recorder {
@@ -193,16 +262,25 @@ impl System {
         removed.is_some_and(|inbox| inbox.send(Msg::Stop))
     }
 
-    /// Every constraint alive in the system, sorted by id.
+    /// Every constraint alive in the system, sorted by id: those served here and, when
+    /// connected, those served by the remote agents alive (an agent that does not
+    /// answer within a few seconds is left out).
     pub async fn live_constraints(&self) -> Vec<LiveConstraint> {
         let mut out = Vec::new();
-        for inbox in self.shared.inboxes() {
-            let (tx, rx) = oneshot::channel();
-            if inbox.send(Msg::Live { reply: tx })
-                && let Ok(live) = rx.await
-            {
-                out.extend(live);
-            }
+        for inbox in self.shared.local_inboxes() {
+            out.extend(
+                ask(&inbox, |reply| Msg::Live { reply }, None)
+                    .await
+                    .unwrap_or_default(),
+            );
+        }
+        for inbox in self.shared.remote_inboxes() {
+            let live = ask(
+                &inbox,
+                |reply| Msg::Live { reply },
+                Some(REMOTE_ANSWER_TIMEOUT),
+            );
+            out.extend(live.await.unwrap_or_default());
         }
         out.sort_by_key(|c| c.id);
         out
@@ -210,21 +288,38 @@ impl System {
 
     /// The current value of a readable or controllable variable.
     pub async fn value(&self, var: &VarRef) -> Option<Value> {
-        let inbox = self.shared.inbox(&var.agent)?;
-        let (tx, rx) = oneshot::channel();
-        if !inbox.send(Msg::Read {
+        let (inbox, limit) = match self.shared.local_inbox(&var.agent) {
+            Some(local) => (local, None),
+            None => (self.shared.inbox(&var.agent)?, Some(REMOTE_ANSWER_TIMEOUT)),
+        };
+        let read = |reply| Msg::Read {
             var: var.var.clone(),
-            reply: tx,
-        }) {
-            return None;
-        }
-        rx.await.ok().flatten()
+            reply,
+        };
+        ask(&inbox, read, limit).await.flatten()
+    }
+}
+
+/// Sends `inbox` the message `question` builds around a reply channel and waits for
+/// the answer (at most `limit`); `None` if the agent is gone or did not answer.
+async fn ask<T>(
+    inbox: &Inbox,
+    question: impl FnOnce(oneshot::Sender<T>) -> Msg,
+    limit: Option<Duration>,
+) -> Option<T> {
+    let (tx, rx) = oneshot::channel();
+    if !inbox.send(question(tx)) {
+        return None;
+    }
+    match limit {
+        None => rx.await.ok(),
+        Some(limit) => tokio::time::timeout(limit, rx).await.ok()?.ok(),
     }
 }
 
 impl Drop for System {
     fn drop(&mut self) {
-        for inbox in self.shared.inboxes() {
+        for inbox in self.shared.local_inboxes() {
             inbox.send(Msg::Stop);
         }
     }

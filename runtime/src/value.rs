@@ -11,6 +11,8 @@ use std::cmp::Ordering;
 use std::fmt;
 use std::sync::Arc;
 
+use serde::{Deserialize, Serialize};
+
 /// A user value the runtime carries without looking inside.
 #[derive(Clone)]
 pub struct Opaque {
@@ -43,7 +45,7 @@ impl fmt::Debug for Opaque {
 }
 
 /// The value of a variable, a local or a constant in a term.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub enum Value {
     Bool(bool),
     Int(i64),
@@ -59,6 +61,8 @@ pub enum Value {
         ty: Arc<str>,
         fields: Arc<[(Arc<str>, Value)]>,
     },
+    /// Never crosses a process boundary: serializing it is an error.
+    #[serde(skip)]
     Opaque(Opaque),
 }
 

@@ -1,0 +1,482 @@
+//! The wire format: what a message looks like between processes, and the checks every
+//! incoming one passes before it is trusted.
+//!
+//! A message is JSON in an envelope `{"v":1,"from":"<node>","msg":{"<kind>":{…}}}`.
+//! Decoding checks, in order: the size (before reading a byte of it), the envelope and
+//! its version, then every name it carries (agent, node, variable), which must be a
+//! valid Zenoh key chunk because replies are addressed with them. Depth is bounded by
+//! serde_json's recursion limit (128), so a hostile nesting is an error, not a stack
+//! overflow; the sender checks the same bound ([`MAX_WIRE_EXPR_DEPTH`]) so that a
+//! constraint too deep to be read fails at once on its side instead of vanishing.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use serde::{Deserialize, Serialize};
+
+use crate::constraint::{ConstraintId, ConstraintKind, LiveConstraint, Update};
+use crate::expr::{Expr, VarRef};
+use crate::failure::{ErrorContext, ProvenanceLink};
+use crate::value::Value;
+
+use super::WireStats;
+
+/// The version of the envelope this build speaks.
+pub(crate) const WIRE_VERSION: u64 = 1;
+
+/// The default largest message, in bytes (1 MiB).
+pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
+
+/// The deepest term sent: serde_json reads at most 128 levels of nesting, and a term
+/// level is two of them (`{"Binary":[op, lhs, rhs]}`), with the envelope around.
+pub(crate) const MAX_WIRE_EXPR_DEPTH: usize = 56;
+
+/// An inbox as it travels: the agent (or `mission`) and the node that runs it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Addr {
+    pub agent: String,
+    pub node: String,
+}
+
+/// The messages agents exchange, with their inboxes and reply channels translated.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum WireMsg {
+    Constrain {
+        id: ConstraintId,
+        kind: ConstraintKind,
+        goal: Expr,
+        from: Addr,
+        provenance: Vec<ProvenanceLink>,
+        context: ErrorContext,
+    },
+    Release {
+        id: ConstraintId,
+        /// The correlation number of the acknowledgement, if one is awaited.
+        ack: Option<u64>,
+    },
+    Pause {
+        id: ConstraintId,
+    },
+    Resume {
+        id: ConstraintId,
+    },
+    Update {
+        id: ConstraintId,
+        update: Update,
+    },
+    Subscribe {
+        var: String,
+        subscriber: Addr,
+    },
+    VarChanged {
+        var: VarRef,
+        value: Value,
+    },
+    Negotiate {
+        serving: ConstraintId,
+        avoid: String,
+        blocked: ConstraintId,
+        reply: u64,
+    },
+    Live {
+        reply: u64,
+    },
+    Read {
+        var: String,
+        reply: u64,
+    },
+    /// The answer to a correlation number, sent to the asking node.
+    Reply {
+        corr: u64,
+        answer: Answer,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum Answer {
+    Released,
+    Negotiated {
+        switched_to: Option<String>,
+    },
+    Live {
+        constraints: Vec<LiveConstraint>,
+    },
+    Read {
+        value: Option<Value>,
+    },
+    /// The agent dropped the reply channel without answering.
+    Dropped,
+}
+
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Envelope {
+    pub v: u64,
+    pub from: String,
+    pub msg: WireMsg,
+}
+
+/// Only the version, to tell a message of another version from a malformed one.
+#[derive(Deserialize)]
+struct VersionOnly {
+    v: u64,
+}
+
+/// Why an incoming message was refused.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub(crate) enum Refusal {
+    #[error("oversized: {size} bytes, the limit is {limit}")]
+    Oversized { size: usize, limit: usize },
+    #[error("wire version {0}, this process speaks {WIRE_VERSION}")]
+    Version(u64),
+    #[error("malformed: {0}")]
+    Malformed(String),
+}
+
+/// Why an outgoing message could not be encoded.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub(crate) enum EncodeError {
+    #[error("the message is {size} bytes, the limit is {limit}")]
+    Oversized { size: usize, limit: usize },
+    #[error("a term {depth} deep, the wire carries at most {MAX_WIRE_EXPR_DEPTH}")]
+    TooDeep { depth: usize },
+    #[error("{0}")]
+    Unencodable(String),
+}
+
+pub(crate) fn encode(envelope: &Envelope, limit: usize) -> Result<Vec<u8>, EncodeError> {
+    if let WireMsg::Constrain { goal, .. } = &envelope.msg {
+        let depth = expr_depth(goal);
+        if depth > MAX_WIRE_EXPR_DEPTH {
+            return Err(EncodeError::TooDeep { depth });
+        }
+    }
+    let bytes =
+        serde_json::to_vec(envelope).map_err(|e| EncodeError::Unencodable(e.to_string()))?;
+    if bytes.len() > limit {
+        return Err(EncodeError::Oversized {
+            size: bytes.len(),
+            limit,
+        });
+    }
+    Ok(bytes)
+}
+
+pub(crate) fn decode(bytes: &[u8], limit: usize) -> Result<Envelope, Refusal> {
+    if bytes.len() > limit {
+        return Err(Refusal::Oversized {
+            size: bytes.len(),
+            limit,
+        });
+    }
+    let envelope: Envelope = match serde_json::from_slice(bytes) {
+        Ok(e) => e,
+        Err(e) => {
+            return Err(match serde_json::from_slice::<VersionOnly>(bytes) {
+                Ok(VersionOnly { v }) if v != WIRE_VERSION => Refusal::Version(v),
+                _ => Refusal::Malformed(e.to_string()),
+            });
+        }
+    };
+    if envelope.v != WIRE_VERSION {
+        return Err(Refusal::Version(envelope.v));
+    }
+    check_names(&envelope).map_err(Refusal::Malformed)?;
+    Ok(envelope)
+}
+
+/// A name that goes into a key expression or names an agent: non-empty, no `/`, no
+/// wildcard or special character.
+pub(crate) fn check_chunk(name: &str) -> Result<(), String> {
+    if name.is_empty() {
+        return Err("empty name".into());
+    }
+    match name
+        .chars()
+        .find(|c| matches!(c, '/' | '*' | '$' | '?' | '#' | '@') || c.is_control())
+    {
+        Some(c) => Err(format!("`{}` contains {c:?}", name.escape_debug())),
+        None => Ok(()),
+    }
+}
+
+fn check_names(envelope: &Envelope) -> Result<(), String> {
+    check_chunk(&envelope.from)?;
+    let addr = |a: &Addr| check_chunk(&a.agent).and_then(|()| check_chunk(&a.node));
+    match &envelope.msg {
+        WireMsg::Constrain { from, .. } => addr(from),
+        WireMsg::Subscribe { var, subscriber } => check_chunk(var).and_then(|()| addr(subscriber)),
+        WireMsg::VarChanged { var, .. } => {
+            check_chunk(&var.agent).and_then(|()| check_chunk(&var.var))
+        }
+        WireMsg::Negotiate { avoid, .. } => check_chunk(avoid),
+        WireMsg::Read { var, .. } => check_chunk(var),
+        WireMsg::Release { .. }
+        | WireMsg::Pause { .. }
+        | WireMsg::Resume { .. }
+        | WireMsg::Update { .. }
+        | WireMsg::Live { .. }
+        | WireMsg::Reply { .. } => Ok(()),
+    }
+}
+
+fn expr_depth(e: &Expr) -> usize {
+    1 + match e {
+        Expr::Const(_) | Expr::Var(_) | Expr::Failure(_) => 0,
+        Expr::Call(_, args) => args.iter().map(expr_depth).max().unwrap_or(0),
+        Expr::Field(inner, _) | Expr::Unary(_, inner) => expr_depth(inner),
+        Expr::Binary(_, a, b) => expr_depth(a).max(expr_depth(b)),
+    }
+}
+
+/// The counters behind [`WireStats`], shared by the transport's tasks and callbacks.
+#[derive(Default)]
+pub(crate) struct WireCounters {
+    sent: AtomicU64,
+    received: AtomicU64,
+    malformed: AtomicU64,
+    oversized: AtomicU64,
+    version: AtomicU64,
+}
+
+impl WireCounters {
+    pub fn sent(&self) {
+        self.sent.fetch_add(1, Ordering::Relaxed);
+    }
+
+    pub fn received(&self) {
+        self.received.fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// Counts a refusal and logs it; `key` is where the message came in.
+    pub fn refused(&self, key: &str, refusal: &Refusal) {
+        let counter = match refusal {
+            Refusal::Oversized { .. } => &self.oversized,
+            Refusal::Version(_) => &self.version,
+            Refusal::Malformed(_) => &self.malformed,
+        };
+        counter.fetch_add(1, Ordering::Relaxed);
+        tracing::warn!(target: "roar::transport", key, %refusal, "message refused");
+    }
+
+    pub fn snapshot(&self) -> WireStats {
+        WireStats {
+            sent: self.sent.load(Ordering::Relaxed),
+            received: self.received.load(Ordering::Relaxed),
+            refused_malformed: self.malformed.load(Ordering::Relaxed),
+            refused_oversized: self.oversized.load(Ordering::Relaxed),
+            refused_version: self.version.load(Ordering::Relaxed),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::expr::build::*;
+    use crate::failure::{Failure, FailureKind};
+    use proptest::prelude::*;
+
+    fn node() -> String {
+        "a1b2c3".to_string()
+    }
+
+    fn samples() -> Vec<Envelope> {
+        let goal = and(
+            eq(
+                var("stereo", "orientation"),
+                val(Value::enumeration("o", "target")),
+            ),
+            ge(var("pos", "x"), val(Value::Double(1.5))),
+        );
+        let failure = Failure::new(
+            "stereo",
+            FailureKind::Conflict {
+                with: ConstraintId(3),
+                with_goal: "stereo::orientation == o::forward".into(),
+                provenance: vec![ProvenanceLink {
+                    agent: "3DMap".into(),
+                    serving: Some(ConstraintId(2)),
+                }],
+            },
+        );
+        let msgs = vec![
+            WireMsg::Constrain {
+                id: ConstraintId(1 << 40 | 7),
+                kind: ConstraintKind::Ensure,
+                goal,
+                from: Addr {
+                    agent: "mission".into(),
+                    node: node(),
+                },
+                provenance: vec![ProvenanceLink {
+                    agent: "mission".into(),
+                    serving: None,
+                }],
+                context: ErrorContext::default(),
+            },
+            WireMsg::Release {
+                id: ConstraintId(4),
+                ack: Some(9),
+            },
+            WireMsg::Update {
+                id: ConstraintId(5),
+                update: Update::Failed(failure),
+            },
+            WireMsg::VarChanged {
+                var: VarRef::new("pos", "at"),
+                value: Value::structure("point", &[("x", Value::Int(1)), ("y", Value::str("é"))]),
+            },
+            WireMsg::Reply {
+                corr: 3,
+                answer: Answer::Negotiated {
+                    switched_to: Some("via_2DMap".into()),
+                },
+            },
+        ];
+        msgs.into_iter()
+            .map(|msg| Envelope {
+                v: WIRE_VERSION,
+                from: node(),
+                msg,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn every_message_kind_round_trips() {
+        for envelope in samples() {
+            let bytes = encode(&envelope, MAX_MESSAGE_BYTES).expect("encodable");
+            assert_eq!(decode(&bytes, MAX_MESSAGE_BYTES), Ok(envelope));
+        }
+    }
+
+    #[test]
+    fn the_size_is_checked_before_decoding() {
+        let bytes = vec![b'{'; 2000];
+        assert_eq!(
+            decode(&bytes, 1000),
+            Err(Refusal::Oversized {
+                size: 2000,
+                limit: 1000
+            })
+        );
+    }
+
+    #[test]
+    fn another_version_is_told_apart_from_garbage() {
+        let v2 = br#"{"v":2,"from":"n","msg":{"future":{"x":1}}}"#;
+        assert_eq!(decode(v2, MAX_MESSAGE_BYTES), Err(Refusal::Version(2)));
+        let garbage = br#"{"v":1,"from":"n","msg":{"future":{"x":1}}}"#;
+        assert!(matches!(
+            decode(garbage, MAX_MESSAGE_BYTES),
+            Err(Refusal::Malformed(_))
+        ));
+    }
+
+    #[test]
+    fn names_that_would_make_a_bad_key_are_refused() {
+        let bad = br#"{"v":1,"from":"n/**","msg":{"live":{"reply":1}}}"#;
+        assert!(matches!(
+            decode(bad, MAX_MESSAGE_BYTES),
+            Err(Refusal::Malformed(m)) if m.contains("'/'")
+        ));
+        let empty = br#"{"v":1,"from":"n","msg":{"read":{"var":"","reply":1}}}"#;
+        assert!(matches!(
+            decode(empty, MAX_MESSAGE_BYTES),
+            Err(Refusal::Malformed(_))
+        ));
+    }
+
+    #[test]
+    fn hostile_nesting_is_an_error_not_a_stack_overflow() {
+        let deep = format!(
+            r#"{{"v":1,"from":"n","msg":{{"update":{{"id":1,"update":{}}}}}}}"#,
+            "[".repeat(100_000)
+        );
+        assert!(matches!(
+            decode(deep.as_bytes(), MAX_MESSAGE_BYTES),
+            Err(Refusal::Malformed(_))
+        ));
+    }
+
+    #[test]
+    fn a_term_too_deep_for_the_reader_is_refused_by_the_sender() {
+        let mut goal = val(true);
+        for _ in 1..MAX_WIRE_EXPR_DEPTH {
+            goal = not(goal);
+        }
+        let envelope = |goal: Expr| Envelope {
+            v: WIRE_VERSION,
+            from: node(),
+            msg: WireMsg::Constrain {
+                id: ConstraintId(1),
+                kind: ConstraintKind::Make,
+                goal,
+                from: Addr {
+                    agent: "a".into(),
+                    node: node(),
+                },
+                provenance: Vec::new(),
+                context: ErrorContext::default(),
+            },
+        };
+        // The deepest term the sender accepts is one the reader reads.
+        let bytes = encode(&envelope(goal.clone()), MAX_MESSAGE_BYTES).expect("at the bound");
+        assert!(decode(&bytes, MAX_MESSAGE_BYTES).is_ok());
+        assert_eq!(
+            encode(&envelope(not(goal)), MAX_MESSAGE_BYTES),
+            Err(EncodeError::TooDeep {
+                depth: MAX_WIRE_EXPR_DEPTH + 1
+            })
+        );
+    }
+
+    #[test]
+    fn an_opaque_value_does_not_cross() {
+        let envelope = Envelope {
+            v: WIRE_VERSION,
+            from: node(),
+            msg: WireMsg::VarChanged {
+                var: VarRef::new("cam", "image"),
+                value: Value::Opaque(crate::value::Opaque::new("image", 3u8)),
+            },
+        };
+        assert!(matches!(
+            encode(&envelope, MAX_MESSAGE_BYTES),
+            Err(EncodeError::Unencodable(_))
+        ));
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+
+        #[test]
+        fn random_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..512)) {
+            let _ = decode(&bytes, MAX_MESSAGE_BYTES);
+        }
+
+        /// A valid message with one byte changed, inserted or removed is either refused
+        /// or decodes to a message whose names are all valid.
+        #[test]
+        fn mutated_messages_never_panic(
+            which in 0usize..5,
+            at in any::<prop::sample::Index>(),
+            byte in any::<u8>(),
+            op in 0u8..3,
+        ) {
+            let envelope = &samples()[which];
+            let mut bytes = encode(envelope, MAX_MESSAGE_BYTES).expect("encodable");
+            let i = at.index(bytes.len());
+            match op {
+                0 => bytes[i] = byte,
+                1 => bytes.insert(i, byte),
+                _ => { bytes.remove(i); }
+            }
+            if let Ok(decoded) = decode(&bytes, MAX_MESSAGE_BYTES) {
+                prop_assert_eq!(decoded.v, WIRE_VERSION);
+                prop_assert!(check_names(&decoded).is_ok());
+            }
+        }
+    }
+}

@@ -1,0 +1,890 @@
+//! The Zenoh side of the transport: the session, the proxies of remote agents, the
+//! subscribers of local ones, liveliness and replies (see the module doc of
+//! [`super`] for why it is shaped so).
+//!
+//! Zenoh calls subscriber callbacks on its own threads; they only decode and send on
+//! unbounded channels (never block), and anything that must wait or spawn goes to the
+//! tokio runtime that called [`crate::System::connect`], kept as a `Handle`.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError, Weak};
+use std::time::Duration;
+
+use tokio::runtime::{Handle, RuntimeFlavor};
+use tokio::sync::{mpsc, oneshot, watch};
+use zenoh::Session;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::{Sample, SampleKind};
+
+use super::wire::{self, Addr, Answer, Envelope, Refusal, WIRE_VERSION, WireCounters, WireMsg};
+use super::{RemoteAgents, TransportError, WireStats, ZenohConfig};
+use crate::agent::{Inbox, Msg, Request};
+use crate::constraint::{ConstraintId, LiveConstraint, Update};
+use crate::failure::{Failure, FailureKind};
+use crate::system::{MISSION, Shared};
+use crate::value::Value;
+
+/// Ids of a connected process: `tag << ID_TAG_SHIFT`, the tag 23 bits, never 0.
+const ID_TAG_SHIFT: u32 = 40;
+const ID_TAG_BITS: u32 = 23;
+
+pub(crate) fn check_config_file(path: &Path) -> Result<(), String> {
+    zenoh::Config::from_file(path)
+        .map(drop)
+        .map_err(|e| e.to_string())
+}
+
+fn zenoh_error(e: impl std::fmt::Display) -> TransportError {
+    TransportError::Zenoh(e.to_string())
+}
+
+/// The Zenoh configuration `config` describes.
+fn zenoh_config(config: &ZenohConfig) -> Result<zenoh::Config, TransportError> {
+    let mut z = match &config.config_file {
+        Some(path) => zenoh::Config::from_file(path).map_err(|e| TransportError::Config {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?,
+        None => zenoh::Config::default(),
+    };
+    let mut set = |key: &str, value: String| {
+        z.insert_json5(key, &value)
+            .map_err(|e| TransportError::Zenoh(format!("{key} = {value}: {e}")))
+    };
+    let list = |items: &[String]| serde_json::to_string(items).unwrap_or_else(|_| "[]".into());
+    if let Some(mode) = config.mode {
+        set("mode", format!("\"{}\"", mode.name()))?;
+    }
+    // Without a file, listen only where asked: Zenoh's default peer listens on every
+    // interface.
+    if !config.listen.is_empty() || config.config_file.is_none() {
+        set("listen/endpoints", list(&config.listen))?;
+    }
+    if !config.connect.is_empty() {
+        set("connect/endpoints", list(&config.connect))?;
+    }
+    set(
+        "scouting/multicast/enabled",
+        config.multicast_scouting.to_string(),
+    )?;
+    if let Some(lease) = config.lease {
+        set("transport/link/tx/lease", lease.as_millis().to_string())?;
+    }
+    Ok(z)
+}
+
+/// A tag of 23 bits, never 0, from the process's Zenoh id (FNV-1a).
+fn id_tag(zid: &str) -> u64 {
+    let hash = zid.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    });
+    hash % ((1 << ID_TAG_BITS) - 1) + 1
+}
+
+/// A proxy inbox: its forwarder stops when `_stop` is dropped.
+struct Proxy {
+    inbox: Inbox,
+    _stop: oneshot::Sender<()>,
+}
+
+/// What keeps a local agent reachable; dropping it undeclares both.
+struct LocalAgent {
+    _subscriber: Subscriber<()>,
+    _token: LivelinessToken,
+}
+
+/// A reply channel of a local agent, waiting for the answer of a remote one.
+enum Slot {
+    Released(oneshot::Sender<()>),
+    Negotiated(oneshot::Sender<Option<String>>),
+    Live(oneshot::Sender<Vec<LiveConstraint>>),
+    Read(oneshot::Sender<Option<Value>>),
+}
+
+struct Pending {
+    agent: Arc<str>,
+    slot: Slot,
+}
+
+#[derive(Default)]
+struct State {
+    closed: bool,
+    /// Remote agents, by name.
+    proxies: BTreeMap<Arc<str>, Proxy>,
+    /// The missions of other processes, by node.
+    missions_elsewhere: BTreeMap<String, Proxy>,
+    /// This process's mission requests sent to remote agents, by constraint.
+    missions_here: BTreeMap<ConstraintId, Inbox>,
+    pending: BTreeMap<u64, Pending>,
+    locals: BTreeMap<Arc<str>, LocalAgent>,
+    /// Local agents whose subscriber and token are being declared.
+    declaring: BTreeSet<Arc<str>>,
+    subscribers: Vec<Subscriber<()>>,
+}
+
+/// This process in the distributed system.
+struct Node {
+    system: String,
+    id: String,
+    session: Session,
+    runtime: Handle,
+    shared: Weak<Shared>,
+    limit: usize,
+    counters: WireCounters,
+    next_corr: AtomicU64,
+    /// Remote agents whose liveliness token is up.
+    alive: watch::Sender<BTreeSet<Arc<str>>>,
+    /// Set once the link closes: tasks waiting on local agents end.
+    closing: watch::Sender<bool>,
+    state: Mutex<State>,
+    /// Itself, for the tasks it spawns.
+    this: Weak<Node>,
+}
+
+pub(crate) struct LinkInner {
+    node: Arc<Node>,
+}
+
+impl LinkInner {
+    pub(crate) async fn open(
+        shared: &Arc<Shared>,
+        config: ZenohConfig,
+    ) -> Result<LinkInner, TransportError> {
+        let runtime = Handle::current();
+        if runtime.runtime_flavor() == RuntimeFlavor::CurrentThread {
+            return Err(TransportError::CurrentThreadRuntime);
+        }
+        if shared.is_connected() {
+            return Err(TransportError::AlreadyConnected);
+        }
+        let invalid = |name: &str| {
+            wire::check_chunk(name).map_err(|reason| TransportError::InvalidName {
+                name: name.to_string(),
+                reason,
+            })
+        };
+        invalid(&config.system)?;
+        let locals = shared.local_inboxes();
+        for inbox in &locals {
+            invalid(&inbox.name)?;
+        }
+        let session = zenoh::open(zenoh_config(&config)?)
+            .await
+            .map_err(zenoh_error)?;
+        let id = session.zid().to_string();
+        let node = Arc::new_cyclic(|this| Node {
+            system: config.system,
+            id,
+            session,
+            runtime,
+            shared: Arc::downgrade(shared),
+            limit: config.max_message_bytes,
+            counters: WireCounters::default(),
+            next_corr: AtomicU64::new(0),
+            alive: watch::Sender::new(BTreeSet::new()),
+            closing: watch::Sender::new(false),
+            state: Mutex::default(),
+            this: this.clone(),
+        });
+        if !shared.set_remote(Some(node.clone())) {
+            node.session.close().await.map_err(zenoh_error)?;
+            return Err(TransportError::AlreadyConnected);
+        }
+        shared.set_id_base(id_tag(&node.id) << ID_TAG_SHIFT);
+        let link = LinkInner { node };
+        if let Err(e) = link.node.declare_node_subscribers().await {
+            link.node.shutdown();
+            return Err(e);
+        }
+        for inbox in locals {
+            if let Some(local) = link.node.declare_local(&inbox).await {
+                link.node.clone().keep_local(inbox, local);
+            }
+        }
+        Ok(link)
+    }
+
+    pub(crate) fn stats(&self) -> WireStats {
+        self.node.counters.snapshot()
+    }
+
+    pub(crate) async fn wait_for(
+        &self,
+        agents: &[&str],
+        timeout: Duration,
+    ) -> Result<(), TransportError> {
+        let shared = self.node.shared.upgrade();
+        let missing = |alive: &BTreeSet<Arc<str>>| -> Vec<String> {
+            agents
+                .iter()
+                .filter(|a| {
+                    !alive.contains(**a)
+                        && shared.as_ref().is_none_or(|s| s.local_inbox(a).is_none())
+                })
+                .map(|a| a.to_string())
+                .collect()
+        };
+        let mut alive = self.node.alive.subscribe();
+        let waited = tokio::time::timeout(timeout, alive.wait_for(|a| missing(a).is_empty()));
+        match waited.await {
+            Ok(Ok(_)) => Ok(()),
+            _ => Err(TransportError::Timeout {
+                missing: missing(&self.node.alive.borrow()),
+                waited: timeout,
+            }),
+        }
+    }
+
+    pub(crate) async fn close(self) {
+        self.node.shutdown();
+        if let Err(e) = self.node.session.close().await {
+            tracing::warn!(target: "roar::transport", error = %e, "closing the Zenoh session");
+        }
+    }
+}
+
+impl Drop for LinkInner {
+    fn drop(&mut self) {
+        if self.node.shutdown() {
+            let session = self.node.session.clone();
+            self.node.runtime.spawn(async move {
+                let _ = session.close().await;
+            });
+        }
+    }
+}
+
+impl RemoteAgents for Node {
+    fn inbox(&self, agent: &str) -> Option<Inbox> {
+        if agent == MISSION {
+            return None;
+        }
+        let known = self.state().proxies.get(agent).map(|p| p.inbox.clone());
+        known.or_else(|| {
+            let alive = self.alive.borrow().contains(agent);
+            alive.then(|| self.agent_proxy(agent.into())).flatten()
+        })
+    }
+
+    fn inboxes(&self) -> Vec<Inbox> {
+        let alive: Vec<Arc<str>> = self.alive.borrow().iter().cloned().collect();
+        alive.into_iter().filter_map(|a| self.inbox(&a)).collect()
+    }
+
+    fn spawned(&self, inbox: &Inbox) {
+        let Some(node) = self.me() else { return };
+        let inbox = inbox.clone();
+        self.runtime.spawn(async move {
+            if let Some(local) = node.declare_local(&inbox).await {
+                node.keep_local(inbox, local);
+            }
+        });
+    }
+}
+
+impl Node {
+    fn state(&self) -> MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    fn me(&self) -> Option<Arc<Node>> {
+        self.this.upgrade()
+    }
+
+    fn agent_key(&self, agent: &str) -> String {
+        format!("roar/{}/agent/{agent}", self.system)
+    }
+
+    fn node_key(&self, node: &str) -> String {
+        format!("roar/{}/node/{node}", self.system)
+    }
+
+    fn alive_prefix(&self) -> String {
+        format!("roar/{}/alive/", self.system)
+    }
+
+    /// Closes everything; false if it already was.
+    fn shutdown(&self) -> bool {
+        let state = {
+            let mut state = self.state();
+            if state.closed {
+                return false;
+            }
+            state.closed = true;
+            std::mem::take(&mut *state)
+        };
+        if let Some(shared) = self.shared.upgrade() {
+            shared.set_remote(None);
+        }
+        self.closing.send_replace(true);
+        // Proxies, tokens, subscribers and pending replies go here: remote agents look
+        // down to local ones, local ones disappear for the others.
+        drop(state);
+        true
+    }
+
+    async fn declare_node_subscribers(self: &Arc<Self>) -> Result<(), TransportError> {
+        let me = self.clone();
+        let key = self.node_key(&self.id);
+        let replies = self
+            .session
+            .declare_subscriber(key.clone())
+            .callback(move |sample: Sample| me.on_node_sample(&key, &sample))
+            .await
+            .map_err(zenoh_error)?;
+        let me = self.clone();
+        let alive = self
+            .session
+            .liveliness()
+            .declare_subscriber(format!("{}*", self.alive_prefix()))
+            .history(true)
+            .callback(move |sample: Sample| me.on_liveliness(&sample))
+            .await
+            .map_err(zenoh_error)?;
+        let mut state = self.state();
+        if state.closed {
+            return Err(TransportError::Zenoh("closed while connecting".into()));
+        }
+        state.subscribers.extend([replies, alive]);
+        Ok(())
+    }
+
+    // ----- local agents ----------------------------------------------------------
+
+    /// Declares the subscriber, then the token, of a local agent: a peer that sees the
+    /// token can reach it.
+    async fn declare_local(self: &Arc<Self>, inbox: &Inbox) -> Option<LocalAgent> {
+        let name = inbox.name.clone();
+        {
+            let mut state = self.state();
+            if state.closed || state.locals.contains_key(&name) {
+                return None;
+            }
+            if !state.declaring.insert(name.clone()) {
+                return None;
+            }
+        }
+        let me = self.clone();
+        let (agent, key) = (name.clone(), self.agent_key(&name));
+        let subscriber = self
+            .session
+            .declare_subscriber(key.clone())
+            .callback(move |sample: Sample| me.on_agent_sample(&agent, &key, &sample))
+            .await;
+        let token = match subscriber {
+            Ok(_) => Some(
+                self.session
+                    .liveliness()
+                    .declare_token(format!("{}{name}", self.alive_prefix()))
+                    .await,
+            ),
+            Err(_) => None,
+        };
+        self.state().declaring.remove(&name);
+        match (subscriber, token) {
+            (Ok(subscriber), Some(Ok(token))) => Some(LocalAgent {
+                _subscriber: subscriber,
+                _token: token,
+            }),
+            (Err(e), _) | (_, Some(Err(e))) => {
+                tracing::warn!(target: "roar::transport", agent = %name, error = %e, "agent not reachable");
+                None
+            }
+            (Ok(_), None) => None,
+        }
+    }
+
+    /// Keeps `local` declared until the agent stops (its inbox closes) or the link does.
+    fn keep_local(self: Arc<Self>, inbox: Inbox, local: LocalAgent) {
+        {
+            let mut state = self.state();
+            if state.closed {
+                return;
+            }
+            state.locals.insert(inbox.name.clone(), local);
+        }
+        let mut closing = self.closing.subscribe();
+        self.runtime.clone().spawn(async move {
+            tokio::select! {
+                () = inbox.tx.closed() => {
+                    self.state().locals.remove(&inbox.name);
+                }
+                _ = closing.wait_for(|c| *c) => {}
+            }
+        });
+    }
+
+    // ----- proxies -----------------------------------------------------------------
+
+    /// The proxy of a remote agent, created if needed (None once closed).
+    fn agent_proxy(&self, agent: Arc<str>) -> Option<Inbox> {
+        let node = self.me()?;
+        let mut state = self.state();
+        if state.closed {
+            return None;
+        }
+        if let Some(p) = state.proxies.get(&agent) {
+            return Some(p.inbox.clone());
+        }
+        let proxy = node.start_proxy(agent.clone(), self.agent_key(&agent));
+        let inbox = proxy.inbox.clone();
+        state.proxies.insert(agent, proxy);
+        Some(inbox)
+    }
+
+    /// The proxy of the mission of node `node`.
+    fn mission_proxy(&self, node: &str) -> Option<Inbox> {
+        let me = self.me()?;
+        let mut state = self.state();
+        if state.closed {
+            return None;
+        }
+        if let Some(p) = state.missions_elsewhere.get(node) {
+            return Some(p.inbox.clone());
+        }
+        let proxy = me.start_proxy(MISSION.into(), self.node_key(node));
+        let inbox = proxy.inbox.clone();
+        state.missions_elsewhere.insert(node.to_string(), proxy);
+        Some(inbox)
+    }
+
+    /// An inbox named `agent` whose messages are put, in order, on `key`.
+    fn start_proxy(self: Arc<Self>, agent: Arc<str>, key: String) -> Proxy {
+        let (tx, mut rx) = mpsc::unbounded_channel();
+        let (stop, mut stopped) = oneshot::channel::<()>();
+        let inbox = Inbox {
+            name: agent.clone(),
+            tx,
+        };
+        self.runtime.clone().spawn(async move {
+            let publisher = self
+                .session
+                .declare_publisher(key.clone())
+                .congestion_control(CongestionControl::Block)
+                .express(true)
+                .await;
+            let publisher = match publisher {
+                Ok(p) => p,
+                Err(e) => {
+                    tracing::warn!(target: "roar::transport", key, error = %e, "no publisher");
+                    return;
+                }
+            };
+            loop {
+                tokio::select! {
+                    biased;
+                    _ = &mut stopped => break,
+                    msg = rx.recv() => match msg {
+                        Some(msg) => self.forward(&publisher, &agent, msg).await,
+                        None => break,
+                    },
+                }
+            }
+        });
+        Proxy { inbox, _stop: stop }
+    }
+
+    // ----- outgoing ----------------------------------------------------------------
+
+    fn envelope(&self, msg: WireMsg) -> Envelope {
+        Envelope {
+            v: WIRE_VERSION,
+            from: self.id.clone(),
+            msg,
+        }
+    }
+
+    async fn forward(&self, publisher: &Publisher<'_>, target: &Arc<str>, msg: Msg) {
+        let Some((msg, requester)) = self.outgoing(target, msg) else {
+            return;
+        };
+        let sent = match wire::encode(&self.envelope(msg), self.limit) {
+            Ok(bytes) => publisher.put(bytes).await.map_err(|e| e.to_string()),
+            Err(e) => Err(e.to_string()),
+        };
+        match sent {
+            Ok(()) => self.counters.sent(),
+            Err(reason) => {
+                tracing::warn!(target: "roar::transport", agent = %target, %reason, "message not sent");
+                // A constraint that cannot be sent fails at once rather than vanish.
+                if let Some((from, id, goal)) = requester {
+                    let failure = Failure::new(
+                        target,
+                        FailureKind::Unsatisfiable {
+                            reasons: vec![format!("cannot be sent to {target}: {reason}")],
+                        },
+                    )
+                    .on(id, goal);
+                    from.send(Msg::Update {
+                        id,
+                        update: Update::Failed(failure),
+                    });
+                }
+            }
+        }
+    }
+
+    /// `msg` as it travels to `target`, and for a constraint, who to tell if it cannot.
+    #[allow(clippy::type_complexity)]
+    fn outgoing(
+        &self,
+        target: &Arc<str>,
+        msg: Msg,
+    ) -> Option<(WireMsg, Option<(Inbox, ConstraintId, String)>)> {
+        let wire = match msg {
+            Msg::Constrain(req) => {
+                let from = self.addr_out(&req.from, req.id);
+                let requester = (req.from, req.id, req.goal.to_string());
+                let wire = WireMsg::Constrain {
+                    id: req.id,
+                    kind: req.kind,
+                    goal: req.goal,
+                    from,
+                    provenance: req.provenance.to_vec(),
+                    context: req.context,
+                };
+                return Some((wire, Some(requester)));
+            }
+            Msg::Release { id, ack } => {
+                self.state().missions_here.remove(&id);
+                WireMsg::Release {
+                    id,
+                    ack: ack.map(|tx| self.expect(target, Slot::Released(tx))),
+                }
+            }
+            Msg::Pause { id } => WireMsg::Pause { id },
+            Msg::Resume { id } => WireMsg::Resume { id },
+            Msg::Update { id, update } => WireMsg::Update { id, update },
+            Msg::Subscribe { var, subscriber } => WireMsg::Subscribe {
+                var: var.to_string(),
+                subscriber: self.addr_out(&subscriber, ConstraintId(0)),
+            },
+            Msg::VarChanged { var, value } => WireMsg::VarChanged { var, value },
+            Msg::Negotiate {
+                serving,
+                avoid,
+                blocked,
+                reply,
+            } => WireMsg::Negotiate {
+                serving,
+                avoid,
+                blocked,
+                reply: self.expect(target, Slot::Negotiated(reply)),
+            },
+            Msg::Live { reply } => WireMsg::Live {
+                reply: self.expect(target, Slot::Live(reply)),
+            },
+            Msg::Read { var, reply } => WireMsg::Read {
+                var: var.to_string(),
+                reply: self.expect(target, Slot::Read(reply)),
+            },
+            // What an agent tells only itself has no wire form.
+            Msg::FromRecipe(_)
+            | Msg::TornDown { .. }
+            | Msg::NegotiationDone { .. }
+            | Msg::TargetDown { .. }
+            | Msg::Stop => return None,
+        };
+        Some((wire, None))
+    }
+
+    /// How `inbox` (a local agent, or the mission asking `id`) is addressed from afar.
+    fn addr_out(&self, inbox: &Inbox, id: ConstraintId) -> Addr {
+        if &*inbox.name == MISSION {
+            let mut state = self.state();
+            state.missions_here.retain(|_, m| !m.tx.is_closed());
+            state.missions_here.insert(id, inbox.clone());
+        }
+        Addr {
+            agent: inbox.name.to_string(),
+            node: self.id.clone(),
+        }
+    }
+
+    /// A correlation number for the answer `slot` waits for from `agent`.
+    fn expect(&self, agent: &Arc<str>, slot: Slot) -> u64 {
+        let corr = self.next_corr.fetch_add(1, Ordering::Relaxed);
+        let mut state = self.state();
+        if !state.closed {
+            let agent = agent.clone();
+            state.pending.insert(corr, Pending { agent, slot });
+        }
+        corr
+    }
+
+    async fn put(&self, key: &str, msg: WireMsg) {
+        let sent = match wire::encode(&self.envelope(msg), self.limit) {
+            Ok(bytes) => self
+                .session
+                .put(key, bytes)
+                .congestion_control(CongestionControl::Block)
+                .express(true)
+                .await
+                .map_err(|e| e.to_string()),
+            Err(e) => Err(e.to_string()),
+        };
+        match sent {
+            Ok(()) => self.counters.sent(),
+            Err(reason) => {
+                tracing::warn!(target: "roar::transport", key, %reason, "reply not sent")
+            }
+        }
+    }
+
+    /// A reply channel for a local agent; its answer goes back to `node` as `corr`.
+    fn answer_later<T: Send + 'static>(
+        &self,
+        node: &str,
+        corr: u64,
+        answer: impl FnOnce(T) -> Answer + Send + 'static,
+    ) -> Option<oneshot::Sender<T>> {
+        let me = self.me()?;
+        let (tx, rx) = oneshot::channel();
+        let key = self.node_key(node);
+        self.runtime.spawn(async move {
+            // A reply channel dropped unanswered is told too: the asker's waits end.
+            let answer = rx.await.map(answer).unwrap_or(Answer::Dropped);
+            me.put(&key, WireMsg::Reply { corr, answer }).await;
+        });
+        Some(tx)
+    }
+
+    // ----- incoming ----------------------------------------------------------------
+
+    fn decode(&self, key: &str, sample: &Sample) -> Option<Envelope> {
+        match wire::decode(&sample.payload().to_bytes(), self.limit) {
+            Ok(envelope) => Some(envelope),
+            Err(refusal) => {
+                self.counters.refused(key, &refusal);
+                None
+            }
+        }
+    }
+
+    fn on_agent_sample(&self, agent: &Arc<str>, key: &str, sample: &Sample) {
+        let Some(envelope) = self.decode(key, sample) else {
+            return;
+        };
+        match self.to_agent(agent, envelope) {
+            Ok(()) => self.counters.received(),
+            Err(why) => self.counters.refused(key, &Refusal::Malformed(why)),
+        }
+    }
+
+    fn to_agent(&self, agent: &Arc<str>, envelope: Envelope) -> Result<(), String> {
+        let node = envelope.from;
+        let msg = match envelope.msg {
+            WireMsg::Constrain {
+                id,
+                kind,
+                goal,
+                from,
+                provenance,
+                context,
+            } => Msg::Constrain(Request {
+                id,
+                kind,
+                goal,
+                from: self.inbox_in(&from)?,
+                provenance: provenance.into(),
+                context,
+            }),
+            WireMsg::Release { id, ack } => Msg::Release {
+                id,
+                ack: ack.and_then(|corr| self.answer_later(&node, corr, |()| Answer::Released)),
+            },
+            WireMsg::Pause { id } => Msg::Pause { id },
+            WireMsg::Resume { id } => Msg::Resume { id },
+            WireMsg::Update { id, update } => Msg::Update { id, update },
+            WireMsg::Subscribe { var, subscriber } => Msg::Subscribe {
+                var: var.into(),
+                subscriber: self.inbox_in(&subscriber)?,
+            },
+            WireMsg::VarChanged { var, value } => Msg::VarChanged { var, value },
+            WireMsg::Negotiate {
+                serving,
+                avoid,
+                blocked,
+                reply,
+            } => {
+                let answer = |switched_to| Answer::Negotiated { switched_to };
+                let Some(reply) = self.answer_later(&node, reply, answer) else {
+                    return Ok(());
+                };
+                Msg::Negotiate {
+                    serving,
+                    avoid,
+                    blocked,
+                    reply,
+                }
+            }
+            WireMsg::Live { reply } => {
+                let answer = |constraints| Answer::Live { constraints };
+                let Some(reply) = self.answer_later(&node, reply, answer) else {
+                    return Ok(());
+                };
+                Msg::Live { reply }
+            }
+            WireMsg::Read { var, reply } => {
+                let answer = |value| Answer::Read { value };
+                let Some(reply) = self.answer_later(&node, reply, answer) else {
+                    return Ok(());
+                };
+                Msg::Read {
+                    var: var.into(),
+                    reply,
+                }
+            }
+            WireMsg::Reply { .. } => return Err("a reply sent to an agent".into()),
+        };
+        // An agent that stopped meanwhile drops it, as a closed inbox would.
+        if let Some(inbox) = self.shared.upgrade().and_then(|s| s.local_inbox(agent)) {
+            inbox.send(msg);
+        }
+        Ok(())
+    }
+
+    /// The inbox an address received from another node stands for here.
+    fn inbox_in(&self, addr: &Addr) -> Result<Inbox, String> {
+        if addr.node == self.id {
+            return Err(format!("`{}` claims to be in this process", addr.agent));
+        }
+        if addr.agent == MISSION {
+            return self
+                .mission_proxy(&addr.node)
+                .ok_or_else(|| "closed".into());
+        }
+        let shared = self.shared.upgrade().ok_or("the system is gone")?;
+        if shared.local_inbox(&addr.agent).is_some() {
+            return Err(format!("`{}` is an agent of this process", addr.agent));
+        }
+        // The sender is alive even if its token has not arrived yet.
+        self.agent_proxy(addr.agent.as_str().into())
+            .ok_or_else(|| "closed".into())
+    }
+
+    fn on_node_sample(&self, key: &str, sample: &Sample) {
+        let Some(envelope) = self.decode(key, sample) else {
+            return;
+        };
+        match self.to_node(envelope.msg) {
+            Ok(()) => self.counters.received(),
+            Err(why) => self.counters.refused(key, &Refusal::Malformed(why)),
+        }
+    }
+
+    fn to_node(&self, msg: WireMsg) -> Result<(), String> {
+        match msg {
+            WireMsg::Update { id, update } => {
+                let mut state = self.state();
+                let done = matches!(update, Update::Succeeded | Update::Failed(_));
+                let mission = if done {
+                    state.missions_here.remove(&id)
+                } else {
+                    state.missions_here.get(&id).cloned()
+                };
+                drop(state);
+                if let Some(mission) = mission {
+                    mission.send(Msg::Update { id, update });
+                }
+                Ok(())
+            }
+            WireMsg::Reply { corr, answer } => {
+                let Some(pending) = self.state().pending.remove(&corr) else {
+                    // Its agent went down meanwhile.
+                    return Ok(());
+                };
+                answered(pending.slot, answer)
+            }
+            _ => Err("a message for an agent sent to a node".into()),
+        }
+    }
+
+    fn on_liveliness(&self, sample: &Sample) {
+        let prefix = self.alive_prefix();
+        let Some(agent) = sample.key_expr().as_str().strip_prefix(&prefix) else {
+            return;
+        };
+        let local = self
+            .shared
+            .upgrade()
+            .is_some_and(|s| s.local_inbox(agent).is_some());
+        if local || wire::check_chunk(agent).is_err() {
+            return;
+        }
+        let agent: Arc<str> = agent.into();
+        match sample.kind() {
+            SampleKind::Put => {
+                tracing::debug!(target: "roar::transport", %agent, "agent up");
+                self.alive.send_modify(|a| {
+                    a.insert(agent);
+                });
+            }
+            SampleKind::Delete => {
+                tracing::info!(target: "roar::transport", %agent, "agent down");
+                self.alive.send_modify(|a| {
+                    a.remove(&agent);
+                });
+                // Dropped outside the lock: the proxy's forwarder stops, its inbox
+                // closes, and the agents that watch it see it down.
+                let (proxy, unanswered) = {
+                    let mut state = self.state();
+                    let proxy = state.proxies.remove(&agent);
+                    let corrs: Vec<u64> = (state.pending.iter())
+                        .filter(|(_, p)| p.agent == agent)
+                        .map(|(corr, _)| *corr)
+                        .collect();
+                    let unanswered: Vec<Pending> = (corrs.iter())
+                        .filter_map(|corr| state.pending.remove(corr))
+                        .collect();
+                    (proxy, unanswered)
+                };
+                drop((proxy, unanswered));
+            }
+        }
+    }
+}
+
+/// Hands `answer` to the local agent waiting in `slot`.
+fn answered(slot: Slot, answer: Answer) -> Result<(), String> {
+    match (slot, answer) {
+        (_, Answer::Dropped) => {}
+        (Slot::Released(tx), Answer::Released) => {
+            let _ = tx.send(());
+        }
+        (Slot::Negotiated(tx), Answer::Negotiated { switched_to }) => {
+            let _ = tx.send(switched_to);
+        }
+        (Slot::Live(tx), Answer::Live { constraints }) => {
+            let _ = tx.send(constraints);
+        }
+        (Slot::Read(tx), Answer::Read { value }) => {
+            let _ = tx.send(value);
+        }
+        _ => return Err("a reply of the wrong kind".into()),
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn id_tags_fit_their_bits_and_are_never_zero() {
+        for zid in [
+            "",
+            "0",
+            "a1b2c3d4e5f60718",
+            "ffffffffffffffffffffffffffffffff",
+        ] {
+            let tag = id_tag(zid);
+            assert!((1..1 << ID_TAG_BITS).contains(&tag), "{zid}: {tag}");
+        }
+        assert_ne!(id_tag("a1"), id_tag("a2"));
+    }
+}
