@@ -1595,6 +1595,12 @@ pub trait PosActions: Send + Sync + 'static {
         goal: Point,
         within: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
+    /// `localise_giving_way` of the spec.
+    fn localise_giving_way(
+        &self,
+        goal: Point,
+        within: Dist,
+    ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
 }
 
 /// The static model of `pos`, its recipes running on your implementations.
@@ -2125,19 +2131,22 @@ async fn pos_2dpath_reach_goal_any_ground(
         .await?;
     ctx.action(
             actions
-                .localise_to(
+                .localise_giving_way(
                     support::get::<Point>(&ctx, "pos", "goal")?,
                     support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                 ),
         )
         .await?;
     ctx.wait(
-            t::lt(
-                t::call(
-                    "distance",
-                    vec![t::var("pos", "goal"), t::var("pos", "current")],
+            t::or(
+                t::lt(
+                    t::call(
+                        "distance",
+                        vec![t::var("pos", "goal"), t::var("pos", "current")],
+                    ),
+                    t::var("pos", "goalThreshold"),
                 ),
-                t::var("pos", "goalThreshold"),
+                t::eq(t::var("targetPos", "tracked"), t::val(false)),
             ),
         )
         .await?;
@@ -3173,6 +3182,21 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
             PosError::from_name,
         )
     }
+    fn localise_giving_way(
+        &self,
+        goal: Point,
+        within: Dist,
+    ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
+        support::forward(
+            self.0.clone(),
+            rt::remote::ActionCall::new(
+                "pos",
+                "localise_giving_way",
+                vec![goal.to_value(), within.to_value()],
+            ),
+            PosError::from_name,
+        )
+    }
 }
 
 impl<F: rt::remote::ActionForwarder> StereoActions for Forwarded<F> {
@@ -3318,6 +3342,17 @@ pub async fn dispatch<A: AllActions>(
             support::remote_arity(&call, 2)?;
             support::remote_answer(
                 PosActions::localise_to(
+                        actions,
+                        support::remote_arg(&call, 0)?,
+                        support::remote_arg(&call, 1)?,
+                    )
+                    .await,
+            )
+        }
+        ("pos", "localise_giving_way") => {
+            support::remote_arity(&call, 2)?;
+            support::remote_answer(
+                PosActions::localise_giving_way(
                         actions,
                         support::remote_arg(&call, 0)?,
                         support::remote_arg(&call, 1)?,

@@ -1,7 +1,9 @@
 //! `tour`: flat ground, then a rough band where the operator asks for a moving target
 //! while pos drives on 3DMap (the paper's Figure 6: pos gives the stereo bench up and
-//! goes on 2DMap fed by laser2D), and a blinding glare then hits the bench: what used it
-//! goes on without it, and the operator asks for the target again once it streams.
+//! goes on 2DMap fed by laser2D), and a blinding glare then hits the bench: the target
+//! is lost, so pos takes its 3D strategy back, which the glare fails; pos recovers on
+//! 2DMap fed by laser2D because stereo is in the error context (Figure 5), and the
+//! operator asks for the target again once the bench streams.
 
 use roar_rover::mission::{MissionOptions, MissionOutcome, run_mission, scenario};
 use roar_runtime::LifeState::*;
@@ -34,13 +36,16 @@ async fn tour_negotiates_the_bench_for_the_target_and_recovers_from_the_glare() 
     assert_eq!(outcome.target_tracked, Some(true));
     assert!(outcome.leaked.is_empty(), "{:?}", outcome.leaked);
 
-    // Flat ground, the rough band on 3DMap, then 2DMap on laser for the target.
+    // Flat ground, the rough band on 3DMap, 2DMap on laser for the target, 3DMap again
+    // once the target is lost, and 2DMap on laser again when the glare fails it.
     assert_eq!(
         outcome.strategies(),
         [
             "2DPath_reach_goal via 2DMap<-stereo",
             "3DPath_reach_goal via 3DMap<-stereo",
             "2DPath_reach_goal_any_ground via 2DMap<-laser2D",
+            "3DPath_reach_goal via 3DMap<-stereo",
+            "2DPath_reach_goal_without_stereo via 2DMap<-laser2D",
         ]
     );
     let before = outcome.sample_at(asked_at - 0.5).expect("samples");
@@ -102,11 +107,43 @@ async fn tour_negotiates_the_bench_for_the_target_and_recovers_from_the_glare() 
             .any(|r| r.agent == "stereo" && r.chosen == "adjust_exposure"),
         "{from_glare:?}"
     );
-    // pos keeps driving on laser2D through the glare: no stereo on its way.
+    // The bench is free again once the target is lost: pos takes its 3D strategy
+    // back, and the glare fails it (a leg ended, and a recovery on pos).
+    let back: Vec<_> = outcome
+        .samples
+        .iter()
+        .filter(|p| p.time > glare_at && p.time < glare_at + 2.0)
+        .map(|p| p.strategy.as_str())
+        .collect();
+    assert!(
+        back.contains(&"3DPath_reach_goal via 3DMap<-stereo"),
+        "{back:?}"
+    );
+    assert_eq!(
+        outcome.legs, 3,
+        "the leg that gave the bench back ended short"
+    );
+    assert!(
+        from_glare.iter().any(|r| r.agent == "pos"
+            && r.failed == "3DPath_reach_goal"
+            && r.chosen == "2DPath_reach_goal_without_stereo"),
+        "{from_glare:?}"
+    );
+    // Figure 5: 2DMap takes laser2D, not stereo, which is in the error context; pos
+    // drives on it through the glare and to the goal.
     let in_glare = outcome.sample_at(glare_at + 5.0).expect("samples");
     assert_eq!(
         in_glare.strategy,
-        "2DPath_reach_goal_any_ground via 2DMap<-laser2D"
+        "2DPath_reach_goal_without_stereo via 2DMap<-laser2D"
+    );
+    let fig5 = arrows_at(&outcome, glare_at + 5.0);
+    assert!(
+        has(&fig5, "pos", "2DMap") && has(&fig5, "2DMap", "laser2D"),
+        "{fig5:?}"
+    );
+    assert!(
+        !has(&fig5, "2DMap", "stereo") && !has(&fig5, "pos", "3DMap"),
+        "{fig5:?}"
     );
     // The operator's last request for the target holds to the end, on the bench.
     let last = on_target.last().expect("tracking requests");

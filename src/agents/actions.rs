@@ -5,6 +5,9 @@
 //! the recipe that called it cancels it when it ends. Short actions (rotate the bench,
 //! clear the DTM, take a panoramic view) act at once.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use roar_runtime::Failure;
 
 use super::spec::support::SpecValue;
@@ -34,11 +37,33 @@ const TARGET_LEVEL: f64 = 1.0;
 #[derive(Clone)]
 pub struct FunctionalLayer {
     rover: Rover,
+    /// How many `track_target` actions run now (targetPos's tracking), shared by every
+    /// clone: pos's 2D strategy that gave the bench to the target watches it.
+    tracking: Arc<AtomicUsize>,
+}
+
+/// Counts a running `track_target` for as long as it lives, cancelled or not.
+struct Tracking(Arc<AtomicUsize>);
+
+impl Tracking {
+    fn start(count: &Arc<AtomicUsize>) -> Self {
+        count.fetch_add(1, Ordering::SeqCst);
+        Tracking(count.clone())
+    }
+}
+
+impl Drop for Tracking {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
+    }
 }
 
 impl FunctionalLayer {
     pub fn new(rover: Rover) -> Self {
-        FunctionalLayer { rover }
+        FunctionalLayer {
+            rover,
+            tracking: Arc::default(),
+        }
     }
 
     /// Runs `step` on the robot at every tick until it returns a result.
@@ -92,8 +117,10 @@ impl FunctionalLayer {
         goal: Point,
         within: Dist,
         keep: Option<Terrain>,
+        until_untracked: bool,
     ) -> Result<bool, PosError> {
         let mut mode = None;
+        let mut tracked_before = false;
         loop {
             self.rover.next_tick().await;
             let (estimate, zone) = {
@@ -109,6 +136,13 @@ impl FunctionalLayer {
             if self.distance(goal, current) < within || keep.is_some_and(|k| k != zone) {
                 return Ok(true);
             }
+            if until_untracked {
+                let tracked = self.tracking.load(Ordering::SeqCst) > 0;
+                if tracked_before && !tracked {
+                    return Ok(true);
+                }
+                tracked_before |= tracked;
+            }
         }
     }
 }
@@ -120,11 +154,15 @@ impl PosActions for FunctionalLayer {
         within: Dist,
         keep: Terrain,
     ) -> Result<bool, PosError> {
-        self.localise(goal, within, Some(keep)).await
+        self.localise(goal, within, Some(keep), false).await
     }
 
     async fn localise_to(&self, goal: Point, within: Dist) -> Result<bool, PosError> {
-        self.localise(goal, within, None).await
+        self.localise(goal, within, None, false).await
+    }
+
+    async fn localise_giving_way(&self, goal: Point, within: Dist) -> Result<bool, PosError> {
+        self.localise(goal, within, None, true).await
     }
 }
 
@@ -479,6 +517,7 @@ impl TargetPosActions for FunctionalLayer {
     /// `detectTarget` and `trackTarget`: folds every detection into the tracker and
     /// publishes the estimate.
     async fn track_target(&self) -> Result<bool, TargetPosError> {
+        let _tracking = Tracking::start(&self.tracking);
         loop {
             self.rover.next_tick().await;
             let estimate = {

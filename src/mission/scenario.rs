@@ -129,7 +129,8 @@ pub fn scenario(name: &str) -> Option<Scenario> {
         ),
         "tour" => s(
             "flat ground, a rough band where the target is asked while 3DMap holds the \
-             stereo bench (pos gives it up, Figure 6), then a blinding glare on the bench",
+             stereo bench (pos gives it up, Figure 6), then a blinding glare: the target is \
+             lost, pos takes 3D back, and the glare sends it to 2DMap on laser2D (Figure 5)",
             Preset::Tour,
             // The target is asked just inside the rough band, while pos runs its 3D
             // strategy; its 2D fallback on laser data crosses the rest of the band by
