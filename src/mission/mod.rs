@@ -90,7 +90,9 @@ impl MissionOptions {
 
     /// `simulated` seconds as a duration of tokio's clock.
     fn clock(&self, simulated: f64) -> Duration {
-        Duration::try_from_secs_f64((simulated / self.scale()).max(0.0)).unwrap_or(Duration::MAX)
+        // Capped so that adding it to an instant cannot overflow.
+        const FAR: Duration = Duration::from_secs(365 * 24 * 3600);
+        Duration::try_from_secs_f64((simulated / self.scale()).max(0.0)).map_or(FAR, |d| d.min(FAR))
     }
 }
 
