@@ -14,7 +14,7 @@ fn distance(args: &[Value]) -> Option<Value> {
     let [a, b] = args else { return None };
     let mut sum = 0.0;
     for name in ["x", "y", "z"] {
-        let d = a.field(name)?.as_f64()? - b.field(name)?.as_f64()?;
+        let d = a.find_field(name)?.number()? - b.find_field(name)?.number()?;
         sum += d * d;
     }
     Some(Value::Double(sum.sqrt()))

@@ -72,52 +72,6 @@ pub struct Clash {
     pub reason: String,
 }
 
-fn to_logic(v: &Value) -> Option<logic::Value> {
-    Some(match v {
-        Value::Bool(b) => logic::Value::Bool(*b),
-        Value::Int(i) => logic::Value::Int(*i),
-        Value::Double(d) => logic::Value::Double(*d),
-        Value::Str(s) => logic::Value::Str(s.clone()),
-        Value::Enum { ty, variant } => logic::Value::Enum {
-            ty: ty.clone(),
-            variant: variant.clone(),
-        },
-        Value::Struct { ty, fields } => {
-            let fields: Option<Vec<(Arc<str>, logic::Value)>> = fields
-                .iter()
-                .map(|(n, v)| Some((n.clone(), to_logic(v)?)))
-                .collect();
-            logic::Value::Struct {
-                ty: ty.clone(),
-                fields: fields?.into(),
-            }
-        }
-        // Opaque values are never reasoned about.
-        Value::Opaque(_) => return None,
-    })
-}
-
-fn from_logic(v: &logic::Value) -> Value {
-    match v {
-        logic::Value::Bool(b) => Value::Bool(*b),
-        logic::Value::Int(i) => Value::Int(*i),
-        logic::Value::Double(d) => Value::Double(*d),
-        logic::Value::Str(s) => Value::Str(s.clone()),
-        logic::Value::Enum { ty, variant } => Value::Enum {
-            ty: ty.clone(),
-            variant: variant.clone(),
-        },
-        logic::Value::Struct { ty, fields } => Value::Struct {
-            ty: ty.clone(),
-            fields: fields
-                .iter()
-                .map(|(n, v)| (n.clone(), from_logic(v)))
-                .collect::<Vec<_>>()
-                .into(),
-        },
-    }
-}
-
 /// One agent's logic: its tasks and controllables in an engine of its own.
 pub struct Reasoner {
     logic: Logic,
@@ -137,9 +91,9 @@ impl Reasoner {
         let mut logic = Logic::new();
         for name in domain.names() {
             let (domain, fname) = (domain.clone(), name.clone());
+            // An opaque result is no value the engine can reason with.
             logic.register_function(&name, move |args| {
-                let args: Vec<Value> = args.iter().map(from_logic).collect();
-                domain.call(&fname, &args).ok().as_ref().and_then(to_logic)
+                domain.call(&fname, args).ok().filter(|v| !v.has_opaque())
             });
         }
         for v in &model.variables {
@@ -192,10 +146,9 @@ impl Reasoner {
     fn term(&mut self, e: &Expr) -> Option<TermId> {
         let t = self.logic.terms_mut();
         Some(match e {
-            Expr::Const(v) => {
-                let v = to_logic(v)?;
-                t.constant(v)
-            }
+            // Opaque values are never reasoned about.
+            Expr::Const(v) if v.has_opaque() => return None,
+            Expr::Const(v) => t.constant(v.clone()),
             Expr::Var(r) => t.var(&r.to_string()),
             Expr::Call(f, args) => {
                 let args: Option<Vec<TermId>> = args.iter().map(|a| self.term(a)).collect();
@@ -254,11 +207,9 @@ impl Reasoner {
     /// The known values as facts.
     fn facts(&mut self, view: &BTreeMap<VarRef, Value>) -> Facts {
         let mut facts = Facts::new();
-        for (var, value) in view {
-            if let Some(v) = to_logic(value) {
-                let symbol = self.logic.terms_mut().symbol(&var.to_string());
-                facts.set_value(symbol, v, Provenance::Query);
-            }
+        for (var, value) in view.iter().filter(|(_, value)| !value.has_opaque()) {
+            let symbol = self.logic.terms_mut().symbol(&var.to_string());
+            facts.set_value(symbol, value.clone(), Provenance::Query);
         }
         facts
     }
@@ -369,7 +320,7 @@ impl Reasoner {
                 logic::Step::Assign { var, value } => {
                     let name = self.logic.terms().name(*var);
                     let (agent, var) = name.split_once("::").unwrap_or((&self.agent, name));
-                    Some(Step::Assign(VarRef::new(agent, var), from_logic(value)))
+                    Some(Step::Assign(VarRef::new(agent, var), value.clone()))
                 }
             }
         }));

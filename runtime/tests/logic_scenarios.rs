@@ -6,7 +6,7 @@ use roar_runtime::logic::{
 
 fn distance(args: &[Value]) -> Option<Value> {
     let [a, b] = args else { return None };
-    let coordinate = |p: &Value, name: &str| p.field(name).and_then(Value::as_f64);
+    let coordinate = |p: &Value, name: &str| p.find_field(name).and_then(Value::number);
     let mut sum = 0.0;
     for name in ["x", "y", "z"] {
         let d = coordinate(a, name)? - coordinate(b, name)?;

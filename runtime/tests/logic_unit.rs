@@ -53,15 +53,15 @@ fn terms_print_in_spec_syntax_with_needed_parentheses() {
 
 #[test]
 fn values_compare_by_meaning_and_hash_by_structure() {
-    assert_eq!(Value::Int(3).same(&Value::Double(3.0)), Some(true));
-    assert_eq!(Value::Int(3).same(&Value::Bool(true)), None);
+    assert_eq!(Value::Int(3).equals(&Value::Double(3.0)), Some(true));
+    assert_eq!(Value::Int(3).equals(&Value::Bool(true)), None);
     assert_ne!(
         Value::Int(3),
         Value::Double(3.0),
         "structurally different constants"
     );
     let p = Value::structure("point", &[("x", 1.0.into()), ("y", 2.0.into())]);
-    assert_eq!(p.field("y"), Some(&Value::Double(2.0)));
+    assert_eq!(p.find_field("y"), Some(&Value::Double(2.0)));
     assert_eq!(p.to_string(), "point { x: 1.0, y: 2.0 }");
     assert_eq!(
         Value::Int(2).compare(&Value::Double(2.5)),

@@ -471,7 +471,7 @@ impl<'l> Closure<'l> {
         let (root, child) = if ra < rb { (ra, rb) } else { (rb, ra) };
         let child_value = self.state[child as usize].value.take();
         match (&self.state[root as usize].value, child_value) {
-            (Some(kept), Some(other)) if kept.same(&other) != Some(true) => {
+            (Some(kept), Some(other)) if kept.equals(&other) != Some(true) => {
                 let (value_a, value_b) = if ra == root {
                     (kept, &other)
                 } else {
@@ -736,7 +736,7 @@ impl<'l> Closure<'l> {
                 true
             }
             Some(known) => {
-                if known.same(&value) != Some(true) {
+                if known.equals(&value) != Some(true) {
                     let reason = format!(
                         "`{}` evaluates to {value}, yet it must be {known}",
                         self.node_text(node)
@@ -753,14 +753,14 @@ impl<'l> Closure<'l> {
             OpKey::App(f) => (self.logic.function(f)?)(values),
             OpKey::Field(field) => values
                 .first()?
-                .field(self.logic.terms().name(field))
+                .find_field(self.logic.terms().name(field))
                 .cloned(),
             OpKey::Un(UnOp::Neg) => match values.first()? {
                 Value::Int(i) => i.checked_neg().map(Value::Int),
                 Value::Double(d) => Some(Value::Double(-d)),
                 _ => None,
             },
-            OpKey::Un(UnOp::Not) => Some(Value::Bool(!values.first()?.as_bool()?)),
+            OpKey::Un(UnOp::Not) => Some(Value::Bool(!values.first()?.boolean()?)),
             OpKey::Bin(op) => {
                 let [a, b] = values else { return None };
                 eval_binary(op, a, b)
@@ -802,7 +802,7 @@ impl<'l> Closure<'l> {
         self.bounds.clear();
         self.bounds.resize(n, (None, None));
         for root in 0..n {
-            if let Some(number) = self.state[root].value.as_ref().and_then(Value::as_f64) {
+            if let Some(number) = self.state[root].value.as_ref().and_then(Value::number) {
                 let exact = Some(Bound {
                     value: number,
                     strict: false,
@@ -882,7 +882,7 @@ impl<'l> Closure<'l> {
         for i in 0..self.diseqs.len() {
             let (a, b) = self.diseqs[i];
             let same_value = match (&self.state[a as usize].value, &self.state[b as usize].value) {
-                (Some(x), Some(y)) => x.same(y) == Some(true),
+                (Some(x), Some(y)) => x.equals(y) == Some(true),
                 _ => false,
             };
             if a == b || same_value {
@@ -1079,7 +1079,7 @@ impl<'l> Closure<'l> {
             return Truth::True;
         }
         if let (Some(x), Some(y)) = (&a.value, &b.value) {
-            return x.same(y).map_or(Truth::Unknown, Truth::from_bool);
+            return x.equals(y).map_or(Truth::Unknown, Truth::from_bool);
         }
         if let (Some(ca), Some(cb)) = (a.class, b.class)
             && self.diseqs.contains(&(ca.min(cb), ca.max(cb)))
@@ -1093,7 +1093,7 @@ impl<'l> Closure<'l> {
     }
 
     fn bounds(&self, r: &Resolved) -> (Option<Bound>, Option<Bound>) {
-        if let Some(number) = r.value.as_ref().and_then(Value::as_f64) {
+        if let Some(number) = r.value.as_ref().and_then(Value::number) {
             let exact = Some(Bound {
                 value: number,
                 strict: false,
@@ -1286,7 +1286,7 @@ impl<'l> Closure<'l> {
                 Some(bound) => {
                     let same_class = bound.class == Some(class);
                     let same_value = matches!((&bound.value, &class_value),
-                        (Some(x), Some(y)) if x.same(y) == Some(true));
+                        (Some(x), Some(y)) if x.equals(y) == Some(true));
                     if same_class || same_value {
                         out.push(env);
                     }
@@ -1304,7 +1304,7 @@ impl<'l> Closure<'l> {
                 }
             },
             Some(Term::Const(value))
-                if class_value.is_some_and(|known| known.same(value) == Some(true)) =>
+                if class_value.is_some_and(|known| known.equals(value) == Some(true)) =>
             {
                 out.push(env);
             }
@@ -1590,7 +1590,7 @@ pub(crate) fn eval_binary(op: BinOp, a: &Value, b: &Value) -> Option<Value> {
                 };
                 return result.map(Value::Int);
             }
-            let (x, y) = (a.as_f64()?, b.as_f64()?);
+            let (x, y) = (a.number()?, b.number()?);
             let result = match op {
                 BinOp::Add => x + y,
                 BinOp::Sub => x - y,
@@ -1599,13 +1599,13 @@ pub(crate) fn eval_binary(op: BinOp, a: &Value, b: &Value) -> Option<Value> {
             };
             result.is_finite().then_some(Value::Double(result))
         }
-        BinOp::Eq => a.same(b).map(Value::Bool),
-        BinOp::Ne => a.same(b).map(|same| Value::Bool(!same)),
+        BinOp::Eq => a.equals(b).map(Value::Bool),
+        BinOp::Ne => a.equals(b).map(|same| Value::Bool(!same)),
         BinOp::Lt => a.compare(b).map(|o| Value::Bool(o.is_lt())),
         BinOp::Le => a.compare(b).map(|o| Value::Bool(o.is_le())),
         BinOp::Gt => a.compare(b).map(|o| Value::Bool(o.is_gt())),
         BinOp::Ge => a.compare(b).map(|o| Value::Bool(o.is_ge())),
-        BinOp::And => Some(Value::Bool(a.as_bool()? && b.as_bool()?)),
-        BinOp::Or => Some(Value::Bool(a.as_bool()? || b.as_bool()?)),
+        BinOp::And => Some(Value::Bool(a.boolean()? && b.boolean()?)),
+        BinOp::Or => Some(Value::Bool(a.boolean()? || b.boolean()?)),
     }
 }

@@ -560,7 +560,7 @@ impl Logic {
             Step::Assign { var, value } => {
                 if facts
                     .value(*var)
-                    .is_some_and(|known| known.same(value) == Some(true))
+                    .is_some_and(|known| known.equals(value) == Some(true))
                 {
                     return Err(StepError::AlreadyHolds);
                 }
