@@ -14,14 +14,9 @@ use roar_runtime::{AgentModel, Domain, LifeState, RecipeContext, RecipeDecl, Sys
 use roar_runtime::{Value, VarRef, recipe};
 use support::*;
 
-/// `pos` as tasks; with `laser_via_3d`, the 2D navigation needs 3DMap as well, so no
-/// plan avoids it.
-fn pos_by_tasks(laser_via_3d: bool) -> AgentModel {
-    let mut via_2d = navigating("via_2DMap", "navigate_2d", "2DMap");
-    if laser_via_3d {
-        via_2d = via_2d.constrains("3DMap");
-    }
-    AgentModel::new("pos")
+/// `pos` as tasks, with `via_2d` the recipes of `navigate_2d`.
+fn pos_by_tasks(via_2d: Vec<RecipeDecl>) -> AgentModel {
+    let pos = AgentModel::new("pos")
         .readable("moving", false)
         .private("laser_ready", false)
         .task(TaskDecl::new("navigate_3d").post(is_true("pos", "moving")))
@@ -38,8 +33,12 @@ fn pos_by_tasks(laser_via_3d: bool) -> AgentModel {
                 recipe(|ctx: RecipeContext| async move { ctx.set("laser_ready", true).await }),
             )
             .implements("unfold"),
-        )
-        .recipe(via_2d)
+        );
+    via_2d.into_iter().fold(pos, AgentModel::recipe)
+}
+
+fn via_2dmap() -> RecipeDecl {
+    navigating("via_2DMap", "navigate_2d", "2DMap")
 }
 
 fn system_with(pos: AgentModel) -> System {
@@ -75,7 +74,7 @@ fn recipes_of(system: &System, agent: &str) -> Vec<String> {
 
 #[tokio::test(start_paused = true)]
 async fn pos_replans_through_2dmap_and_both_activities_run() {
-    let system = system_with(pos_by_tasks(false));
+    let system = system_with(pos_by_tasks(vec![via_2dmap()]));
     let navigating = system
         .ensure(is_true("pos", "moving"))
         .await
@@ -170,7 +169,8 @@ async fn pos_replans_through_2dmap_and_both_activities_run() {
 /// nothing running is disturbed.
 #[tokio::test(start_paused = true)]
 async fn no_plan_that_avoids_the_blocking_agent_means_no_and_nothing_moves() {
-    let system = system_with(pos_by_tasks(true));
+    // The 2D navigation needs 3DMap as well: no plan avoids it.
+    let system = system_with(pos_by_tasks(vec![via_2dmap().constrains("3DMap")]));
     let navigating = system
         .ensure(is_true("pos", "moving"))
         .await
@@ -194,5 +194,49 @@ async fn no_plan_that_avoids_the_blocking_agent_means_no_and_nothing_moves() {
         vec![Pending, Holding]
     );
     navigating.release().await;
+    assert_no_leak(&system).await;
+}
+
+/// After the re-plan, the constraint keeps away from the agent it gave up: a
+/// preferred recipe of the new plan's task that constrains 3DMap is passed over.
+#[tokio::test(start_paused = true)]
+async fn the_new_plan_keeps_away_from_the_agent_given_up() {
+    let through_3d = navigating("via_3DMap_too", "navigate_2d", "3DMap").prefer(5);
+    let system = system_with(pos_by_tasks(vec![via_2dmap(), through_3d]));
+    let navigating = system
+        .ensure(is_true("pos", "moving"))
+        .await
+        .expect("pos moves via 3DMap");
+    let tracking = system
+        .ensure(is_true("targetPos", "tracking"))
+        .await
+        .expect("negotiated by a re-plan");
+    assert_eq!(
+        recipes_of(&system, "pos"),
+        vec!["via_3DMap", "unfold_laser", "via_2DMap"]
+    );
+    let passed_over = system
+        .recorder()
+        .records()
+        .into_iter()
+        .find_map(|r| match r.event {
+            roar_runtime::Event::RecipeChosen {
+                recipe, rejected, ..
+            } if recipe == "via_2DMap" => Some(rejected),
+            _ => None,
+        });
+    assert_eq!(
+        passed_over,
+        Some(vec![(
+            "via_3DMap_too".to_string(),
+            "constrains 3DMap, which the negotiation avoids".to_string()
+        )])
+    );
+    assert_eq!(
+        system.value(&VarRef::new("stereo", "orientation")).await,
+        Some(Value::enumeration("orientation", "target"))
+    );
+    navigating.release().await;
+    tracking.release().await;
     assert_no_leak(&system).await;
 }
