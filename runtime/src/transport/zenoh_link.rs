@@ -117,8 +117,10 @@ struct State {
     proxies: BTreeMap<Arc<str>, Proxy>,
     /// The missions of other processes, by node.
     missions_elsewhere: BTreeMap<String, Proxy>,
-    /// This process's mission requests sent to remote agents, by constraint.
-    missions_here: BTreeMap<ConstraintId, Inbox>,
+    /// This process's mission requests sent to remote agents, by constraint: the
+    /// agent asked, and the mission's inbox (dropped when the agent goes down, so the
+    /// mission sees it down as in one process).
+    missions_here: BTreeMap<ConstraintId, (Arc<str>, Inbox)>,
     pending: BTreeMap<u64, Pending>,
     locals: BTreeMap<Arc<str>, LocalAgent>,
     /// Local agents whose subscriber and token are being declared.
@@ -399,19 +401,25 @@ impl Node {
     }
 
     /// Keeps `local` declared until the agent stops (its inbox closes) or the link does.
+    ///
+    /// Zenoh entities are never dropped under the state lock: undeclaring a token
+    /// runs this node's liveliness callback on the spot, which takes the lock.
     fn keep_local(self: Arc<Self>, inbox: Inbox, local: LocalAgent) {
-        {
+        let refused = {
             let mut state = self.state();
             if state.closed {
-                return;
+                Some(local)
+            } else {
+                state.locals.insert(inbox.name.clone(), local)
             }
-            state.locals.insert(inbox.name.clone(), local);
-        }
+        };
+        drop(refused);
         let mut closing = self.closing.subscribe();
         self.runtime.clone().spawn(async move {
             tokio::select! {
                 () = inbox.tx.closed() => {
-                    self.state().locals.remove(&inbox.name);
+                    let gone = self.state().locals.remove(&inbox.name);
+                    drop(gone);
                 }
                 _ = closing.wait_for(|c| *c) => {}
             }
@@ -537,7 +545,7 @@ impl Node {
     ) -> Option<(WireMsg, Option<(Inbox, ConstraintId, String)>)> {
         let wire = match msg {
             Msg::Constrain(req) => {
-                let from = self.addr_out(&req.from, req.id);
+                let from = self.addr_out(&req.from, req.id, target);
                 let requester = (req.from, req.id, req.goal.to_string());
                 let wire = WireMsg::Constrain {
                     id: req.id,
@@ -561,7 +569,7 @@ impl Node {
             Msg::Update { id, update } => WireMsg::Update { id, update },
             Msg::Subscribe { var, subscriber } => WireMsg::Subscribe {
                 var: var.to_string(),
-                subscriber: self.addr_out(&subscriber, ConstraintId(0)),
+                subscriber: self.addr_out(&subscriber, ConstraintId(0), target),
             },
             Msg::VarChanged { var, value } => WireMsg::VarChanged { var, value },
             Msg::Negotiate {
@@ -592,12 +600,15 @@ impl Node {
         Some((wire, None))
     }
 
-    /// How `inbox` (a local agent, or the mission asking `id`) is addressed from afar.
-    fn addr_out(&self, inbox: &Inbox, id: ConstraintId) -> Addr {
+    /// How `inbox` (a local agent, or the mission asking `target` for `id`) is
+    /// addressed from afar.
+    fn addr_out(&self, inbox: &Inbox, id: ConstraintId, target: &Arc<str>) -> Addr {
         if &*inbox.name == MISSION {
             let mut state = self.state();
-            state.missions_here.retain(|_, m| !m.tx.is_closed());
-            state.missions_here.insert(id, inbox.clone());
+            state.missions_here.retain(|_, (_, m)| !m.tx.is_closed());
+            state
+                .missions_here
+                .insert(id, (target.clone(), inbox.clone()));
         }
         Addr {
             agent: inbox.name.to_string(),
@@ -787,6 +798,7 @@ impl Node {
                 } else {
                     state.missions_here.get(&id).cloned()
                 };
+                let mission = mission.map(|(_, inbox)| inbox);
                 drop(state);
                 if let Some(mission) = mission {
                     mission.send(Msg::Update { id, update });
@@ -831,9 +843,16 @@ impl Node {
                 });
                 // Dropped outside the lock: the proxy's forwarder stops, its inbox
                 // closes, and the agents that watch it see it down.
-                let (proxy, unanswered) = {
+                let (proxy, unanswered, missions) = {
                     let mut state = self.state();
                     let proxy = state.proxies.remove(&agent);
+                    let asked: Vec<ConstraintId> = (state.missions_here.iter())
+                        .filter(|(_, (target, _))| *target == agent)
+                        .map(|(id, _)| *id)
+                        .collect();
+                    let missions: Vec<_> = (asked.iter())
+                        .filter_map(|id| state.missions_here.remove(id))
+                        .collect();
                     let corrs: Vec<u64> = (state.pending.iter())
                         .filter(|(_, p)| p.agent == agent)
                         .map(|(corr, _)| *corr)
@@ -841,9 +860,9 @@ impl Node {
                     let unanswered: Vec<Pending> = (corrs.iter())
                         .filter_map(|corr| state.pending.remove(corr))
                         .collect();
-                    (proxy, unanswered)
+                    (proxy, unanswered, missions)
                 };
-                drop((proxy, unanswered));
+                drop((proxy, unanswered, missions));
             }
         }
     }
