@@ -4,7 +4,8 @@
 //! to the generated `dispatch` over the same real actions. The two runs must be
 //! indistinguishable: same outcome, same failure trees, same recipes, same calls.
 //! Then what the spec cannot express: a lost link, a wrong answer, an undeclared error
-//! (each a contained `Panic` failure of the recipe), and the calls `dispatch` refuses.
+//! (each a contained `Panic` failure of the recipe, from which a recipe that takes any
+//! failure recovers), and the calls `dispatch` refuses.
 
 #[allow(dead_code)]
 mod remote {
@@ -210,7 +211,11 @@ async fn a_spec_error_fails_a_forwarded_mission_with_the_same_failure_tree() {
         direct_and_forwarded(point(200.0, 0.0)).await;
     let failure = direct.result.as_ref().expect_err("out of reach");
     assert!(failure.mentions_error("arm::Out_of_reach"), "{failure}");
-    assert_eq!(direct_calls, ["reach(200, 0, 2)"], "slow needs Blocked");
+    assert_eq!(
+        direct_calls,
+        ["reach(200, 0, 2)", "reach(200, 0, 0.1)"],
+        "slow needs Blocked, careful takes any failure"
+    );
     assert_eq!(forwarded, direct);
     assert_eq!(robot_calls, direct_calls);
 }
@@ -239,32 +244,83 @@ async fn mission_answered(answer: Result<Value, ActionFailure>) -> Failure {
 #[tokio::test(start_paused = true)]
 async fn a_lost_link_fails_the_recipe_with_a_contained_panic_naming_the_call() {
     let failure = mission_answered(Err(ActionFailure::Transport("link lost".into()))).await;
+    let lost =
+        "remote action `arm.reach` failed outside its spec: the call did not complete: link lost";
     assert_eq!(
         panics(&failure),
-        ["remote action `arm.reach` failed outside its spec: the call did not complete: link lost"],
-        "{failure}"
+        [lost, lost],
+        "fast, then careful: {failure}"
     );
+}
+
+/// Loses the first call, then carries the others to the robot.
+#[derive(Clone)]
+struct FlakyOnce {
+    wire: Wire,
+    lost: Arc<Mutex<bool>>,
+}
+
+impl ActionForwarder for FlakyOnce {
+    fn call(&self, call: ActionCall) -> impl Future<Output = Result<Value, ActionFailure>> + Send {
+        let first = self
+            .lost
+            .lock()
+            .map(|mut lost| !std::mem::replace(&mut *lost, true))
+            .unwrap_or(false);
+        let wire = self.wire.clone();
+        async move {
+            if first {
+                Err(ActionFailure::Transport("link lost".into()))
+            } else {
+                wire.call(call).await
+            }
+        }
+    }
+}
+
+#[tokio::test(start_paused = true)]
+async fn after_a_lost_call_the_agent_recovers_through_a_recipe_that_takes_any_failure() {
+    let robot = Arc::new(Arm::default());
+    let forwarder = FlakyOnce {
+        wire: Wire {
+            robot: Arc::clone(&robot),
+        },
+        lost: Arc::new(Mutex::new(false)),
+    };
+    let system = remote::agents(NoFunctions, remote::Forwarded(forwarder))
+        .spawn()
+        .expect("the generated model is valid");
+    let outcome = mission(&system, point(1.0, 1.0)).await;
+    assert_eq!(outcome.result, Ok(()));
+    assert_eq!(outcome.at, Some(point(1.0, 1.0)));
+    assert_eq!(
+        outcome.recipes[..2],
+        [
+            ("reach_target".to_string(), "fast".to_string()),
+            ("reach_target".into(), "careful".into()),
+        ],
+        "slow wants Blocked, which a lost link is not"
+    );
+    assert_eq!(robot.calls(), ["reach(1, 1, 0.1)", "close(3)"]);
 }
 
 #[tokio::test(start_paused = true)]
 async fn an_answer_of_the_wrong_type_or_an_undeclared_error_is_a_bad_call() {
     let failure = mission_answered(Ok(Value::Bool(true))).await;
-    let message = panics(&failure);
-    assert_eq!(message.len(), 1, "{failure}");
-    assert!(
-        message[0].starts_with(
-            "remote action `arm.reach` failed outside its spec: bad call: the answer true:"
-        ),
-        "{message:?}"
-    );
+    let messages = panics(&failure);
+    assert_eq!(messages.len(), 2, "fast, then careful: {failure}");
+    for message in &messages {
+        assert!(
+            message.starts_with(
+                "remote action `arm.reach` failed outside its spec: bad call: the answer true:"
+            ),
+            "{message}"
+        );
+    }
 
     let failure = mission_answered(Err(ActionFailure::Spec("Melted".into()))).await;
-    assert_eq!(
-        panics(&failure),
-        [
-            "remote action `arm.reach` failed outside its spec: bad call: `Melted` is not an error of `arm`"
-        ]
-    );
+    let melted = "remote action `arm.reach` failed outside its spec: bad call: `Melted` is not an error of `arm`";
+    assert_eq!(panics(&failure), [melted, melted]);
 }
 
 #[test]
