@@ -293,12 +293,18 @@ fn stereo_failure_across_three_processes_ends_as_in_one() {
         "{cause:?}"
     );
     let maps = records(&m.dir.join("maps.jsonl"));
-    let why_not_stereo = maps.iter().find_map(|r| match &r.event {
-        Event::RecipeChosen {
-            recipe, rejected, ..
-        } if r.agent == "2DMap" && recipe == "segments_from_laser" => Some(rejected.clone()),
+    let on_laser = maps.iter().find(|r| {
+        matches!(&r.event, Event::RecipeChosen { recipe, .. }
+            if r.agent == "2DMap" && recipe == "segments_from_laser")
+    });
+    let why_not_stereo = on_laser.and_then(|r| match &r.event {
+        Event::RecipeChosen { rejected, .. } => Some(rejected.clone()),
         _ => None,
     });
+    // Every process stamps its records in the mission's simulated time: the switch
+    // comes after the fault (30 s), a few seconds late over the wire at 10x.
+    let at = on_laser.map_or(0.0, |r| r.at_us as f64 / 1e6);
+    assert!((30.0..45.0).contains(&at), "2DMap on laser2D at {at} s");
     assert_eq!(
         why_not_stereo,
         Some(vec![(
