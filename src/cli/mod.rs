@@ -82,8 +82,9 @@ pub struct Args {
     /// The Zenoh endpoint this process listens on, e.g. tcp/127.0.0.1:7447.
     #[arg(long, value_name = "ENDPOINT")]
     pub listen: Option<String>,
-    /// A Zenoh configuration file (router or client mode, TLS, access control); it
-    /// replaces the loopback defaults of --listen and --connect.
+    /// A Zenoh configuration file (router or client mode, TLS, access control) for the
+    /// agents' transport; it replaces the loopback defaults of --listen and --connect
+    /// (the action link stays on --robot-endpoint).
     #[arg(long, value_name = "FILE.json5", conflicts_with_all = ["listen", "connect"])]
     pub zenoh_config: Option<PathBuf>,
     /// Where the robot process serves the agents' actions: it listens there, the other
