@@ -184,3 +184,52 @@ fn an_unreadable_config_file_is_an_error() {
     assert!(!config.multicast_scouting);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Router and client set-ups come from Zenoh configuration files, passed through.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_client_reaches_agents_through_a_router_configured_by_files() {
+    let port = free_port();
+    let dir = std::env::temp_dir().join(format!("roar-zenoh-router-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let write = |name: &str, text: String| {
+        let path = dir.join(name);
+        std::fs::write(&path, text).expect("write");
+        path
+    };
+    let router = write(
+        "router.json5",
+        format!(
+            r#"{{ mode: "router", listen: {{ endpoints: ["{}"] }},
+                 scouting: {{ multicast: {{ enabled: false }} }} }}"#,
+            endpoint(port)
+        ),
+    );
+    let client = write(
+        "client.json5",
+        format!(
+            r#"{{ mode: "client", connect: {{ endpoints: ["{}"] }} }}"#,
+            endpoint(port)
+        ),
+    );
+    let a = side(
+        vec![camera()],
+        ZenohConfig::from_file("routed", &router).expect("router file"),
+    )
+    .await;
+    let b = side(
+        Vec::new(),
+        ZenohConfig::from_file("routed", &client).expect("client file"),
+    )
+    .await;
+    b.wait_for(&["camera".to_string()])
+        .await
+        .expect("the client sees the router's agent");
+    within("make", b.system.make(camera_on()))
+        .await
+        .expect("made through the router");
+    assert_eq!(
+        within("read", a.system.value(&VarRef::new("camera", "on"))).await,
+        Some(Value::Bool(true))
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
