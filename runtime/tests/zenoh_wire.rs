@@ -106,7 +106,9 @@ async fn a_plain_zenoh_peer_speaking_the_envelope_is_answered() {
         serde_json::json!({"corr": 42, "answer": {"read": {"value": {"Bool": false}}}}),
         "{text}"
     );
-    assert_eq!(side.link.stats().received, 1);
+    // Counted once the callback that delivered it returns, which may be after the reply.
+    eventually("counted", async || side.link.stats().received == 1).await;
+    assert_eq!(refused(side.link.stats()), 0);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
