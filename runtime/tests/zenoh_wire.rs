@@ -52,12 +52,26 @@ async fn camera_side() -> (Side, zenoh::Session) {
     within("camera's token", token.recv_async())
         .await
         .expect("a token");
+    // The token may come before the route to the agent's subscriber: probe with a
+    // valid message until one is delivered, so that none of the test's is lost.
+    eventually("a route to camera", async || {
+        raw.put(KEY, PROBE.to_vec()).await.expect("put");
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+        side.link.stats().received > 0
+    })
+    .await;
+    // Probes still in flight land before the test counts from here.
+    tokio::time::sleep(std::time::Duration::from_millis(300)).await;
     (side, raw)
 }
+
+/// A valid message: a read of `camera::on` whose answer goes to node `probe`.
+const PROBE: &[u8] = br#"{"v":1,"from":"probe","msg":{"read":{"var":"on","reply":0}}}"#;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn each_kind_of_bad_message_is_refused_and_counted() {
     let (side, raw) = camera_side().await;
+    let before = side.link.stats();
     let put = async |bytes: Vec<u8>| raw.put(KEY, bytes).await.expect("put");
     put(b"not json at all".to_vec()).await;
     put(vec![b' '; roar_runtime::transport::MAX_MESSAGE_BYTES + 1]).await;
@@ -74,7 +88,7 @@ async fn each_kind_of_bad_message_is_refused_and_counted() {
             stats.refused_version,
             stats.received
         ),
-        (4, 1, 1, 0)
+        (4, 1, 1, before.received)
     );
     // The agent was never disturbed.
     within("make", side.system.make(eq(var("camera", "on"), val(true))))
@@ -85,6 +99,7 @@ async fn each_kind_of_bad_message_is_refused_and_counted() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_plain_zenoh_peer_speaking_the_envelope_is_answered() {
     let (side, raw) = camera_side().await;
+    let before = side.link.stats().received;
     let replies = raw
         .declare_subscriber("roar/wire/node/raw")
         .await
@@ -107,13 +122,14 @@ async fn a_plain_zenoh_peer_speaking_the_envelope_is_answered() {
         "{text}"
     );
     // Counted once the callback that delivered it returns, which may be after the reply.
-    eventually("counted", async || side.link.stats().received == 1).await;
+    eventually("counted", async || side.link.stats().received == before + 1).await;
     assert_eq!(refused(side.link.stats()), 0);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn random_and_mutated_bytes_never_panic_and_are_all_accounted_for() {
     let (side, raw) = camera_side().await;
+    let before = side.link.stats().received;
     let valid = br#"{"v":1,"from":"raw","msg":{"read":{"var":"on","reply":1}}}"#.to_vec();
     let cases = 48;
     let mut runner = TestRunner::new(Config {
@@ -144,7 +160,7 @@ async fn random_and_mutated_bytes_never_panic_and_are_all_accounted_for() {
     assert_eq!(sent.into_inner(), u64::from(cases));
     eventually("every message accounted for", async || {
         let stats = side.link.stats();
-        stats.received + refused(stats) == u64::from(cases)
+        stats.received + refused(stats) == before + u64::from(cases)
     })
     .await;
     within("make", side.system.make(eq(var("camera", "on"), val(true))))
