@@ -27,10 +27,10 @@ use tokio::task::{AbortHandle, JoinError, JoinSet};
 use crate::constraint::{ConstraintId, ConstraintKind, LifeState, LiveConstraint, Update};
 use crate::context::{ContextParts, RecipeContext};
 use crate::expr::{Expr, Scope, VarRef};
-use crate::failure::{ErrorContext, Failure, FailureKind, ProvenanceLink};
+use crate::failure::{ErrorContext, Failure, FailureKind, ProvenanceStack};
 use crate::model::{AgentModel, VarKind};
 use crate::reasoner::{Reasoner, Step};
-use crate::record::Event;
+use crate::record::{Event, SentRecord};
 use crate::system::Shared;
 use crate::value::{EvalError, Value};
 
@@ -58,11 +58,11 @@ impl Inbox {
 pub(crate) struct Request {
     pub id: ConstraintId,
     pub kind: ConstraintKind,
-    pub goal: Expr,
+    /// Shared with the sender's record of the constraint and with the recorder.
+    pub goal: Arc<Expr>,
     pub from: Inbox,
-    /// Who asked, nearest first, up to the mission. Shared: the sender keeps it too,
-    /// and a make would otherwise copy every link (a `String` each) once more.
-    pub provenance: Arc<[ProvenanceLink]>,
+    /// Who asked, nearest first, up to the mission. Shared with the sender.
+    pub provenance: ProvenanceStack,
     pub context: ErrorContext,
 }
 
@@ -191,6 +191,8 @@ struct Run {
     ctx: RecipeContext,
     gate: watch::Sender<bool>,
     sent: Vec<ConstraintId>,
+    /// The provenance of what the run sends: one stack for all of it.
+    provenance: ProvenanceStack,
     asserts: Vec<(ConstraintId, Expr)>,
     paused_by: BTreeSet<ConstraintId>,
     paused_above: bool,
@@ -203,13 +205,13 @@ struct Run {
 struct Sent {
     target: Arc<str>,
     kind: ConstraintKind,
-    goal: Expr,
+    goal: Arc<Expr>,
     run: RunId,
     state: LifeState,
     paused: bool,
     waiter: Option<oneshot::Sender<Result<ConstraintId, Failure>>>,
     negotiated: bool,
-    provenance: Arc<[ProvenanceLink]>,
+    provenance: ProvenanceStack,
     context: ErrorContext,
 }
 
@@ -321,7 +323,7 @@ impl Agent {
     }
 
     fn record(&self, event: Event) {
-        self.shared.recorder.record(&self.name, event);
+        self.shared.recorder.record_as(&self.name, event);
     }
 
     fn handle(&mut self, msg: Msg) {
@@ -469,6 +471,25 @@ impl Agent {
 
     fn on_constrain(&mut self, req: Request) {
         let id = req.id;
+        // A make that holds on this agent's own values is answered at once (§3.1 step
+        // 1): there is nothing to watch, to subscribe to, or to keep.
+        if req.kind == ConstraintKind::Make
+            && req.goal.target(&self.name).is_none()
+            && self.holds(&req.goal) == Ok(true)
+        {
+            for state in [LifeState::Pending, LifeState::Succeeded] {
+                self.record(Event::Transition {
+                    id,
+                    state,
+                    failure: None,
+                });
+            }
+            req.from.send(Msg::Update {
+                id,
+                update: Update::Succeeded,
+            });
+            return;
+        }
         // Watch the requester too: if it disappears, what it asked for is released.
         self.peer(&req.from.name.clone());
         let reads = req.goal.reads();
@@ -541,7 +562,7 @@ impl Agent {
             .served
             .iter()
             .filter(|(other, o)| **other != id && o.state.is_live() && !o.releasing)
-            .map(|(other, o)| (*other, &o.req.goal))
+            .map(|(other, o)| (*other, &*o.req.goal))
             .collect();
         let clash = self.reasoner.conflict(&goal, &active).and_then(|c| {
             let o = self.served.get(&c.with)?;
@@ -949,6 +970,10 @@ impl Agent {
             shared: self.shared.clone(),
             model: self.model.clone(),
         });
+        let provenance = match self.served.get(&id) {
+            Some(s) => s.req.provenance.push(self.name.clone(), id),
+            None => ProvenanceStack::new(self.name.clone(), Some(id)),
+        };
         let handle = self.recipes.spawn((decl.body)(ctx.clone()));
         self.phases.insert(handle.id(), run);
         self.runs.insert(
@@ -961,6 +986,7 @@ impl Agent {
                 ctx,
                 gate,
                 sent: Vec::new(),
+                provenance,
                 asserts: Vec::new(),
                 paused_by: BTreeSet::new(),
                 paused_above: paused,
@@ -1220,17 +1246,11 @@ impl Agent {
             return;
         }
         let target = goal.target(&self.name).unwrap_or_else(|| self.name.clone());
-        let mut provenance = vec![ProvenanceLink {
-            agent: self.name.to_string(),
-            serving: Some(r.serving),
-        }];
-        if let Some(s) = self.served.get(&r.serving) {
-            provenance.extend(s.req.provenance.iter().cloned());
-        }
-        let provenance: Arc<[ProvenanceLink]> = provenance.into();
+        let provenance = r.provenance.clone();
         r.sent.push(id);
+        let goal = Arc::new(goal);
         let context = r.context.clone();
-        let recipe = self.model.recipes[r.recipe].name.to_string();
+        let recipe = self.model.recipes[r.recipe].name.clone();
         let serving = r.serving;
         self.sent.insert(
             id,
@@ -1247,15 +1267,18 @@ impl Agent {
                 context: context.clone(),
             },
         );
-        self.record(Event::ConstraintSent {
-            id,
-            kind,
-            to: target.to_string(),
-            goal: goal.to_string(),
-            recipe: Some(recipe),
-            serving: Some(serving),
-            avoid: context.failing_agents(),
-        });
+        self.shared.recorder.record_sent(
+            &self.name,
+            SentRecord {
+                id,
+                kind,
+                to: target.clone(),
+                goal: goal.clone(),
+                recipe: Some(recipe),
+                serving: Some(serving),
+                avoid: context.failing_agents(),
+            },
+        );
         self.deliver(id, target, goal, kind, provenance, context);
     }
 
@@ -1263,9 +1286,9 @@ impl Agent {
         &mut self,
         id: ConstraintId,
         target: Arc<str>,
-        goal: Expr,
+        goal: Arc<Expr>,
         kind: ConstraintKind,
-        provenance: Arc<[ProvenanceLink]>,
+        provenance: ProvenanceStack,
         context: ErrorContext,
     ) {
         let req = Request {
@@ -1340,6 +1363,12 @@ impl Agent {
                 }
                 if sent.state == LifeState::Succeeded {
                     self.sent.remove(&id);
+                    // A recipe making one thing after another keeps no trace of each.
+                    if let Some(r) = self.runs.get_mut(&run)
+                        && r.sent.last() == Some(&id)
+                    {
+                        r.sent.pop();
+                    }
                 }
             }
             Update::TemporarilyFailed => {
@@ -1450,7 +1479,7 @@ impl Agent {
         );
         tokio::spawn(async move {
             for (peer, serving, avoid) in asks {
-                recorder.record(
+                recorder.record_as(
                     &name,
                     Event::NegotiationAsked {
                         blocked: id,
@@ -1492,18 +1521,21 @@ impl Agent {
         }
         let (target, goal, kind) = (sent.target.clone(), sent.goal.clone(), sent.kind);
         let (provenance, context) = (sent.provenance.clone(), sent.context.clone());
-        self.record(Event::ConstraintSent {
-            id,
-            kind,
-            to: target.to_string(),
-            goal: goal.to_string(),
-            recipe: self
-                .runs
-                .get(&sent.run)
-                .map(|r| self.model.recipes[r.recipe].name.to_string()),
-            serving: self.runs.get(&sent.run).map(|r| r.serving),
-            avoid: context.failing_agents(),
-        });
+        self.shared.recorder.record_sent(
+            &self.name,
+            SentRecord {
+                id,
+                kind,
+                to: target.clone(),
+                goal: goal.clone(),
+                recipe: self
+                    .runs
+                    .get(&sent.run)
+                    .map(|r| self.model.recipes[r.recipe].name.clone()),
+                serving: self.runs.get(&sent.run).map(|r| r.serving),
+                avoid: context.failing_agents(),
+            },
+        );
         self.deliver(id, target, goal, kind, provenance, context);
     }
 

@@ -178,6 +178,10 @@ impl RecipeContext {
 
     /// Waits while the run is suspended (DESIGN.md §3.3).
     async fn gated(&self) -> Result<(), Failure> {
+        // The gate is almost always open: look before cloning a receiver to wait on.
+        if *self.inner.gate.borrow() {
+            return Ok(());
+        }
         let mut gate = self.inner.gate.clone();
         gate.wait_for(|open| *open)
             .await
@@ -198,7 +202,8 @@ impl RecipeContext {
         // LANGUAGE.md §8: the sender's variables are snapshotted and the target's stay
         // symbolic. A sub-goal of the agent itself (no other agent named) has the sender
         // as its target, so its own variables are what it reasons about: no snapshot.
-        let goal = if goal.target(&self.inner.agent).is_some() {
+        let agent = &*self.inner.agent;
+        let goal = if goal.target(agent).is_some() && goal.mentions(agent) {
             goal.snapshot(&self.inner.agent, &*self.inner.view.borrow())
                 .map_err(|e| self.eval_failure(e))?
         } else {

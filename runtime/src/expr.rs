@@ -222,10 +222,25 @@ impl Expr {
 
     /// The first agent other than `current` named in the term (LANGUAGE.md §8).
     pub fn target(&self, current: &str) -> Option<Arc<str>> {
-        self.reads()
-            .into_iter()
-            .find(|r| &*r.agent != current)
-            .map(|r| r.agent)
+        // On every constraint sent and received: search, do not collect the reads.
+        self.find_var(&|r| &*r.agent != current)
+            .map(|r| r.agent.clone())
+    }
+
+    /// Whether the term reads a variable of `agent`.
+    pub fn mentions(&self, agent: &str) -> bool {
+        self.find_var(&|r| &*r.agent == agent).is_some()
+    }
+
+    /// The first variable read, left to right, that satisfies `wanted`.
+    fn find_var(&self, wanted: &impl Fn(&VarRef) -> bool) -> Option<&VarRef> {
+        match self {
+            Expr::Var(r) => wanted(r).then_some(r),
+            Expr::Call(_, args) => args.iter().find_map(|a| a.find_var(wanted)),
+            Expr::Field(e, _) | Expr::Unary(_, e) => e.find_var(wanted),
+            Expr::Binary(_, a, b) => a.find_var(wanted).or_else(|| b.find_var(wanted)),
+            Expr::Const(_) | Expr::Failure(_) => None,
+        }
     }
 
     /// Replaces `agent`'s variables by their current values (the sender's snapshot).

@@ -9,6 +9,7 @@
 //! leaves (the root causes).
 
 use std::fmt;
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
@@ -20,6 +21,53 @@ use crate::constraint::ConstraintId;
 pub struct ProvenanceLink {
     pub agent: String,
     pub serving: Option<ConstraintId>,
+}
+
+/// The provenance stack a constraint travels with, nearest first, up to the mission.
+/// Shared: every constraint sent while serving `c` extends the stack of `c` by one
+/// link, one allocation however deep the stack (a copy would cost one per link).
+#[derive(Clone, Debug)]
+pub(crate) struct ProvenanceStack(Arc<StackLink>);
+
+#[derive(Debug)]
+struct StackLink {
+    agent: Arc<str>,
+    serving: Option<ConstraintId>,
+    up: Option<ProvenanceStack>,
+}
+
+impl ProvenanceStack {
+    /// The stack of what `agent` asks while serving `serving` (`None`: the mission).
+    pub fn new(agent: Arc<str>, serving: Option<ConstraintId>) -> Self {
+        ProvenanceStack(Arc::new(StackLink {
+            agent,
+            serving,
+            up: None,
+        }))
+    }
+
+    /// This stack with `agent`, serving `serving`, on top.
+    pub fn push(&self, agent: Arc<str>, serving: ConstraintId) -> Self {
+        ProvenanceStack(Arc::new(StackLink {
+            agent,
+            serving: Some(serving),
+            up: Some(self.clone()),
+        }))
+    }
+
+    /// The links, nearest first, as a failure carries them.
+    pub fn to_vec(&self) -> Vec<ProvenanceLink> {
+        let mut out = Vec::new();
+        let mut link = Some(self);
+        while let Some(ProvenanceStack(l)) = link {
+            out.push(ProvenanceLink {
+                agent: l.agent.to_string(),
+                serving: l.serving,
+            });
+            link = l.up.as_ref();
+        }
+        out
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -7,15 +7,24 @@
 //! graph at sequence number `n` is the set of constraints sent and not yet terminal
 //! after the first `n` records. Timestamps come from tokio's clock, so they are
 //! deterministic on a paused clock.
+//!
+//! Recording sits on the path of every constraint (three records per `make`), so the
+//! log does not store [`Record`]s: it stores [`Entry`]s, where the two events of every
+//! round trip (a constraint sent, a transition without failure) allocate nothing. The
+//! names are the agents' shared `Arc<str>`s and the goal is the very term that was
+//! sent, formatted once, when the log is first read. [`Recorder::records`] turns
+//! entries into the public records, which are what they were before.
 
 use std::collections::BTreeMap;
+use std::fmt;
 use std::io::{self, Write};
-use std::sync::{Arc, Mutex, PoisonError};
+use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 
 use serde::{Deserialize, Serialize};
 use tokio::time::Instant;
 
 use crate::constraint::{ConstraintId, ConstraintKind, LifeState};
+use crate::expr::Expr;
 use crate::failure::Failure;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -84,6 +93,96 @@ pub struct Record {
     pub event: Event,
 }
 
+/// A constraint sent, as the agents record it: [`Event::ConstraintSent`] before its
+/// names are copied and its goal formatted.
+pub(crate) struct SentRecord {
+    pub id: ConstraintId,
+    pub kind: ConstraintKind,
+    pub to: Arc<str>,
+    pub goal: Arc<Expr>,
+    pub recipe: Option<Arc<str>>,
+    pub serving: Option<ConstraintId>,
+    pub avoid: Vec<String>,
+}
+
+/// What the log keeps of one record; [`Entry::event`] is the public event.
+enum Entry {
+    Sent {
+        sent: SentRecord,
+        /// The goal's text, formatted on first read.
+        goal_text: OnceLock<String>,
+    },
+    /// A transition without failure.
+    Transition {
+        id: ConstraintId,
+        state: LifeState,
+    },
+    Other(Box<Event>),
+}
+
+impl Entry {
+    fn new(event: Event) -> Entry {
+        match event {
+            Event::Transition {
+                id,
+                state,
+                failure: None,
+            } => Entry::Transition { id, state },
+            event => Entry::Other(Box::new(event)),
+        }
+    }
+
+    fn event(&self) -> Event {
+        match self {
+            Entry::Sent { sent, goal_text } => Event::ConstraintSent {
+                id: sent.id,
+                kind: sent.kind,
+                to: sent.to.to_string(),
+                goal: goal_text.get_or_init(|| sent.goal.to_string()).clone(),
+                recipe: sent.recipe.as_deref().map(str::to_string),
+                serving: sent.serving,
+                avoid: sent.avoid.clone(),
+            },
+            Entry::Transition { id, state } => Event::Transition {
+                id: *id,
+                state: *state,
+                failure: None,
+            },
+            Entry::Other(event) => (**event).clone(),
+        }
+    }
+}
+
+/// Formats as the public event would, for `tracing` (only when a subscriber wants it).
+struct EntryDebug<'a>(&'a Entry);
+
+impl fmt::Debug for EntryDebug<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0 {
+            Entry::Other(event) => event.fmt(f),
+            entry => entry.event().fmt(f),
+        }
+    }
+}
+
+struct Stored {
+    seq: u64,
+    at_us: u64,
+    agent: Arc<str>,
+    entry: Entry,
+}
+
+impl Stored {
+    fn record(&self) -> Record {
+        Record {
+            seq: self.seq,
+            at_us: self.at_us,
+            agent: self.agent.to_string(),
+            event: self.entry.event(),
+        }
+    }
+}
+
 /// The shared event log of a system.
 #[derive(Clone)]
 pub struct Recorder {
@@ -91,11 +190,11 @@ pub struct Recorder {
     start: Instant,
 }
 
-/// Records in fixed-size chunks: appending never moves what is already recorded
+/// Entries in fixed-size chunks: appending never moves what is already recorded
 /// (a growing `Vec` would copy the whole log on every reallocation).
 #[derive(Default)]
 struct Log {
-    chunks: Vec<Vec<Record>>,
+    chunks: Vec<Vec<Stored>>,
     len: u64,
 }
 
@@ -116,7 +215,27 @@ impl Recorder {
     }
 
     pub fn record(&self, agent: &str, event: Event) {
-        tracing::info!(target: "roar", agent, ?event);
+        self.append(&agent.into(), Entry::new(event));
+    }
+
+    /// [`Recorder::record`] for the runtime's agents, whose names are already shared.
+    pub(crate) fn record_as(&self, agent: &Arc<str>, event: Event) {
+        self.append(agent, Entry::new(event));
+    }
+
+    /// Records [`Event::ConstraintSent`] without formatting the goal now.
+    pub(crate) fn record_sent(&self, agent: &Arc<str>, sent: SentRecord) {
+        self.append(
+            agent,
+            Entry::Sent {
+                sent,
+                goal_text: OnceLock::new(),
+            },
+        );
+    }
+
+    fn append(&self, agent: &Arc<str>, entry: Entry) {
+        tracing::info!(target: "roar", agent = &**agent, event = ?EntryDebug(&entry));
         let at_us = u64::try_from(self.start.elapsed().as_micros()).unwrap_or(u64::MAX);
         let mut log = self.inner.lock().unwrap_or_else(PoisonError::into_inner);
         let seq = log.len;
@@ -125,11 +244,11 @@ impl Recorder {
             log.chunks.push(Vec::with_capacity(CHUNK));
         }
         if let Some(chunk) = log.chunks.last_mut() {
-            chunk.push(Record {
+            chunk.push(Stored {
                 seq,
                 at_us,
-                agent: agent.to_string(),
-                event,
+                agent: agent.clone(),
+                entry,
             });
         }
     }
@@ -137,7 +256,7 @@ impl Recorder {
     /// Every record so far, in order.
     pub fn records(&self) -> Vec<Record> {
         let log = self.inner.lock().unwrap_or_else(PoisonError::into_inner);
-        log.chunks.iter().flatten().cloned().collect()
+        log.chunks.iter().flatten().map(Stored::record).collect()
     }
 
     /// How many records so far.

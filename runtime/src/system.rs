@@ -16,9 +16,9 @@ use tokio::sync::{mpsc, oneshot};
 use crate::agent::{self, Inbox, Msg, Request};
 use crate::constraint::{ConstraintId, ConstraintKind, LiveConstraint, Update};
 use crate::expr::{Domain, Expr, VarRef};
-use crate::failure::{ErrorContext, Failure, FailureKind, ProvenanceLink};
+use crate::failure::{ErrorContext, Failure, FailureKind, ProvenanceStack};
 use crate::model::{AgentModel, ModelError};
-use crate::record::{Event, Recorder};
+use crate::record::{Recorder, SentRecord};
 use crate::value::Value;
 
 /// The name the operator's requests are recorded under.
@@ -126,7 +126,8 @@ impl System {
         goal: Expr,
     ) -> Result<MissionConstraint, Failure> {
         let id = self.shared.next_id();
-        let goal_text = goal.to_string();
+        let goal = Arc::new(goal);
+        let goal_text = goal.clone();
         let unsatisfiable = |reason: String| {
             Failure::new(
                 MISSION,
@@ -134,7 +135,7 @@ impl System {
                     reasons: vec![reason],
                 },
             )
-            .on(id, &goal_text)
+            .on(id, &*goal_text)
         };
         let target = goal
             .target(MISSION)
@@ -144,13 +145,14 @@ impl System {
             .inbox(&target)
             .ok_or_else(|| unsatisfiable(format!("no agent `{target}`")))?;
         let (tx, rx) = mpsc::unbounded_channel();
-        self.shared.recorder.record(
-            MISSION,
-            Event::ConstraintSent {
+        let mission: Arc<str> = MISSION.into();
+        self.shared.recorder.record_sent(
+            &mission,
+            SentRecord {
                 id,
                 kind,
-                to: target.to_string(),
-                goal: goal_text.clone(),
+                to: target.clone(),
+                goal: goal.clone(),
                 recipe: None,
                 serving: None,
                 avoid: Vec::new(),
@@ -161,13 +163,10 @@ impl System {
             kind,
             goal,
             from: Inbox {
-                name: MISSION.into(),
+                name: mission.clone(),
                 tx,
             },
-            provenance: Arc::new([ProvenanceLink {
-                agent: MISSION.into(),
-                serving: None,
-            }]),
+            provenance: ProvenanceStack::new(mission, None),
             context: ErrorContext::default(),
         };
         let target_inbox = inbox.clone();
