@@ -1,9 +1,11 @@
 //! A fixed number of round trips, for instruction counts under callgrind (the
 //! criterion bench `request_reply` measures time; this measures work).
 //!
-//! `round_trip_count <raw|make> <n>`: `n` raw tokio request/replies (mpsc + oneshot),
-//! or `n` makes of an already-true predicate by a recipe of `a` on agent `b`, as in
-//! `benches/runtime.rs`. Run it for two values of `n` under
+//! `round_trip_count <raw|relay|make> <n>`: `n` raw tokio request/replies (mpsc +
+//! oneshot); or `n` of the make's message pattern in raw tokio (`relay`: the caller asks
+//! a relay task, which asks a server and is answered on its own channel before it
+//! answers: four wake-ups, as recipe, agent, target, agent); or `n` makes of an
+//! already-true predicate by a recipe of `a` on agent `b`, as in `benches/runtime.rs`. Run it for two values of `n` under
 //! `valgrind --tool=callgrind`: the difference of the totals divided by the
 //! difference of the `n`s is the cost of one round trip, without the set-up.
 
@@ -21,6 +23,43 @@ async fn raw(n: u64) {
     for _ in 0..n {
         let (otx, orx) = oneshot::channel();
         let _ = tx.send(otx);
+        let _ = std::hint::black_box(orx.await);
+    }
+}
+
+enum RelayMsg {
+    Ask(oneshot::Sender<u64>),
+    Answered(u64),
+}
+
+async fn relay(n: u64) {
+    let (server, mut requests) = mpsc::unbounded_channel::<mpsc::UnboundedSender<RelayMsg>>();
+    tokio::spawn(async move {
+        while let Some(back) = requests.recv().await {
+            let _ = back.send(RelayMsg::Answered(1));
+        }
+    });
+    let (tx, mut inbox) = mpsc::unbounded_channel::<RelayMsg>();
+    let me = tx.clone();
+    tokio::spawn(async move {
+        let mut waiting = None;
+        while let Some(msg) = inbox.recv().await {
+            match msg {
+                RelayMsg::Ask(reply) => {
+                    waiting = Some(reply);
+                    let _ = server.send(me.clone());
+                }
+                RelayMsg::Answered(v) => {
+                    if let Some(reply) = waiting.take() {
+                        let _ = reply.send(v);
+                    }
+                }
+            }
+        }
+    });
+    for _ in 0..n {
+        let (otx, orx) = oneshot::channel();
+        let _ = tx.send(RelayMsg::Ask(otx));
         let _ = std::hint::black_box(orx.await);
     }
 }
@@ -64,7 +103,11 @@ fn main() -> Result<(), String> {
             rt.block_on(raw(n));
             Ok(())
         }
+        (Some("relay"), Some(n)) => {
+            rt.block_on(relay(n));
+            Ok(())
+        }
         (Some("make"), Some(n)) => rt.block_on(make(n)),
-        _ => Err("usage: round_trip_count <raw|make> <n>".into()),
+        _ => Err("usage: round_trip_count <raw|relay|make> <n>".into()),
     }
 }

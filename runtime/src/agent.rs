@@ -477,13 +477,18 @@ impl Agent {
             && req.goal.target(&self.name).is_none()
             && self.holds(&req.goal) == Ok(true)
         {
-            for state in [LifeState::Pending, LifeState::Succeeded] {
-                self.record(Event::Transition {
-                    id,
-                    state,
-                    failure: None,
-                });
-            }
+            let transition = |state| Event::Transition {
+                id,
+                state,
+                failure: None,
+            };
+            self.shared.recorder.record_all_as(
+                &self.name,
+                [
+                    transition(LifeState::Pending),
+                    transition(LifeState::Succeeded),
+                ],
+            );
             req.from.send(Msg::Update {
                 id,
                 update: Update::Succeeded,
@@ -1299,9 +1304,13 @@ impl Agent {
             provenance,
             context,
         };
-        let delivered = self
-            .peer(&target)
-            .is_some_and(|p| p.send(Msg::Constrain(req)));
+        // A known peer is sent to in place, not cloned out of the table first.
+        let delivered = match self.peers.get(&target) {
+            Some(p) => p.send(Msg::Constrain(req)),
+            None => self
+                .peer(&target)
+                .is_some_and(|p| p.send(Msg::Constrain(req))),
+        };
         if !delivered {
             let f = Failure::new(
                 &target,

@@ -223,6 +223,11 @@ impl Recorder {
         self.append(agent, Entry::new(event));
     }
 
+    /// Several events of one decision: one clock read and one lock for all.
+    pub(crate) fn record_all_as<const N: usize>(&self, agent: &Arc<str>, events: [Event; N]) {
+        self.append_all(agent, events.map(Entry::new));
+    }
+
     /// Records [`Event::ConstraintSent`] without formatting the goal now.
     pub(crate) fn record_sent(&self, agent: &Arc<str>, sent: SentRecord) {
         self.append(
@@ -235,21 +240,29 @@ impl Recorder {
     }
 
     fn append(&self, agent: &Arc<str>, entry: Entry) {
-        tracing::info!(target: "roar", agent = &**agent, event = ?EntryDebug(&entry));
+        self.append_all(agent, [entry]);
+    }
+
+    fn append_all<const N: usize>(&self, agent: &Arc<str>, entries: [Entry; N]) {
+        for entry in &entries {
+            tracing::info!(target: "roar", agent = &**agent, event = ?EntryDebug(entry));
+        }
         let at_us = u64::try_from(self.start.elapsed().as_micros()).unwrap_or(u64::MAX);
         let mut log = self.inner.lock().unwrap_or_else(PoisonError::into_inner);
-        let seq = log.len;
-        log.len += 1;
-        if log.chunks.last().is_none_or(|c| c.len() == CHUNK) {
-            log.chunks.push(Vec::with_capacity(CHUNK));
-        }
-        if let Some(chunk) = log.chunks.last_mut() {
-            chunk.push(Stored {
-                seq,
-                at_us,
-                agent: agent.clone(),
-                entry,
-            });
+        for entry in entries {
+            let seq = log.len;
+            log.len += 1;
+            if log.chunks.last().is_none_or(|c| c.len() == CHUNK) {
+                log.chunks.push(Vec::with_capacity(CHUNK));
+            }
+            if let Some(chunk) = log.chunks.last_mut() {
+                chunk.push(Stored {
+                    seq,
+                    at_us,
+                    agent: agent.clone(),
+                    entry,
+                });
+            }
         }
     }
 
