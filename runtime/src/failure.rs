@@ -321,6 +321,35 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_provenance_stack_lists_its_links_nearest_first() {
+        let mission = ProvenanceStack::new("mission".into(), None);
+        let pos = mission.push("pos".into(), ConstraintId(1));
+        let map = pos.push("3DMap".into(), ConstraintId(2));
+        let other = pos.push("2DMap".into(), ConstraintId(3));
+        let link = |agent: &str, serving: Option<u64>| ProvenanceLink {
+            agent: agent.into(),
+            serving: serving.map(ConstraintId),
+        };
+        assert_eq!(
+            map.to_vec(),
+            vec![
+                link("3DMap", Some(2)),
+                link("pos", Some(1)),
+                link("mission", None)
+            ]
+        );
+        // Sharing the tail changes nothing for the other branch.
+        assert_eq!(
+            other.to_vec(),
+            vec![
+                link("2DMap", Some(3)),
+                link("pos", Some(1)),
+                link("mission", None)
+            ]
+        );
+    }
+
+    #[test]
     fn prints_as_an_indented_tree_and_exposes_root_causes() {
         let leaf = Failure::new(
             "stereo",

@@ -55,6 +55,13 @@ async fn every_recorded_decision_is_also_a_tracing_event() {
     .to_string();
     let events: Vec<&str> = text.lines().filter(|l| l.contains(" roar: ")).collect();
     assert_eq!(events.len() as u64, system.recorder().len(), "{text}");
+    // The goal is formatted for the subscriber although the log keeps the term.
+    assert!(
+        events
+            .iter()
+            .any(|l| l.contains("ConstraintSent") && l.contains("goal: \"loco::goal == 2\"")),
+        "{text}"
+    );
     for kind in [
         "ConstraintSent",
         "Planned",
