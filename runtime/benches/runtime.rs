@@ -2,7 +2,8 @@
 //!
 //! - `make_already_true`: a recipe of agent `a` makes a predicate of agent `b` that
 //!   already holds, against a raw tokio mpsc + oneshot round trip measured in the
-//!   same run (`raw_request_reply`).
+//!   same run (`raw_request_reply`), and against the make's own message pattern in raw
+//!   tokio (`raw_relay`: four wake-ups, recipe, agent, target, agent; see `raw/`).
 //! - `constraints_per_second`: two threads (one per core), each a current-thread
 //!   runtime with 16 requesters making constraints on one target.
 //! - `decision_latency/{10,1000}_agents`: a make that needs a decision (a plan that
@@ -14,6 +15,8 @@
 //!
 //! Run: `cargo bench -p roar-runtime --bench runtime`. Figures: `runtime/BENCHMARKS.md`.
 
+mod raw;
+
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
@@ -23,7 +26,6 @@ use roar_runtime::{
     AgentModel, Domain, Expr, RecipeContext, RecipeDecl, System, TaskDecl, Value, recipe,
 };
 use tokio::runtime::Runtime;
-use tokio::sync::{mpsc, oneshot};
 
 fn runtime() -> Runtime {
     match tokio::runtime::Builder::new_current_thread()
@@ -82,23 +84,10 @@ fn requester(
 fn make_already_true(c: &mut Criterion) {
     let mut group = c.benchmark_group("request_reply");
     group.bench_function("raw_request_reply", |b| {
-        b.iter_custom(|iters| {
-            runtime().block_on(async {
-                let (tx, mut rx) = mpsc::unbounded_channel::<oneshot::Sender<u64>>();
-                tokio::spawn(async move {
-                    while let Some(reply) = rx.recv().await {
-                        let _ = reply.send(1);
-                    }
-                });
-                let start = Instant::now();
-                for _ in 0..iters {
-                    let (otx, orx) = oneshot::channel();
-                    let _ = tx.send(otx);
-                    let _ = std::hint::black_box(orx.await);
-                }
-                start.elapsed()
-            })
-        })
+        b.iter_custom(|iters| runtime().block_on(raw::request_reply(iters)))
+    });
+    group.bench_function("raw_relay", |b| {
+        b.iter_custom(|iters| runtime().block_on(raw::relay(iters)))
     });
     group.bench_function("make_already_true", |b| {
         b.iter_custom(|iters| {

@@ -9,60 +9,11 @@
 //! `valgrind --tool=callgrind`: the difference of the totals divided by the
 //! difference of the `n`s is the cost of one round trip, without the set-up.
 
+#[path = "../benches/raw/mod.rs"]
+mod raw;
+
 use roar_runtime::expr::build::*;
 use roar_runtime::{AgentModel, Domain, RecipeContext, RecipeDecl, System, TaskDecl, recipe};
-use tokio::sync::{mpsc, oneshot};
-
-async fn raw(n: u64) {
-    let (tx, mut rx) = mpsc::unbounded_channel::<oneshot::Sender<u64>>();
-    tokio::spawn(async move {
-        while let Some(reply) = rx.recv().await {
-            let _ = reply.send(1);
-        }
-    });
-    for _ in 0..n {
-        let (otx, orx) = oneshot::channel();
-        let _ = tx.send(otx);
-        let _ = std::hint::black_box(orx.await);
-    }
-}
-
-enum RelayMsg {
-    Ask(oneshot::Sender<u64>),
-    Answered(u64),
-}
-
-async fn relay(n: u64) {
-    let (server, mut requests) = mpsc::unbounded_channel::<mpsc::UnboundedSender<RelayMsg>>();
-    tokio::spawn(async move {
-        while let Some(back) = requests.recv().await {
-            let _ = back.send(RelayMsg::Answered(1));
-        }
-    });
-    let (tx, mut inbox) = mpsc::unbounded_channel::<RelayMsg>();
-    let me = tx.clone();
-    tokio::spawn(async move {
-        let mut waiting = None;
-        while let Some(msg) = inbox.recv().await {
-            match msg {
-                RelayMsg::Ask(reply) => {
-                    waiting = Some(reply);
-                    let _ = server.send(me.clone());
-                }
-                RelayMsg::Answered(v) => {
-                    if let Some(reply) = waiting.take() {
-                        let _ = reply.send(v);
-                    }
-                }
-            }
-        }
-    });
-    for _ in 0..n {
-        let (otx, orx) = oneshot::channel();
-        let _ = tx.send(RelayMsg::Ask(otx));
-        let _ = std::hint::black_box(orx.await);
-    }
-}
 
 async fn make(n: u64) -> Result<(), String> {
     let system = System::new(Domain::new());
@@ -100,11 +51,11 @@ fn main() -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     match (what.as_deref(), n) {
         (Some("raw"), Some(n)) => {
-            rt.block_on(raw(n));
+            rt.block_on(raw::request_reply(n));
             Ok(())
         }
         (Some("relay"), Some(n)) => {
-            rt.block_on(relay(n));
+            rt.block_on(raw::relay(n));
             Ok(())
         }
         (Some("make"), Some(n)) => rt.block_on(make(n)),
