@@ -304,6 +304,10 @@ impl ErrorContext {
 
     /// The agents where the failures started; recipe choice avoids constraining them.
     pub fn failing_agents(&self) -> Vec<String> {
+        // Asked on every constraint sent; almost always of an empty context.
+        if self.failures.is_empty() {
+            return Vec::new();
+        }
         let mut out: Vec<String> = self
             .failures
             .iter()
