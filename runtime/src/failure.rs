@@ -55,6 +55,18 @@ impl ProvenanceStack {
         }))
     }
 
+    /// The stack received from another process, nearest first; `None` when empty (a
+    /// constraint always has a requester, so an empty stack is a malformed message).
+    pub fn from_links(links: Vec<ProvenanceLink>) -> Option<Self> {
+        links.into_iter().rev().fold(None, |up, link| {
+            Some(ProvenanceStack(Arc::new(StackLink {
+                agent: link.agent.into(),
+                serving: link.serving,
+                up,
+            })))
+        })
+    }
+
     /// The links, nearest first, as a failure carries them.
     pub fn to_vec(&self) -> Vec<ProvenanceLink> {
         let mut out = Vec::new();

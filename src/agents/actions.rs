@@ -5,6 +5,9 @@
 //! the recipe that called it cancels it when it ends. Short actions (rotate the bench,
 //! clear the DTM, take a panoramic view) act at once.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use roar_runtime::Failure;
 
 use super::spec::support::SpecValue;
@@ -34,11 +37,33 @@ const TARGET_LEVEL: f64 = 1.0;
 #[derive(Clone)]
 pub struct FunctionalLayer {
     rover: Rover,
+    /// How many `track_target` actions run now (targetPos's tracking), shared by every
+    /// clone: pos's 2D strategy that gave the bench to the target watches it.
+    tracking: Arc<AtomicUsize>,
+}
+
+/// Counts a running `track_target` for as long as it lives, cancelled or not.
+struct Tracking(Arc<AtomicUsize>);
+
+impl Tracking {
+    fn start(count: &Arc<AtomicUsize>) -> Self {
+        count.fetch_add(1, Ordering::SeqCst);
+        Tracking(count.clone())
+    }
+}
+
+impl Drop for Tracking {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
+    }
 }
 
 impl FunctionalLayer {
     pub fn new(rover: Rover) -> Self {
-        FunctionalLayer { rover }
+        FunctionalLayer {
+            rover,
+            tracking: Arc::default(),
+        }
     }
 
     /// Runs `step` on the robot at every tick until it returns a result.
@@ -92,8 +117,10 @@ impl FunctionalLayer {
         goal: Point,
         within: Dist,
         keep: Option<Terrain>,
+        until_untracked: bool,
     ) -> Result<bool, PosError> {
         let mut mode = None;
+        let mut tracked_before = false;
         loop {
             self.rover.next_tick().await;
             let (estimate, zone) = {
@@ -109,6 +136,13 @@ impl FunctionalLayer {
             if self.distance(goal, current) < within || keep.is_some_and(|k| k != zone) {
                 return Ok(true);
             }
+            if until_untracked {
+                let tracked = self.tracking.load(Ordering::SeqCst) > 0;
+                if tracked_before && !tracked {
+                    return Ok(true);
+                }
+                tracked_before |= tracked;
+            }
         }
     }
 }
@@ -120,11 +154,15 @@ impl PosActions for FunctionalLayer {
         within: Dist,
         keep: Terrain,
     ) -> Result<bool, PosError> {
-        self.localise(goal, within, Some(keep)).await
+        self.localise(goal, within, Some(keep), false).await
     }
 
     async fn localise_to(&self, goal: Point, within: Dist) -> Result<bool, PosError> {
-        self.localise(goal, within, None).await
+        self.localise(goal, within, None, false).await
+    }
+
+    async fn localise_giving_way(&self, goal: Point, within: Dist) -> Result<bool, PosError> {
+        self.localise(goal, within, None, true).await
     }
 }
 
@@ -237,10 +275,29 @@ impl _3DPathActions for FunctionalLayer {
     }
 }
 
+/// Folds the contacts since the `felt` first into the segment map, at the pose the
+/// rover thinks it is at (it stopped there: the estimate of the moment is the stop's).
+fn merge_new_contacts(s: &mut RoverState, felt: &mut usize) {
+    let state = &mut *s;
+    for contact in state.sim.contacts().get(*felt..).unwrap_or_default() {
+        state.segments.merge_contact(&state.estimate, contact.time);
+    }
+    *felt = state.sim.contacts().len();
+}
+
+impl FunctionalLayer {
+    /// How many contacts the simulator has reported so far: a map starts from there.
+    fn contacts_so_far(&self) -> usize {
+        self.rover.lock().sim.contacts().len()
+    }
+}
+
 impl _2DMapActions for FunctionalLayer {
     async fn merge_depth_segments(&self) -> Result<bool, _2DMapError> {
         let mut seen = 0;
+        let mut felt = self.contacts_so_far();
         self.every_tick(|s| {
+            merge_new_contacts(s, &mut felt);
             if let Some(patch) = new_depth(s, &mut seen)
                 && !s.bench_on_target
             {
@@ -253,7 +310,9 @@ impl _2DMapActions for FunctionalLayer {
 
     async fn merge_scan_segments(&self) -> Result<bool, _2DMapError> {
         let mut seen = 0;
+        let mut felt = self.contacts_so_far();
         self.every_tick(|s| {
+            merge_new_contacts(s, &mut felt);
             if let Some(scan) = s.scan.as_ref().filter(|d| d.tick > seen) {
                 seen = scan.tick;
                 let scan = scan.value.clone();
@@ -458,6 +517,7 @@ impl TargetPosActions for FunctionalLayer {
     /// `detectTarget` and `trackTarget`: folds every detection into the tracker and
     /// publishes the estimate.
     async fn track_target(&self) -> Result<bool, TargetPosError> {
+        let _tracking = Tracking::start(&self.tracking);
         loop {
             self.rover.next_tick().await;
             let estimate = {

@@ -10,6 +10,11 @@ const COMPENSABLE_GLARE: f64 = 3.0;
 
 /// When `tour` asks for the target: pos drives on 3DMap, in the rough band.
 const TOUR_TARGET_AT: f64 = 21.0;
+/// When `agent-killed` blinds the bench: pos drives on 3DMap, in the rough band.
+const KILLED_GLARE_AT: f64 = 30.0;
+/// When `agent-killed` kills laser2D: pos drives on 2DMap fed by it by then.
+const LASER_KILLED_AT: f64 = 40.0;
+
 /// When the glare blinds the bench in `tour`: targetPos holds it by then.
 const TOUR_GLARE_AT: f64 = 24.0;
 
@@ -28,13 +33,14 @@ pub struct Scenario {
 }
 
 /// The names of every scenario, in the CLI's order.
-pub const SCENARIO_NAMES: [&str; 7] = [
+pub const SCENARIO_NAMES: [&str; 8] = [
     "reach",
     "rough",
     "stereo-failure",
     "target-conflict",
     "path-not-found",
     "temporary-failure",
+    "agent-killed",
     "tour",
 ];
 
@@ -110,13 +116,25 @@ pub fn scenario(name: &str) -> Option<Scenario> {
             None,
             150.0,
         ),
+        "agent-killed" => s(
+            "the stereo bench is blinded on rough ground, pos goes on with laser2D, and \
+             laser2D's process dies: the mission fails with agent down, and stops cleanly",
+            Preset::Rough,
+            vec![
+                Fault::stereo_over_exposed(KILLED_GLARE_AT, None),
+                Fault::agent_killed(LASER_KILLED_AT, "laser2D"),
+            ],
+            None,
+            200.0,
+        ),
         "tour" => s(
             "flat ground, a rough band where the target is asked while 3DMap holds the \
-             stereo bench (pos gives it up, Figure 6), then a blinding glare on the bench",
+             stereo bench (pos gives it up, Figure 6), then a blinding glare: the target is \
+             lost, pos takes 3D back, and the glare sends it to 2DMap on laser2D (Figure 5)",
             Preset::Tour,
             // The target is asked just inside the rough band, while pos runs its 3D
-            // strategy; its 2D fallback on laser data still finds its way there (2D on
-            // laser data can get stuck further on, against what the laser cannot see).
+            // strategy; its 2D fallback on laser data crosses the rest of the band by
+            // getting round the slopes the rover felt (the laser sweeps over them).
             vec![Fault::stereo_over_exposed(TOUR_GLARE_AT, Some(15.0))],
             Some(TOUR_TARGET_AT),
             320.0,
