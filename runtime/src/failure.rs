@@ -9,6 +9,7 @@
 //! leaves (the root causes).
 
 use std::fmt;
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
@@ -20,6 +21,65 @@ use crate::constraint::ConstraintId;
 pub struct ProvenanceLink {
     pub agent: String,
     pub serving: Option<ConstraintId>,
+}
+
+/// The provenance stack a constraint travels with, nearest first, up to the mission.
+/// Shared: every constraint sent while serving `c` extends the stack of `c` by one
+/// link, one allocation however deep the stack (a copy would cost one per link).
+#[derive(Clone, Debug)]
+pub(crate) struct ProvenanceStack(Arc<StackLink>);
+
+#[derive(Debug)]
+struct StackLink {
+    agent: Arc<str>,
+    serving: Option<ConstraintId>,
+    up: Option<ProvenanceStack>,
+}
+
+impl ProvenanceStack {
+    /// The stack of what `agent` asks while serving `serving` (`None`: the mission).
+    pub fn new(agent: Arc<str>, serving: Option<ConstraintId>) -> Self {
+        ProvenanceStack(Arc::new(StackLink {
+            agent,
+            serving,
+            up: None,
+        }))
+    }
+
+    /// This stack with `agent`, serving `serving`, on top.
+    pub fn push(&self, agent: Arc<str>, serving: ConstraintId) -> Self {
+        ProvenanceStack(Arc::new(StackLink {
+            agent,
+            serving: Some(serving),
+            up: Some(self.clone()),
+        }))
+    }
+
+    /// The stack received from another process, nearest first; `None` when empty (a
+    /// constraint always has a requester, so an empty stack is a malformed message).
+    pub fn from_links(links: Vec<ProvenanceLink>) -> Option<Self> {
+        links.into_iter().rev().fold(None, |up, link| {
+            Some(ProvenanceStack(Arc::new(StackLink {
+                agent: link.agent.into(),
+                serving: link.serving,
+                up,
+            })))
+        })
+    }
+
+    /// The links, nearest first, as a failure carries them.
+    pub fn to_vec(&self) -> Vec<ProvenanceLink> {
+        let mut out = Vec::new();
+        let mut link = Some(self);
+        while let Some(ProvenanceStack(l)) = link {
+            out.push(ProvenanceLink {
+                agent: l.agent.to_string(),
+                serving: l.serving,
+            });
+            link = l.up.as_ref();
+        }
+        out
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -256,6 +316,10 @@ impl ErrorContext {
 
     /// The agents where the failures started; recipe choice avoids constraining them.
     pub fn failing_agents(&self) -> Vec<String> {
+        // Asked on every constraint sent; almost always of an empty context.
+        if self.failures.is_empty() {
+            return Vec::new();
+        }
         let mut out: Vec<String> = self
             .failures
             .iter()
@@ -271,6 +335,35 @@ impl ErrorContext {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_provenance_stack_lists_its_links_nearest_first() {
+        let mission = ProvenanceStack::new("mission".into(), None);
+        let pos = mission.push("pos".into(), ConstraintId(1));
+        let map = pos.push("3DMap".into(), ConstraintId(2));
+        let other = pos.push("2DMap".into(), ConstraintId(3));
+        let link = |agent: &str, serving: Option<u64>| ProvenanceLink {
+            agent: agent.into(),
+            serving: serving.map(ConstraintId),
+        };
+        assert_eq!(
+            map.to_vec(),
+            vec![
+                link("3DMap", Some(2)),
+                link("pos", Some(1)),
+                link("mission", None)
+            ]
+        );
+        // Sharing the tail changes nothing for the other branch.
+        assert_eq!(
+            other.to_vec(),
+            vec![
+                link("2DMap", Some(3)),
+                link("pos", Some(1)),
+                link("mission", None)
+            ]
+        );
+    }
 
     #[test]
     fn prints_as_an_indented_tree_and_exposes_root_causes() {

@@ -24,7 +24,8 @@ use super::wire::{self, Addr, Answer, Envelope, Refusal, WIRE_VERSION, WireCount
 use super::{RemoteAgents, TransportError, WireStats, ZenohConfig};
 use crate::agent::{Inbox, Msg, Request};
 use crate::constraint::{ConstraintId, LiveConstraint, Update};
-use crate::failure::{Failure, FailureKind};
+use crate::expr::Expr;
+use crate::failure::{Failure, FailureKind, ProvenanceStack};
 use crate::system::{MISSION, Shared};
 use crate::value::Value;
 
@@ -550,7 +551,7 @@ impl Node {
                 let wire = WireMsg::Constrain {
                     id: req.id,
                     kind: req.kind,
-                    goal: req.goal,
+                    goal: Expr::clone(&req.goal),
                     from,
                     provenance: req.provenance.to_vec(),
                     context: req.context,
@@ -699,9 +700,10 @@ impl Node {
             } => Msg::Constrain(Request {
                 id,
                 kind,
-                goal,
+                goal: Arc::new(goal),
                 from: self.inbox_in(&from)?,
-                provenance: provenance.into(),
+                provenance: ProvenanceStack::from_links(provenance)
+                    .ok_or("a constraint without provenance")?,
                 context,
             }),
             WireMsg::Release { id, ack } => Msg::Release {
