@@ -57,6 +57,7 @@ impl ProvenanceStack {
 
     /// The stack received from another process, nearest first; `None` when empty (a
     /// constraint always has a requester, so an empty stack is a malformed message).
+    #[cfg(feature = "zenoh")]
     pub fn from_links(links: Vec<ProvenanceLink>) -> Option<Self> {
         links.into_iter().rev().fold(None, |up, link| {
             Some(ProvenanceStack(Arc::new(StackLink {
