@@ -18,82 +18,15 @@ use roar_runtime::{
 };
 use support::*;
 
-fn int(ctx: &RecipeContext, v: &str) -> i64 {
-    match ctx.get(v) {
-        Some(Value::Int(i)) => i,
-        _ => 0,
-    }
-}
-
 // ----- Figure 4 ------------------------------------------------------------------
 
-fn figure4_agents() -> Vec<AgentModel> {
-    let nav = AgentModel::new("nav")
-        .readable("done", false)
-        .task(TaskDecl::new("go").post(is_true("nav", "done")))
-        .recipe(
-            RecipeDecl::new(
-                "go_r",
-                recipe(|ctx: RecipeContext| async move {
-                    ctx.ensure(is_true("map", "ready")).await?;
-                    ctx.ensure(is_true("follow", "following")).await?;
-                    ctx.wait(ge(var("follow", "steps"), val(10))).await?;
-                    ctx.set("done", true).await
-                }),
-            )
-            .implements("go")
-            .constrains("map")
-            .constrains("follow"),
-        );
-    let map = AgentModel::new("map")
-        .readable("ready", false)
-        .controllable("glitch", false)
-        .task(TaskDecl::new("prepare").post(is_true("map", "ready")))
-        .recipe(
-            RecipeDecl::new(
-                "prepare_r",
-                recipe(|ctx: RecipeContext| async move {
-                    ctx.set("ready", true).await?;
-                    loop {
-                        // A temporary failure, repaired locally after 100 ms.
-                        ctx.wait(is_true("map", "glitch")).await?;
-                        ctx.set("ready", false).await?;
-                        ctx.sleep(Duration::from_millis(100)).await?;
-                        ctx.set("glitch", false).await?;
-                        ctx.set("ready", true).await?;
-                    }
-                }),
-            )
-            .implements("prepare"),
-        );
-    let follow = AgentModel::new("follow")
-        .readable("following", false)
-        .readable("steps", 0)
-        .task(TaskDecl::new("track").post(is_true("follow", "following")))
-        .recipe(
-            RecipeDecl::new(
-                "track_r",
-                recipe(|ctx: RecipeContext| async move {
-                    ctx.ensure(is_true("camera", "on")).await?;
-                    ctx.set("following", true).await?;
-                    loop {
-                        ctx.sleep(Duration::from_millis(10)).await?;
-                        let steps = int(&ctx, "steps");
-                        ctx.set("steps", steps + 1).await?;
-                    }
-                }),
-            )
-            .implements("track")
-            .constrains("camera"),
-        );
-    let camera = AgentModel::new("camera").controllable("on", false);
-    vec![nav, map, follow, camera]
-}
+/// The period of the agents' loops, on the paused clock.
+const STEP: Duration = Duration::from_millis(10);
 
 #[tokio::test(start_paused = true)]
 async fn figure_4_a_temporary_failure_pauses_then_resumes_later_constraints() {
     let system = System::new(Domain::new());
-    for a in figure4_agents() {
+    for a in figure4_agents(STEP) {
         system.spawn(a).expect("valid model");
     }
     let start = tokio::time::Instant::now();
@@ -194,7 +127,7 @@ fn figure4_with_action(log: StepLog, dropped: Arc<AtomicBool>) -> Vec<AgentModel
             .implements("track")
             .constrains("camera"),
         );
-    let mut agents = figure4_agents();
+    let mut agents = figure4_agents(STEP);
     agents[2] = follow;
     agents
 }
@@ -275,121 +208,12 @@ async fn a_paused_action_is_cancelled_at_once_by_a_release() {
 
 // ----- Figure 5 ------------------------------------------------------------------
 
-fn map_from(
-    agent: &str,
-    name: &str,
-    source: &'static str,
-    flag: &'static str,
-    prefer: i64,
-) -> RecipeDecl {
-    RecipeDecl::new(
-        name,
-        recipe(move |ctx: RecipeContext| async move {
-            ctx.ensure(is_true(source, flag)).await?;
-            ctx.set("fresh", true).await?;
-            loop {
-                ctx.sleep(Duration::from_millis(10)).await?;
-                let merges = int(&ctx, "merges");
-                ctx.set("merges", merges + 1).await?;
-            }
-        }),
-    )
-    .implements("build")
-    .constrains(source)
-    .prefer(prefer)
-    .end(recipe(|ctx: RecipeContext| async move {
-        ctx.set("fresh", false).await
-    }))
-    .post(is_true(agent, "fresh"))
-}
-
-fn map_agent(name: &str) -> AgentModel {
-    AgentModel::new(name)
-        .readable("fresh", false)
-        .readable("merges", 0)
-        .task(TaskDecl::new("build").post(is_true(name, "fresh")))
-}
-
-fn sensor(
-    name: &str,
-    flag: &'static str,
-    task: &str,
-    recipe_name: &str,
-    fails_after: Option<u64>,
-) -> AgentModel {
-    AgentModel::new(name)
-        .readable(flag, false)
-        .task(TaskDecl::new(task).post(is_true(name, flag)))
-        .recipe(
-            RecipeDecl::new(
-                recipe_name,
-                recipe(move |ctx: RecipeContext| async move {
-                    ctx.set(flag, true).await?;
-                    match fails_after {
-                        Some(ms) => {
-                            ctx.sleep(Duration::from_millis(ms)).await?;
-                            Err(ctx.fail("Overexposed"))
-                        }
-                        None => loop {
-                            ctx.sleep(Duration::from_millis(10)).await?;
-                        },
-                    }
-                }),
-            )
-            .implements(task)
-            .end(recipe(move |ctx: RecipeContext| async move {
-                ctx.set(flag, false).await
-            })),
-        )
-}
-
-fn reach(name: &str, map: &'static str, steps: u32, prefer: i64) -> RecipeDecl {
-    RecipeDecl::new(
-        name,
-        recipe(move |ctx: RecipeContext| async move {
-            ctx.ensure(is_true(map, "fresh")).await?;
-            for _ in 0..steps {
-                ctx.sleep(Duration::from_millis(10)).await?;
-            }
-            ctx.set("arrived", true).await
-        }),
-    )
-    .implements("reach")
-    .constrains(map)
-    .prefer(prefer)
-}
-
 #[tokio::test(start_paused = true)]
 async fn figure_5_the_error_context_makes_2dmap_take_laser2d() {
     let system = System::new(Domain::new());
-    let pos = AgentModel::new("pos")
-        .readable("arrived", false)
-        .task(TaskDecl::new("reach").post(is_true("pos", "arrived")))
-        .recipe(reach("reach_3d", "3DMap", 10, 2).pre(no_failure()))
-        .recipe(reach("reach_2d", "2DMap", 2, 1));
-    system.spawn(pos).expect("valid");
-    system
-        .spawn(map_agent("3DMap").recipe(map_from(
-            "3DMap",
-            "from_stereo",
-            "stereo",
-            "streaming",
-            0,
-        )))
-        .expect("valid");
-    system
-        .spawn(
-            map_agent("2DMap")
-                .recipe(map_from("2DMap", "from_stereo", "stereo", "streaming", 2))
-                .recipe(map_from("2DMap", "from_laser", "laser2D", "scanning", 1)),
-        )
-        .expect("valid");
-    system
-        .spawn(sensor("stereo", "streaming", "stream", "capture", Some(30)))
-        .expect("valid");
-    system
-        .spawn(sensor("laser2D", "scanning", "scan", "sweep", None))
-        .expect("valid");
+    for a in figure5_agents(STEP) {
+        system.spawn(a).expect("valid");
+    }
 
     system
         .make(is_true("pos", "arrived"))
@@ -560,20 +384,6 @@ async fn listing_3_the_recipe_for_path_not_found_runs_after_that_failure() {
 }
 
 // ----- Figure 6 ------------------------------------------------------------------
-
-/// `pos` navigates through 3DMap (stereo forward) or, if it has `with_2d`, 2DMap.
-fn figure6_agents(with_2d: bool) -> Vec<AgentModel> {
-    let mut pos = AgentModel::new("pos")
-        .readable("moving", false)
-        .task(TaskDecl::new("navigate").post(is_true("pos", "moving")))
-        .recipe(navigating("via_3DMap", "navigate", "3DMap").prefer(2));
-    if with_2d {
-        pos = pos.recipe(navigating("via_2DMap", "navigate", "2DMap").prefer(1));
-    }
-    let mut agents = vec![pos];
-    agents.extend(figure6_resources());
-    agents
-}
 
 #[tokio::test(start_paused = true)]
 async fn figure_6_pos_switches_to_2dmap_and_both_activities_run() {

@@ -236,3 +236,236 @@ pub fn figure6_resources() -> Vec<AgentModel> {
     let laser = AgentModel::new("laser2D").controllable("on", false);
     vec![map3d, map2d, target, stereo, laser]
 }
+
+/// `pos` navigates through 3DMap (stereo forward) or, if it has `with_2d`, 2DMap.
+pub fn figure6_agents(with_2d: bool) -> Vec<AgentModel> {
+    let mut pos = AgentModel::new("pos")
+        .readable("moving", false)
+        .task(TaskDecl::new("navigate").post(is_true("pos", "moving")))
+        .recipe(navigating("via_3DMap", "navigate", "3DMap").prefer(2));
+    if with_2d {
+        pos = pos.recipe(navigating("via_2DMap", "navigate", "2DMap").prefer(1));
+    }
+    let mut agents = vec![pos];
+    agents.extend(figure6_resources());
+    agents
+}
+
+// ----- Figures 4 and 5 ------------------------------------------------------------
+
+/// An int variable of the recipe's agent (0 when unset).
+pub fn int(ctx: &RecipeContext, v: &str) -> i64 {
+    match ctx.get(v) {
+        Some(Value::Int(i)) => i,
+        _ => 0,
+    }
+}
+
+/// The paper's Figure 4: `nav` ensures `map::ready`, then `follow::following` (which
+/// ensures `camera::on` and counts `steps` every `step`), then waits for 10 steps.
+/// `map`'s readiness glitches when asked (`map::glitch`) and is repaired after 10 steps.
+pub fn figure4_agents(step: Duration) -> Vec<AgentModel> {
+    let nav = AgentModel::new("nav")
+        .readable("done", false)
+        .task(TaskDecl::new("go").post(is_true("nav", "done")))
+        .recipe(
+            RecipeDecl::new(
+                "go_r",
+                recipe(|ctx: RecipeContext| async move {
+                    ctx.ensure(is_true("map", "ready")).await?;
+                    ctx.ensure(is_true("follow", "following")).await?;
+                    ctx.wait(ge(var("follow", "steps"), val(10))).await?;
+                    ctx.set("done", true).await
+                }),
+            )
+            .implements("go")
+            .constrains("map")
+            .constrains("follow"),
+        );
+    let map = AgentModel::new("map")
+        .readable("ready", false)
+        .controllable("glitch", false)
+        .task(TaskDecl::new("prepare").post(is_true("map", "ready")))
+        .recipe(
+            RecipeDecl::new(
+                "prepare_r",
+                recipe(move |ctx: RecipeContext| async move {
+                    ctx.set("ready", true).await?;
+                    loop {
+                        // A temporary failure, repaired locally after 10 steps.
+                        ctx.wait(is_true("map", "glitch")).await?;
+                        ctx.set("ready", false).await?;
+                        ctx.sleep(step * 10).await?;
+                        ctx.set("glitch", false).await?;
+                        ctx.set("ready", true).await?;
+                    }
+                }),
+            )
+            .implements("prepare"),
+        );
+    let follow = AgentModel::new("follow")
+        .readable("following", false)
+        .readable("steps", 0)
+        .task(TaskDecl::new("track").post(is_true("follow", "following")))
+        .recipe(
+            RecipeDecl::new(
+                "track_r",
+                recipe(move |ctx: RecipeContext| async move {
+                    ctx.ensure(is_true("camera", "on")).await?;
+                    ctx.set("following", true).await?;
+                    loop {
+                        ctx.sleep(step).await?;
+                        let steps = int(&ctx, "steps");
+                        ctx.set("steps", steps + 1).await?;
+                    }
+                }),
+            )
+            .implements("track")
+            .constrains("camera"),
+        );
+    let camera = AgentModel::new("camera").controllable("on", false);
+    vec![nav, map, follow, camera]
+}
+
+/// A recipe of a map agent for `build`: ensures `source::flag`, sets `fresh`, merges
+/// every `step` until released.
+pub fn map_from(
+    agent: &str,
+    name: &str,
+    source: &'static str,
+    flag: &'static str,
+    prefer: i64,
+    step: Duration,
+) -> RecipeDecl {
+    RecipeDecl::new(
+        name,
+        recipe(move |ctx: RecipeContext| async move {
+            ctx.ensure(is_true(source, flag)).await?;
+            ctx.set("fresh", true).await?;
+            loop {
+                ctx.sleep(step).await?;
+                let merges = int(&ctx, "merges");
+                ctx.set("merges", merges + 1).await?;
+            }
+        }),
+    )
+    .implements("build")
+    .constrains(source)
+    .prefer(prefer)
+    .end(recipe(|ctx: RecipeContext| async move {
+        ctx.set("fresh", false).await
+    }))
+    .post(is_true(agent, "fresh"))
+}
+
+/// A map agent with its `build` task (its recipes: [`map_from`]).
+pub fn map_agent(name: &str) -> AgentModel {
+    AgentModel::new(name)
+        .readable("fresh", false)
+        .readable("merges", 0)
+        .task(TaskDecl::new("build").post(is_true(name, "fresh")))
+}
+
+/// A sensor whose one recipe sets `flag` and streams until released, or fails with
+/// `Overexposed` after `fails_after`.
+pub fn sensor(
+    name: &str,
+    flag: &'static str,
+    task: &str,
+    recipe_name: &str,
+    fails_after: Option<Duration>,
+    step: Duration,
+) -> AgentModel {
+    AgentModel::new(name)
+        .readable(flag, false)
+        .task(TaskDecl::new(task).post(is_true(name, flag)))
+        .recipe(
+            RecipeDecl::new(
+                recipe_name,
+                recipe(move |ctx: RecipeContext| async move {
+                    ctx.set(flag, true).await?;
+                    match fails_after {
+                        Some(after) => {
+                            ctx.sleep(after).await?;
+                            Err(ctx.fail("Overexposed"))
+                        }
+                        None => loop {
+                            ctx.sleep(step).await?;
+                        },
+                    }
+                }),
+            )
+            .implements(task)
+            .end(recipe(move |ctx: RecipeContext| async move {
+                ctx.set(flag, false).await
+            })),
+        )
+}
+
+/// A recipe of `pos` for `reach`: ensures `map::fresh`, then arrives after `steps` steps.
+pub fn reach(name: &str, map: &'static str, steps: u32, prefer: i64, step: Duration) -> RecipeDecl {
+    RecipeDecl::new(
+        name,
+        recipe(move |ctx: RecipeContext| async move {
+            ctx.ensure(is_true(map, "fresh")).await?;
+            for _ in 0..steps {
+                ctx.sleep(step).await?;
+            }
+            ctx.set("arrived", true).await
+        }),
+    )
+    .implements("reach")
+    .constrains(map)
+    .prefer(prefer)
+}
+
+/// The paper's Figure 5: `pos` reaches through 3DMap (stereo) while nothing failed, or
+/// through 2DMap, which prefers stereo to laser2D; stereo fails with `Overexposed`
+/// after 3 steps.
+pub fn figure5_agents(step: Duration) -> Vec<AgentModel> {
+    let pos = AgentModel::new("pos")
+        .readable("arrived", false)
+        .task(TaskDecl::new("reach").post(is_true("pos", "arrived")))
+        .recipe(reach("reach_3d", "3DMap", 10, 2, step).pre(no_failure()))
+        .recipe(reach("reach_2d", "2DMap", 2, 1, step));
+    let map3d = map_agent("3DMap").recipe(map_from(
+        "3DMap",
+        "from_stereo",
+        "stereo",
+        "streaming",
+        0,
+        step,
+    ));
+    let map2d = map_agent("2DMap")
+        .recipe(map_from(
+            "2DMap",
+            "from_stereo",
+            "stereo",
+            "streaming",
+            2,
+            step,
+        ))
+        .recipe(map_from(
+            "2DMap",
+            "from_laser",
+            "laser2D",
+            "scanning",
+            1,
+            step,
+        ));
+    let stereo = sensor(
+        "stereo",
+        "streaming",
+        "stream",
+        "capture",
+        Some(step * 3),
+        step,
+    );
+    let laser = sensor("laser2D", "scanning", "scan", "sweep", None, step);
+    vec![pos, map3d, map2d, stereo, laser]
+}
+
+/// The agents named in `here`, and the others.
+pub fn split(agents: Vec<AgentModel>, here: &[&str]) -> (Vec<AgentModel>, Vec<AgentModel>) {
+    agents.into_iter().partition(|a| here.contains(&&*a.name))
+}
