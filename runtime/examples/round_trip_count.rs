@@ -24,8 +24,10 @@ async fn make(n: u64) -> Result<(), String> {
             RecipeDecl::new(
                 "loop",
                 recipe(move |ctx: RecipeContext| async move {
+                    // As the criterion bench does: the goal is built once and cloned.
+                    let goal = eq(var("b", "x"), val(1));
                     for _ in 0..n {
-                        ctx.make(eq(var("b", "x"), val(1))).await?;
+                        ctx.make(goal.clone()).await?;
                     }
                     ctx.set("done", true).await
                 }),

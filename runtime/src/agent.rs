@@ -66,8 +66,18 @@ pub(crate) struct Request {
     pub context: ErrorContext,
 }
 
+/// A make offered to its target by the recipe itself: answered `true` when the goal
+/// already holds on the target's values (recorded as sent, pending and succeeded), or
+/// `false`, and then nothing was created or recorded (see `RecipeContext::post`).
+pub(crate) struct Probe {
+    pub from: Arc<str>,
+    pub sent: SentRecord,
+    pub answer: oneshot::Sender<bool>,
+}
+
 pub(crate) enum Msg {
     Constrain(Request),
+    Probe(Probe),
     Release {
         id: ConstraintId,
         ack: Option<oneshot::Sender<()>>,
@@ -125,7 +135,7 @@ pub(crate) enum RecipeMsg {
         run: RunId,
         id: ConstraintId,
         kind: ConstraintKind,
-        goal: Expr,
+        goal: Arc<Expr>,
         reply: oneshot::Sender<Result<ConstraintId, Failure>>,
     },
     Abort {
@@ -309,6 +319,22 @@ struct PreScope<'a> {
     context: &'a ErrorContext,
 }
 
+/// An agent's view restricted to its own variables.
+struct OwnValues<'a> {
+    agent: &'a str,
+    view: &'a View,
+}
+
+impl Scope for OwnValues<'_> {
+    fn value(&self, var: &VarRef) -> Option<&Value> {
+        if *var.agent == *self.agent {
+            self.view.get(var)
+        } else {
+            None
+        }
+    }
+}
+
 impl Scope for PreScope<'_> {
     fn value(&self, var: &VarRef) -> Option<&Value> {
         self.view.get(var)
@@ -353,6 +379,7 @@ impl Agent {
     fn handle(&mut self, msg: Msg) {
         match msg {
             Msg::Constrain(req) => self.on_constrain(req),
+            Msg::Probe(probe) => self.on_probe(probe),
             Msg::Release { id, ack } => self.on_release(id, ack),
             Msg::Pause { id } => self.on_pause(id),
             Msg::Resume { id } => self.on_resume(id),
@@ -493,14 +520,32 @@ impl Agent {
 
     // ----- the logic layer (§3.1) -------------------------------------------------
 
+    /// A goal that holds on this agent's own values (§3.1 step 1): a make of it is
+    /// answered at once, with nothing to watch, to subscribe to, or to keep. One walk
+    /// of the term: a variable of another agent is not known here.
+    fn holds_at_once(&self, goal: &Expr) -> bool {
+        let own = OwnValues {
+            agent: &self.name,
+            view: &self.view.borrow(),
+        };
+        goal.holds(&own, &self.shared.domain) == Ok(true)
+    }
+
+    fn on_probe(&mut self, probe: Probe) {
+        // A recipe cancelled meanwhile is not answered, nor its make recorded.
+        if probe.answer.is_closed() || !self.holds_at_once(&probe.sent.goal) {
+            let _ = probe.answer.send(false);
+            return;
+        }
+        self.shared
+            .recorder
+            .record_answered_at_once(&probe.from, probe.sent);
+        let _ = probe.answer.send(true);
+    }
+
     fn on_constrain(&mut self, req: Request) {
         let id = req.id;
-        // A make that holds on this agent's own values is answered at once (§3.1 step
-        // 1): there is nothing to watch, to subscribe to, or to keep.
-        if req.kind == ConstraintKind::Make
-            && req.goal.target(&self.name).is_none()
-            && self.holds(&req.goal) == Ok(true)
-        {
+        if req.kind == ConstraintKind::Make && self.holds_at_once(&req.goal) {
             let transition = |state| Event::Transition {
                 id,
                 state,
@@ -996,6 +1041,8 @@ impl Agent {
             task: self.model.tasks[task].name.clone(),
             recipe: decl.name.clone(),
             run,
+            serving: id,
+            avoid: context.failing_agents(),
             inbox: self.inbox.clone(),
             view: self.view.clone(),
             gate: gate.subscribe(),
@@ -1289,7 +1336,7 @@ impl Agent {
         run: RunId,
         id: ConstraintId,
         kind: ConstraintKind,
-        goal: Expr,
+        goal: Arc<Expr>,
         reply: oneshot::Sender<Result<ConstraintId, Failure>>,
     ) {
         let Some(r) = self.runs.get_mut(&run) else {
@@ -1301,7 +1348,6 @@ impl Agent {
         let target = goal.target(&self.name).unwrap_or_else(|| self.name.clone());
         let provenance = r.provenance.clone();
         r.sent.push(id);
-        let goal = Arc::new(goal);
         let context = r.context.clone();
         let recipe = self.model.recipes[r.recipe].name.clone();
         let serving = r.serving;

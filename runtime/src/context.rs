@@ -2,7 +2,10 @@
 //!
 //! A recipe body runs as its own tokio task; the context is its only handle on the
 //! world. It talks to its agent's loop by message (the loop owns constraints and
-//! decides pauses) and reads the agent's values from a `watch` channel that the loop
+//! decides pauses), with one shortcut: a `make` is first offered to its target when
+//! that agent runs in this process, which answers it at once if the goal already
+//! holds there and otherwise declines, having created nothing (the make then goes
+//! through the loop). It reads the agent's values from a `watch` channel that the loop
 //! and `set` update, which makes `wait` event-driven: it wakes on a change, never
 //! polls. Every statement first passes the run's *gate*, which the loop closes while
 //! an earlier `ensure` is temporarily failed or the constraint served is paused
@@ -41,11 +44,12 @@ use std::time::Duration;
 
 use tokio::sync::{oneshot, watch};
 
-use crate::agent::{Inbox, Msg, RecipeMsg, RunId, View};
+use crate::agent::{Inbox, Msg, Probe, RecipeMsg, RunId, View};
 use crate::constraint::{ConstraintId, ConstraintKind};
 use crate::expr::{Expr, VarRef};
 use crate::failure::{Failure, FailureKind};
 use crate::model::AgentModel;
+use crate::record::SentRecord;
 use crate::system::Shared;
 use crate::value::{EvalError, Value};
 
@@ -78,6 +82,10 @@ struct Inner {
     task: Arc<str>,
     recipe: Arc<str>,
     run: RunId,
+    /// The constraint the run serves, and the agents its error context names as
+    /// failing: what a constraint it sends is recorded with.
+    serving: ConstraintId,
+    avoid: Vec<String>,
     inbox: Inbox,
     view: Arc<watch::Sender<View>>,
     gate: watch::Receiver<bool>,
@@ -90,6 +98,8 @@ pub(crate) struct ContextParts {
     pub task: Arc<str>,
     pub recipe: Arc<str>,
     pub run: RunId,
+    pub serving: ConstraintId,
+    pub avoid: Vec<String>,
     pub inbox: Inbox,
     pub view: Arc<watch::Sender<View>>,
     pub gate: watch::Receiver<bool>,
@@ -105,6 +115,8 @@ impl RecipeContext {
                 task: p.task,
                 recipe: p.recipe,
                 run: p.run,
+                serving: p.serving,
+                avoid: p.avoid,
                 inbox: p.inbox,
                 view: p.view,
                 gate: p.gate,
@@ -122,6 +134,8 @@ impl RecipeContext {
             task: i.task.clone(),
             recipe: i.recipe.clone(),
             run: i.run,
+            serving: i.serving,
+            avoid: i.avoid.clone(),
             inbox: i.inbox.clone(),
             view: i.view.clone(),
             gate,
@@ -213,14 +227,20 @@ impl RecipeContext {
         // LANGUAGE.md §8: the sender's variables are snapshotted and the target's stay
         // symbolic. A sub-goal of the agent itself (no other agent named) has the sender
         // as its target, so its own variables are what it reasons about: no snapshot.
-        let agent = &*self.inner.agent;
-        let goal = if goal.target(agent).is_some() && goal.mentions(agent) {
-            goal.snapshot(&self.inner.agent, &*self.inner.view.borrow())
+        let agent = &self.inner.agent;
+        let target = goal.target(agent);
+        let goal = if target.is_some() && goal.mentions(agent) {
+            goal.snapshot(agent, &*self.inner.view.borrow())
                 .map_err(|e| self.eval_failure(e))?
         } else {
             goal
         };
         let id = self.inner.shared.next_id();
+        let goal = Arc::new(goal);
+        let target = target.unwrap_or_else(|| agent.clone());
+        if kind == ConstraintKind::Make && self.answered_at_once(id, &target, &goal).await {
+            return Ok(id);
+        }
         let (tx, rx) = oneshot::channel();
         self.send(RecipeMsg::Post {
             run: self.inner.run,
@@ -230,6 +250,39 @@ impl RecipeContext {
             reply: tx,
         })?;
         rx.await.map_err(|_| self.down())?
+    }
+
+    /// Offers a make to its target directly, which answers it when the goal already
+    /// holds on its own values (DESIGN.md §3.1 step 1); true if it did. Two hand-offs
+    /// instead of four through this agent's loop, and safe against a teardown: a make
+    /// answered at once leaves nothing alive, and a declined one has not been created
+    /// anywhere (it goes on through this agent's loop, which owns what lives). Only a
+    /// target in this process is asked; a remote one always goes the usual way.
+    async fn answered_at_once(
+        &self,
+        id: ConstraintId,
+        target: &Arc<str>,
+        goal: &Arc<Expr>,
+    ) -> bool {
+        let i = &self.inner;
+        let Some(inbox) = i.shared.local_inbox(target) else {
+            return false;
+        };
+        let (answer, answered) = oneshot::channel();
+        let probe = Probe {
+            from: i.agent.clone(),
+            sent: SentRecord {
+                id,
+                kind: ConstraintKind::Make,
+                to: target.clone(),
+                goal: goal.clone(),
+                recipe: Some(i.recipe.clone()),
+                serving: Some(i.serving),
+                avoid: i.avoid.clone(),
+            },
+            answer,
+        };
+        inbox.send(Msg::Probe(probe)) && answered.await == Ok(true)
     }
 
     /// `make (p)`: ask for `p` and wait until it holds (or fails).

@@ -10,6 +10,7 @@
 //! Builders live in [`build`] as free functions (`eq(var("3DMap", "isEmpty"),
 //! val(true))`) so generated code reads like the spec.
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fmt;
 use std::sync::Arc;
@@ -204,6 +205,23 @@ impl Expr {
         }
     }
 
+    /// [`Expr::eval`] without copying a constant or a variable's value: what operators
+    /// read (most conditions compare a variable with a constant).
+    fn eval_ref<'a>(
+        &'a self,
+        scope: &'a dyn Scope,
+        domain: &Domain,
+    ) -> Result<Cow<'a, Value>, EvalError> {
+        match self {
+            Expr::Const(v) => Ok(Cow::Borrowed(v)),
+            Expr::Var(r) => scope
+                .value(r)
+                .map(Cow::Borrowed)
+                .ok_or_else(|| EvalError::NotKnown(r.to_string())),
+            e => e.eval(scope, domain).map(Cow::Owned),
+        }
+    }
+
     /// Evaluates a condition; anything but `true` (including an error) does not hold.
     pub fn holds(&self, scope: &dyn Scope, domain: &Domain) -> Result<bool, EvalError> {
         self.eval(scope, domain)?.as_bool()
@@ -369,19 +387,20 @@ fn eval_binary(
         }
         _ => {}
     }
-    let (x, y) = (a.eval(scope, domain)?, b.eval(scope, domain)?);
+    let (x, y) = (a.eval_ref(scope, domain)?, b.eval_ref(scope, domain)?);
+    let (x, y) = (&*x, &*y);
     use std::cmp::Ordering::*;
     Ok(match op {
-        BinOp::Eq => Value::Bool(x.try_eq(&y)?),
-        BinOp::Ne => Value::Bool(!x.try_eq(&y)?),
-        BinOp::Lt => Value::Bool(x.try_cmp(&y)? == Less),
-        BinOp::Le => Value::Bool(x.try_cmp(&y)? != Greater),
-        BinOp::Gt => Value::Bool(x.try_cmp(&y)? == Greater),
-        BinOp::Ge => Value::Bool(x.try_cmp(&y)? != Less),
+        BinOp::Eq => Value::Bool(x.try_eq(y)?),
+        BinOp::Ne => Value::Bool(!x.try_eq(y)?),
+        BinOp::Lt => Value::Bool(x.try_cmp(y)? == Less),
+        BinOp::Le => Value::Bool(x.try_cmp(y)? != Greater),
+        BinOp::Gt => Value::Bool(x.try_cmp(y)? == Greater),
+        BinOp::Ge => Value::Bool(x.try_cmp(y)? != Less),
         // Already short-circuited above; kept total so that no input can panic.
         BinOp::And => Value::Bool(x.as_bool()? && y.as_bool()?),
         BinOp::Or => Value::Bool(x.as_bool()? || y.as_bool()?),
-        BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div => arithmetic(op, &x, &y)?,
+        BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div => arithmetic(op, x, y)?,
     })
 }
 

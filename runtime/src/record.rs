@@ -10,13 +10,13 @@
 //!
 //! Recording sits on the path of every constraint (three records per `make`), so the
 //! log does not store [`Record`]s: it stores [`Entry`]s, where the two events of every
-//! round trip (a constraint sent, a transition without failure) allocate nothing. The
+//! round trip (a constraint sent, a transition without failure) allocate nothing, and
+//! a make answered at once is one entry for its three records. The
 //! names are the agents' shared `Arc<str>`s and the goal is the very term that was
 //! sent, formatted once, when the log is first read. [`Recorder::records`] turns
 //! entries into the public records, which are what they were before.
 
 use std::collections::BTreeMap;
-use std::fmt;
 use std::io::{self, Write};
 use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 
@@ -105,13 +105,40 @@ pub(crate) struct SentRecord {
     pub avoid: Vec<String>,
 }
 
-/// What the log keeps of one record; [`Entry::event`] is the public event.
+/// A constraint sent, its goal's text formatted on first read.
+struct SentEntry {
+    sent: SentRecord,
+    goal_text: OnceLock<String>,
+}
+
+impl SentEntry {
+    fn new(sent: SentRecord) -> SentEntry {
+        SentEntry {
+            sent,
+            goal_text: OnceLock::new(),
+        }
+    }
+
+    fn event(&self) -> Event {
+        let sent = &self.sent;
+        Event::ConstraintSent {
+            id: sent.id,
+            kind: sent.kind,
+            to: sent.to.to_string(),
+            goal: self.goal_text.get_or_init(|| sent.goal.to_string()).clone(),
+            recipe: sent.recipe.as_deref().map(str::to_string),
+            serving: sent.serving,
+            avoid: sent.avoid.clone(),
+        }
+    }
+}
+
+/// What the log keeps of one or more records; [`Entry::events`] are the public events.
 enum Entry {
-    Sent {
-        sent: SentRecord,
-        /// The goal's text, formatted on first read.
-        goal_text: OnceLock<String>,
-    },
+    Sent(SentEntry),
+    /// A make its target answered at once: sent (by the entry's agent), then pending
+    /// and succeeded (by the target), three records in one entry.
+    AnsweredAtOnce(SentEntry),
     /// A transition without failure.
     Transition {
         id: ConstraintId,
@@ -132,40 +159,49 @@ impl Entry {
         }
     }
 
-    fn event(&self) -> Event {
+    /// How many records the entry stands for.
+    fn len(&self) -> u64 {
         match self {
-            Entry::Sent { sent, goal_text } => Event::ConstraintSent {
-                id: sent.id,
-                kind: sent.kind,
-                to: sent.to.to_string(),
-                goal: goal_text.get_or_init(|| sent.goal.to_string()).clone(),
-                recipe: sent.recipe.as_deref().map(str::to_string),
-                serving: sent.serving,
-                avoid: sent.avoid.clone(),
-            },
-            Entry::Transition { id, state } => Event::Transition {
-                id: *id,
-                state: *state,
-                failure: None,
-            },
-            Entry::Other(event) => (**event).clone(),
+            Entry::AnsweredAtOnce(_) => 3,
+            _ => 1,
         }
     }
-}
 
-/// Formats as the public event would, for `tracing` (only when a subscriber wants it).
-struct EntryDebug<'a>(&'a Entry);
-
-impl fmt::Debug for EntryDebug<'_> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.0 {
-            Entry::Other(event) => event.fmt(f),
-            entry => entry.event().fmt(f),
-        }
+    /// The public events, in order, each with the agent it is recorded under (`agent`
+    /// is the entry's).
+    fn events<'a>(
+        &'a self,
+        agent: &'a Arc<str>,
+    ) -> impl Iterator<Item = (&'a Arc<str>, Event)> + 'a {
+        let (first, answered) = match self {
+            Entry::Sent(sent) => (sent.event(), None),
+            Entry::AnsweredAtOnce(sent) => (sent.event(), Some(&sent.sent)),
+            Entry::Transition { id, state } => (
+                Event::Transition {
+                    id: *id,
+                    state: *state,
+                    failure: None,
+                },
+                None,
+            ),
+            Entry::Other(event) => ((**event).clone(), None),
+        };
+        let answered = answered.into_iter().flat_map(|sent| {
+            [LifeState::Pending, LifeState::Succeeded].map(|state| {
+                let event = Event::Transition {
+                    id: sent.id,
+                    state,
+                    failure: None,
+                };
+                (&sent.to, event)
+            })
+        });
+        std::iter::once((agent, first)).chain(answered)
     }
 }
 
 struct Stored {
+    /// The sequence number of the entry's first record.
     seq: u64,
     at_us: u64,
     agent: Arc<str>,
@@ -173,13 +209,16 @@ struct Stored {
 }
 
 impl Stored {
-    fn record(&self) -> Record {
-        Record {
-            seq: self.seq,
-            at_us: self.at_us,
-            agent: self.agent.to_string(),
-            event: self.entry.event(),
-        }
+    fn records(&self) -> impl Iterator<Item = Record> + '_ {
+        self.entry
+            .events(&self.agent)
+            .zip(self.seq..)
+            .map(|((agent, event), seq)| Record {
+                seq,
+                at_us: self.at_us,
+                agent: agent.to_string(),
+                event,
+            })
     }
 }
 
@@ -225,33 +264,37 @@ impl Recorder {
 
     /// Several events of one decision: one clock read and one lock for all.
     pub(crate) fn record_all_as<const N: usize>(&self, agent: &Arc<str>, events: [Event; N]) {
-        self.append_all(agent, events.map(Entry::new));
+        self.append_all(events.map(|e| (agent, Entry::new(e))));
     }
 
     /// Records [`Event::ConstraintSent`] without formatting the goal now.
     pub(crate) fn record_sent(&self, agent: &Arc<str>, sent: SentRecord) {
-        self.append(
-            agent,
-            Entry::Sent {
-                sent,
-                goal_text: OnceLock::new(),
-            },
-        );
+        self.append_all([(agent, Entry::Sent(SentEntry::new(sent)))]);
+    }
+
+    /// A make of `from` that its target answered at once: sent, pending, succeeded.
+    pub(crate) fn record_answered_at_once(&self, from: &Arc<str>, sent: SentRecord) {
+        self.append_all([(from, Entry::AnsweredAtOnce(SentEntry::new(sent)))]);
     }
 
     fn append(&self, agent: &Arc<str>, entry: Entry) {
-        self.append_all(agent, [entry]);
+        self.append_all([(agent, entry)]);
     }
 
-    fn append_all<const N: usize>(&self, agent: &Arc<str>, entries: [Entry; N]) {
-        for entry in &entries {
-            tracing::info!(target: "roar", agent = &**agent, event = ?EntryDebug(entry));
+    /// One clock read and one lock for all the entries.
+    fn append_all<const N: usize>(&self, entries: [(&Arc<str>, Entry); N]) {
+        if tracing::enabled!(target: "roar", tracing::Level::INFO) {
+            for (agent, entry) in &entries {
+                for (agent, event) in entry.events(agent) {
+                    tracing::info!(target: "roar", agent = &**agent, event = ?event);
+                }
+            }
         }
         let at_us = u64::try_from(self.start.elapsed().as_micros()).unwrap_or(u64::MAX);
         let mut log = self.inner.lock().unwrap_or_else(PoisonError::into_inner);
-        for entry in entries {
+        for (agent, entry) in entries {
             let seq = log.len;
-            log.len += 1;
+            log.len += entry.len();
             if log.chunks.last().is_none_or(|c| c.len() == CHUNK) {
                 log.chunks.push(Vec::with_capacity(CHUNK));
             }
@@ -269,7 +312,11 @@ impl Recorder {
     /// Every record so far, in order.
     pub fn records(&self) -> Vec<Record> {
         let log = self.inner.lock().unwrap_or_else(PoisonError::into_inner);
-        log.chunks.iter().flatten().map(Stored::record).collect()
+        log.chunks
+            .iter()
+            .flatten()
+            .flat_map(Stored::records)
+            .collect()
     }
 
     /// How many records so far.
