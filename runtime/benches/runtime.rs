@@ -2,8 +2,10 @@
 //!
 //! - `make_already_true`: a recipe of agent `a` makes a predicate of agent `b` that
 //!   already holds, against a raw tokio mpsc + oneshot round trip measured in the
-//!   same run (`raw_request_reply`), and against the make's own message pattern in raw
-//!   tokio (`raw_relay`: four wake-ups, recipe, agent, target, agent; see `raw/`).
+//!   same run (`raw_request_reply`: two wake-ups, as the make's offer to its target
+//!   and the answer), and against the pattern of a make that goes through the sender's
+//!   loop, in raw tokio (`raw_relay`: four wake-ups, recipe, agent, target, agent; see
+//!   `raw/`).
 //! - `constraints_per_second`: two threads (one per core), each a current-thread
 //!   runtime with 16 requesters making constraints on one target.
 //! - `decision_latency/{10,1000}_agents`: a make that needs a decision (a plan that

@@ -4,8 +4,9 @@
 //! `round_trip_count <raw|relay|make> <n>`: `n` raw tokio request/replies (mpsc +
 //! oneshot); or `n` of the make's message pattern in raw tokio (`relay`: the caller asks
 //! a relay task, which asks a server and is answered on its own channel before it
-//! answers: four wake-ups, as recipe, agent, target, agent); or `n` makes of an
-//! already-true predicate by a recipe of `a` on agent `b`, as in `benches/runtime.rs`. Run it for two values of `n` under
+//! answers: four wake-ups, as recipe, agent, target, agent: a make that goes through
+//! the sender's loop); or `n` makes of an already-true predicate by a recipe of `a` on
+//! agent `b`, as in `benches/runtime.rs`. Run it for two values of `n` under
 //! `valgrind --tool=callgrind`: the difference of the totals divided by the
 //! difference of the `n`s is the cost of one round trip, without the set-up.
 
