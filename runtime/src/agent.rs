@@ -164,6 +164,8 @@ struct TaskExec {
 
 struct Served {
     req: Request,
+    /// The variables the goal reads: only a change of one of them can change its truth.
+    reads: Vec<VarRef>,
     state: LifeState,
     /// The state to go back to on resume.
     before_pause: Option<LifeState>,
@@ -387,9 +389,9 @@ impl Agent {
             Msg::Subscribe { var, subscriber } => self.on_subscribe(var, subscriber),
             Msg::VarChanged { var, value } => {
                 self.view.send_modify(|v| {
-                    v.insert(var, value);
+                    v.insert(var.clone(), value);
                 });
-                self.monitor();
+                self.monitor(Some(&var));
             }
             Msg::Negotiate {
                 serving,
@@ -503,8 +505,8 @@ impl Agent {
                     });
                 }
             }
+            self.monitor(Some(&key));
         }
-        self.monitor();
     }
 
     fn set_own(&mut self, var: &VarRef, value: Value) {
@@ -572,6 +574,7 @@ impl Agent {
             id,
             Served {
                 req,
+                reads,
                 state: LifeState::Pending,
                 before_pause: None,
                 excluded: BTreeSet::new(),
@@ -591,6 +594,11 @@ impl Agent {
             failure: None,
         });
         if !known {
+            let reads = self
+                .served
+                .get(&id)
+                .map(|s| &s.reads[..])
+                .unwrap_or_default();
             let unknown: Vec<String> = reads
                 .iter()
                 .filter(|r| self.shared.inbox(&r.agent).is_none())
@@ -851,15 +859,18 @@ impl Agent {
             }
             None => self.advance(id),
         }
-        self.monitor();
+        self.monitor(None);
     }
 
     /// Ensures are monitored; values waited for are re-checked; assertions enforced.
-    fn monitor(&mut self) {
+    /// After a change of `changed`, only what reads it (a term's truth depends on the
+    /// variables it reads alone); `None`: everything.
+    fn monitor(&mut self, changed: Option<&VarRef>) {
+        let affected = |reads: &[VarRef]| changed.is_none_or(|v| reads.contains(v));
         let waiting: Vec<ConstraintId> = self
             .served
             .iter()
-            .filter(|(_, s)| s.waiting_values)
+            .filter(|(_, s)| s.waiting_values && affected(&s.reads))
             .map(|(id, _)| *id)
             .collect();
         for id in waiting {
@@ -872,7 +883,10 @@ impl Agent {
             .served
             .iter()
             .filter(|(_, s)| {
-                s.req.kind == ConstraintKind::Ensure && !s.waiting_values && !s.releasing
+                s.req.kind == ConstraintKind::Ensure
+                    && !s.waiting_values
+                    && !s.releasing
+                    && affected(&s.reads)
             })
             .map(|(id, s)| (*id, s.state, s.run.is_none() && s.plan.is_empty()))
             .collect();
@@ -900,6 +914,7 @@ impl Agent {
             .filter_map(|(run, r)| {
                 r.asserts
                     .iter()
+                    .filter(|(_, c)| changed.is_none_or(|v| c.reads_var(v)))
                     .find(|(_, c)| self.holds(c) == Ok(false))
                     .map(|(_, c)| (*run, c.to_string()))
             })
@@ -1322,7 +1337,7 @@ impl Agent {
                 if let Some(r) = self.runs.get_mut(&run) {
                     r.asserts.push((id, cond));
                 }
-                self.monitor();
+                self.monitor(None);
             }
             RecipeMsg::Watch { vars } => {
                 self.subscribe(&vars);

@@ -100,9 +100,9 @@ pub enum Expr {
     Var(VarRef),
     /// A pure function of the domain.
     Call(Arc<str>, Vec<Expr>),
-    Field(Box<Expr>, Arc<str>),
-    Unary(UnOp, Box<Expr>),
-    Binary(BinOp, Box<Expr>, Box<Expr>),
+    Field(Arc<Expr>, Arc<str>),
+    Unary(UnOp, Arc<Expr>),
+    Binary(BinOp, Arc<Expr>, Arc<Expr>),
     /// `failure == none` (`None`) or `failure == A::E` (`Some("A::E")`): only meaningful in
     /// a recipe's `Pre`, where it reads the task's error context.
     Failure(Option<Arc<str>>),
@@ -247,6 +247,11 @@ impl Expr {
             .map(|r| r.agent.clone())
     }
 
+    /// Whether the term reads `var`.
+    pub fn reads_var(&self, var: &VarRef) -> bool {
+        self.find_var(&|r| r == var).is_some()
+    }
+
     /// Whether the term reads a variable of `agent`.
     pub fn mentions(&self, agent: &str) -> bool {
         self.find_var(&|r| &*r.agent == agent).is_some()
@@ -279,12 +284,12 @@ impl Expr {
                     .map(|a| a.snapshot(agent, scope))
                     .collect::<Result<_, _>>()?,
             ),
-            Expr::Field(e, n) => Expr::Field(Box::new(e.snapshot(agent, scope)?), n.clone()),
-            Expr::Unary(o, e) => Expr::Unary(*o, Box::new(e.snapshot(agent, scope)?)),
+            Expr::Field(e, n) => Expr::Field(Arc::new(e.snapshot(agent, scope)?), n.clone()),
+            Expr::Unary(o, e) => Expr::Unary(*o, Arc::new(e.snapshot(agent, scope)?)),
             Expr::Binary(o, a, b) => Expr::Binary(
                 *o,
-                Box::new(a.snapshot(agent, scope)?),
-                Box::new(b.snapshot(agent, scope)?),
+                Arc::new(a.snapshot(agent, scope)?),
+                Arc::new(b.snapshot(agent, scope)?),
             ),
         })
     }
@@ -443,13 +448,13 @@ pub mod build {
         Expr::Call(f.into(), args)
     }
     pub fn field(e: Expr, name: &str) -> Expr {
-        Expr::Field(Box::new(e), name.into())
+        Expr::Field(Arc::new(e), name.into())
     }
     pub fn not(e: Expr) -> Expr {
-        Expr::Unary(UnOp::Not, Box::new(e))
+        Expr::Unary(UnOp::Not, Arc::new(e))
     }
     pub fn neg(e: Expr) -> Expr {
-        Expr::Unary(UnOp::Neg, Box::new(e))
+        Expr::Unary(UnOp::Neg, Arc::new(e))
     }
     /// `failure == none`.
     pub fn no_failure() -> Expr {
@@ -463,7 +468,7 @@ pub mod build {
     macro_rules! binary {
         ($($name:ident => $op:ident),* $(,)?) => {$(
             pub fn $name(a: Expr, b: Expr) -> Expr {
-                Expr::Binary(BinOp::$op, Box::new(a), Box::new(b))
+                Expr::Binary(BinOp::$op, Arc::new(a), Arc::new(b))
             }
         )*};
     }
@@ -572,7 +577,7 @@ mod tests {
             leaf.prop_recursive(4, 32, 3, |inner| {
                 prop_oneof![
                     (inner.clone(), inner.clone(), 0..OPS.len())
-                        .prop_map(|(a, b, op)| Expr::Binary(OPS[op], Box::new(a), Box::new(b))),
+                        .prop_map(|(a, b, op)| Expr::Binary(OPS[op], Arc::new(a), Arc::new(b))),
                     inner.clone().prop_map(not),
                     inner.clone().prop_map(neg),
                     proptest::collection::vec(inner, 0..3).prop_map(|args| call("first", args)),

@@ -591,6 +591,12 @@ impl Node {
                 var: var.to_string(),
                 reply: self.expect(target, Slot::Read(reply)),
             },
+            // A recipe offers a make only to a target in its own process; one that
+            // reached a proxy anyway is declined, and goes the usual way.
+            Msg::Probe(probe) => {
+                let _ = probe.answer.send(false);
+                return None;
+            }
             // What an agent tells only itself has no wire form.
             Msg::FromRecipe(_)
             | Msg::TornDown { .. }
