@@ -569,7 +569,15 @@ impl Agent {
         // Watch the requester too: if it disappears, what it asked for is released.
         self.peer(&req.from.name.clone());
         let reads = req.goal.reads();
-        let known = self.subscribe(&reads);
+        let unknown: Vec<String> = if self.subscribe(&reads) {
+            Vec::new()
+        } else {
+            reads
+                .iter()
+                .filter(|r| self.shared.inbox(&r.agent).is_none())
+                .map(|r| r.to_string())
+                .collect()
+        };
         self.served.insert(
             id,
             Served {
@@ -593,17 +601,7 @@ impl Agent {
             state: LifeState::Pending,
             failure: None,
         });
-        if !known {
-            let reads = self
-                .served
-                .get(&id)
-                .map(|s| &s.reads[..])
-                .unwrap_or_default();
-            let unknown: Vec<String> = reads
-                .iter()
-                .filter(|r| self.shared.inbox(&r.agent).is_none())
-                .map(|r| r.to_string())
-                .collect();
+        if !unknown.is_empty() {
             return self.fail(
                 id,
                 FailureKind::Unsatisfiable {

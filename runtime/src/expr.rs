@@ -93,7 +93,8 @@ impl BinOp {
     }
 }
 
-/// A term of the language (LANGUAGE.md §8).
+/// A term of the language (LANGUAGE.md §8). Sub-terms are shared: a goal is cloned on
+/// every make, and a clone copies no tree.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub enum Expr {
     Const(Value),
