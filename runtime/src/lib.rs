@@ -17,14 +17,12 @@ pub mod constraint;
 pub mod context;
 pub mod expr;
 pub mod failure;
-pub mod logic;
 pub mod model;
 pub mod reasoner;
 pub mod record;
 pub mod remote;
 pub mod system;
 pub mod transport;
-pub mod value;
 
 pub use constraint::{ConstraintId, ConstraintKind, LifeState, LiveConstraint, Update};
 pub use context::{AgentError, RecipeContext};
@@ -32,6 +30,9 @@ pub use expr::{Domain, Expr, VarRef};
 pub use failure::{ErrorContext, Failure, FailureKind};
 pub use model::{AgentModel, Condition, RecipeDecl, TaskDecl, VarKind, recipe};
 pub use record::{ConstraintGraph, Event, Record, Recorder};
+/// The logic engine, its own crate: it depends on neither tokio nor this runtime.
+pub use roar_logic as logic;
+pub use roar_logic::value;
 pub use system::{MISSION, MissionConstraint, System};
 pub use transport::{Link, TransportError, WireStats, ZenohConfig};
 pub use value::{Opaque, Value};

@@ -1,6 +1,6 @@
 //! Unit tests of the logic engine, one operation at a time.
 
-use roar_runtime::logic::{
+use roar_logic::{
     FactOrigin, Facts, Limits, Logic, NoPlanReason, PlanOptions, Provenance, ReplayError,
     RuleError, Step, StepError, TaskError, TermId, Truth, Value,
 };
@@ -490,8 +490,8 @@ struct Rover {
     pos: [TermId; 3],
     mode_fast: TermId,
     light_on: TermId,
-    steps: [roar_runtime::logic::TaskId; 2],
-    switch: roar_runtime::logic::TaskId,
+    steps: [roar_logic::TaskId; 2],
+    switch: roar_logic::TaskId,
 }
 
 fn rover() -> Rover {
@@ -570,8 +570,8 @@ fn a_controllable_variable_a_task_changes_goes_through_the_task() {
 struct Locomotion {
     logic: Logic,
     facts: Facts,
-    init: roar_runtime::logic::TaskId,
-    move_: roar_runtime::logic::TaskId,
+    init: roar_logic::TaskId,
+    move_: roar_logic::TaskId,
     goal_eq_pos: TermId,
     pos_eq_goal: TermId,
     goal_eq_7: TermId,

@@ -1,6 +1,6 @@
 //! The two scenarios of issue 3, each listed answer asserted one by one.
 
-use roar_runtime::logic::{
+use roar_logic::{
     FactOrigin, Facts, Logic, NoPlanReason, PlanOptions, Provenance, Step, TermId, Truth, Value,
 };
 
@@ -108,7 +108,7 @@ fn side(logic: &mut Logic, source: &str) -> TermId {
     side_atom(t, source)
 }
 
-fn side_atom(t: &mut roar_runtime::logic::TermStore, source: &str) -> TermId {
+fn side_atom(t: &mut roar_logic::TermStore, source: &str) -> TermId {
     if source.contains('.')
         && let Ok(d) = source.parse::<f64>()
     {
@@ -186,9 +186,9 @@ fn reasoning_inconsistent_answers() {
 /// The paper's Listing 1: the 3DMap agent and its three tasks.
 struct Map3D {
     logic: Logic,
-    clear: roar_runtime::logic::TaskId,
-    merge: roar_runtime::logic::TaskId,
-    panoramic_view: roar_runtime::logic::TaskId,
+    clear: roar_logic::TaskId,
+    merge: roar_logic::TaskId,
+    panoramic_view: roar_logic::TaskId,
     near: TermId,
     empty: TermId,
 }

@@ -3,7 +3,7 @@
 //! step sequences does, and no longer.
 
 use proptest::prelude::*;
-use roar_runtime::logic::{
+use roar_logic::{
     FactOrigin, Facts, Logic, NoPlanReason, PlanOptions, Provenance, Step, Symbol, TaskId, TermId,
     Truth, Value,
 };

@@ -1,14 +1,12 @@
 //! Benchmarks of the logic engine (issue 3): the 3DMap accept-and-plan decision, and
 //! planning on synthetic agents of 10, 100 and 1,000 tasks with plans of depth 5.
 //!
-//! Run: `cargo bench -p roar-runtime --bench logic`. Figures: `runtime/BENCHMARKS.md`.
+//! Run: `cargo bench -p roar-logic --bench logic`. Figures: `logic/BENCHMARKS.md`.
 
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use roar_runtime::logic::{
-    FactOrigin, Facts, Logic, PlanOptions, Provenance, Step, TermId, Truth, Value,
-};
+use roar_logic::{FactOrigin, Facts, Logic, PlanOptions, Provenance, Step, TermId, Truth, Value};
 
 fn distance(args: &[Value]) -> Option<Value> {
     let [a, b] = args else { return None };

@@ -1,4 +1,5 @@
-//! The logic engine of an agent: terms, facts, rules, consistency and planning.
+//! `roar-logic`: the logic engine of an agent: values, terms, facts, rules, consistency
+//! and planning.
 //!
 //! DESIGN.md §3.1: on every constraint an agent decides, in microseconds, whether it
 //! already holds, whether it contradicts a constraint it holds, and which sequence of
@@ -60,6 +61,7 @@
 pub mod facts;
 pub mod plan;
 pub mod term;
+pub mod value;
 
 mod closure;
 mod query;
