@@ -115,7 +115,7 @@ fn the_header_names_every_source_including_imports_and_nothing_precedes_it() {
             "{source} in {header:?}"
         );
     }
-    // CRATES.md trap 3: an `include!`d file may hold no inner doc or attribute.
+    // docs/DESIGN.md, §9 trap 3: an `include!`d file may hold no inner doc or attribute.
     assert!(
         !code
             .lines()

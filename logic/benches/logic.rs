@@ -73,7 +73,7 @@ fn map3d() -> Map3D {
     }
 }
 
-/// DESIGN.md §3.1 steps 1 to 3: holds now? consistent with the active constraints?
+/// docs/DESIGN.md, §3.1 steps 1 to 3: holds now? consistent with the active constraints?
 /// then plan.
 fn accept_and_plan(m: &Map3D) -> Vec<Step> {
     let now = m.logic.knowledge(&m.values);

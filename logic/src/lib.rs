@@ -1,7 +1,7 @@
 //! `roar-logic`: the logic engine of an agent: values, terms, facts, rules, consistency
 //! and planning.
 //!
-//! DESIGN.md §3.1: on every constraint an agent decides, in microseconds, whether it
+//! docs/DESIGN.md, §3.1: on every constraint an agent decides, in microseconds, whether it
 //! already holds, whether it contradicts a constraint it holds, and which sequence of
 //! its tasks would make it true. This module is that decision, and nothing else: it
 //! knows nothing of agents, messages or tokio. The runtime owns one [`Logic`] per agent

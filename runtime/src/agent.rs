@@ -1,5 +1,5 @@
 //! The agent actor: one tokio task per agent that owns its variables, its constraints
-//! and the recipes running for them (DESIGN.md §3–§5).
+//! and the recipes running for them (docs/DESIGN.md, §3–§5).
 //!
 //! The loop handles one message at a time and never awaits anything but its inbox and
 //! the completion of its recipe tasks, so pause, resume, abort and negotiation are
@@ -1656,7 +1656,7 @@ impl Agent {
     }
 
     /// A dry run: another recipe for the task that serves `serving`, or else another
-    /// plan for `serving`, that does not constrain `avoid` (DESIGN.md §5). Nothing
+    /// plan for `serving`, that does not constrain `avoid` (docs/DESIGN.md, §5). Nothing
     /// running is disturbed unless the answer is yes.
     fn on_negotiate(
         &mut self,

@@ -1,4 +1,4 @@
-//! Constraint identities, kinds and the life cycle (DESIGN.md §3.1, §3.3).
+//! Constraint identities, kinds and the life cycle (docs/DESIGN.md, §3.1, §3.3).
 //!
 //! The life cycle is explicit so that every transition is one recorded event and one
 //! message: the target owns the state of a constraint it serves and tells the requester

@@ -9,7 +9,7 @@
 //! and `set` update, which makes `wait` event-driven: it wakes on a change, never
 //! polls. Every statement first passes the run's *gate*, which the loop closes while
 //! an earlier `ensure` is temporarily failed or the constraint served is paused
-//! (DESIGN.md §3.3). Cancelling the task (abort, release, negotiation) drops whatever
+//! (docs/DESIGN.md, §3.3). Cancelling the task (abort, release, negotiation) drops whatever
 //! the body was awaiting, actions included.
 //!
 //! The gate also reaches inside an action already running: [`RecipeContext::action`]
@@ -201,7 +201,7 @@ impl RecipeContext {
         })
     }
 
-    /// Waits while the run is suspended (DESIGN.md §3.3).
+    /// Waits while the run is suspended (docs/DESIGN.md, §3.3).
     async fn gated(&self) -> Result<(), Failure> {
         // The gate is almost always open: look before cloning a receiver to wait on.
         if *self.inner.gate.borrow() {
@@ -253,7 +253,7 @@ impl RecipeContext {
     }
 
     /// Offers a make to its target directly, which answers it when the goal already
-    /// holds on its own values (DESIGN.md §3.1 step 1); true if it did. Two hand-offs
+    /// holds on its own values (docs/DESIGN.md, §3.1 step 1); true if it did. Two hand-offs
     /// instead of four through this agent's loop, and safe against a teardown: a make
     /// answered at once leaves nothing alive, and a declined one has not been created
     /// anywhere (it goes on through this agent's loop, which owns what lives). Only a

@@ -1,4 +1,4 @@
-//! Failures as trees, and the error context that grows from them (DESIGN.md §4).
+//! Failures as trees, and the error context that grows from them (docs/DESIGN.md, §4).
 //!
 //! A failure names where it happened (agent, task, recipe, constraint), what happened
 //! (its [`FailureKind`]) and the failures that caused it. Each agent that cannot

@@ -1,6 +1,6 @@
 //! The agent's questions to the logic engine: does it clash, and how to reach it.
 //!
-//! This is the seam between the actor and [`crate::logic`] (DESIGN.md §3.1, steps
+//! This is the seam between the actor and [`crate::logic`] (docs/DESIGN.md, §3.1, steps
 //! 2–3). Each agent owns one [`Reasoner`]: a [`Logic`] holding the agent's tasks (their
 //! pre/post terms), its controllable variables and the domain's pure functions. The
 //! runtime's terms ([`Expr`]) are interned into the engine's store on the way in;
@@ -242,7 +242,7 @@ impl Reasoner {
         (!produced_by_task).then_some((v, value))
     }
 
-    /// The first active constraint that `goal` contradicts (DESIGN.md §3.1 step 2).
+    /// The first active constraint that `goal` contradicts (docs/DESIGN.md, §3.1 step 2).
     pub fn conflict(&mut self, goal: &Expr, active: &[(ConstraintId, &Expr)]) -> Option<Clash> {
         let goal = self.term(goal)?;
         let mut facts = Facts::new();
@@ -260,7 +260,7 @@ impl Reasoner {
     }
 
     /// A shortest plan for `goal` from the known values, without the excluded tasks
-    /// (DESIGN.md §3.1 step 3).
+    /// (docs/DESIGN.md, §3.1 step 3).
     pub fn plan(
         &mut self,
         view: &BTreeMap<VarRef, Value>,

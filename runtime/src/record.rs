@@ -1,5 +1,5 @@
 //! Decision events, their JSON-lines recording, and the constraint graph rebuilt from
-//! them (DESIGN.md §7).
+//! them (docs/DESIGN.md, §7).
 //!
 //! Every decision of the runtime goes through [`Recorder::record`], which both emits a
 //! `tracing` event (target `roar`) and appends a [`Record`] in memory. The in-memory

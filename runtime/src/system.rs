@@ -1,11 +1,11 @@
 //! The in-process system: the directory of agents, the shared recorder and the
-//! mission's entry points (DESIGN.md §6, in-process transport).
+//! mission's entry points (docs/DESIGN.md, §6, in-process transport).
 //!
 //! Agents are tokio tasks that find each other by name in the directory and talk over
 //! unbounded channels (an agent's loop never waits on a peer, so a full channel could
 //! only deadlock). Nothing here blocks a thread; everything runs on whatever tokio
 //! runtime calls [`System::spawn`], and a current-thread runtime is the fast default
-//! on a small machine (CRATES.md trap 6).
+//! on a small machine (docs/DESIGN.md, §9 trap 6).
 //!
 //! The directory has a remote half once the system is connected
 //! ([`System::connect`], [`crate::transport`]): a name not found among the local agents
@@ -250,7 +250,7 @@ impl System {
     }
 
     /// Stops an agent, as if its process had died: what depends on it fails with
-    /// *agent down* (DESIGN.md §6). False if there is no such agent.
+    /// *agent down* (docs/DESIGN.md, §6). False if there is no such agent.
     pub fn stop(&self, agent: &str) -> bool {
         let removed = self
             .shared

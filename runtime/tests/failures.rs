@@ -350,7 +350,7 @@ async fn the_senders_variables_are_snapshots_and_a_third_agents_are_live() {
     assert_no_leak(&system).await;
 }
 
-/// DESIGN.md §6: an agent that disappears turns what depends on it into *agent
+/// docs/DESIGN.md, §6: an agent that disappears turns what depends on it into *agent
 /// down* failures, and recovery proceeds as for any failure; nothing hangs.
 #[tokio::test(start_paused = true)]
 async fn an_agent_that_disappears_fails_what_depends_on_it_and_recovery_follows() {

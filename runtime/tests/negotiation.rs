@@ -1,4 +1,4 @@
-//! Negotiation by re-planning (DESIGN.md §5): the agent asked to give way has no other
+//! Negotiation by re-planning (docs/DESIGN.md, §5): the agent asked to give way has no other
 //! recipe for the task that leads to the blocking constraint, but another plan of
 //! several tasks reaches its own constraint without it.
 //!

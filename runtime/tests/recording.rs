@@ -1,4 +1,4 @@
-//! The record of a round trip between two agents is complete (DESIGN.md §7), however
+//! The record of a round trip between two agents is complete (docs/DESIGN.md, §7), however
 //! the recorder stores it: the hot path records shared names and the term sent, and
 //! the public records read back as if every field had been a `String` from the start.
 

@@ -1,4 +1,4 @@
-//! Every recorded decision is also a `tracing` event (DESIGN.md §7).
+//! Every recorded decision is also a `tracing` event (docs/DESIGN.md, §7).
 //!
 //! Alone in its test binary: `tracing` caches per call site whether anyone listens,
 //! and a test without a subscriber running in parallel would make that cache lie.

@@ -1,6 +1,6 @@
 //! Liveness over Zenoh: an agent whose process leaves (its link closed, its system
 //! dropped) or that is stopped turns what depends on it into *agent down* within a
-//! bound, and the rest recovers as from any failure (DESIGN.md §4, §6).
+//! bound, and the rest recovers as from any failure (docs/DESIGN.md, §4, §6).
 
 #![cfg(feature = "zenoh")]
 

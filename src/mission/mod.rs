@@ -429,7 +429,7 @@ async fn keep_tracking(
 }
 
 /// Stops the agents that the scenario's faults kill, each at its time, as if its
-/// process had died: what depends on it fails with *agent down* (DESIGN.md §6).
+/// process had died: what depends on it fails with *agent down* (docs/DESIGN.md, §6).
 async fn kill_agents(
     system: &System,
     faults: &[Fault],

@@ -1,12 +1,12 @@
 //! Code generation: from the checker's typed [`Model`] to one Rust module that runs on
-//! `roar-runtime` (DESIGN.md §2).
+//! `roar-runtime` (docs/DESIGN.md, §2).
 //!
 //! The generator builds tokens with `quote`, parses them into a `syn` file and prints
 //! them with `prettyplease`, so the output is formatted and, because every input is
 //! walked in declaration order and names are handed out deterministically
 //! ([`names`]), byte-for-byte the same for the same specs. The header naming the
 //! sources is added as text after formatting: `quote` drops comments, and an
-//! `include!`d file may not start with `//!` or `#![..]` (CRATES.md trap 3).
+//! `include!`d file may not start with `//!` or `#![..]` (docs/DESIGN.md, §9 trap 3).
 //!
 //! The module is laid out for its reader: the domain's types, the `Domain` trait of
 //! pure functions, then per agent its error enum, its action trait, its model (each

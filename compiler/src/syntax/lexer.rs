@@ -3,7 +3,7 @@
 //! Shaped by two constraints. Speed: tokens borrow from the source (`Ident(&str)`,
 //! `Str(&str)`), so lexing allocates nothing but diagnostics; keywords and punctuation
 //! are plain variants. Recovery: lalrpop stops at the first lexer *error* and its error
-//! recovery cannot catch one (CRATES.md, trap 1), so [`Tokens`] never yields an error: it
+//! recovery cannot catch one (docs/DESIGN.md, §9 trap 1), so [`Tokens`] never yields an error: it
 //! reports the problem itself and hands the parser a [`Token::Error`], which the grammar
 //! accepts wherever an expression may stand and otherwise recovers from without a second
 //! message.

@@ -1,5 +1,5 @@
 //! The distributed transport: the agents of one system in several processes, over Zenoh
-//! (DESIGN.md §6).
+//! (docs/DESIGN.md, §6).
 //!
 //! Why it is shaped so:
 //!
