@@ -368,7 +368,7 @@ impl Expr {
         Expr { kind, span, depth }
     }
 
-    /// A node whose depth the caller has computed from its children (the builder,
+    /// A node whose depth the caller has computed from its children (the parse state,
     /// which walks them anyway to bound the depth).
     pub(crate) fn with_depth(kind: ExprKind, span: Span, depth: u32) -> Expr {
         Expr { kind, span, depth }

@@ -2,7 +2,9 @@
 //!
 //! Three parts, one per concern: [`lexer`] (logos) makes borrowed tokens and reports
 //! lexical errors itself; the LR(1) grammar (`grammar.lalrpop`, lalrpop) gives the
-//! shape; [`builder`] holds the grammar's actions and turns recoveries into diagnostics.
+//! shape; its actions call the [`tree::ParseState`] of the file, whose work is split by
+//! job: [`tree`] builds the nodes, [`fields`] assembles the fields of agents, tasks and
+//! recipes, [`error`] turns lalrpop's errors into diagnostics.
 //!
 //! Why LR with lalrpop: the language is small, operator-heavy and has optional `;`, and a
 //! generated table-driven parser checks the grammar for ambiguity at build time and uses
@@ -15,10 +17,12 @@
 //! to [`ast::MAX_EXPR_DEPTH`] (E0103 beyond).
 
 pub mod ast;
-mod builder;
+mod error;
+mod fields;
 pub mod lexer;
 #[cfg(test)]
 mod tests;
+mod tree;
 
 use crate::diagnostics::Diagnostics;
 use crate::source::FileId;
@@ -39,18 +43,18 @@ lalrpop_util::lalrpop_mod!(
 /// tree holds `Error` nodes and `sink` the diagnostics, in source order.
 pub fn parse(file: FileId, text: &str, sink: &mut Diagnostics) -> ast::File {
     let mut report = lexer::LexReport::default();
-    let mut builder = builder::Builder::new(file, text);
+    let mut state = tree::ParseState::new(file, text);
     let tokens = lexer::Tokens::new(file, text, &mut report);
-    let tops = match grammar::FileParser::new().parse(&mut builder, tokens) {
+    let tops = match grammar::FileParser::new().parse(&mut state, tokens) {
         Ok(tops) => tops,
         Err(error) => {
-            builder.fatal(error);
+            state.fatal(error);
             Vec::new()
         }
     };
     // Where each token starts, to name the recoveries; a valid file has none, so the
     // tokens are lexed again (the same ones: lexing is deterministic) only then.
-    let starts: Vec<usize> = if builder.has_recoveries() {
+    let starts: Vec<usize> = if state.has_recoveries() {
         let mut scratch = lexer::LexReport::default();
         lexer::Tokens::new(file, text, &mut scratch)
             .map(|t| t.0)
@@ -58,7 +62,7 @@ pub fn parse(file: FileId, text: &str, sink: &mut Diagnostics) -> ast::File {
     } else {
         Vec::new()
     };
-    let (items, mut diagnostics) = builder.finish(tops, &starts, report.unterminated_comment);
+    let (items, mut diagnostics) = state.finish(tops, &starts, report.unterminated_comment);
     diagnostics.append(&mut report.diagnostics);
     diagnostics.sort_by_key(|d| (d.primary.span.start, d.primary.span.end));
     sink.extend(diagnostics);
