@@ -12,7 +12,7 @@ use crate::model::{
 use crate::syntax::ast;
 
 use super::analysis::Edge;
-use super::expr::{CallTarget, Cx, Place};
+use super::expr::{CallTarget, Cx, Place, Qualifier};
 use super::{Checker, Global, Member};
 
 /// A recipe as the body pass leaves it for `finish`.
@@ -518,18 +518,7 @@ impl<'a> Checker<'a> {
                     return None;
                 }
                 _ => {
-                    let best = closest(&q.name, self.agents.iter().map(|a| a.model.name.as_str()))
-                        .map(str::to_string);
-                    let mut d = Diagnostic::new(
-                        Code::UnknownAgent,
-                        format!("unknown agent `{}`", q.name),
-                        q.span,
-                        "not an agent of this spec set",
-                    );
-                    if let Some(best) = best {
-                        d = d.with_hint(format!("did you mean `{best}`?"));
-                    }
-                    self.report(d);
+                    self.unknown_agent(q, Qualifier::Agent);
                     return None;
                 }
             }
