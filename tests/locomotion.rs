@@ -1,16 +1,9 @@
 //! The end-to-end test through generated code (issue 5, point 6): the one-dimensional
-//! locomotion agent of `tests/codegen/cases/locomotion.roar`, compiled by `build.rs`
-//! with roarc, run on the runtime. Asking for `pos == goal` with goal 5 must plan `init`
-//! then `move`, and end with pos 5.
+//! locomotion agent of `tests/codegen/cases/locomotion.roar`, compiled with
+//! roarc by the test-only crate `codegen-cases`, run on the runtime. Asking for
+//! `pos == goal` with goal 5 must plan `init` then `move`, and end with pos 5.
 
-#[allow(dead_code)]
-mod loco {
-    include!(concat!(
-        env!("OUT_DIR"),
-        "/codegen_cases/codegen_locomotion.rs"
-    ));
-}
-
+use roar_codegen_cases::codegen_locomotion as loco;
 use roar_runtime::expr::build::{eq, val, var};
 use roar_runtime::{Event, Value, VarRef};
 

@@ -1,22 +1,18 @@
 //! Remote actions through generated code (issue 7): the arm of
-//! `tests/codegen/cases/remote.roar`, compiled by `build.rs`, runs once on its real
-//! actions and once on `Forwarded` actions whose forwarder carries every call, as JSON,
-//! to the generated `dispatch` over the same real actions. The two runs must be
-//! indistinguishable: same outcome, same failure trees, same recipes, same calls.
-//! Then what the spec cannot express: a lost link, a wrong answer, an undeclared error
-//! (each a contained `Panic` failure of the recipe, from which a recipe that takes any
-//! failure recovers), and the calls `dispatch` refuses.
-
-#[allow(dead_code)]
-mod remote {
-    include!(concat!(env!("OUT_DIR"), "/codegen_cases/codegen_remote.rs"));
-}
+//! `tests/codegen/cases/remote.roar`, compiled by the test-only crate
+//! `codegen-cases`, runs once on its real actions and once on `Forwarded` actions whose
+//! forwarder carries every call, as JSON, to the generated `dispatch` over the same real
+//! actions. The two runs must be indistinguishable: same outcome, same failure trees,
+//! same recipes, same calls. Then what the spec cannot express: a lost link, a wrong
+//! answer, an undeclared error (each a contained `Panic` failure of the recipe, from
+//! which a recipe that takes any failure recovers), and the calls `dispatch` refuses.
 
 use std::future::Future;
 use std::sync::{Arc, Mutex};
 
 use remote::support::SpecValue;
 use remote::{ArmActions, ArmError, Grip, Point};
+use roar_codegen_cases::codegen_remote as remote;
 use roar_runtime::expr::build::{eq, val, var};
 use roar_runtime::remote::{ActionCall, ActionFailure, ActionForwarder};
 use roar_runtime::{Failure, FailureKind, System, Value, VarRef};

@@ -1,11 +1,14 @@
-//! Generated models of the golden cases, built over small implementations and run.
+//! Generated models of the test cases, built over small implementations and run: what a
+//! user relies on, names, kinds, tasks and recipes as the spec declares them, compiled
+//! conditions that agree with their terms, and a recipe body that calls the user's
+//! action.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use roar_runtime::expr::build::{eq, val, var};
 use roar_runtime::{Value, VarKind, VarRef};
 
-use super::cases::golden_stereo_bench as stereo;
+use roar_codegen_cases::golden_stereo_bench as stereo;
 
 struct Sunny;
 
@@ -132,7 +135,7 @@ mod domain_types {
 
     use roar_runtime::{Value, VarRef};
 
-    use crate::cases::codegen_domain_types as spec;
+    use roar_codegen_cases::codegen_domain_types as spec;
 
     struct Flatland;
 
