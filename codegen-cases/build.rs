@@ -14,12 +14,12 @@ use roarc::builder::{self, BuildError};
 
 /// The folders of test cases (relative to this crate), and the prefix of their modules.
 const CASE_GROUPS: &[(&str, &str)] = &[
-    ("../tests/golden/ok", "golden"),
-    ("../tests/codegen/cases", "codegen"),
+    ("../compiler/tests/golden/ok", "golden"),
+    ("../compiler/tests/codegen/cases", "codegen"),
 ];
 
 /// What the golden cases import: a change there regenerates them.
-const IMPORTED: &str = "../tests/golden/shared";
+const IMPORTED: &str = "../compiler/tests/golden/shared";
 
 fn main() -> Result<(), BuildError> {
     let out_dir = PathBuf::from(std::env::var_os("OUT_DIR").ok_or(BuildError::NoOutDir)?);

@@ -1,5 +1,5 @@
 //! The end-to-end test through generated code (issue 5, point 6): the one-dimensional
-//! locomotion agent of `tests/codegen/cases/locomotion.roar`, compiled with
+//! locomotion agent of `compiler/tests/codegen/cases/locomotion.roar`, compiled with
 //! roarc by the test-only crate `codegen-cases`, run on the runtime. Asking for
 //! `pos == goal` with goal 5 must plan `init` then `move`, and end with pos 5.
 

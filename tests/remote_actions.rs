@@ -1,5 +1,5 @@
 //! Remote actions through generated code (issue 7): the arm of
-//! `tests/codegen/cases/remote.roar`, compiled by the test-only crate
+//! `compiler/tests/codegen/cases/remote.roar`, compiled by the test-only crate
 //! `codegen-cases`, runs once on its real actions and once on `Forwarded` actions whose
 //! forwarder carries every call, as JSON, to the generated `dispatch` over the same real
 //! actions. The two runs must be indistinguishable: same outcome, same failure trees,

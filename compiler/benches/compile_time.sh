@@ -55,7 +55,7 @@ name = "rover"
 path = "src/rover.rs"
 E
 cp generated/rover.rs "$ws/bt/gen/rover.rs"
-cargo run -q -p roarc -- build tests/codegen/cases/locomotion.roar -o "$ws/bt/gen/loco.rs"
+cargo run -q -p roarc -- build compiler/tests/codegen/cases/locomotion.roar -o "$ws/bt/gen/loco.rs"
 
 # One probe: the module, a Domain, and `agents(..)` over `Forwarded` actions.
 probe() { # name module domain_impl forwarded_args

@@ -1,9 +1,10 @@
-//! Golden code generation: each spec set of `tests/codegen/cases` (a `.roar` file or a
+//! Golden code generation: each spec set of `codegen/cases` (a `.roar` file or a
 //! directory) and its generated Rust are pinned together by an insta snapshot in
-//! `tests/codegen/snapshots`, so a change of the generator shows up as a reviewable
-//! diff. That the generated code compiles against the runtime (and runs) is the root
-//! package's `codegen` and `locomotion` tests; here: the text, its determinism, the
-//! CLI's `build` and `graph`, and the build API.
+//! `codegen/snapshots` (both under `compiler/tests/`), so a change of the generator shows
+//! up as a reviewable diff. That the generated code compiles against the runtime (and
+//! runs) is the test-only crate `codegen-cases/`, and the root package's `locomotion`
+//! and `remote_actions` tests over it; here: the text, its determinism, the CLI's `build`
+//! and `graph`, and the build API.
 //!
 //! Bless changed snapshots with `INSTA_UPDATE=always cargo test -p roarc --test codegen`.
 
@@ -13,11 +14,13 @@ use std::process::{Command, Output};
 use roarc::builder::{self, BuildError};
 use roarc::driver::{self, CheckOutcome, fs};
 
+/// The compiler's package directory: the cases are named relative to it.
 fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// A case's files relative to the repository root (short, machine-independent names).
+/// A case's files relative to the compiler's directory (short, machine-independent
+/// names).
 fn check(paths: &[&str]) -> CheckOutcome {
     let root = root();
     let absolute: Vec<PathBuf> = paths.iter().map(|p| root.join(p)).collect();
@@ -76,7 +79,7 @@ fn generated_code_of_each_case_matches_its_snapshot() {
             .to_string_lossy()
             .into_owned();
         insta::with_settings!({
-            snapshot_path => "../../tests/codegen/snapshots",
+            snapshot_path => "codegen/snapshots",
             prepend_module_to_snapshot => false,
             omit_expression => true,
         }, {

@@ -1,12 +1,15 @@
-//! The golden cases: `tests/golden/ok` must check without error, `tests/golden/err` with at
-//! least one, together they must produce every diagnostic code, and each case's source
-//! and rendered diagnostics are pinned by an insta snapshot in `tests/golden/snapshots`.
+//! The golden cases: `golden/ok` must check without error, `golden/err` with at least
+//! one, together they must produce every diagnostic code, and each case's source and
+//! rendered diagnostics are pinned by an insta snapshot in `golden/snapshots` (all under
+//! `compiler/tests/`). The `ok` cases are also compiled against the runtime, and run, by
+//! the workspace's test-only crate `codegen-cases/`.
 //!
 //! A case is a `.roar` file or a directory of them (a spec set of several files). Files
-//! are loaded through an in-memory-style loader rooted at `tests/golden`, so that file
-//! names in the snapshots are short and the same on every machine (`err/x.roar`,
-//! `shared/pos.roar`). Files of `tests/golden/shared` are the rover's common agents that
-//! cases import; a snapshot names them but does not repeat their text.
+//! are loaded through an in-memory-style loader rooted at `golden/`, so that file names in
+//! the snapshots are short and the same on every machine (`err/x.roar`,
+//! `shared/pos.roar`). Files of `golden/shared` are the rover's agents that the cases
+//! share and import; a snapshot names them (`(shared, imported)`) but does not repeat
+//! their text.
 //!
 //! New or changed snapshots are blessed with `INSTA_UPDATE=always cargo test -p roarc
 //! --test golden` (insta never writes them under `CI=true`), then reviewed.
@@ -18,7 +21,7 @@ use roarc::diagnostics::{Code, render};
 use roarc::driver::{self, CheckOutcome, fs};
 
 fn golden_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/golden")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -87,7 +90,7 @@ fn run_with(case: &Case, jobs: usize) -> CheckOutcome {
         .unwrap_or_else(|e| panic!("case {}: {e}", case.name))
 }
 
-/// The snapshot body: every file of the case with its text, the shared files it
+/// The snapshot body: every file of the case with its text, the common files it
 /// imported by name, then every diagnostic rendered plain and the summary line.
 fn snapshot(outcome: &CheckOutcome) -> String {
     let mut out = String::new();
@@ -169,7 +172,7 @@ fn golden_cases() {
 
     for (case, outcome) in cases.iter().zip(&outcomes) {
         insta::with_settings!({
-            snapshot_path => "../../tests/golden/snapshots",
+            snapshot_path => "golden/snapshots",
             prepend_module_to_snapshot => false,
             omit_expression => true,
             description => format!("roarc check {}", case.name),

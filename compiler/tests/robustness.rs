@@ -152,7 +152,7 @@ fn soup_in_a_recipe() -> impl Strategy<Value = String> {
 }
 
 fn golden_files() -> Vec<Vec<u8>> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/golden");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden");
     let mut files = Vec::new();
     for dir in ["ok", "err", "shared"] {
         collect(&root.join(dir), &mut files);
