@@ -19,7 +19,7 @@ const CASE_GROUPS: &[(&str, &str)] = &[
 ];
 
 /// What the golden cases import: a change there regenerates them.
-const IMPORTED: &str = "../compiler/tests/golden/shared";
+const IMPORTED: &str = "../compiler/tests/golden/common";
 
 fn main() -> Result<(), BuildError> {
     let out_dir = PathBuf::from(std::env::var_os("OUT_DIR").ok_or(BuildError::NoOutDir)?);

@@ -109,9 +109,9 @@ fn the_header_names_every_source_including_imports_and_nothing_precedes_it() {
     let header: Vec<&str> = code.lines().take_while(|l| l.starts_with("//")).collect();
     for source in [
         "tests/golden/ok/listing2/nav.roar",
-        "tests/golden/shared/pos.roar",
-        "tests/golden/shared/geometry.roar",
-        "tests/golden/shared/3DMap.roar",
+        "tests/golden/common/pos.roar",
+        "tests/golden/common/geometry.roar",
+        "tests/golden/common/3DMap.roar",
     ] {
         assert!(
             header.iter().any(|l| l.ends_with(source)),

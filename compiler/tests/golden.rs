@@ -7,7 +7,7 @@
 //! A case is a `.roar` file or a directory of them (a spec set of several files). Files
 //! are loaded through an in-memory-style loader rooted at `golden/`, so that file names in
 //! the snapshots are short and the same on every machine (`err/x.roar`,
-//! `shared/pos.roar`). Files of `golden/shared` are the rover's agents that the cases
+//! `common/pos.roar`). Files of `golden/common` are the rover's agents that the cases
 //! share and import; a snapshot names them (`(shared, imported)`) but does not repeat
 //! their text.
 //!
@@ -96,7 +96,7 @@ fn snapshot(outcome: &CheckOutcome) -> String {
     let mut out = String::new();
     for id in outcome.db.ids() {
         let file = outcome.db.get(id);
-        if file.name.starts_with("shared/") {
+        if file.name.starts_with("common/") {
             out.push_str(&format!("── {} (shared, imported) ──\n", file.name));
         } else {
             out.push_str(&format!("── {} ──\n{}", file.name, file.text));

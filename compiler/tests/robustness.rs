@@ -154,7 +154,7 @@ fn soup_in_a_recipe() -> impl Strategy<Value = String> {
 fn golden_files() -> Vec<Vec<u8>> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden");
     let mut files = Vec::new();
-    for dir in ["ok", "err", "shared"] {
+    for dir in ["ok", "err", "common"] {
         collect(&root.join(dir), &mut files);
     }
     files.sort();
