@@ -1,12 +1,12 @@
 //! The checker: names resolved, types checked, the rules of LANGUAGE.md §1 and §3–§9
-//! enforced, and a typed [`Model`] built for the code generator.
+//! enforced, and a typed [`Model`](model::Model) built for the code generator.
 //!
 //! It runs in passes over the whole spec set, each building what the next one looks up,
 //! so that no pass depends on the order of files or items:
 //!
-//! 1. [`Checker::declare`]: every agent, type and function gets its id, in declaration
+//! 1. `Checker::declare`: every agent, type and function gets its id, in declaration
 //!    order, and its name enters the one namespace of the spec set (E0200, E0201, E0307).
-//! 2. [`Checker::resolve_signatures`]: type names in struct fields, newtype bases,
+//! 2. `Checker::resolve_signatures`: type names in struct fields, newtype bases,
 //!    signatures and variable declarations; the members of each agent (variables,
 //!    errors, actions, tasks, recipes) enter the agent's namespaces (E0302, E0307, E0405,
 //!    E0406).

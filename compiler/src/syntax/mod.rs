@@ -2,9 +2,9 @@
 //!
 //! Three parts, one per concern: [`lexer`] (logos) makes borrowed tokens and reports
 //! lexical errors itself; the LR(1) grammar (`grammar.lalrpop`, lalrpop) gives the
-//! shape; its actions call the [`tree::ParseState`] of the file, whose work is split by
-//! job: [`tree`] builds the nodes, [`fields`] assembles the fields of agents, tasks and
-//! recipes, [`error`] turns lalrpop's errors into diagnostics.
+//! shape; its actions call the `ParseState` of the file, whose work is split by job:
+//! `tree.rs` builds the nodes, `fields.rs` assembles the fields of agents, tasks and
+//! recipes, `error.rs` turns lalrpop's errors into diagnostics.
 //!
 //! Why LR with lalrpop: the language is small, operator-heavy and has optional `;`, and a
 //! generated table-driven parser checks the grammar for ambiguity at build time and uses
