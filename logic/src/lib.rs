@@ -65,6 +65,7 @@ pub mod value;
 
 mod closure;
 mod query;
+mod regress;
 mod rules;
 
 use std::collections::BTreeMap;
@@ -73,7 +74,8 @@ use std::sync::Arc;
 
 pub use facts::{AtomFact, FactId, FactOrigin, Facts, Provenance, ValueFact};
 pub use plan::{
-    NoPlan, NoPlanReason, Plan, PlanOptions, ReplayError, Step, StepError, Task, TaskError, TaskId,
+    NoPlan, NoPlanReason, Plan, PlanOptions, ReplayError, Search, Step, StepError, Task, TaskError,
+    TaskId,
 };
 pub use query::{ClashingFact, Conflict, Knowledge, Truth};
 pub use rules::{Rule, RuleError, RuleId};
@@ -117,6 +119,8 @@ pub struct Logic {
     /// The `(variable, value)` pairs the tasks' pres ask for, in registration order
     /// without duplicates: the candidate assignments of controllable variables.
     pre_asked: Vec<(Symbol, Value)>,
+    /// The tasks' literals, what planning by regression reads.
+    literals: regress::LiteralIndex,
     limits: Limits,
 }
 
@@ -212,6 +216,7 @@ impl Logic {
                 self.pre_asked.push(pair);
             }
         }
+        self.literals.add_task(&self.terms, &task);
         self.tasks.push(task);
         Ok(id)
     }

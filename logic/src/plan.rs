@@ -40,12 +40,37 @@
 //! as `loco::goal == 5`; `pos == goal` reads the agent's own `pos`, so it comes here.
 //!
 //! A *plan* is a sequence of applicable steps after which every goal atom holds. The
-//! planner returns a shortest one (breadth first; from each state, steps are tried in
-//! the order: tasks whose post contains a goal atom as written, by id, then the other
-//! tasks by id, then assignments), never using an excluded task, within a depth and
-//! a node budget (a node is one step tried).
+//! planner returns a shortest one, never using an excluded task, within a depth bound
+//! and a node budget (a node is one step tried on one state or subgoal). A budget
+//! that runs out is its own answer, [`NoPlanReason::BudgetExhausted`]: the search
+//! stopped before it knew, which is no proof that no plan exists.
 //!
-//! # Search
+//! # Search: regression first, forward for the rest
+//! Most agents' tasks give variables values (`isEmpty == false`, `heading ==
+//! orientation::forward`), and so do most goals. On that *literal fragment* the planner
+//! regresses from the goal, as the paper's logic layer (`crate::regress`: it starts
+//! from the goal, only looks at the tasks that can contribute, and prunes with an
+//! admissible h_max, memoised subgoals and duplicate subgoals; plans found that way
+//! are [`Search::Regression`]). What cannot be regressed exactly there goes, whole,
+//! to the forward search below ([`Search::Forward`]):
+//! - the logic has rules (a rule can make an atom true that no task posts);
+//! - the facts hold atoms, not only values (an atom can link variables);
+//! - a goal atom is not a literal (`distance(a, b) < threshold`, `pos == goal`,
+//!   `speed > 2`, `v != 3`);
+//! - a task that is not excluded, with a pre or a post that is not a literal, posts
+//!   over a variable the goal's regression needs (its post can change a needed
+//!   literal in ways the fragment does not model: `goal == pos` makes `goal == 5`
+//!   true when `pos` is 5). Such tasks over other variables are never needed, and
+//!   the regression stays.
+//!
+//! So numeric and order conditions, domain functions, rules and non-literal posts keep
+//! the forward search's semantics exactly; only its cost differs. Which plan is
+//! returned among several shortest ones: regression tries, from the goal backwards, the
+//! steps whose subgoal has the smallest h_max first, then tasks by id, then
+//! assignments; the forward search tries, from each state, tasks whose post contains a
+//! goal atom as written (by id), then the other tasks by id, then assignments.
+//!
+//! # Forward search
 //! Breadth first over states, with states already seen pruned (the future of a state
 //! does not depend on the path to it). Only *reached* steps are tried: starting from
 //! the goal's variables, a task is reached when its post mentions a reached variable
@@ -59,13 +84,15 @@
 //! variables, so a state's cost follows what is reached, not the agent's size.
 //! Goal atoms whose own reach contains no step can never change; when one of them
 //! does not hold, the answer is [`NoPlanReason::Unproducible`] without any search.
+//! Memory is bounded by the node budget: each node keeps at most one state.
 //!
 //! Limits of exactness: variables are linked through facts, tasks and rules, not
 //! through shared constants; so a domain function without evaluator applied to two
 //! unrelated variables that happen to hold the same value (`f(a)`, `f(b)`, `a == b`
 //! only because both are 3) may see the planner miss a link a forward search over
-//! every task would use. The property test `planner_agrees_with_brute_force` checks
-//! the exactness on random domains of value, equality and order conditions.
+//! every task would use. The property tests (`tests/planner_props.rs`) check both
+//! searches against a brute-force enumeration on random domains of value, equality and
+//! order conditions, and regression alone on branching agents of literal tasks.
 
 use std::fmt;
 
@@ -73,6 +100,7 @@ use super::Logic;
 use super::closure::{Closure, FxMap, Inputs};
 use super::facts::{Facts, Provenance, StateKey};
 use super::query::{Conflict, explain, holds_in};
+use super::regress;
 use super::term::{BinOp, Symbol, Term, TermId, TermStore, UnOp, Value};
 
 /// A task's id, given by [`Logic::add_task`] in registration order.
@@ -157,11 +185,22 @@ pub enum Step {
     Assign { var: Symbol, value: Value },
 }
 
-/// A plan: its steps in order, and the nodes explored to find it.
+/// A plan: its steps in order, the nodes explored to find it, and the search that
+/// found it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Plan {
     pub steps: Vec<Step>,
     pub nodes: usize,
+    pub search: Search,
+}
+
+/// Which search answered a query (see [`super::plan`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Search {
+    /// Regression from the goal over the literal fragment (the common case).
+    Regression,
+    /// Breadth first over states, for what the fragment does not cover.
+    Forward,
 }
 
 impl Plan {
@@ -198,12 +237,25 @@ impl Default for PlanOptions {
     }
 }
 
-/// No plan, and why.
+/// No plan was returned, and why: either none exists within the bounds (the reasons
+/// say which bound or which atoms), or the search ran out of budget first
+/// ([`NoPlan::budget_exhausted`]), which proves nothing about the goal.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct NoPlan {
     pub reasons: Vec<NoPlanReason>,
     /// Nodes explored before giving up.
     pub nodes: usize,
+}
+
+impl NoPlan {
+    /// The budget, in nodes, that ran out before the search could decide; `None` when
+    /// the search did decide that no plan exists within its bounds.
+    pub fn budget_exhausted(&self) -> Option<usize> {
+        self.reasons.iter().find_map(|reason| match reason {
+            NoPlanReason::BudgetExhausted { nodes } => Some(*nodes),
+            _ => None,
+        })
+    }
 }
 
 /// One reason for [`NoPlan`].
@@ -217,10 +269,13 @@ pub enum NoPlanReason {
     },
     /// Every sequence of reached steps up to the depth bound was tried.
     DepthBound { max_depth: usize },
-    /// The node budget ran out.
-    NodeBound { max_nodes: usize },
-    /// Every reachable state was explored (shorter than the depth bound): the steps
-    /// that could produce the goal never become applicable.
+    /// The search stopped when its budget of `nodes` ran out, before it could find a
+    /// plan or prove there is none: not a proof that no plan exists (a larger budget
+    /// may find one).
+    BudgetExhausted { nodes: usize },
+    /// No plan exists at any length: the steps that could produce the goal never
+    /// become applicable (every reachable state was explored, or the relaxed
+    /// reachability of regression never reaches a goal literal).
     Exhausted,
     /// The current facts are inconsistent.
     Inconsistent(Conflict),
@@ -228,6 +283,15 @@ pub enum NoPlanReason {
 
 impl fmt::Display for NoPlan {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(nodes) = self.budget_exhausted() {
+            // Not "no plan": the search stopped before it knew.
+            let unit = if nodes == 1 { "node" } else { "nodes" };
+            return write!(
+                f,
+                "the planner's budget of {nodes} {unit} was exhausted before it found a \
+                 plan or proved there is none"
+            );
+        }
         write!(f, "no plan ({} nodes explored)", self.nodes)?;
         for reason in &self.reasons {
             match reason {
@@ -237,12 +301,11 @@ impl fmt::Display for NoPlan {
                 NoPlanReason::DepthBound { max_depth } => {
                     write!(f, "; none within {max_depth} steps")?
                 }
-                NoPlanReason::NodeBound { max_nodes } => {
-                    write!(f, "; node budget of {max_nodes} exhausted")?
-                }
-                NoPlanReason::Exhausted => {
-                    write!(f, "; every reachable state explored, the tasks never apply")?
-                }
+                NoPlanReason::BudgetExhausted { .. } => {}
+                NoPlanReason::Exhausted => write!(
+                    f,
+                    "; none at any length: the tasks that could produce the goal never apply"
+                )?,
                 NoPlanReason::Inconsistent(conflict) => write!(f, "; {conflict}")?,
             }
         }
@@ -283,6 +346,9 @@ impl Logic {
         goal: &[TermId],
         options: &PlanOptions,
     ) -> Result<Plan, NoPlan> {
+        if let Some(answer) = regress::plan(self, facts, goal, options) {
+            return answer;
+        }
         let root = Closure::build(
             self,
             &Inputs {
@@ -291,11 +357,43 @@ impl Logic {
                 extra: &[],
             },
         );
-        self.plan_from(facts, &root, goal, options)
+        self.plan_forward(facts, &root, goal, options)
     }
 
     /// [`Logic::plan`] on a closure already built over `facts`.
     pub(crate) fn plan_from<'l>(
+        &'l self,
+        facts: &Facts,
+        root: &Closure<'l>,
+        goal: &[TermId],
+        options: &PlanOptions,
+    ) -> Result<Plan, NoPlan> {
+        if let Some(answer) = regress::plan(self, facts, goal, options) {
+            return answer;
+        }
+        self.plan_forward(facts, root, goal, options)
+    }
+
+    /// The forward search alone, whatever the query: what the fragment does not cover,
+    /// and the reference regression is tested against.
+    pub fn plan_forward_only(
+        &self,
+        facts: &Facts,
+        goal: &[TermId],
+        options: &PlanOptions,
+    ) -> Result<Plan, NoPlan> {
+        let root = Closure::build(
+            self,
+            &Inputs {
+                facts,
+                keep: None,
+                extra: &[],
+            },
+        );
+        self.plan_forward(facts, &root, goal, options)
+    }
+
+    fn plan_forward<'l>(
         &'l self,
         facts: &Facts,
         root: &Closure<'l>,
@@ -316,6 +414,7 @@ impl Logic {
             return Ok(Plan {
                 steps: Vec::new(),
                 nodes: 0,
+                search: Search::Forward,
             });
         }
         let (mut steps, vars) = self.reached_from(facts, goal, goal, &options.excluded);
@@ -332,11 +431,12 @@ impl Logic {
         });
         // A goal of one atom: its reach is the goal's, no need to walk it twice.
         let unproducible: Vec<TermId> = if steps.is_empty() {
-            open
+            open.clone()
         } else if open.len() == 1 && goal.len() == 1 {
             Vec::new()
         } else {
-            open.into_iter()
+            open.iter()
+                .copied()
                 .filter(|&atom| {
                     self.reached_from(facts, &[atom], goal, &options.excluded)
                         .0
@@ -361,7 +461,7 @@ impl Logic {
         // Facts over variables nothing reached mentions cannot change nor matter:
         // states carry only the others, so their cost follows what is reached.
         if facts.all_within(self.terms(), &vars) {
-            return self.breadth_first(facts, root, goal, &steps, options);
+            return self.breadth_first(facts, root, goal, &open, &steps, options);
         }
         let relevant = facts.restricted_to(self.terms(), &vars);
         let root = Closure::build(
@@ -372,25 +472,29 @@ impl Logic {
                 extra: &[],
             },
         );
-        self.breadth_first(&relevant, &root, goal, &steps, options)
+        self.breadth_first(&relevant, &root, goal, &open, &steps, options)
     }
 
+    /// `open`: the goal atoms that do not hold on `facts`, so that a step whose post
+    /// has one of them is known not to hold already.
     fn breadth_first<'l>(
         &'l self,
         facts: &Facts,
         root: &Closure<'l>,
         goal: &[TermId],
+        open: &[TermId],
         steps: &[Step],
         options: &PlanOptions,
     ) -> Result<Plan, NoPlan> {
+        // The root's facts are borrowed (node 0 holds none), and the states seen are
+        // keyed only once a successor must be kept: a one-step plan copies no state.
         let mut arena = vec![SearchNode {
-            facts: facts.clone(),
+            facts: Facts::new(),
             parent: 0,
             step: None,
         }];
         let mut closures: Vec<Option<Closure<'l>>> = vec![None];
         let mut seen: FxMap<StateKey, ()> = FxMap::default();
-        seen.insert(facts.state_key(), ());
         let mut frontier = vec![0usize];
         let mut nodes = 0usize;
         for _depth in 0..options.max_depth {
@@ -410,15 +514,20 @@ impl Logic {
                 for step in steps {
                     nodes += 1;
                     if nodes > options.max_nodes {
-                        let reason = NoPlanReason::NodeBound {
-                            max_nodes: options.max_nodes,
+                        let reason = NoPlanReason::BudgetExhausted {
+                            nodes: options.max_nodes,
                         };
                         return Err(NoPlan {
                             reasons: vec![reason],
                             nodes: nodes - 1,
                         });
                     }
-                    let Ok(successor) = self.successor(closure, &arena[index].facts, step) else {
+                    let (state, known_false) = if index == 0 {
+                        (facts, open)
+                    } else {
+                        (&arena[index].facts, &[][..])
+                    };
+                    let Ok(successor) = self.successor(closure, state, step, known_false) else {
                         continue;
                     };
                     let inputs = Inputs {
@@ -436,7 +545,15 @@ impl Logic {
                     {
                         let mut steps = path_to(&arena, index);
                         steps.push(step.clone());
-                        return Ok(Plan { steps, nodes });
+                        let search = Search::Forward;
+                        return Ok(Plan {
+                            steps,
+                            nodes,
+                            search,
+                        });
+                    }
+                    if seen.is_empty() {
+                        seen.insert(facts.state_key(), ());
                     }
                     if seen.insert(successor.state_key(), ()).is_none() {
                         born.push((successor, after, step.clone()));
@@ -479,7 +596,7 @@ impl Logic {
                 extra: &[],
             },
         );
-        let successor = self.successor(&closure, facts, step)?;
+        let successor = self.successor(&closure, facts, step, &[])?;
         if let Some(conflict) = self.knowledge(&successor).conflict() {
             return Err(StepError::Inconsistent(conflict));
         }
@@ -527,11 +644,14 @@ impl Logic {
         steps
     }
 
+    /// The state after `step` from `facts` (whose closure is `closure`), or why it does
+    /// not apply; `known_false`: atoms known not to hold on `facts`.
     fn successor(
         &self,
         closure: &Closure<'_>,
         facts: &Facts,
         step: &Step,
+        known_false: &[TermId],
     ) -> Result<Facts, StepError> {
         match step {
             Step::Task(id) => {
@@ -543,11 +663,10 @@ impl Logic {
                 {
                     return Err(StepError::PreNotHolding(atom));
                 }
-                if task
-                    .post
-                    .iter()
-                    .all(|&atom| holds_in(self, facts, closure, atom).is_true())
-                {
+                let holds = |atom: &TermId| {
+                    !known_false.contains(atom) && holds_in(self, facts, closure, *atom).is_true()
+                };
+                if task.post.iter().all(holds) {
                     return Err(StepError::AlreadyHolds);
                 }
                 let mut next = facts.clone();
@@ -634,20 +753,24 @@ impl Logic {
     /// the values asked by the goal or by any task's pre (whether reached or not, so
     /// that the candidates depend on the variable only), in a deterministic order.
     fn assignments(&self, goal: &[TermId], reached: impl Fn(Symbol) -> bool) -> Vec<Step> {
+        let mut steps: Vec<Step> = Vec::new();
+        if self.controllable.is_empty() {
+            return steps;
+        }
         let mut found: Vec<(Symbol, Value)> = Vec::new();
         for &condition in goal {
             asked_values(self.terms(), condition, true, &mut found);
         }
-        found.extend(self.pre_asked().iter().cloned());
-        let mut steps: Vec<Step> = Vec::new();
-        for (var, value) in found {
-            let step = Step::Assign { var, value };
-            if self.is_controllable(var)
-                && self.producers_of(var).is_empty()
-                && reached(var)
-                && !steps.contains(&step)
-            {
-                steps.push(step);
+        let asked = found.iter().chain(self.pre_asked());
+        for (var, value) in asked {
+            if self.is_controllable(*var) && self.producers_of(*var).is_empty() && reached(*var) {
+                let step = Step::Assign {
+                    var: *var,
+                    value: value.clone(),
+                };
+                if !steps.contains(&step) {
+                    steps.push(step);
+                }
             }
         }
         steps

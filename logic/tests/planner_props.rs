@@ -1,11 +1,14 @@
-//! Property tests of the planner (issue 3, point 6): every plan replays, and on random
-//! small domains the planner finds a plan exactly when a brute-force enumeration of
-//! step sequences does, and no longer.
+//! Property tests of the planner: every plan replays, and on random small domains the
+//! planner finds a plan exactly when a brute-force enumeration of step sequences does,
+//! and no longer. Mixed domains (value, equality and order conditions) exercise both
+//! searches; domains of literal tasks only (`v == c` pres and posts) are answered by
+//! regression, checked against the brute force on small agents and against the
+//! forward search on larger, branching ones.
 
 use proptest::prelude::*;
 use roar_logic::{
-    FactOrigin, Facts, Logic, NoPlanReason, PlanOptions, Provenance, Step, Symbol, TaskId, TermId,
-    Truth, Value,
+    FactOrigin, Facts, Logic, NoPlanReason, PlanOptions, Provenance, Search, Step, Symbol, TaskId,
+    TermId, Truth, Value,
 };
 
 /// `var op constant` with a small alphabet, so that tasks interact often.
@@ -214,7 +217,7 @@ fn build(domain: &Domain) -> Built {
         }
     }
     let mut facts = Facts::new();
-    for var in 0..VARS {
+    for var in 0..domain.values.len() {
         let symbol = logic.terms_mut().symbol(&format!("v{var}"));
         if domain.controllable[var] {
             logic.set_controllable(symbol);
@@ -232,7 +235,7 @@ fn build(domain: &Domain) -> Built {
         .iter()
         .map(|a| build_atom(&mut logic, a))
         .collect();
-    let assignable = (0..VARS)
+    let assignable = (0..domain.values.len())
         .filter(|&var| assignable(domain, var))
         .map(|var| logic.terms_mut().symbol(&format!("v{var}")))
         .collect();
@@ -295,6 +298,41 @@ fn assert_valid(b: &Built, steps: &[Step]) {
     assert!(b.logic.replay(&b.facts, steps, &b.goal).is_ok());
 }
 
+/// A literal `v == c` over `vars` variables of three values each.
+fn literal(vars: usize) -> impl Strategy<Value = AtomSpec> {
+    (0..vars, 0i64..3).prop_map(|(var, constant)| AtomSpec {
+        var,
+        op: 0,
+        constant,
+    })
+}
+
+/// An agent of literal tasks only, which branches: several tasks post each literal.
+fn literal_domain(vars: usize, max_tasks: usize) -> impl Strategy<Value = Domain> {
+    let task = (
+        prop::collection::vec(literal(vars), 0..3),
+        prop::collection::vec(literal(vars), 1..3),
+    )
+        .prop_map(|(pre, post)| TaskSpec { pre, post });
+    (
+        prop::collection::vec(task, 1..=max_tasks),
+        prop::collection::vec(
+            prop::option::weighted(0.9, prop_oneof![3 => Just(0i64), 1 => 0i64..3]),
+            vars,
+        ),
+        prop::collection::vec(prop::bool::weighted(0.3), vars),
+        prop::collection::vec(prop::bool::weighted(0.1), max_tasks),
+        prop::collection::vec(literal(vars), 1..4),
+    )
+        .prop_map(|(tasks, values, controllable, excluded, goal)| Domain {
+            tasks,
+            values,
+            controllable,
+            excluded,
+            goal,
+        })
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, ..ProptestConfig::default() })]
 
@@ -310,7 +348,7 @@ proptest! {
             }
             Err(no_plan) => {
                 prop_assert_eq!(expected, None, "planner said {}", no_plan);
-                let bounded = no_plan.reasons.iter().any(|r| matches!(r, NoPlanReason::NodeBound { .. }));
+                let bounded = no_plan.reasons.iter().any(|r| matches!(r, NoPlanReason::BudgetExhausted { .. }));
                 prop_assert!(!bounded, "node budget hit: {}", no_plan);
             }
         }
@@ -322,6 +360,49 @@ proptest! {
         let options = PlanOptions { max_depth: 6, max_nodes: 50_000, excluded: b.excluded.clone() };
         if let Ok(plan) = b.logic.plan(&b.facts, &b.goal, &options) {
             assert_valid(&b, &plan.steps);
+        }
+    }
+
+    #[test]
+    fn regression_agrees_with_brute_force(domain in literal_domain(4, 7), depth in 0usize..=4) {
+        let b = build(&domain);
+        let options = PlanOptions { max_depth: depth, max_nodes: 1_000_000, excluded: b.excluded.clone() };
+        let expected = brute_force(&b, depth);
+        match b.logic.plan(&b.facts, &b.goal, &options) {
+            Ok(plan) => {
+                prop_assert_eq!(plan.search, Search::Regression);
+                assert_valid(&b, &plan.steps);
+                prop_assert_eq!(Some(plan.steps.len()), expected, "plan {:?}", plan.steps);
+            }
+            Err(no_plan) => {
+                prop_assert_eq!(expected, None, "planner said {}", no_plan);
+                prop_assert_eq!(no_plan.budget_exhausted(), None);
+            }
+        }
+    }
+
+    #[test]
+    fn regression_agrees_with_the_forward_search_on_branching_agents(
+        domain in literal_domain(5, 18),
+        depth in 3usize..=6,
+    ) {
+        let b = build(&domain);
+        let options = PlanOptions { max_depth: depth, max_nodes: 2_000_000, excluded: b.excluded.clone() };
+        let regression = b.logic.plan(&b.facts, &b.goal, &options);
+        let forward = b.logic.plan_forward_only(&b.facts, &b.goal, &options);
+        match (regression, forward) {
+            (Ok(plan), Ok(reference)) => {
+                prop_assert_eq!(plan.search, Search::Regression);
+                assert_valid(&b, &plan.steps);
+                prop_assert_eq!(plan.steps.len(), reference.steps.len(), "plan {:?}, forward {:?}", plan.steps, reference.steps);
+            }
+            (Err(no_plan), Err(reference)) => {
+                prop_assert_eq!(no_plan.budget_exhausted(), None, "{}", no_plan);
+                prop_assert_eq!(reference.budget_exhausted(), None, "{}", reference);
+            }
+            (regression, forward) => {
+                prop_assert!(false, "regression {:?}, forward {:?}", regression, forward);
+            }
         }
     }
 }

@@ -693,12 +693,28 @@ fn bounds_and_exhaustion_are_reported() {
     };
     let no_plan = r.logic.plan(&r.facts, &[r.pos[2]], &shallow).unwrap_err();
     assert_eq!(no_plan.reasons, [NoPlanReason::DepthBound { max_depth: 1 }]);
+    assert_eq!(
+        no_plan.budget_exhausted(),
+        None,
+        "a bound reached is an answer"
+    );
     let stingy = PlanOptions {
         max_nodes: 1,
         ..PlanOptions::default()
     };
     let no_plan = r.logic.plan(&r.facts, &[r.pos[2]], &stingy).unwrap_err();
-    assert_eq!(no_plan.reasons, [NoPlanReason::NodeBound { max_nodes: 1 }]);
+    assert_eq!(
+        no_plan.reasons,
+        [NoPlanReason::BudgetExhausted { nodes: 1 }]
+    );
+    // A budget that runs out proves nothing: it is never reported as "no plan".
+    assert_eq!(no_plan.budget_exhausted(), Some(1));
+    let text = no_plan.to_string();
+    assert!(
+        text.contains("the planner's budget of 1 node was exhausted"),
+        "{text}"
+    );
+    assert!(!text.contains("no plan"), "{text}");
     let without_step1 = PlanOptions {
         excluded: vec![r.steps[1]],
         ..PlanOptions::default()
@@ -708,11 +724,7 @@ fn bounds_and_exhaustion_are_reported() {
         .plan(&r.facts, &[r.pos[2]], &without_step1)
         .unwrap_err();
     assert_eq!(no_plan.reasons, [NoPlanReason::Exhausted]);
-    assert!(
-        no_plan
-            .to_string()
-            .contains("every reachable state explored")
-    );
+    assert!(no_plan.to_string().contains("none at any length"));
 }
 
 #[test]
