@@ -11,6 +11,7 @@
 //! [`TermStore`]: queries take the logic by shared reference and the store does not
 //! grow with what is derived.
 
+use std::cell::RefCell;
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::hash::{BuildHasherDefault, Hash, Hasher};
@@ -103,6 +104,18 @@ impl<K: Eq + Hash, V> SmallMap<K, V> {
     pub(crate) fn clear(&mut self) {
         self.small.clear();
         self.large = None;
+    }
+
+    /// A map over a recycled vector (cleared here).
+    fn from_vec(mut small: Vec<(K, V)>) -> Self {
+        small.clear();
+        SmallMap { small, large: None }
+    }
+
+    /// Its vector, to recycle.
+    fn take_vec(&mut self) -> Vec<(K, V)> {
+        self.large = None;
+        std::mem::take(&mut self.small)
     }
 }
 
@@ -259,6 +272,80 @@ struct Clause {
     done: bool,
 }
 
+/// The vectors of a closure, recycled: a closure gives them back when it is dropped,
+/// and the next one built on the same thread takes them. Planning builds a closure per
+/// state and drops it microseconds later; a dozen fresh vectors each time cost as much
+/// as the reasoning over a few facts.
+#[derive(Default)]
+struct Buffers {
+    nodes: Vec<NodeKey>,
+    loose: Vec<(Symbol, Value)>,
+    ops: Vec<NodeId>,
+    term_nodes: Vec<(TermId, NodeId)>,
+    state: Vec<NodeState>,
+    lits: Vec<Lit>,
+    lit_seen: Vec<((Rel, NodeId, NodeId), ())>,
+    sig: Vec<((OpKey, Args), NodeId)>,
+    bounds: Vec<(Option<Bound>, Option<Bound>)>,
+    succ: Vec<Vec<(NodeId, bool)>>,
+    diseqs: Vec<(NodeId, NodeId)>,
+    edges: Vec<(NodeId, NodeId, bool)>,
+    mentioned: Vec<Symbol>,
+}
+
+impl Buffers {
+    /// Sets of buffers a thread keeps.
+    const POOLED: usize = 8;
+    /// Elements beyond which a vector is freed rather than kept.
+    const KEPT: usize = 1024;
+
+    fn take() -> Buffers {
+        BUFFERS
+            .try_with(|pool| pool.try_borrow_mut().ok().and_then(|mut pool| pool.pop()))
+            .ok()
+            .flatten()
+            .unwrap_or_default()
+    }
+
+    fn give_back(mut self) {
+        let large = [
+            self.nodes.capacity(),
+            self.state.capacity(),
+            self.lits.capacity(),
+            self.loose.capacity(),
+            self.succ.len(),
+        ];
+        if large.iter().any(|&capacity| capacity > Self::KEPT) {
+            return;
+        }
+        self.nodes.clear();
+        self.loose.clear();
+        self.ops.clear();
+        self.term_nodes.clear();
+        self.state.clear();
+        self.lits.clear();
+        self.lit_seen.clear();
+        self.sig.clear();
+        self.bounds.clear();
+        self.succ.iter_mut().for_each(Vec::clear);
+        self.diseqs.clear();
+        self.edges.clear();
+        self.mentioned.clear();
+        // A closure dropped while the thread's storage is torn down frees its buffers.
+        let _ = BUFFERS.try_with(|pool| {
+            if let Ok(mut pool) = pool.try_borrow_mut()
+                && pool.len() < Self::POOLED
+            {
+                pool.push(self);
+            }
+        });
+    }
+}
+
+thread_local! {
+    static BUFFERS: RefCell<Vec<Buffers>> = const { RefCell::new(Vec::new()) };
+}
+
 #[derive(Clone, Debug)]
 pub(crate) struct Closure<'l> {
     logic: &'l Logic,
@@ -281,34 +368,67 @@ pub(crate) struct Closure<'l> {
     /// Per root: bounds, order successors, members.
     /// Per root: lower and upper bounds.
     bounds: Vec<(Option<Bound>, Option<Bound>)>,
+    /// Per node: its order successors (empty for most, and past the last node).
     succ: Vec<Vec<(NodeId, bool)>>,
     members: Vec<Vec<NodeId>>,
     diseqs: Vec<(NodeId, NodeId)>,
+    /// The order edges between roots, rebuilt by each round of propagation.
+    edges: Vec<(NodeId, NodeId, bool)>,
+    /// The variables the atoms mention (scratch of `build`).
+    mentioned: Vec<Symbol>,
     derived: Vec<String>,
     pub(crate) conflict: Option<RawConflict>,
+    /// Answers of `holds` already given on this closure (it never changes once built):
+    /// planning asks the same pre and goal atoms of a state again and again.
+    answers: RefCell<Vec<(TermId, Truth)>>,
+}
+
+impl Drop for Closure<'_> {
+    fn drop(&mut self) {
+        Buffers {
+            nodes: std::mem::take(&mut self.nodes),
+            loose: std::mem::take(&mut self.loose),
+            ops: std::mem::take(&mut self.ops),
+            term_nodes: self.term_nodes.take_vec(),
+            state: std::mem::take(&mut self.state),
+            lits: std::mem::take(&mut self.lits),
+            lit_seen: self.lit_seen.take_vec(),
+            sig: self.sig.take_vec(),
+            bounds: std::mem::take(&mut self.bounds),
+            succ: std::mem::take(&mut self.succ),
+            diseqs: std::mem::take(&mut self.diseqs),
+            edges: std::mem::take(&mut self.edges),
+            mentioned: std::mem::take(&mut self.mentioned),
+        }
+        .give_back();
+    }
 }
 
 impl<'l> Closure<'l> {
     pub(crate) fn build(logic: &'l Logic, inputs: &Inputs<'_>) -> Closure<'l> {
+        let buffers = Buffers::take();
         let mut closure = Closure {
             logic,
-            nodes: Vec::new(),
-            loose: Vec::new(),
-            ops: Vec::new(),
+            nodes: buffers.nodes,
+            loose: buffers.loose,
+            ops: buffers.ops,
             node_ids: FxMap::default(),
-            term_nodes: SmallMap::default(),
-            state: Vec::new(),
-            lits: Vec::new(),
+            term_nodes: SmallMap::from_vec(buffers.term_nodes),
+            state: buffers.state,
+            lits: buffers.lits,
             applied_eqs: 0,
-            lit_seen: SmallMap::default(),
+            lit_seen: SmallMap::from_vec(buffers.lit_seen),
             clauses: Vec::new(),
-            sig: SmallMap::default(),
-            bounds: Vec::new(),
-            succ: Vec::new(),
+            sig: SmallMap::from_vec(buffers.sig),
+            bounds: buffers.bounds,
+            succ: buffers.succ,
             members: Vec::new(),
-            diseqs: Vec::new(),
+            diseqs: buffers.diseqs,
+            edges: buffers.edges,
+            mentioned: buffers.mentioned,
             derived: Vec::new(),
             conflict: None,
+            answers: RefCell::new(Vec::new()),
         };
         let expected = 2 * inputs.facts.len() + 4 * inputs.extra.len() + 8;
         closure.nodes.reserve(expected);
@@ -325,7 +445,7 @@ impl<'l> Closure<'l> {
         // A value whose variable no atom mentions cannot take part in any equality,
         // order or clause: it stays a plain look-up, outside the union-find. Rules
         // match values as atoms, so with rules every value enters.
-        let mut mentioned = Vec::new();
+        let mut mentioned = std::mem::take(&mut closure.mentioned);
         if logic.rules().is_empty() {
             let store = logic.terms();
             for (i, fact) in inputs.facts.atoms().iter().enumerate() {
@@ -357,6 +477,7 @@ impl<'l> Closure<'l> {
                 closure.push_lit(Rel::Eq, var, value);
             }
         }
+        closure.mentioned = mentioned;
         for (i, fact) in inputs.facts.atoms().iter().enumerate() {
             if keep(values.len() + i) {
                 closure.add_atom(fact.atom, true);
@@ -375,6 +496,23 @@ impl<'l> Closure<'l> {
             }
         }
         closure
+    }
+
+    /// What `holds` answered for `p` on this closure before, if it was asked.
+    pub(crate) fn answer(&self, p: TermId) -> Option<Truth> {
+        let answers = self.answers.borrow();
+        answers
+            .iter()
+            .find(|(q, _)| *q == p)
+            .map(|(_, truth)| *truth)
+    }
+
+    /// Remembers what `holds` answered for `p` (a few per closure: a short list).
+    pub(crate) fn remember(&self, p: TermId, truth: Truth) {
+        let mut answers = self.answers.borrow_mut();
+        if answers.len() < 32 {
+            answers.push((p, truth));
+        }
     }
 
     /// The derivations made by rules, for proofs.
@@ -497,13 +635,15 @@ impl<'l> Closure<'l> {
         if let Some(&node) = self.term_nodes.get(&term) {
             return node;
         }
-        let store = self.logic.terms();
+        // The store outlives `self`'s borrow: its terms are read without copies.
+        let logic: &'l Logic = self.logic;
+        let store = logic.terms();
         let key = match store.get(term) {
             Some(Term::Const(value)) => NodeKey::Const(value.clone()),
             Some(Term::Var(symbol)) => NodeKey::Var(*symbol),
             Some(Term::Hole(_)) | None => NodeKey::Opaque(term),
             Some(Term::App(f, args)) => {
-                let (f, args) = (*f, args.clone());
+                let f = *f;
                 let nodes = args.iter().map(|&arg| self.node_of_term(arg)).collect();
                 NodeKey::Op(OpKey::App(f), nodes)
             }
@@ -531,7 +671,8 @@ impl<'l> Closure<'l> {
 
     /// The node of a rule pattern under bindings.
     fn node_of_pattern(&mut self, pattern: TermId, env: &Env) -> NodeId {
-        let store = self.logic.terms();
+        let logic: &'l Logic = self.logic;
+        let store = logic.terms();
         match store.get(pattern) {
             Some(Term::Hole(hole)) => match env_get(env, *hole) {
                 Some(Resolved {
@@ -546,7 +687,7 @@ impl<'l> Closure<'l> {
                 _ => self.intern(NodeKey::Opaque(pattern)),
             },
             Some(Term::App(f, args)) => {
-                let (f, args) = (*f, args.clone());
+                let f = *f;
                 let nodes = args
                     .iter()
                     .map(|&arg| self.node_of_pattern(arg, env))
@@ -697,13 +838,12 @@ impl<'l> Closure<'l> {
                 let op = *op;
                 let roots: Args = args.iter().map(|&arg| self.find(arg)).collect();
                 if !self.state[node as usize].evaluated {
-                    let values: Option<Vec<Value>> = roots
+                    let values = roots
                         .iter()
-                        .map(|&root| self.state[root as usize].value.clone())
-                        .collect();
-                    if let Some(values) = values {
+                        .map(|&root| self.state[root as usize].value.clone());
+                    if let Some(result) = self.eval_known(op, roots.len(), values) {
                         self.state[node as usize].evaluated = true;
-                        if let Some(result) = self.eval_op(op, &values) {
+                        if let Some(result) = result {
                             changed |= self.set_value(node, result);
                         }
                     }
@@ -748,6 +888,26 @@ impl<'l> Closure<'l> {
         }
     }
 
+    /// `op` evaluated on `len` operand values, gathered without allocating for up to
+    /// three (every operator and most domain functions): `None` when an operand is
+    /// unknown, `Some(None)` when `op` is not defined there.
+    fn eval_known(
+        &self,
+        op: OpKey,
+        len: usize,
+        mut values: impl Iterator<Item = Option<Value>>,
+    ) -> Option<Option<Value>> {
+        if len <= 3 {
+            let mut inline = [Value::Bool(false), Value::Bool(false), Value::Bool(false)];
+            for slot in &mut inline[..len] {
+                *slot = values.next()??;
+            }
+            return Some(self.eval_op(op, &inline[..len]));
+        }
+        let gathered: Vec<Value> = values.collect::<Option<_>>()?;
+        Some(self.eval_op(op, &gathered))
+    }
+
     fn eval_op(&self, op: OpKey, values: &[Value]) -> Option<Value> {
         match op {
             OpKey::App(f) => (self.logic.function(f)?)(values),
@@ -782,23 +942,24 @@ impl<'l> Closure<'l> {
                 self.members[root as usize].push(node);
             }
         }
-        self.succ.clear();
+        self.succ.iter_mut().for_each(Vec::clear);
         self.diseqs.clear();
-        let mut edges = Vec::new();
+        self.edges.clear();
         for lit in &self.lits {
             let (a, b) = (self.find(lit.a), self.find(lit.b));
             match lit.rel {
-                Rel::Lt | Rel::Le => edges.push((a, b, lit.rel == Rel::Lt)),
+                Rel::Lt | Rel::Le => self.edges.push((a, b, lit.rel == Rel::Lt)),
                 Rel::Ne => self.diseqs.push((a.min(b), a.max(b))),
                 Rel::Eq => {}
             }
         }
-        if !edges.is_empty() {
-            self.succ = vec![Vec::new(); n];
-            for &(a, b, strict) in &edges {
-                self.succ[a as usize].push((b, strict));
-            }
+        if !self.edges.is_empty() && self.succ.len() < n {
+            self.succ.resize_with(n, Vec::new);
         }
+        for &(a, b, strict) in &self.edges {
+            self.succ[a as usize].push((b, strict));
+        }
+        let edges = std::mem::take(&mut self.edges);
         self.bounds.clear();
         self.bounds.resize(n, (None, None));
         for root in 0..n {
@@ -841,6 +1002,7 @@ impl<'l> Closure<'l> {
                 break;
             }
         }
+        self.edges = edges;
     }
 
     fn check_order(&mut self) {
@@ -939,7 +1101,12 @@ impl<'l> Closure<'l> {
     /// A path along the order graph from `from` to `to` (roots): `Some(strict)`, where
     /// `strict` says whether some path has a strict edge.
     fn path(&self, from: NodeId, to: NodeId) -> Option<bool> {
-        if self.succ.is_empty() {
+        // Most nodes have no order edge out: no walk, no allocation.
+        if self
+            .succ
+            .get(from as usize)
+            .is_none_or(|edges| edges.is_empty())
+        {
             return None;
         }
         // States: (node, strict so far); each visited at most twice.
@@ -1021,7 +1188,18 @@ impl<'l> Closure<'l> {
                 (OpKey::Bin(*op), &pair[..])
             }
         };
-        let resolved: Vec<Resolved> = args.iter().map(|&arg| self.resolve(arg, env)).collect();
+        // Up to three operands (every operator, most domain functions) on the stack.
+        let mut inline: [Resolved; 3] = Default::default();
+        let mut heap: Vec<Resolved> = Vec::new();
+        let resolved: &mut [Resolved] = if args.len() <= 3 {
+            for (slot, &arg) in inline.iter_mut().zip(args) {
+                *slot = self.resolve(arg, env);
+            }
+            &mut inline[..args.len()]
+        } else {
+            heap.extend(args.iter().map(|&arg| self.resolve(arg, env)));
+            &mut heap
+        };
         let roots: Option<Args> = resolved.iter().map(|r| r.class).collect();
         let class =
             roots.and_then(|roots| self.sig.get(&(key_op, roots)).map(|&node| self.find(node)));
@@ -1033,8 +1211,8 @@ impl<'l> Closure<'l> {
                 value: Some(value.clone()),
             };
         }
-        let values: Option<Vec<Value>> = resolved.into_iter().map(|r| r.value).collect();
-        let value = values.and_then(|values| self.eval_op(key_op, &values));
+        let values = resolved.iter_mut().map(|r| r.value.take());
+        let value = self.eval_known(key_op, args.len(), values).flatten();
         Resolved { class, value }
     }
 

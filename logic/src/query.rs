@@ -200,6 +200,15 @@ pub(crate) fn holds_in(logic: &Logic, facts: &Facts, closure: &Closure<'_>, p: T
     if closure.conflict.is_some() {
         return Truth::Unknown;
     }
+    if let Some(truth) = closure.answer(p) {
+        return truth;
+    }
+    let truth = decide(logic, facts, closure, p);
+    closure.remember(p, truth);
+    truth
+}
+
+fn decide(logic: &Logic, facts: &Facts, closure: &Closure<'_>, p: TermId) -> Truth {
     let truth = closure.truth(p, &Env::new());
     if truth != Truth::Unknown {
         return truth;
