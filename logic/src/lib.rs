@@ -70,7 +70,7 @@ mod rules;
 
 use std::collections::BTreeMap;
 use std::fmt;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 pub use facts::{AtomFact, FactId, FactOrigin, Facts, Provenance, ValueFact};
 pub use plan::{
@@ -115,12 +115,17 @@ pub struct Logic {
     controllable: Vec<Symbol>,
     /// For each variable, the tasks whose post mentions it (in registration order):
     /// planning reaches tasks through this index, never by scanning all of them.
-    producers: BTreeMap<Symbol, Vec<TaskId>>,
+    /// (By symbol index: symbols are dense.)
+    producers: Vec<Vec<TaskId>>,
     /// The `(variable, value)` pairs the tasks' pres ask for, in registration order
     /// without duplicates: the candidate assignments of controllable variables.
     pre_asked: Vec<(Symbol, Value)>,
     /// The tasks' literals, what planning by regression reads.
     literals: regress::LiteralIndex,
+    /// Per task: whether its post can hold on its own (a pure function of the logic,
+    /// worked out once when planning first asks; forgotten when functions or rules
+    /// change).
+    post_consistent: Vec<OnceLock<bool>>,
     limits: Limits,
 }
 
@@ -159,6 +164,7 @@ impl Logic {
     /// Changes the reasoning bounds.
     pub fn set_limits(&mut self, limits: Limits) {
         self.limits = limits;
+        self.forget_derived();
     }
 
     /// Registers (or replaces) the evaluator of the domain function `name`.
@@ -169,7 +175,27 @@ impl Logic {
     ) -> Symbol {
         let symbol = self.terms.symbol(name);
         self.functions.insert(symbol, Arc::new(eval));
+        self.forget_derived();
         symbol
+    }
+
+    /// What was worked out from the functions, rules and limits, now changed.
+    fn forget_derived(&mut self) {
+        self.post_consistent.fill_with(OnceLock::new);
+    }
+
+    /// Whether task `id`'s post atoms, on their own, are consistent.
+    pub(crate) fn post_consistent(&self, id: TaskId) -> bool {
+        let Some(task) = self.task(id) else {
+            return false;
+        };
+        *self.post_consistent[id.0 as usize].get_or_init(|| {
+            let mut post = Facts::new();
+            for &atom in &task.post {
+                post.assert(atom, Provenance::Task(id));
+            }
+            self.knowledge(&post).is_consistent()
+        })
     }
 
     pub(crate) fn function(&self, symbol: Symbol) -> Option<&FunctionEval> {
@@ -187,6 +213,7 @@ impl Logic {
         let rule = rules::Rule::new(&self.terms, name, premises, conclusions)?;
         let id = RuleId(self.rules.len() as u32);
         self.rules.push(rule);
+        self.forget_derived();
         Ok(id)
     }
 
@@ -205,7 +232,11 @@ impl Logic {
         let id = TaskId(self.tasks.len() as u32);
         let task = Task::new(&self.terms, id, name, pre, post)?;
         for &var in task.touched() {
-            self.producers.entry(var).or_default().push(id);
+            let slot = var.index() as usize;
+            if self.producers.len() <= slot {
+                self.producers.resize_with(slot + 1, Vec::new);
+            }
+            self.producers[slot].push(id);
         }
         let mut asked = Vec::new();
         for &atom in &task.pre {
@@ -217,6 +248,7 @@ impl Logic {
             }
         }
         self.literals.add_task(&self.terms, &task);
+        self.post_consistent.push(OnceLock::new());
         self.tasks.push(task);
         Ok(id)
     }
@@ -236,7 +268,9 @@ impl Logic {
     }
 
     pub(crate) fn producers_of(&self, var: Symbol) -> &[TaskId] {
-        self.producers.get(&var).map_or(&[], Vec::as_slice)
+        self.producers
+            .get(var.index() as usize)
+            .map_or(&[], Vec::as_slice)
     }
 
     /// Whether some task's post gives `var` a value of its own (`var == c`,

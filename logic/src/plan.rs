@@ -417,6 +417,16 @@ impl Logic {
                 search: Search::Forward,
             });
         }
+        // The usual one-step plan: the breadth-first order tries the tasks whose post
+        // contains a goal atom as written first, so they are tried before anything else
+        // is built; the answer is the one the full search would give.
+        let mut nodes = 0;
+        if options.max_depth > 0 {
+            match self.one_step(facts, root, goal, &open, options) {
+                Ok(plan) => return Ok(plan),
+                Err(tried) => nodes = tried,
+            }
+        }
         let (mut steps, vars) = self.reached_from(facts, goal, goal, &options.excluded);
         // Producers of a goal atom first: the usual one-step plan is then found
         // before any other successor is built. The sort is stable: ids stay in order.
@@ -461,7 +471,7 @@ impl Logic {
         // Facts over variables nothing reached mentions cannot change nor matter:
         // states carry only the others, so their cost follows what is reached.
         if facts.all_within(self.terms(), &vars) {
-            return self.breadth_first(facts, root, goal, &open, &steps, options);
+            return self.breadth_first(facts, root, goal, &open, &steps, nodes, options);
         }
         let relevant = facts.restricted_to(self.terms(), &vars);
         let root = Closure::build(
@@ -472,11 +482,87 @@ impl Logic {
                 extra: &[],
             },
         );
-        self.breadth_first(&relevant, &root, goal, &open, &steps, options)
+        self.breadth_first(&relevant, &root, goal, &open, &steps, nodes, options)
+    }
+
+    /// A plan of one task whose post contains a goal atom as written (by id), or the
+    /// nodes tried.
+    fn one_step<'l>(
+        &'l self,
+        facts: &Facts,
+        root: &Closure<'l>,
+        goal: &[TermId],
+        open: &[TermId],
+        options: &PlanOptions,
+    ) -> Result<Plan, usize> {
+        let mut producers: Vec<TaskId> = Vec::new();
+        let mut vars = Vec::new();
+        for &atom in goal {
+            vars.clear();
+            self.terms().collect_vars(atom, &mut vars);
+            for &var in &vars {
+                for &id in self.producers_of(var) {
+                    let posts = self.task(id).is_some_and(|task| task.post.contains(&atom));
+                    if posts && !options.excluded.contains(&id) {
+                        producers.push(id);
+                    }
+                }
+            }
+        }
+        producers.sort_unstable();
+        producers.dedup();
+        // A state of values only, without rules: after the task, the values it did not
+        // touch cannot interact with its post (no atom links them, and every variable
+        // the post mentions was forgotten), so the state is consistent exactly when the
+        // post is on its own, and a goal atom the post asserts then holds.
+        let values_only = self.rules().is_empty() && facts.atoms().is_empty();
+        let mut nodes = 0;
+        for id in producers {
+            if nodes == options.max_nodes {
+                break;
+            }
+            nodes += 1;
+            let step = Step::Task(id);
+            if self.applicable(root, facts, &step, open).is_err() {
+                continue;
+            }
+            let posted = |atom: &TermId| self.task(id).is_some_and(|t| t.post.contains(atom));
+            if values_only && goal.iter().all(posted) {
+                if !self.post_consistent(id) {
+                    continue;
+                }
+                return Ok(Plan {
+                    steps: vec![step],
+                    nodes,
+                    search: Search::Forward,
+                });
+            }
+            let successor = self.next_state(facts, &step);
+            let inputs = Inputs {
+                facts: &successor,
+                keep: None,
+                extra: &[],
+            };
+            let after = Closure::build(self, &inputs);
+            // An atom the task just asserted holds on a consistent state.
+            let reached = after.conflict.is_none()
+                && goal.iter().all(|&atom| {
+                    posted(&atom) || holds_in(self, &successor, &after, atom).is_true()
+                });
+            if reached {
+                return Ok(Plan {
+                    steps: vec![step],
+                    nodes,
+                    search: Search::Forward,
+                });
+            }
+        }
+        Err(nodes)
     }
 
     /// `open`: the goal atoms that do not hold on `facts`, so that a step whose post
-    /// has one of them is known not to hold already.
+    /// has one of them is known not to hold already; `nodes`: already tried.
+    #[allow(clippy::too_many_arguments)]
     fn breadth_first<'l>(
         &'l self,
         facts: &Facts,
@@ -484,6 +570,7 @@ impl Logic {
         goal: &[TermId],
         open: &[TermId],
         steps: &[Step],
+        nodes: usize,
         options: &PlanOptions,
     ) -> Result<Plan, NoPlan> {
         // The root's facts are borrowed (node 0 holds none), and the states seen are
@@ -496,7 +583,7 @@ impl Logic {
         let mut closures: Vec<Option<Closure<'l>>> = vec![None];
         let mut seen: FxMap<StateKey, ()> = FxMap::default();
         let mut frontier = vec![0usize];
-        let mut nodes = 0usize;
+        let mut nodes = nodes;
         for _depth in 0..options.max_depth {
             let mut next = Vec::new();
             for &index in &frontier {
@@ -653,6 +740,19 @@ impl Logic {
         step: &Step,
         known_false: &[TermId],
     ) -> Result<Facts, StepError> {
+        self.applicable(closure, facts, step, known_false)?;
+        Ok(self.next_state(facts, step))
+    }
+
+    /// Whether `step` applies on `facts` (pre holds, effect not already holding),
+    /// before the next state is checked for consistency.
+    fn applicable(
+        &self,
+        closure: &Closure<'_>,
+        facts: &Facts,
+        step: &Step,
+        known_false: &[TermId],
+    ) -> Result<(), StepError> {
         match step {
             Step::Task(id) => {
                 let task = self.task(*id).ok_or(StepError::UnknownTask(*id))?;
@@ -669,12 +769,7 @@ impl Logic {
                 if task.post.iter().all(holds) {
                     return Err(StepError::AlreadyHolds);
                 }
-                let mut next = facts.clone();
-                next.forget_vars(self.terms(), &task.touched);
-                for &atom in &task.post {
-                    next.assert(atom, Provenance::Task(*id));
-                }
-                Ok(next)
+                Ok(())
             }
             Step::Assign { var, value } => {
                 if facts
@@ -683,12 +778,30 @@ impl Logic {
                 {
                     return Err(StepError::AlreadyHolds);
                 }
-                let mut next = facts.clone();
-                next.forget_vars(self.terms(), &[*var]);
-                next.set_value(*var, value.clone(), Provenance::Assignment);
-                Ok(next)
+                Ok(())
             }
         }
+    }
+
+    /// The state after a step that applies (the frame rule, see [`super::plan`]).
+    fn next_state(&self, facts: &Facts, step: &Step) -> Facts {
+        let mut next = facts.clone();
+        match step {
+            Step::Task(id) => {
+                let Some(task) = self.task(*id) else {
+                    return next;
+                };
+                next.forget_vars(self.terms(), &task.touched);
+                for &atom in &task.post {
+                    next.assert(atom, Provenance::Task(*id));
+                }
+            }
+            Step::Assign { var, value } => {
+                next.forget_vars(self.terms(), &[*var]);
+                next.set_value(*var, value.clone(), Provenance::Assignment);
+            }
+        }
+        next
     }
 
     /// The steps reached from `goal` (see the module doc), tasks by id then
