@@ -1,0 +1,101 @@
+//! The vectors of closures, recycled per thread (see [`Buffers`]).
+
+use std::cell::RefCell;
+
+use super::{Args, Bound, Closure, Lit, NodeId, NodeKey, NodeState, OpKey, Rel};
+use crate::term::{Symbol, TermId, Value};
+
+/// The vectors of a closure, recycled: a closure gives them back when it is dropped,
+/// and the next one built on the same thread takes them. Planning builds a closure per
+/// state and drops it microseconds later; a dozen fresh vectors each time cost as much
+/// as the reasoning over a few facts.
+#[derive(Default)]
+pub(super) struct Buffers {
+    pub(super) nodes: Vec<NodeKey>,
+    pub(super) loose: Vec<(Symbol, Value)>,
+    pub(super) ops: Vec<NodeId>,
+    pub(super) term_nodes: Vec<(TermId, NodeId)>,
+    pub(super) state: Vec<NodeState>,
+    pub(super) lits: Vec<Lit>,
+    pub(super) lit_seen: Vec<((Rel, NodeId, NodeId), ())>,
+    pub(super) sig: Vec<((OpKey, Args), NodeId)>,
+    pub(super) bounds: Vec<(Option<Bound>, Option<Bound>)>,
+    pub(super) succ: Vec<Vec<(NodeId, bool)>>,
+    pub(super) diseqs: Vec<(NodeId, NodeId)>,
+    pub(super) edges: Vec<(NodeId, NodeId, bool)>,
+    pub(super) mentioned: Vec<Symbol>,
+}
+
+impl Buffers {
+    /// Sets of buffers a thread keeps.
+    const POOLED: usize = 8;
+    /// Elements beyond which a vector is freed rather than kept.
+    const KEPT: usize = 1024;
+
+    pub(super) fn take() -> Buffers {
+        BUFFERS
+            .try_with(|pool| pool.try_borrow_mut().ok().and_then(|mut pool| pool.pop()))
+            .ok()
+            .flatten()
+            .unwrap_or_default()
+    }
+
+    fn give_back(mut self) {
+        let large = [
+            self.nodes.capacity(),
+            self.state.capacity(),
+            self.lits.capacity(),
+            self.loose.capacity(),
+            self.succ.len(),
+        ];
+        if large.iter().any(|&capacity| capacity > Self::KEPT) {
+            return;
+        }
+        self.nodes.clear();
+        self.loose.clear();
+        self.ops.clear();
+        self.term_nodes.clear();
+        self.state.clear();
+        self.lits.clear();
+        self.lit_seen.clear();
+        self.sig.clear();
+        self.bounds.clear();
+        self.succ.iter_mut().for_each(Vec::clear);
+        self.diseqs.clear();
+        self.edges.clear();
+        self.mentioned.clear();
+        // A closure dropped while the thread's storage is torn down frees its buffers.
+        let _ = BUFFERS.try_with(|pool| {
+            if let Ok(mut pool) = pool.try_borrow_mut()
+                && pool.len() < Self::POOLED
+            {
+                pool.push(self);
+            }
+        });
+    }
+}
+
+thread_local! {
+    static BUFFERS: RefCell<Vec<Buffers>> = const { RefCell::new(Vec::new()) };
+}
+
+impl Drop for Closure<'_> {
+    fn drop(&mut self) {
+        Buffers {
+            nodes: std::mem::take(&mut self.nodes),
+            loose: std::mem::take(&mut self.loose),
+            ops: std::mem::take(&mut self.ops),
+            term_nodes: self.term_nodes.take_vec(),
+            state: std::mem::take(&mut self.state),
+            lits: std::mem::take(&mut self.lits),
+            lit_seen: self.lit_seen.take_vec(),
+            sig: self.sig.take_vec(),
+            bounds: std::mem::take(&mut self.bounds),
+            succ: std::mem::take(&mut self.succ),
+            diseqs: std::mem::take(&mut self.diseqs),
+            edges: std::mem::take(&mut self.edges),
+            mentioned: std::mem::take(&mut self.mentioned),
+        }
+        .give_back();
+    }
+}
