@@ -21,7 +21,9 @@
 //!   domain's rules. [`Knowledge`] keeps one such closure to answer many queries.
 //! - Queries: [`Logic::holds`] answers [`Truth`]; [`Logic::consistent`] answers
 //!   `Ok` or a [`Conflict`] naming the facts that clash, with a readable proof.
-//! - [`plan`]: shortest sequences of tasks ([`Logic::plan`]).
+//! - [`plan`]: shortest sequences of tasks ([`Logic::plan`]): by regression from the
+//!   goal when its tasks and goal are literals (`regress`, private), by a forward
+//!   search over states otherwise.
 //!
 //! # Semantics of the builtin theory
 //! - `==` is an equivalence and a congruence: from `x == y`, `f(x)` and `f(y)` are one

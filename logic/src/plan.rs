@@ -227,11 +227,19 @@ pub struct PlanOptions {
     pub excluded: Vec<TaskId>,
 }
 
+impl PlanOptions {
+    /// The default longest plan.
+    pub const DEFAULT_MAX_DEPTH: usize = 8;
+    /// The default node budget: the problems of `logic/BENCHMARKS.md` (1,000 tasks
+    /// that branch) need at most a few hundred nodes by regression.
+    pub const DEFAULT_MAX_NODES: usize = 20_000;
+}
+
 impl Default for PlanOptions {
     fn default() -> Self {
         PlanOptions {
-            max_depth: 8,
-            max_nodes: 20_000,
+            max_depth: Self::DEFAULT_MAX_DEPTH,
+            max_nodes: Self::DEFAULT_MAX_NODES,
             excluded: Vec::new(),
         }
     }
@@ -302,10 +310,9 @@ impl fmt::Display for NoPlan {
                     write!(f, "; none within {max_depth} steps")?
                 }
                 NoPlanReason::BudgetExhausted { .. } => {}
-                NoPlanReason::Exhausted => write!(
-                    f,
-                    "; none at any length: the tasks that could produce the goal never apply"
-                )?,
+                NoPlanReason::Exhausted => {
+                    write!(f, "; every reachable state explored, the tasks never apply")?
+                }
                 NoPlanReason::Inconsistent(conflict) => write!(f, "; {conflict}")?,
             }
         }

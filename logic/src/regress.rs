@@ -68,7 +68,7 @@ use super::term::{BinOp, Symbol, Term, TermId, TermStore, UnOp, Value};
 pub(crate) type LitId = u32;
 
 /// Subgoals proven unreachable that one query remembers at most.
-pub const MEMO_CAP: usize = 1 << 16;
+pub(crate) const MEMO_CAP: usize = 1 << 16;
 
 /// A cost no plan within any depth bound reaches.
 const INF: u32 = u32::MAX;

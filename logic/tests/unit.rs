@@ -724,7 +724,11 @@ fn bounds_and_exhaustion_are_reported() {
         .plan(&r.facts, &[r.pos[2]], &without_step1)
         .unwrap_err();
     assert_eq!(no_plan.reasons, [NoPlanReason::Exhausted]);
-    assert!(no_plan.to_string().contains("none at any length"));
+    assert!(
+        no_plan
+            .to_string()
+            .contains("every reachable state explored")
+    );
 }
 
 #[test]
