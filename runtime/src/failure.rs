@@ -86,7 +86,9 @@ impl ProvenanceStack {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum FailureKind {
-    /// No plan reaches the goal, or no recipe is left for a task.
+    /// No plan reaches the goal, the planner's budget ran out before it could decide
+    /// (its reason then reads "the planner's budget of N nodes was exhausted ...",
+    /// which proves nothing about the goal), or no recipe is left for a task.
     Unsatisfiable {
         reasons: Vec<String>,
     },

@@ -217,6 +217,14 @@ pub struct AgentModel {
     pub variables: Vec<VariableDecl>,
     pub tasks: Vec<TaskDecl>,
     pub recipes: Vec<RecipeDecl>,
+    /// The planner's node budget for each decision of this agent (docs/DESIGN.md,
+    /// §3.1 step 3): at most this many steps are tried on states or subgoals before
+    /// the planner gives up. A budget that runs out fails the constraint with its own
+    /// reason ("the planner's budget of N nodes was exhausted"), never with "no plan":
+    /// a plan may exist beyond it. Defaults to
+    /// [`PlanOptions::DEFAULT_MAX_NODES`](crate::logic::PlanOptions::DEFAULT_MAX_NODES);
+    /// set it with [`AgentModel::planner_budget()`].
+    pub planner_budget: usize,
 }
 
 impl AgentModel {
@@ -226,7 +234,16 @@ impl AgentModel {
             variables: Vec::new(),
             tasks: Vec::new(),
             recipes: Vec::new(),
+            planner_budget: crate::logic::PlanOptions::DEFAULT_MAX_NODES,
         }
+    }
+
+    /// Sets the planner's node budget per decision (the field `planner_budget` says
+    /// what it bounds): larger for an agent of many tasks that branch, smaller to
+    /// bound the time a decision may take.
+    pub fn planner_budget(mut self, nodes: usize) -> Self {
+        self.planner_budget = nodes;
+        self
     }
 
     pub fn variable(mut self, name: &str, kind: VarKind, initial: impl Into<Value>) -> Self {

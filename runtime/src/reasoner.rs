@@ -84,6 +84,8 @@ pub struct Reasoner {
     domain: Domain,
     /// Interned goals of the active constraints (they are checked on every decision).
     active_terms: BTreeMap<ConstraintId, Option<TermId>>,
+    /// The planner's node budget per decision (`AgentModel::planner_budget`).
+    budget: usize,
 }
 
 impl Reasoner {
@@ -126,6 +128,7 @@ impl Reasoner {
             posts,
             domain: domain.clone(),
             active_terms: BTreeMap::new(),
+            budget: model.planner_budget,
         };
         for task in &model.tasks {
             let pre: Option<Vec<TermId>> =
@@ -259,8 +262,10 @@ impl Reasoner {
         })
     }
 
-    /// A shortest plan for `goal` from the known values, without the excluded tasks
-    /// (docs/DESIGN.md, §3.1 step 3).
+    /// A shortest plan for `goal` from the known values, without the excluded tasks,
+    /// within the agent's planner budget (docs/DESIGN.md, §3.1 step 3). When the
+    /// budget runs out, the reason says so ("the planner's budget of N nodes was
+    /// exhausted ..."), apart from the reasons that prove no plan exists.
     pub fn plan(
         &mut self,
         view: &BTreeMap<VarRef, Value>,
@@ -296,6 +301,7 @@ impl Reasoner {
                 .iter()
                 .filter_map(|t| self.tasks.get(*t).copied().flatten())
                 .collect(),
+            max_nodes: self.budget,
             ..PlanOptions::default()
         };
         let plan = self.logic.plan(&facts, &atoms, &options).map_err(|no| {
