@@ -15,6 +15,7 @@ use std::cell::RefCell;
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::hash::{BuildHasherDefault, Hash, Hasher};
+use std::mem::take;
 
 use super::Logic;
 use super::facts::Facts;
@@ -307,6 +308,8 @@ pub(crate) struct Closure<'l> {
     mentioned: Vec<Symbol>,
     derived: Vec<String>,
     pub(crate) conflict: Option<RawConflict>,
+    /// The box its vectors came in, to give them back in (see `buffers`).
+    recycled: Option<Box<Buffers>>,
     /// Answers of `holds` already given on this closure (it never changes once built):
     /// planning asks the same pre and goal atoms of a state again and again.
     answers: RefCell<Vec<(TermId, Truth)>>,
@@ -314,26 +317,27 @@ pub(crate) struct Closure<'l> {
 
 impl<'l> Closure<'l> {
     pub(crate) fn build(logic: &'l Logic, inputs: &Inputs<'_>) -> Closure<'l> {
-        let buffers = Buffers::take();
+        let mut buffers = Buffers::take();
         let mut closure = Closure {
             logic,
-            nodes: buffers.nodes,
-            loose: buffers.loose,
-            ops: buffers.ops,
+            nodes: take(&mut buffers.nodes),
+            loose: take(&mut buffers.loose),
+            ops: take(&mut buffers.ops),
             node_ids: FxMap::default(),
-            term_nodes: SmallMap::from_vec(buffers.term_nodes),
-            state: buffers.state,
-            lits: buffers.lits,
+            term_nodes: SmallMap::from_vec(take(&mut buffers.term_nodes)),
+            state: take(&mut buffers.state),
+            lits: take(&mut buffers.lits),
             applied_eqs: 0,
-            lit_seen: SmallMap::from_vec(buffers.lit_seen),
+            lit_seen: SmallMap::from_vec(take(&mut buffers.lit_seen)),
             clauses: Vec::new(),
-            sig: SmallMap::from_vec(buffers.sig),
-            bounds: buffers.bounds,
-            succ: buffers.succ,
+            sig: SmallMap::from_vec(take(&mut buffers.sig)),
+            bounds: take(&mut buffers.bounds),
+            succ: take(&mut buffers.succ),
             members: Vec::new(),
-            diseqs: buffers.diseqs,
-            edges: buffers.edges,
-            mentioned: buffers.mentioned,
+            diseqs: take(&mut buffers.diseqs),
+            edges: take(&mut buffers.edges),
+            mentioned: take(&mut buffers.mentioned),
+            recycled: Some(buffers),
             derived: Vec::new(),
             conflict: None,
             answers: RefCell::new(Vec::new()),
@@ -354,7 +358,9 @@ impl<'l> Closure<'l> {
         // order or clause: it stays a plain look-up, outside the union-find. Rules
         // match values as atoms, so with rules every value enters.
         let mut mentioned = std::mem::take(&mut closure.mentioned);
-        if logic.rules().is_empty() {
+        let atoms_and_values =
+            !values.is_empty() && !(inputs.facts.atoms().is_empty() && inputs.extra.is_empty());
+        if logic.rules().is_empty() && atoms_and_values {
             let store = logic.terms();
             for (i, fact) in inputs.facts.atoms().iter().enumerate() {
                 if keep(values.len() + i) {

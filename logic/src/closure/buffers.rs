@@ -9,7 +9,7 @@ use crate::term::{Symbol, TermId, Value};
 /// and the next one built on the same thread takes them. Planning builds a closure per
 /// state and drops it microseconds later; a dozen fresh vectors each time cost as much
 /// as the reasoning over a few facts.
-#[derive(Default)]
+#[derive(Clone, Debug, Default)]
 pub(super) struct Buffers {
     pub(super) nodes: Vec<NodeKey>,
     pub(super) loose: Vec<(Symbol, Value)>,
@@ -32,7 +32,9 @@ impl Buffers {
     /// Elements beyond which a vector is freed rather than kept.
     const KEPT: usize = 1024;
 
-    pub(super) fn take() -> Buffers {
+    /// A set of buffers, boxed: the closure moves the vectors out and keeps the box,
+    /// so that nothing larger than a pointer is copied on the way in or back.
+    pub(super) fn take() -> Box<Buffers> {
         BUFFERS
             .try_with(|pool| pool.try_borrow_mut().ok().and_then(|mut pool| pool.pop()))
             .ok()
@@ -40,7 +42,7 @@ impl Buffers {
             .unwrap_or_default()
     }
 
-    fn give_back(mut self) {
+    fn give_back(mut self: Box<Self>) {
         let large = [
             self.nodes.capacity(),
             self.state.capacity(),
@@ -76,26 +78,27 @@ impl Buffers {
 }
 
 thread_local! {
-    static BUFFERS: RefCell<Vec<Buffers>> = const { RefCell::new(Vec::new()) };
+    static BUFFERS: RefCell<Vec<Box<Buffers>>> = const { RefCell::new(Vec::new()) };
 }
 
 impl Drop for Closure<'_> {
     fn drop(&mut self) {
-        Buffers {
-            nodes: std::mem::take(&mut self.nodes),
-            loose: std::mem::take(&mut self.loose),
-            ops: std::mem::take(&mut self.ops),
-            term_nodes: self.term_nodes.take_vec(),
-            state: std::mem::take(&mut self.state),
-            lits: std::mem::take(&mut self.lits),
-            lit_seen: self.lit_seen.take_vec(),
-            sig: self.sig.take_vec(),
-            bounds: std::mem::take(&mut self.bounds),
-            succ: std::mem::take(&mut self.succ),
-            diseqs: std::mem::take(&mut self.diseqs),
-            edges: std::mem::take(&mut self.edges),
-            mentioned: std::mem::take(&mut self.mentioned),
-        }
-        .give_back();
+        let Some(mut shell) = self.recycled.take() else {
+            return;
+        };
+        shell.nodes = std::mem::take(&mut self.nodes);
+        shell.loose = std::mem::take(&mut self.loose);
+        shell.ops = std::mem::take(&mut self.ops);
+        shell.term_nodes = self.term_nodes.take_vec();
+        shell.state = std::mem::take(&mut self.state);
+        shell.lits = std::mem::take(&mut self.lits);
+        shell.lit_seen = self.lit_seen.take_vec();
+        shell.sig = self.sig.take_vec();
+        shell.bounds = std::mem::take(&mut self.bounds);
+        shell.succ = std::mem::take(&mut self.succ);
+        shell.diseqs = std::mem::take(&mut self.diseqs);
+        shell.edges = std::mem::take(&mut self.edges);
+        shell.mentioned = std::mem::take(&mut self.mentioned);
+        shell.give_back();
     }
 }
