@@ -356,15 +356,7 @@ impl Logic {
         if let Some(answer) = regress::plan(self, facts, goal, options) {
             return answer;
         }
-        let root = Closure::build(
-            self,
-            &Inputs {
-                facts,
-                keep: None,
-                extra: &[],
-            },
-        );
-        self.plan_forward(facts, &root, goal, options)
+        self.plan_forward_only(facts, goal, options)
     }
 
     /// [`Logic::plan`] on a closure already built over `facts`.
