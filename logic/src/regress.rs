@@ -719,6 +719,9 @@ impl Regression<'_> {
         self.s.candidates[candidates..].sort_unstable();
         let children = self.s.children.len();
         let subgoals = self.s.subgoals.len();
+        // Whether this node's subtree cuts a branch for want of depth, its children's
+        // pruning included (it decides what the memo may remember).
+        let cut_before = std::mem::replace(&mut self.cut, false);
         let mut outcome = Outcome::NotFound;
         for i in candidates..self.s.candidates.len() {
             let step = self.s.candidates[i];
@@ -730,8 +733,27 @@ impl Regression<'_> {
                 outcome = Outcome::Budget;
                 break;
             }
+            // A pre too costly for the steps left: the regressed subgoal, which holds
+            // it, would be pruned; nothing is built.
+            let pre_h = match step {
+                StepRef::Task(id) => self.index.literal_task(id).map_or(INF, |(pre, _)| {
+                    pre.iter().map(|&l| self.cost(l)).max().unwrap_or(0)
+                }),
+                StepRef::Assign(_) => 0,
+            };
+            if pre_h > left - 1 {
+                self.cut |= pre_h != INF;
+                continue;
+            }
             let at = self.s.subgoals.len();
             if !self.regress(start, len, step) {
+                continue;
+            }
+            let child_len = self.s.subgoals.len() - at;
+            let h = self.h(at, child_len);
+            if h > left - 1 {
+                self.cut |= h != INF;
+                self.s.subgoals.truncate(at);
                 continue;
             }
             let regressed = &self.s.subgoals[at..];
@@ -743,8 +765,6 @@ impl Regression<'_> {
                 self.s.subgoals.truncate(at);
                 continue;
             }
-            let child_len = self.s.subgoals.len() - at;
-            let h = self.h(at, child_len);
             self.s.children.push(Child {
                 h,
                 step,
@@ -754,7 +774,6 @@ impl Regression<'_> {
         }
         if !matches!(outcome, Outcome::Budget) {
             self.s.children[children..].sort_by_key(|c| (c.h, c.step));
-            let cut_before = std::mem::replace(&mut self.cut, false);
             for i in children..self.s.children.len() {
                 let child = self.s.children[i];
                 match self.search(child.start as usize, child.len as usize, left - 1) {
@@ -775,8 +794,8 @@ impl Regression<'_> {
                 let key = SubgoalKey::new(&self.s.subgoals[start..start + len]);
                 self.s.memo.insert(key, proven);
             }
-            self.cut |= cut_before;
         }
+        self.cut |= cut_before;
         self.s.candidates.truncate(candidates);
         self.s.children.truncate(children);
         self.s.subgoals.truncate(subgoals);
