@@ -359,7 +359,7 @@ impl<'l> Closure<'l> {
         // match values as atoms, so with rules every value enters.
         let mut mentioned = std::mem::take(&mut closure.mentioned);
         let atoms_and_values =
-            !values.is_empty() && !(inputs.facts.atoms().is_empty() && inputs.extra.is_empty());
+            !values.is_empty() && (!inputs.facts.atoms().is_empty() || !inputs.extra.is_empty());
         if logic.rules().is_empty() && atoms_and_values {
             let store = logic.terms();
             for (i, fact) in inputs.facts.atoms().iter().enumerate() {

@@ -78,6 +78,8 @@ impl Buffers {
 }
 
 thread_local! {
+    // Boxed on purpose: a set moves in and out of a closure as one pointer.
+    #[allow(clippy::vec_box)]
     static BUFFERS: RefCell<Vec<Box<Buffers>>> = const { RefCell::new(Vec::new()) };
 }
 
