@@ -904,9 +904,9 @@ fn plan_with(
             let holds = facts
                 .value(var)
                 .is_some_and(|known| same_value(known, value));
-            let posts = index.posts(var);
+            let assignable = !index.posts(var).any && logic.is_controllable(var);
             !holds
-                && !(!posts.any && logic.is_controllable(var))
+                && !assignable
                 && logic
                     .producers_of(var)
                     .iter()
