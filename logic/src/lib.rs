@@ -21,7 +21,9 @@
 //!   domain's rules. [`Knowledge`] keeps one such closure to answer many queries.
 //! - Queries: [`Logic::holds`] answers [`Truth`]; [`Logic::consistent`] answers
 //!   `Ok` or a [`Conflict`] naming the facts that clash, with a readable proof.
-//! - [`plan`]: shortest sequences of tasks ([`Logic::plan`]).
+//! - [`plan`]: shortest sequences of tasks ([`Logic::plan`]): by regression from the
+//!   goal when its tasks and goal are literals (`regress`, private), by a forward
+//!   search over states otherwise.
 //!
 //! # Semantics of the builtin theory
 //! - `==` is an equivalence and a congruence: from `x == y`, `f(x)` and `f(y)` are one
@@ -65,15 +67,17 @@ pub mod value;
 
 mod closure;
 mod query;
+mod regress;
 mod rules;
 
 use std::collections::BTreeMap;
 use std::fmt;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 pub use facts::{AtomFact, FactId, FactOrigin, Facts, Provenance, ValueFact};
 pub use plan::{
-    NoPlan, NoPlanReason, Plan, PlanOptions, ReplayError, Step, StepError, Task, TaskError, TaskId,
+    NoPlan, NoPlanReason, Plan, PlanOptions, ReplayError, Search, Step, StepError, Task, TaskError,
+    TaskId,
 };
 pub use query::{ClashingFact, Conflict, Knowledge, Truth};
 pub use rules::{Rule, RuleError, RuleId};
@@ -113,10 +117,17 @@ pub struct Logic {
     controllable: Vec<Symbol>,
     /// For each variable, the tasks whose post mentions it (in registration order):
     /// planning reaches tasks through this index, never by scanning all of them.
-    producers: BTreeMap<Symbol, Vec<TaskId>>,
+    /// (By symbol index: symbols are dense.)
+    producers: Vec<Vec<TaskId>>,
     /// The `(variable, value)` pairs the tasks' pres ask for, in registration order
     /// without duplicates: the candidate assignments of controllable variables.
     pre_asked: Vec<(Symbol, Value)>,
+    /// The tasks' literals, what planning by regression reads.
+    literals: regress::LiteralIndex,
+    /// Per task: whether its post can hold on its own (a pure function of the logic,
+    /// worked out once when planning first asks; forgotten when functions or rules
+    /// change).
+    post_consistent: Vec<OnceLock<bool>>,
     limits: Limits,
 }
 
@@ -155,6 +166,7 @@ impl Logic {
     /// Changes the reasoning bounds.
     pub fn set_limits(&mut self, limits: Limits) {
         self.limits = limits;
+        self.forget_derived();
     }
 
     /// Registers (or replaces) the evaluator of the domain function `name`.
@@ -165,7 +177,27 @@ impl Logic {
     ) -> Symbol {
         let symbol = self.terms.symbol(name);
         self.functions.insert(symbol, Arc::new(eval));
+        self.forget_derived();
         symbol
+    }
+
+    /// What was worked out from the functions, rules and limits, now changed.
+    fn forget_derived(&mut self) {
+        self.post_consistent.fill_with(OnceLock::new);
+    }
+
+    /// Whether task `id`'s post atoms, on their own, are consistent.
+    pub(crate) fn post_consistent(&self, id: TaskId) -> bool {
+        let Some(task) = self.task(id) else {
+            return false;
+        };
+        *self.post_consistent[id.0 as usize].get_or_init(|| {
+            let mut post = Facts::new();
+            for &atom in &task.post {
+                post.assert(atom, Provenance::Task(id));
+            }
+            self.knowledge(&post).is_consistent()
+        })
     }
 
     pub(crate) fn function(&self, symbol: Symbol) -> Option<&FunctionEval> {
@@ -183,6 +215,7 @@ impl Logic {
         let rule = rules::Rule::new(&self.terms, name, premises, conclusions)?;
         let id = RuleId(self.rules.len() as u32);
         self.rules.push(rule);
+        self.forget_derived();
         Ok(id)
     }
 
@@ -201,7 +234,11 @@ impl Logic {
         let id = TaskId(self.tasks.len() as u32);
         let task = Task::new(&self.terms, id, name, pre, post)?;
         for &var in task.touched() {
-            self.producers.entry(var).or_default().push(id);
+            let slot = var.index() as usize;
+            if self.producers.len() <= slot {
+                self.producers.resize_with(slot + 1, Vec::new);
+            }
+            self.producers[slot].push(id);
         }
         let mut asked = Vec::new();
         for &atom in &task.pre {
@@ -212,6 +249,8 @@ impl Logic {
                 self.pre_asked.push(pair);
             }
         }
+        self.literals.add_task(&self.terms, &task);
+        self.post_consistent.push(OnceLock::new());
         self.tasks.push(task);
         Ok(id)
     }
@@ -231,7 +270,9 @@ impl Logic {
     }
 
     pub(crate) fn producers_of(&self, var: Symbol) -> &[TaskId] {
-        self.producers.get(&var).map_or(&[], Vec::as_slice)
+        self.producers
+            .get(var.index() as usize)
+            .map_or(&[], Vec::as_slice)
     }
 
     /// Whether some task's post gives `var` a value of its own (`var == c`,

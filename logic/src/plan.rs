@@ -40,12 +40,37 @@
 //! as `loco::goal == 5`; `pos == goal` reads the agent's own `pos`, so it comes here.
 //!
 //! A *plan* is a sequence of applicable steps after which every goal atom holds. The
-//! planner returns a shortest one (breadth first; from each state, steps are tried in
-//! the order: tasks whose post contains a goal atom as written, by id, then the other
-//! tasks by id, then assignments), never using an excluded task, within a depth and
-//! a node budget (a node is one step tried).
+//! planner returns a shortest one, never using an excluded task, within a depth bound
+//! and a node budget (a node is one step tried on one state or subgoal). A budget
+//! that runs out is its own answer, [`NoPlanReason::BudgetExhausted`]: the search
+//! stopped before it knew, which is no proof that no plan exists.
 //!
-//! # Search
+//! # Search: regression first, forward for the rest
+//! Most agents' tasks give variables values (`isEmpty == false`, `heading ==
+//! orientation::forward`), and so do most goals. On that *literal fragment* the planner
+//! regresses from the goal, as the paper's logic layer (`crate::regress`: it starts
+//! from the goal, only looks at the tasks that can contribute, and prunes with an
+//! admissible h_max, memoised subgoals and duplicate subgoals; plans found that way
+//! are [`Search::Regression`]). What cannot be regressed exactly there goes, whole,
+//! to the forward search below ([`Search::Forward`]):
+//! - the logic has rules (a rule can make an atom true that no task posts);
+//! - the facts hold atoms, not only values (an atom can link variables);
+//! - a goal atom is not a literal (`distance(a, b) < threshold`, `pos == goal`,
+//!   `speed > 2`, `v != 3`);
+//! - a task that is not excluded, with a pre or a post that is not a literal, posts
+//!   over a variable the goal's regression needs (its post can change a needed
+//!   literal in ways the fragment does not model: `goal == pos` makes `goal == 5`
+//!   true when `pos` is 5). Such tasks over other variables are never needed, and
+//!   the regression stays.
+//!
+//! So numeric and order conditions, domain functions, rules and non-literal posts keep
+//! the forward search's semantics exactly; only its cost differs. Which plan is
+//! returned among several shortest ones: regression tries, from the goal backwards, the
+//! steps whose subgoal has the smallest h_max first, then tasks by id, then
+//! assignments; the forward search tries, from each state, tasks whose post contains a
+//! goal atom as written (by id), then the other tasks by id, then assignments.
+//!
+//! # Forward search
 //! Breadth first over states, with states already seen pruned (the future of a state
 //! does not depend on the path to it). Only *reached* steps are tried: starting from
 //! the goal's variables, a task is reached when its post mentions a reached variable
@@ -59,13 +84,15 @@
 //! variables, so a state's cost follows what is reached, not the agent's size.
 //! Goal atoms whose own reach contains no step can never change; when one of them
 //! does not hold, the answer is [`NoPlanReason::Unproducible`] without any search.
+//! Memory is bounded by the node budget: each node keeps at most one state.
 //!
 //! Limits of exactness: variables are linked through facts, tasks and rules, not
 //! through shared constants; so a domain function without evaluator applied to two
 //! unrelated variables that happen to hold the same value (`f(a)`, `f(b)`, `a == b`
 //! only because both are 3) may see the planner miss a link a forward search over
-//! every task would use. The property test `planner_agrees_with_brute_force` checks
-//! the exactness on random domains of value, equality and order conditions.
+//! every task would use. The property tests (`tests/planner_props.rs`) check both
+//! searches against a brute-force enumeration on random domains of value, equality and
+//! order conditions, and regression alone on branching agents of literal tasks.
 
 use std::fmt;
 
@@ -73,6 +100,7 @@ use super::Logic;
 use super::closure::{Closure, FxMap, Inputs};
 use super::facts::{Facts, Provenance, StateKey};
 use super::query::{Conflict, explain, holds_in};
+use super::regress;
 use super::term::{BinOp, Symbol, Term, TermId, TermStore, UnOp, Value};
 
 /// A task's id, given by [`Logic::add_task`] in registration order.
@@ -157,11 +185,22 @@ pub enum Step {
     Assign { var: Symbol, value: Value },
 }
 
-/// A plan: its steps in order, and the nodes explored to find it.
+/// A plan: its steps in order, the nodes explored to find it, and the search that
+/// found it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Plan {
     pub steps: Vec<Step>,
     pub nodes: usize,
+    pub search: Search,
+}
+
+/// Which search answered a query (see [`super::plan`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Search {
+    /// Regression from the goal over the literal fragment (the common case).
+    Regression,
+    /// Breadth first over states, for what the fragment does not cover.
+    Forward,
 }
 
 impl Plan {
@@ -188,22 +227,43 @@ pub struct PlanOptions {
     pub excluded: Vec<TaskId>,
 }
 
+impl PlanOptions {
+    /// The default longest plan.
+    pub const DEFAULT_MAX_DEPTH: usize = 8;
+    /// The default node budget: the problems of `logic/BENCHMARKS.md` (1,000 tasks
+    /// that branch) need at most a few hundred nodes by regression.
+    pub const DEFAULT_MAX_NODES: usize = 20_000;
+}
+
 impl Default for PlanOptions {
     fn default() -> Self {
         PlanOptions {
-            max_depth: 8,
-            max_nodes: 20_000,
+            max_depth: Self::DEFAULT_MAX_DEPTH,
+            max_nodes: Self::DEFAULT_MAX_NODES,
             excluded: Vec::new(),
         }
     }
 }
 
-/// No plan, and why.
+/// No plan was returned, and why: either none exists within the bounds (the reasons
+/// say which bound or which atoms), or the search ran out of budget first
+/// ([`NoPlan::budget_exhausted`]), which proves nothing about the goal.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct NoPlan {
     pub reasons: Vec<NoPlanReason>,
     /// Nodes explored before giving up.
     pub nodes: usize,
+}
+
+impl NoPlan {
+    /// The budget, in nodes, that ran out before the search could decide; `None` when
+    /// the search did decide that no plan exists within its bounds.
+    pub fn budget_exhausted(&self) -> Option<usize> {
+        self.reasons.iter().find_map(|reason| match reason {
+            NoPlanReason::BudgetExhausted { nodes } => Some(*nodes),
+            _ => None,
+        })
+    }
 }
 
 /// One reason for [`NoPlan`].
@@ -217,10 +277,13 @@ pub enum NoPlanReason {
     },
     /// Every sequence of reached steps up to the depth bound was tried.
     DepthBound { max_depth: usize },
-    /// The node budget ran out.
-    NodeBound { max_nodes: usize },
-    /// Every reachable state was explored (shorter than the depth bound): the steps
-    /// that could produce the goal never become applicable.
+    /// The search stopped when its budget of `nodes` ran out, before it could find a
+    /// plan or prove there is none: not a proof that no plan exists (a larger budget
+    /// may find one).
+    BudgetExhausted { nodes: usize },
+    /// No plan exists at any length: the steps that could produce the goal never
+    /// become applicable (every reachable state was explored, or the relaxed
+    /// reachability of regression never reaches a goal literal).
     Exhausted,
     /// The current facts are inconsistent.
     Inconsistent(Conflict),
@@ -228,6 +291,15 @@ pub enum NoPlanReason {
 
 impl fmt::Display for NoPlan {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(nodes) = self.budget_exhausted() {
+            // Not "no plan": the search stopped before it knew.
+            let unit = if nodes == 1 { "node" } else { "nodes" };
+            return write!(
+                f,
+                "the planner's budget of {nodes} {unit} was exhausted before it found a \
+                 plan or proved there is none"
+            );
+        }
         write!(f, "no plan ({} nodes explored)", self.nodes)?;
         for reason in &self.reasons {
             match reason {
@@ -237,9 +309,7 @@ impl fmt::Display for NoPlan {
                 NoPlanReason::DepthBound { max_depth } => {
                     write!(f, "; none within {max_depth} steps")?
                 }
-                NoPlanReason::NodeBound { max_nodes } => {
-                    write!(f, "; node budget of {max_nodes} exhausted")?
-                }
+                NoPlanReason::BudgetExhausted { .. } => {}
                 NoPlanReason::Exhausted => {
                     write!(f, "; every reachable state explored, the tasks never apply")?
                 }
@@ -283,6 +353,34 @@ impl Logic {
         goal: &[TermId],
         options: &PlanOptions,
     ) -> Result<Plan, NoPlan> {
+        if let Some(answer) = regress::plan(self, facts, goal, options) {
+            return answer;
+        }
+        self.plan_forward_only(facts, goal, options)
+    }
+
+    /// [`Logic::plan`] on a closure already built over `facts`.
+    pub(crate) fn plan_from<'l>(
+        &'l self,
+        facts: &Facts,
+        root: &Closure<'l>,
+        goal: &[TermId],
+        options: &PlanOptions,
+    ) -> Result<Plan, NoPlan> {
+        if let Some(answer) = regress::plan(self, facts, goal, options) {
+            return answer;
+        }
+        self.plan_forward(facts, root, goal, options)
+    }
+
+    /// The forward search alone, whatever the query: what the fragment does not cover,
+    /// and the reference regression is tested against.
+    pub fn plan_forward_only(
+        &self,
+        facts: &Facts,
+        goal: &[TermId],
+        options: &PlanOptions,
+    ) -> Result<Plan, NoPlan> {
         let root = Closure::build(
             self,
             &Inputs {
@@ -291,11 +389,10 @@ impl Logic {
                 extra: &[],
             },
         );
-        self.plan_from(facts, &root, goal, options)
+        self.plan_forward(facts, &root, goal, options)
     }
 
-    /// [`Logic::plan`] on a closure already built over `facts`.
-    pub(crate) fn plan_from<'l>(
+    fn plan_forward<'l>(
         &'l self,
         facts: &Facts,
         root: &Closure<'l>,
@@ -316,7 +413,18 @@ impl Logic {
             return Ok(Plan {
                 steps: Vec::new(),
                 nodes: 0,
+                search: Search::Forward,
             });
+        }
+        // The usual one-step plan: the breadth-first order tries the tasks whose post
+        // contains a goal atom as written first, so they are tried before anything else
+        // is built; the answer is the one the full search would give.
+        let mut nodes = 0;
+        if options.max_depth > 0 {
+            match self.one_step(facts, root, goal, &open, options) {
+                Ok(plan) => return Ok(plan),
+                Err(tried) => nodes = tried,
+            }
         }
         let (mut steps, vars) = self.reached_from(facts, goal, goal, &options.excluded);
         // Producers of a goal atom first: the usual one-step plan is then found
@@ -332,11 +440,12 @@ impl Logic {
         });
         // A goal of one atom: its reach is the goal's, no need to walk it twice.
         let unproducible: Vec<TermId> = if steps.is_empty() {
-            open
+            open.clone()
         } else if open.len() == 1 && goal.len() == 1 {
             Vec::new()
         } else {
-            open.into_iter()
+            open.iter()
+                .copied()
                 .filter(|&atom| {
                     self.reached_from(facts, &[atom], goal, &options.excluded)
                         .0
@@ -361,7 +470,7 @@ impl Logic {
         // Facts over variables nothing reached mentions cannot change nor matter:
         // states carry only the others, so their cost follows what is reached.
         if facts.all_within(self.terms(), &vars) {
-            return self.breadth_first(facts, root, goal, &steps, options);
+            return self.breadth_first(facts, root, goal, &open, &steps, nodes, options);
         }
         let relevant = facts.restricted_to(self.terms(), &vars);
         let root = Closure::build(
@@ -372,27 +481,108 @@ impl Logic {
                 extra: &[],
             },
         );
-        self.breadth_first(&relevant, &root, goal, &steps, options)
+        self.breadth_first(&relevant, &root, goal, &open, &steps, nodes, options)
     }
 
+    /// A plan of one task whose post contains a goal atom as written (by id), or the
+    /// nodes tried.
+    fn one_step<'l>(
+        &'l self,
+        facts: &Facts,
+        root: &Closure<'l>,
+        goal: &[TermId],
+        open: &[TermId],
+        options: &PlanOptions,
+    ) -> Result<Plan, usize> {
+        let mut producers: Vec<TaskId> = Vec::new();
+        let mut vars = Vec::new();
+        for &atom in goal {
+            vars.clear();
+            self.terms().collect_vars(atom, &mut vars);
+            for &var in &vars {
+                for &id in self.producers_of(var) {
+                    let posts = self.task(id).is_some_and(|task| task.post.contains(&atom));
+                    if posts && !options.excluded.contains(&id) {
+                        producers.push(id);
+                    }
+                }
+            }
+        }
+        producers.sort_unstable();
+        producers.dedup();
+        // A state of values only, without rules: after the task, the values it did not
+        // touch cannot interact with its post (no atom links them, and every variable
+        // the post mentions was forgotten), so the state is consistent exactly when the
+        // post is on its own, and a goal atom the post asserts then holds.
+        let values_only = self.rules().is_empty() && facts.atoms().is_empty();
+        let mut nodes = 0;
+        for id in producers {
+            if nodes == options.max_nodes {
+                break;
+            }
+            nodes += 1;
+            let step = Step::Task(id);
+            if self.applicable(root, facts, &step, open).is_err() {
+                continue;
+            }
+            let posted = |atom: &TermId| self.task(id).is_some_and(|t| t.post.contains(atom));
+            if values_only && goal.iter().all(posted) {
+                if !self.post_consistent(id) {
+                    continue;
+                }
+                return Ok(Plan {
+                    steps: vec![step],
+                    nodes,
+                    search: Search::Forward,
+                });
+            }
+            let successor = self.next_state(facts, &step);
+            let inputs = Inputs {
+                facts: &successor,
+                keep: None,
+                extra: &[],
+            };
+            let after = Closure::build(self, &inputs);
+            // An atom the task just asserted holds on a consistent state.
+            let reached = after.conflict.is_none()
+                && goal.iter().all(|&atom| {
+                    posted(&atom) || holds_in(self, &successor, &after, atom).is_true()
+                });
+            if reached {
+                return Ok(Plan {
+                    steps: vec![step],
+                    nodes,
+                    search: Search::Forward,
+                });
+            }
+        }
+        Err(nodes)
+    }
+
+    /// `open`: the goal atoms that do not hold on `facts`, so that a step whose post
+    /// has one of them is known not to hold already; `nodes`: already tried.
+    #[allow(clippy::too_many_arguments)]
     fn breadth_first<'l>(
         &'l self,
         facts: &Facts,
         root: &Closure<'l>,
         goal: &[TermId],
+        open: &[TermId],
         steps: &[Step],
+        nodes: usize,
         options: &PlanOptions,
     ) -> Result<Plan, NoPlan> {
+        // The root's facts are borrowed (node 0 holds none), and the states seen are
+        // keyed only once a successor must be kept: a one-step plan copies no state.
         let mut arena = vec![SearchNode {
-            facts: facts.clone(),
+            facts: Facts::new(),
             parent: 0,
             step: None,
         }];
         let mut closures: Vec<Option<Closure<'l>>> = vec![None];
         let mut seen: FxMap<StateKey, ()> = FxMap::default();
-        seen.insert(facts.state_key(), ());
         let mut frontier = vec![0usize];
-        let mut nodes = 0usize;
+        let mut nodes = nodes;
         for _depth in 0..options.max_depth {
             let mut next = Vec::new();
             for &index in &frontier {
@@ -410,15 +600,20 @@ impl Logic {
                 for step in steps {
                     nodes += 1;
                     if nodes > options.max_nodes {
-                        let reason = NoPlanReason::NodeBound {
-                            max_nodes: options.max_nodes,
+                        let reason = NoPlanReason::BudgetExhausted {
+                            nodes: options.max_nodes,
                         };
                         return Err(NoPlan {
                             reasons: vec![reason],
                             nodes: nodes - 1,
                         });
                     }
-                    let Ok(successor) = self.successor(closure, &arena[index].facts, step) else {
+                    let (state, known_false) = if index == 0 {
+                        (facts, open)
+                    } else {
+                        (&arena[index].facts, &[][..])
+                    };
+                    let Ok(successor) = self.successor(closure, state, step, known_false) else {
                         continue;
                     };
                     let inputs = Inputs {
@@ -436,7 +631,15 @@ impl Logic {
                     {
                         let mut steps = path_to(&arena, index);
                         steps.push(step.clone());
-                        return Ok(Plan { steps, nodes });
+                        let search = Search::Forward;
+                        return Ok(Plan {
+                            steps,
+                            nodes,
+                            search,
+                        });
+                    }
+                    if seen.is_empty() {
+                        seen.insert(facts.state_key(), ());
                     }
                     if seen.insert(successor.state_key(), ()).is_none() {
                         born.push((successor, after, step.clone()));
@@ -479,7 +682,7 @@ impl Logic {
                 extra: &[],
             },
         );
-        let successor = self.successor(&closure, facts, step)?;
+        let successor = self.successor(&closure, facts, step, &[])?;
         if let Some(conflict) = self.knowledge(&successor).conflict() {
             return Err(StepError::Inconsistent(conflict));
         }
@@ -527,12 +730,28 @@ impl Logic {
         steps
     }
 
+    /// The state after `step` from `facts` (whose closure is `closure`), or why it does
+    /// not apply; `known_false`: atoms known not to hold on `facts`.
     fn successor(
         &self,
         closure: &Closure<'_>,
         facts: &Facts,
         step: &Step,
+        known_false: &[TermId],
     ) -> Result<Facts, StepError> {
+        self.applicable(closure, facts, step, known_false)?;
+        Ok(self.next_state(facts, step))
+    }
+
+    /// Whether `step` applies on `facts` (pre holds, effect not already holding),
+    /// before the next state is checked for consistency.
+    fn applicable(
+        &self,
+        closure: &Closure<'_>,
+        facts: &Facts,
+        step: &Step,
+        known_false: &[TermId],
+    ) -> Result<(), StepError> {
         match step {
             Step::Task(id) => {
                 let task = self.task(*id).ok_or(StepError::UnknownTask(*id))?;
@@ -543,19 +762,13 @@ impl Logic {
                 {
                     return Err(StepError::PreNotHolding(atom));
                 }
-                if task
-                    .post
-                    .iter()
-                    .all(|&atom| holds_in(self, facts, closure, atom).is_true())
-                {
+                let holds = |atom: &TermId| {
+                    !known_false.contains(atom) && holds_in(self, facts, closure, *atom).is_true()
+                };
+                if task.post.iter().all(holds) {
                     return Err(StepError::AlreadyHolds);
                 }
-                let mut next = facts.clone();
-                next.forget_vars(self.terms(), &task.touched);
-                for &atom in &task.post {
-                    next.assert(atom, Provenance::Task(*id));
-                }
-                Ok(next)
+                Ok(())
             }
             Step::Assign { var, value } => {
                 if facts
@@ -564,12 +777,30 @@ impl Logic {
                 {
                     return Err(StepError::AlreadyHolds);
                 }
-                let mut next = facts.clone();
-                next.forget_vars(self.terms(), &[*var]);
-                next.set_value(*var, value.clone(), Provenance::Assignment);
-                Ok(next)
+                Ok(())
             }
         }
+    }
+
+    /// The state after a step that applies (the frame rule, see [`super::plan`]).
+    fn next_state(&self, facts: &Facts, step: &Step) -> Facts {
+        let mut next = facts.clone();
+        match step {
+            Step::Task(id) => {
+                let Some(task) = self.task(*id) else {
+                    return next;
+                };
+                next.forget_vars(self.terms(), &task.touched);
+                for &atom in &task.post {
+                    next.assert(atom, Provenance::Task(*id));
+                }
+            }
+            Step::Assign { var, value } => {
+                next.forget_vars(self.terms(), &[*var]);
+                next.set_value(*var, value.clone(), Provenance::Assignment);
+            }
+        }
+        next
     }
 
     /// The steps reached from `goal` (see the module doc), tasks by id then
@@ -634,20 +865,24 @@ impl Logic {
     /// the values asked by the goal or by any task's pre (whether reached or not, so
     /// that the candidates depend on the variable only), in a deterministic order.
     fn assignments(&self, goal: &[TermId], reached: impl Fn(Symbol) -> bool) -> Vec<Step> {
+        let mut steps: Vec<Step> = Vec::new();
+        if self.controllable.is_empty() {
+            return steps;
+        }
         let mut found: Vec<(Symbol, Value)> = Vec::new();
         for &condition in goal {
             asked_values(self.terms(), condition, true, &mut found);
         }
-        found.extend(self.pre_asked().iter().cloned());
-        let mut steps: Vec<Step> = Vec::new();
-        for (var, value) in found {
-            let step = Step::Assign { var, value };
-            if self.is_controllable(var)
-                && self.producers_of(var).is_empty()
-                && reached(var)
-                && !steps.contains(&step)
-            {
-                steps.push(step);
+        let asked = found.iter().chain(self.pre_asked());
+        for (var, value) in asked {
+            if self.is_controllable(*var) && self.producers_of(*var).is_empty() && reached(*var) {
+                let step = Step::Assign {
+                    var: *var,
+                    value: value.clone(),
+                };
+                if !steps.contains(&step) {
+                    steps.push(step);
+                }
             }
         }
         steps
