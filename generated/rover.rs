@@ -1643,7 +1643,7 @@ pub fn pos_model(
                             let v0 = rt::VarRef::new("pos", "goal");
                             let v1 = rt::VarRef::new("pos", "current");
                             let v2 = rt::VarRef::new("pos", "goalThreshold");
-                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| support::lt(
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
                                 domain
                                     .distance(
                                         support::read::<Point>(scope, &v0)?,
@@ -1704,7 +1704,7 @@ pub fn pos_model(
                             let v0 = rt::VarRef::new("pos", "goal");
                             let v1 = rt::VarRef::new("pos", "current");
                             let v2 = rt::VarRef::new("pos", "goalThreshold");
-                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| support::lt(
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
                                 domain
                                     .distance(
                                         support::read::<Point>(scope, &v0)?,
@@ -1752,7 +1752,7 @@ pub fn pos_model(
                             let v0 = rt::VarRef::new("pos", "goal");
                             let v1 = rt::VarRef::new("pos", "current");
                             let v2 = rt::VarRef::new("pos", "goalThreshold");
-                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| support::lt(
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
                                 domain
                                     .distance(
                                         support::read::<Point>(scope, &v0)?,
@@ -1818,7 +1818,7 @@ pub fn pos_model(
                             let v0 = rt::VarRef::new("pos", "goal");
                             let v1 = rt::VarRef::new("pos", "current");
                             let v2 = rt::VarRef::new("pos", "goalThreshold");
-                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| support::lt(
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
                                 domain
                                     .distance(
                                         support::read::<Point>(scope, &v0)?,
@@ -1870,7 +1870,7 @@ pub fn pos_model(
                             let v0 = rt::VarRef::new("pos", "goal");
                             let v1 = rt::VarRef::new("pos", "current");
                             let v2 = rt::VarRef::new("pos", "goalThreshold");
-                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| support::lt(
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
                                 domain
                                     .distance(
                                         support::read::<Point>(scope, &v0)?,
@@ -1921,7 +1921,7 @@ pub fn pos_model(
                             let v0 = rt::VarRef::new("pos", "goal");
                             let v1 = rt::VarRef::new("pos", "current");
                             let v2 = rt::VarRef::new("pos", "goalThreshold");
-                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| support::lt(
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
                                 domain
                                     .distance(
                                         support::read::<Point>(scope, &v0)?,
@@ -1972,7 +1972,7 @@ pub fn pos_model(
                             let v0 = rt::VarRef::new("pos", "goal");
                             let v1 = rt::VarRef::new("pos", "current");
                             let v2 = rt::VarRef::new("pos", "goalThreshold");
-                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| support::lt(
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
                                 domain
                                     .distance(
                                         support::read::<Point>(scope, &v0)?,
@@ -3541,29 +3541,11 @@ pub mod support {
                 })
         })
     }
-    /// A constant initial value cannot fail but through a division by zero or a
-    /// NaN ordering; the variable then starts at its type's default.
-    pub fn constant<T: Default>(r: Result<T, EvalError>) -> T {
-        r.unwrap_or_default()
-    }
-    pub fn int_div(a: i64, b: i64) -> Result<i64, EvalError> {
-        if b == 0 { Err(EvalError::DivisionByZero) } else { Ok(a.wrapping_div(b)) }
-    }
-    fn order(a: f64, b: f64) -> Result<::std::cmp::Ordering, EvalError> {
-        a.partial_cmp(&b)
-            .ok_or_else(|| EvalError::TypeMismatch(format!("{a} and {b} are unordered")))
-    }
-    pub fn lt(a: f64, b: f64) -> Result<bool, EvalError> {
-        order(a, b).map(|o| o.is_lt())
-    }
-    pub fn le(a: f64, b: f64) -> Result<bool, EvalError> {
-        order(a, b).map(|o| o.is_le())
-    }
-    pub fn gt(a: f64, b: f64) -> Result<bool, EvalError> {
-        order(a, b).map(|o| o.is_gt())
-    }
-    pub fn ge(a: f64, b: f64) -> Result<bool, EvalError> {
-        order(a, b).map(|o| o.is_ge())
+    /// A constant initial value fails only where an operator has no value (an
+    /// int overflow, a division by zero, a double that is not finite); the
+    /// variable then starts at its type's default.
+    pub fn constant<T>(value: impl FnOnce() -> Result<T, EvalError>, default: T) -> T {
+        value().unwrap_or(default)
     }
     /// An argument of a pure function called by the runtime's interpreter.
     pub fn arg<T: SpecValue>(value: &Value) -> Result<T, String> {

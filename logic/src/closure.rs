@@ -17,6 +17,7 @@ use std::hash::{BuildHasherDefault, Hash, Hasher};
 
 use super::Logic;
 use super::facts::Facts;
+use super::ops;
 use super::query::Truth;
 use super::term::{BinOp, Symbol, Term, TermId, UnOp, Value};
 
@@ -697,14 +698,26 @@ impl<'l> Closure<'l> {
                 let op = *op;
                 let roots: Args = args.iter().map(|&arg| self.find(arg)).collect();
                 if !self.state[node as usize].evaluated {
-                    let values: Option<Vec<Value>> = roots
-                        .iter()
-                        .map(|&root| self.state[root as usize].value.clone())
-                        .collect();
-                    if let Some(values) = values {
-                        self.state[node as usize].evaluated = true;
-                        if let Some(result) = self.eval_op(op, &values) {
+                    if let OpKey::Bin(connective @ (BinOp::And | BinOp::Or)) = op {
+                        // Kleene: one side may decide before the other has a value.
+                        let side = |i: usize| {
+                            let root = *roots.get(i)?;
+                            self.state[root as usize].value.as_ref()
+                        };
+                        if let Some(result) = kleene(connective, side(0), side(1)) {
+                            self.state[node as usize].evaluated = true;
                             changed |= self.set_value(node, result);
+                        }
+                    } else {
+                        let values: Option<Vec<Value>> = roots
+                            .iter()
+                            .map(|&root| self.state[root as usize].value.clone())
+                            .collect();
+                        if let Some(values) = values {
+                            self.state[node as usize].evaluated = true;
+                            if let Some(result) = self.eval_op(op, &values) {
+                                changed |= self.set_value(node, result);
+                            }
                         }
                     }
                 }
@@ -748,6 +761,8 @@ impl<'l> Closure<'l> {
         }
     }
 
+    /// Ground evaluation: an operation without a value (an overflow, a division by
+    /// zero, a function that refuses) leaves the node without one, that is unknown.
     fn eval_op(&self, op: OpKey, values: &[Value]) -> Option<Value> {
         match op {
             OpKey::App(f) => (self.logic.function(f)?)(values),
@@ -755,15 +770,10 @@ impl<'l> Closure<'l> {
                 .first()?
                 .find_field(self.logic.terms().name(field))
                 .cloned(),
-            OpKey::Un(UnOp::Neg) => match values.first()? {
-                Value::Int(i) => i.checked_neg().map(Value::Int),
-                Value::Double(d) => Some(Value::Double(-d)),
-                _ => None,
-            },
-            OpKey::Un(UnOp::Not) => Some(Value::Bool(!values.first()?.boolean()?)),
+            OpKey::Un(op) => ops::unary(op, values.first()?).ok(),
             OpKey::Bin(op) => {
                 let [a, b] = values else { return None };
-                eval_binary(op, a, b)
+                ops::binary(op, a, b).ok()
             }
         }
     }
@@ -802,7 +812,7 @@ impl<'l> Closure<'l> {
         self.bounds.clear();
         self.bounds.resize(n, (None, None));
         for root in 0..n {
-            if let Some(number) = self.state[root].value.as_ref().and_then(Value::number) {
+            if let Some(number) = self.state[root].value.as_ref().and_then(bound_number) {
                 let exact = Some(Bound {
                     value: number,
                     strict: false,
@@ -1033,8 +1043,13 @@ impl<'l> Closure<'l> {
                 value: Some(value.clone()),
             };
         }
-        let values: Option<Vec<Value>> = resolved.into_iter().map(|r| r.value).collect();
-        let value = values.and_then(|values| self.eval_op(key_op, &values));
+        let value = if let OpKey::Bin(connective @ (BinOp::And | BinOp::Or)) = key_op {
+            let side = |i: usize| resolved.get(i).and_then(|r| r.value.as_ref());
+            kleene(connective, side(0), side(1))
+        } else {
+            let values: Option<Vec<Value>> = resolved.into_iter().map(|r| r.value).collect();
+            values.and_then(|values| self.eval_op(key_op, &values))
+        };
         Resolved { class, value }
     }
 
@@ -1047,11 +1062,17 @@ impl<'l> Closure<'l> {
             Some(Term::Binary(BinOp::Or, a, b)) => self.truth(*a, env).or(self.truth(*b, env)),
             Some(Term::Binary(op, a, b)) if op.is_comparison() => {
                 let (rel, a, b) = normalise(*op, *a, *b, true);
-                if a == b && !self.logic.terms().has_holes(a) {
-                    // The same term: reflexivity, even for a term no fact mentions.
+                let (ra, rb) = (self.resolve(a, env), self.resolve(b, env));
+                if a == b
+                    && ra.value.is_none()
+                    && !self.logic.terms().has_holes(a)
+                    && !self.evaluation_failed(a)
+                {
+                    // The same term: reflexivity, even for a term no fact mentions. Not
+                    // for one whose evaluation failed: `1 / 0 == 1 / 0` has no value.
                     return Truth::from_bool(matches!(rel, Rel::Eq | Rel::Le));
                 }
-                self.relation(rel, &self.resolve(a, env), &self.resolve(b, env))
+                self.relation(rel, &ra, &rb)
             }
             Some(Term::Const(Value::Bool(b))) => Truth::from_bool(*b),
             Some(_) => {
@@ -1065,6 +1086,26 @@ impl<'l> Closure<'l> {
         }
     }
 
+    /// Whether a term without a value reads only variables that have one: then its
+    /// evaluation failed (LANGUAGE.md §8.1), it is not merely unknown yet.
+    fn evaluation_failed(&self, term: TermId) -> bool {
+        let mut vars = Vec::new();
+        self.logic.terms().collect_vars(term, &mut vars);
+        vars.iter().all(|&var| self.var_value(var).is_some())
+    }
+
+    /// The value of a state variable in this closure, when known.
+    fn var_value(&self, var: Symbol) -> Option<&Value> {
+        match self.lookup(&NodeKey::Var(var)) {
+            Some(node) => self.state[self.find(node) as usize].value.as_ref(),
+            None => self
+                .loose
+                .binary_search_by_key(&var, |(v, _)| *v)
+                .ok()
+                .map(|i| &self.loose[i].1),
+        }
+    }
+
     fn relation(&self, rel: Rel, a: &Resolved, b: &Resolved) -> Truth {
         match rel {
             Rel::Eq => self.equal(a, b),
@@ -1075,11 +1116,12 @@ impl<'l> Closure<'l> {
     }
 
     fn equal(&self, a: &Resolved, b: &Resolved) -> Truth {
-        if a.class.is_some() && a.class == b.class {
-            return Truth::True;
-        }
+        // Values first: a class whose value is NaN is not equal to itself.
         if let (Some(x), Some(y)) = (&a.value, &b.value) {
             return x.equals(y).map_or(Truth::Unknown, Truth::from_bool);
+        }
+        if a.class.is_some() && a.class == b.class {
+            return Truth::True;
         }
         if let (Some(ca), Some(cb)) = (a.class, b.class)
             && self.diseqs.contains(&(ca.min(cb), ca.max(cb)))
@@ -1093,7 +1135,7 @@ impl<'l> Closure<'l> {
     }
 
     fn bounds(&self, r: &Resolved) -> (Option<Bound>, Option<Bound>) {
-        if let Some(number) = r.value.as_ref().and_then(Value::number) {
+        if let Some(number) = r.value.as_ref().and_then(bound_number) {
             let exact = Some(Bound {
                 value: number,
                 strict: false,
@@ -1451,7 +1493,8 @@ impl<'l> Closure<'l> {
                 out.push_str(store.name(*field));
             }
             NodeKey::Op(OpKey::Un(op), args) => {
-                out.push_str(if *op == UnOp::Neg { "-(" } else { "!(" });
+                out.push_str(op.as_str());
+                out.push('(');
                 if let Some(&a) = args.first() {
                     self.write_node(a, out, depth + 1);
                 }
@@ -1489,8 +1532,7 @@ impl<'l> Closure<'l> {
             Some(Term::Field(base, field)) => {
                 format!("{}.{}", self.pattern_text(*base, env), store.name(*field))
             }
-            Some(Term::Unary(UnOp::Not, a)) => format!("!({})", self.pattern_text(*a, env)),
-            Some(Term::Unary(UnOp::Neg, a)) => format!("-({})", self.pattern_text(*a, env)),
+            Some(Term::Unary(op, a)) => format!("{op}({})", self.pattern_text(*a, env)),
             Some(Term::Binary(op, a, b)) => format!(
                 "{} {} {}",
                 self.pattern_text(*a, env),
@@ -1577,35 +1619,18 @@ fn number_text(value: f64) -> String {
     }
 }
 
-/// Ground evaluation of a binary operator.
-pub(crate) fn eval_binary(op: BinOp, a: &Value, b: &Value) -> Option<Value> {
-    match op {
-        BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div => {
-            if let (Value::Int(x), Value::Int(y)) = (a, b) {
-                let result = match op {
-                    BinOp::Add => x.checked_add(*y),
-                    BinOp::Sub => x.checked_sub(*y),
-                    BinOp::Mul => x.checked_mul(*y),
-                    _ => x.checked_div(*y),
-                };
-                return result.map(Value::Int);
-            }
-            let (x, y) = (a.number()?, b.number()?);
-            let result = match op {
-                BinOp::Add => x + y,
-                BinOp::Sub => x - y,
-                BinOp::Mul => x * y,
-                _ => x / y,
-            };
-            result.is_finite().then_some(Value::Double(result))
-        }
-        BinOp::Eq => a.equals(b).map(Value::Bool),
-        BinOp::Ne => a.equals(b).map(|same| Value::Bool(!same)),
-        BinOp::Lt => a.compare(b).map(|o| Value::Bool(o.is_lt())),
-        BinOp::Le => a.compare(b).map(|o| Value::Bool(o.is_le())),
-        BinOp::Gt => a.compare(b).map(|o| Value::Bool(o.is_gt())),
-        BinOp::Ge => a.compare(b).map(|o| Value::Bool(o.is_ge())),
-        BinOp::And => Some(Value::Bool(a.boolean()? && b.boolean()?)),
-        BinOp::Or => Some(Value::Bool(a.boolean()? || b.boolean()?)),
-    }
+/// `&&` or `||` on sides that may have no value (Kleene's, [`ops::and`]): a value as
+/// soon as one side decides it.
+fn kleene(op: BinOp, a: Option<&Value>, b: Option<&Value>) -> Option<Value> {
+    let side = |v: Option<&Value>| v.and_then(Value::boolean).ok_or(());
+    let result = match op {
+        BinOp::Or => ops::or(|| side(a), || side(b)),
+        _ => ops::and(|| side(a), || side(b)),
+    };
+    result.ok().map(Value::Bool)
+}
+
+/// A value as a numeric bound: NaN bounds nothing (no comparison with it has a value).
+fn bound_number(value: &Value) -> Option<f64> {
+    value.number().filter(|n| !n.is_nan())
 }

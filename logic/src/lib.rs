@@ -9,6 +9,9 @@
 //! constraints).
 //!
 //! # Shape
+//! - [`ops`]: the language's operators, for the whole project: their symbols and
+//!   precedence, and what they compute on values (the interpreter, this engine and
+//!   generated code all call it).
 //! - [`term`]: interned terms ([`TermId`] is a `u32`) built through [`TermStore`]'s
 //!   constructors, which is what generated code calls.
 //! - [`facts`]: fact sets. A variable's value is replaced in place
@@ -27,7 +30,11 @@
 //! - `==` is an equivalence and a congruence: from `x == y`, `f(x)` and `f(y)` are one
 //!   class. A class holds at most one value; two different values are a conflict.
 //! - A term whose arguments all have known values is evaluated (domain function,
-//!   arithmetic, field access, comparison); its value joins its class.
+//!   arithmetic, field access, comparison, by [`ops`]); its value joins its class. An
+//!   operation that has no value there (an int overflow, a division by zero, a double
+//!   that is not finite, NaN compared) leaves the term without one: unknown. `&&` and
+//!   `||` are Kleene's: `a && b` is false once either side is false, the other known
+//!   or not.
 //! - `<`, `<=`, `>`, `>=` are strict and non-strict orders on numbers: bounds propagate
 //!   along them (from `y < 9` and `z < y`, `z < 12`), a strict cycle (`h < h`) or a
 //!   lower bound above an upper bound is a conflict. `!(a < b)` is `a >= b`.
@@ -59,6 +66,7 @@
 //! post; the result must be consistent.
 
 pub mod facts;
+pub mod ops;
 pub mod plan;
 pub mod term;
 pub mod value;

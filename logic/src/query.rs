@@ -10,6 +10,7 @@ use std::fmt;
 use super::Logic;
 use super::closure::{Closure, Env, Inputs};
 use super::facts::{FactId, FactOrigin, Facts, Provenance};
+use super::ops;
 use super::plan::{NoPlan, Plan, PlanOptions};
 use super::term::{Symbol, TermId, Value};
 
@@ -35,18 +36,28 @@ impl Truth {
         }
     }
 
-    /// Kleene conjunction.
+    /// Kleene conjunction, the language's `&&` ([`ops::and`]).
     pub fn and(self, other: Truth) -> Truth {
-        match (self, other) {
-            (Truth::False, _) | (_, Truth::False) => Truth::False,
-            (Truth::True, Truth::True) => Truth::True,
-            _ => Truth::Unknown,
+        Truth::of(ops::and(|| self.known(), || other.known()))
+    }
+
+    /// Kleene disjunction, the language's `||` ([`ops::or`]).
+    pub fn or(self, other: Truth) -> Truth {
+        Truth::of(ops::or(|| self.known(), || other.known()))
+    }
+
+    /// The truth as a boolean, when it is known.
+    fn known(self) -> Result<bool, ()> {
+        match self {
+            Truth::True => Ok(true),
+            Truth::False => Ok(false),
+            Truth::Unknown => Err(()),
         }
     }
 
-    /// Kleene disjunction.
-    pub fn or(self, other: Truth) -> Truth {
-        self.negate().and(other.negate()).negate()
+    /// A boolean that may be unknown, as a truth.
+    fn of(known: Result<bool, ()>) -> Truth {
+        known.map_or(Truth::Unknown, Truth::from_bool)
     }
 
     /// Whether this is [`Truth::True`].

@@ -15,6 +15,8 @@ use std::collections::HashMap;
 use std::fmt;
 use std::hash::Hash;
 
+use crate::ops::POSTFIX_PRECEDENCE;
+
 /// An interned name: a state variable (`isEmpty`, `pos::current`), a domain function
 /// (`distance`), a rule hole (`X`) or a struct field (`x`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -43,73 +45,8 @@ impl TermId {
 /// never sees its `Opaque` variant.
 pub use crate::value::Value;
 
-/// Binary operators of conditions (LANGUAGE.md §8).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum BinOp {
-    Add,
-    Sub,
-    Mul,
-    Div,
-    Eq,
-    Ne,
-    Lt,
-    Le,
-    Gt,
-    Ge,
-    And,
-    Or,
-}
-
-impl BinOp {
-    /// The operator as written in a spec.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            BinOp::Add => "+",
-            BinOp::Sub => "-",
-            BinOp::Mul => "*",
-            BinOp::Div => "/",
-            BinOp::Eq => "==",
-            BinOp::Ne => "!=",
-            BinOp::Lt => "<",
-            BinOp::Le => "<=",
-            BinOp::Gt => ">",
-            BinOp::Ge => ">=",
-            BinOp::And => "&&",
-            BinOp::Or => "||",
-        }
-    }
-
-    /// `==`, `!=`, `<`, `<=`, `>`, `>=`.
-    pub fn is_comparison(self) -> bool {
-        matches!(
-            self,
-            BinOp::Eq | BinOp::Ne | BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge
-        )
-    }
-
-    /// `+`, `-`, `*`, `/`.
-    pub fn is_arithmetic(self) -> bool {
-        matches!(self, BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div)
-    }
-
-    fn precedence(self) -> u8 {
-        match self {
-            BinOp::Or => 1,
-            BinOp::And => 2,
-            BinOp::Eq | BinOp::Ne => 3,
-            BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge => 4,
-            BinOp::Add | BinOp::Sub => 5,
-            BinOp::Mul | BinOp::Div => 6,
-        }
-    }
-}
-
-/// Unary operators of conditions.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum UnOp {
-    Neg,
-    Not,
-}
+/// The operators of conditions, defined once for the whole project (LANGUAGE.md §8).
+pub use crate::ops::{BinOp, UnOp};
 
 /// One node of a term; its children are [`TermId`]s of the same store.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -360,12 +297,12 @@ impl TermDisplay<'_> {
                 f.write_str(")")
             }
             Some(Term::Field(base, field)) => {
-                self.write(f, *base, 10)?;
+                self.write(f, *base, POSTFIX_PRECEDENCE)?;
                 write!(f, ".{}", store.name(*field))
             }
             Some(Term::Unary(op, a)) => {
-                f.write_str(if *op == UnOp::Neg { "-" } else { "!" })?;
-                self.write(f, *a, 9)
+                f.write_str(op.as_str())?;
+                self.write(f, *a, UnOp::PRECEDENCE)
             }
             Some(Term::Binary(op, a, b)) => {
                 let precedence = op.precedence();

@@ -8,8 +8,11 @@
 //!
 //! - the engine's (`number`, `boolean`, `find_field`, `equals`, `compare`) answer
 //!   `None` when the question has no answer, and never allocate;
-//! - the interpreter's and generated code's (`as_f64`, `as_bool`, `field`, `try_eq`,
-//!   `try_cmp`) are the same questions with an [`EvalError`] that says why.
+//! - the interpreter's and generated code's (`as_f64`, `as_bool`, `field`) are the
+//!   same questions with an [`EvalError`] that says why.
+//!
+//! What operators compute, the language's `==` and order included, is
+//! [`crate::ops`]'s: `equals` and `compare` are its answers without the reason.
 //!
 //! `Opaque` carries user data (images, terrain models) that can be held and passed to
 //! actions but never compared: comparing it is an evaluation error, not `false`, so a
@@ -20,9 +23,9 @@
 //!
 //! Three equalities, for three jobs: `==` (and `Hash`) is exact and structural, so that
 //! values can key tables (a double by its bits, an opaque value by identity);
-//! [`Value::equals`] / [`Value::try_eq`] are the language's `==`, where `3 == 3.0`;
-//! [`Value::same`] is the identity of terms written by people (`3` and `3.0` are the
-//! same constant).
+//! [`Value::equals`] is the language's `==` ([`crate::ops::comparison`]), where
+//! `3 == 3.0` and NaN equals nothing; [`Value::same`] is the identity of terms written
+//! by people (`3` and `3.0` are the same constant, a NaN constant is itself).
 
 use std::any::Any;
 use std::cmp::Ordering;
@@ -31,6 +34,8 @@ use std::hash::{Hash, Hasher};
 use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
+
+use crate::ops::{self, Operation};
 
 /// A user value the runtime carries without looking inside.
 #[derive(Clone)]
@@ -105,8 +110,19 @@ pub enum EvalError {
     UnknownFunction(String),
     #[error("function `{name}` failed: {reason}")]
     FunctionFailed { name: String, reason: String },
-    #[error("division by zero")]
-    DivisionByZero,
+    /// An int or double division by zero: `1 / 0`, `1.0 / 0.0`.
+    #[error("division by zero: `{0}`")]
+    DivisionByZero(Operation),
+    /// An int result that does not fit 64 bits: `9223372036854775807 + 1`.
+    #[error("`{0}` overflows a 64-bit int")]
+    IntOverflow(Operation),
+    /// A double result that is not a finite number: `1e308 * 10.0`, `-NaN`.
+    #[error("`{0}` is not a finite number")]
+    NotFinite(Operation),
+    /// A comparison with a NaN operand: NaN is not a number, so it has neither
+    /// equality nor order.
+    #[error("`{0}` compares NaN, which is not a number")]
+    NaNCompared(Operation),
     #[error("no field `{0}`")]
     NoField(String),
 }
@@ -175,42 +191,16 @@ impl Value {
         }
     }
 
-    /// The language's `==`: numbers compare by value across `int` and `double`; other
-    /// values structurally. `None` when the two cannot be compared (a bool and a
-    /// string, an opaque value).
+    /// The language's `==` ([`ops::comparison`]), `None` when the two cannot be
+    /// compared (a bool and a string, an opaque value, NaN).
     pub fn equals(&self, other: &Value) -> Option<bool> {
-        match (self, other) {
-            (Value::Int(a), Value::Int(b)) => Some(a == b),
-            (a, b) if a.number().is_some() && b.number().is_some() => {
-                Some(a.number() == b.number())
-            }
-            // Exact equality is the language's for these.
-            (Value::Bool(_), Value::Bool(_))
-            | (Value::Str(_), Value::Str(_))
-            | (Value::Enum { .. }, Value::Enum { .. }) => Some(self == other),
-            (Value::Struct { ty: ta, fields: fa }, Value::Struct { ty: tb, fields: fb }) => {
-                if ta != tb || fa.len() != fb.len() {
-                    return Some(false);
-                }
-                let mut all = true;
-                for ((na, va), (nb, vb)) in fa.iter().zip(fb.iter()) {
-                    if na != nb {
-                        return Some(false);
-                    }
-                    all &= va.equals(vb)?;
-                }
-                Some(all)
-            }
-            _ => None,
-        }
+        ops::equality(self, other).ok()
     }
 
-    /// Numeric order; `None` unless both are numbers (and not NaN).
+    /// The language's order on numbers ([`ops::comparison`]), `None` unless both are
+    /// numbers other than NaN.
     pub fn compare(&self, other: &Value) -> Option<Ordering> {
-        if let (Value::Int(a), Value::Int(b)) = (self, other) {
-            return Some(a.cmp(b));
-        }
-        self.number()?.partial_cmp(&other.number()?)
+        ops::order(self, other).ok()
     }
 
     /// The identity of constants in terms: opaque values by identity, doubles by their
@@ -246,27 +236,6 @@ impl Value {
                 .ok_or_else(|| EvalError::NoField(name.to_string())),
             other => Err(EvalError::TypeMismatch(format!("`.{name}` on {other}"))),
         }
-    }
-
-    /// The language's `==` ([`Value::equals`]), or why the two cannot be compared.
-    pub fn try_eq(&self, other: &Value) -> Result<bool, EvalError> {
-        self.equals(other).ok_or_else(|| match (self, other) {
-            (Value::Opaque(o), _) | (_, Value::Opaque(o)) => {
-                EvalError::OpaqueCompared(o.type_name().to_string())
-            }
-            (a, b) => EvalError::TypeMismatch(format!("{a} == {b}")),
-        })
-    }
-
-    /// Order on numbers ([`Value::compare`]), or why there is none.
-    pub fn try_cmp(&self, other: &Value) -> Result<Ordering, EvalError> {
-        self.compare(other).ok_or_else(|| {
-            let (a, b) = (self.as_f64(), other.as_f64());
-            match (a, b) {
-                (Err(e), _) | (_, Err(e)) => e,
-                (Ok(a), Ok(b)) => EvalError::TypeMismatch(format!("{a} and {b} are unordered")),
-            }
-        })
     }
 }
 
@@ -370,27 +339,37 @@ mod tests {
 
     #[test]
     fn int_literal_equals_double_and_opaque_is_never_compared() {
-        assert_eq!(Value::Int(3).try_eq(&Value::Double(3.0)), Ok(true));
+        assert_eq!(Value::Int(3).equals(&Value::Double(3.0)), Some(true));
         assert_ne!(Value::Int(3), Value::Double(3.0), "`==` is exact");
         assert!(Value::Int(3).same(&Value::Double(3.0)));
         let o = Value::Opaque(Opaque::new("image", vec![1u8]));
-        assert!(matches!(o.try_eq(&o), Err(EvalError::OpaqueCompared(_))));
+        assert!(matches!(
+            ops::comparison(ops::BinOp::Eq, &o, &o),
+            Err(EvalError::OpaqueCompared(_))
+        ));
         assert_eq!(o.equals(&o), None);
         assert!(o.same(&o.clone()));
         assert_eq!(o, o.clone(), "the same user value");
         assert_ne!(o, Value::Opaque(Opaque::new("image", vec![1u8])), "a copy");
-        assert!(Value::Int(1).try_eq(&Value::Bool(true)).is_err());
+        assert_eq!(Value::Int(1).equals(&Value::Bool(true)), None);
         assert!(matches!(
-            Value::Bool(true).try_cmp(&Value::Int(1)),
+            ops::comparison(ops::BinOp::Lt, &Value::Bool(true), &Value::Int(1)),
             Err(EvalError::TypeMismatch(m)) if m == "expected a number, found true"
         ));
+        let nan = Value::Double(f64::NAN);
+        assert_eq!(
+            nan.equals(&nan),
+            None,
+            "NaN equals nothing, itself included"
+        );
+        assert!(nan.same(&nan), "but a NaN constant is itself");
     }
 
     #[test]
     fn structs_compare_field_by_field_and_print_readably() {
         let p = Value::structure("point", &[("x", 1.0.into()), ("y", 2.0.into())]);
         let q = Value::structure("point", &[("x", 1.0.into()), ("y", 2.5.into())]);
-        assert_eq!(p.try_eq(&q), Ok(false));
+        assert_eq!(p.equals(&q), Some(false));
         assert_eq!(p.to_string(), "point { x: 1.0, y: 2.0 }");
         assert_eq!(p.field("y").and_then(Value::as_f64), Ok(2.0));
         assert_eq!(p.find_field("z"), None);

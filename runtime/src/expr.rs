@@ -6,6 +6,8 @@
 //! references that the target subscribes to. The same tree is what the reasoner
 //! matches against task post-conditions. Compiled evaluators (closures) are an
 //! optional fast path on [`crate::model::Condition`]; this interpreter is the reference.
+//! Neither carries operator rules of its own: both call [`crate::ops`], as the logic
+//! engine does, so the three agree on every value (LANGUAGE.md §8.1).
 //!
 //! Builders live in [`build`] as free functions (`eq(var("3DMap", "isEmpty"),
 //! val(true))`) so generated code reads like the spec.
@@ -17,6 +19,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+use crate::logic::ops::{self, POSTFIX_PRECEDENCE};
 use crate::value::{EvalError, Value};
 
 /// `agent::variable`. Every variable in a term is qualified by its agent.
@@ -41,57 +44,9 @@ impl fmt::Display for VarRef {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum UnOp {
-    Not,
-    Neg,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum BinOp {
-    Or,
-    And,
-    Eq,
-    Ne,
-    Lt,
-    Le,
-    Gt,
-    Ge,
-    Add,
-    Sub,
-    Mul,
-    Div,
-}
-
-impl BinOp {
-    fn symbol(self) -> &'static str {
-        match self {
-            BinOp::Or => "||",
-            BinOp::And => "&&",
-            BinOp::Eq => "==",
-            BinOp::Ne => "!=",
-            BinOp::Lt => "<",
-            BinOp::Le => "<=",
-            BinOp::Gt => ">",
-            BinOp::Ge => ">=",
-            BinOp::Add => "+",
-            BinOp::Sub => "-",
-            BinOp::Mul => "*",
-            BinOp::Div => "/",
-        }
-    }
-
-    fn precedence(self) -> u8 {
-        match self {
-            BinOp::Or => 1,
-            BinOp::And => 2,
-            BinOp::Eq | BinOp::Ne => 3,
-            BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge => 4,
-            BinOp::Add | BinOp::Sub => 5,
-            BinOp::Mul | BinOp::Div => 6,
-        }
-    }
-}
+/// The operators, the logic engine's: one definition for the interpreter, the engine
+/// and generated code (LANGUAGE.md §8.1).
+pub use crate::logic::ops::{BinOp, UnOp};
 
 /// A term of the language (LANGUAGE.md §8). Sub-terms are shared: a goal is cloned on
 /// every make, and a clone copies no tree.
@@ -196,12 +151,18 @@ impl Expr {
                 domain.call(name, &args)
             }
             Expr::Field(e, name) => Ok(e.eval(scope, domain)?.field(name)?.clone()),
-            Expr::Unary(UnOp::Not, e) => Ok(Value::Bool(!e.eval(scope, domain)?.as_bool()?)),
-            Expr::Unary(UnOp::Neg, e) => match e.eval(scope, domain)? {
-                Value::Int(i) => Ok(Value::Int(i.wrapping_neg())),
-                v => Ok(Value::Double(-v.as_f64()?)),
-            },
-            Expr::Binary(op, a, b) => eval_binary(*op, a, b, scope, domain),
+            Expr::Unary(op, e) => ops::unary(*op, &*e.eval_ref(scope, domain)?),
+            // Kleene's connectives: a side may decide however the other fails.
+            Expr::Binary(BinOp::And, a, b) => {
+                ops::and(|| a.holds(scope, domain), || b.holds(scope, domain)).map(Value::Bool)
+            }
+            Expr::Binary(BinOp::Or, a, b) => {
+                ops::or(|| a.holds(scope, domain), || b.holds(scope, domain)).map(Value::Bool)
+            }
+            Expr::Binary(op, a, b) => {
+                let (x, y) = (a.eval_ref(scope, domain)?, b.eval_ref(scope, domain)?);
+                ops::binary(*op, &x, &y)
+            }
             Expr::Failure(error) => Ok(Value::Bool(scope.failure_is(error.as_deref()))),
         }
     }
@@ -224,6 +185,8 @@ impl Expr {
     }
 
     /// Evaluates a condition; anything but `true` (including an error) does not hold.
+    /// `&&` and `||` are Kleene's ([`crate::ops::and`]): `x && false` is false even
+    /// when `x` is not known.
     pub fn holds(&self, scope: &dyn Scope, domain: &Domain) -> Result<bool, EvalError> {
         self.eval(scope, domain)?.as_bool()
     }
@@ -346,12 +309,12 @@ impl Expr {
                 write!(f, ")")
             }
             Expr::Field(e, n) => {
-                e.fmt_prec(f, 9)?;
+                e.fmt_prec(f, POSTFIX_PRECEDENCE)?;
                 write!(f, ".{n}")
             }
             Expr::Unary(op, e) => {
-                write!(f, "{}", if *op == UnOp::Not { "!" } else { "-" })?;
-                e.fmt_prec(f, 8)
+                write!(f, "{op}")?;
+                e.fmt_prec(f, UnOp::PRECEDENCE)
             }
             Expr::Binary(op, a, b) => {
                 let p = op.precedence();
@@ -359,7 +322,7 @@ impl Expr {
                     write!(f, "(")?;
                 }
                 a.fmt_prec(f, p)?;
-                write!(f, " {} ", op.symbol())?;
+                write!(f, " {op} ")?;
                 b.fmt_prec(f, p + 1)?;
                 if p < outer {
                     write!(f, ")")?;
@@ -370,63 +333,6 @@ impl Expr {
             Expr::Failure(Some(e)) => write!(f, "failure == {e}"),
         }
     }
-}
-
-fn eval_binary(
-    op: BinOp,
-    a: &Expr,
-    b: &Expr,
-    scope: &dyn Scope,
-    domain: &Domain,
-) -> Result<Value, EvalError> {
-    // `&&` and `||` short-circuit, so a guard can protect an unknown value.
-    match op {
-        BinOp::And => {
-            return Ok(Value::Bool(
-                a.holds(scope, domain)? && b.holds(scope, domain)?,
-            ));
-        }
-        BinOp::Or => {
-            return Ok(Value::Bool(
-                a.holds(scope, domain)? || b.holds(scope, domain)?,
-            ));
-        }
-        _ => {}
-    }
-    let (x, y) = (a.eval_ref(scope, domain)?, b.eval_ref(scope, domain)?);
-    let (x, y) = (&*x, &*y);
-    use std::cmp::Ordering::*;
-    Ok(match op {
-        BinOp::Eq => Value::Bool(x.try_eq(y)?),
-        BinOp::Ne => Value::Bool(!x.try_eq(y)?),
-        BinOp::Lt => Value::Bool(x.try_cmp(y)? == Less),
-        BinOp::Le => Value::Bool(x.try_cmp(y)? != Greater),
-        BinOp::Gt => Value::Bool(x.try_cmp(y)? == Greater),
-        BinOp::Ge => Value::Bool(x.try_cmp(y)? != Less),
-        // Already short-circuited above; kept total so that no input can panic.
-        BinOp::And => Value::Bool(x.as_bool()? && y.as_bool()?),
-        BinOp::Or => Value::Bool(x.as_bool()? || y.as_bool()?),
-        BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div => arithmetic(op, x, y)?,
-    })
-}
-
-fn arithmetic(op: BinOp, x: &Value, y: &Value) -> Result<Value, EvalError> {
-    if let (Value::Int(a), Value::Int(b)) = (x, y) {
-        return match op {
-            BinOp::Add => Ok(Value::Int(a.wrapping_add(*b))),
-            BinOp::Sub => Ok(Value::Int(a.wrapping_sub(*b))),
-            BinOp::Mul => Ok(Value::Int(a.wrapping_mul(*b))),
-            _ if *b == 0 => Err(EvalError::DivisionByZero),
-            _ => Ok(Value::Int(a.wrapping_div(*b))),
-        };
-    }
-    let (a, b) = (x.as_f64()?, y.as_f64()?);
-    Ok(Value::Double(match op {
-        BinOp::Add => a + b,
-        BinOp::Sub => a - b,
-        BinOp::Mul => a * b,
-        _ => a / b,
-    }))
 }
 
 impl fmt::Display for Expr {
@@ -525,7 +431,7 @@ mod tests {
         let scope = BTreeMap::new();
         assert!(matches!(
             div(val(1), val(0)).eval(&scope, &Domain::new()),
-            Err(EvalError::DivisionByZero)
+            Err(EvalError::DivisionByZero(_))
         ));
         assert!(matches!(
             var("a", "x").eval(&scope, &Domain::new()),
@@ -545,20 +451,7 @@ mod tests {
         use super::*;
         use proptest::prelude::*;
 
-        const OPS: [BinOp; 12] = [
-            BinOp::Or,
-            BinOp::And,
-            BinOp::Eq,
-            BinOp::Ne,
-            BinOp::Lt,
-            BinOp::Le,
-            BinOp::Gt,
-            BinOp::Ge,
-            BinOp::Add,
-            BinOp::Sub,
-            BinOp::Mul,
-            BinOp::Div,
-        ];
+        const OPS: [BinOp; 12] = BinOp::ALL;
 
         fn value() -> impl Strategy<Value = Value> {
             prop_oneof![

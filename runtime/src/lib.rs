@@ -1,7 +1,8 @@
 //! `roar-runtime`: what ROAR agents run on.
 //!
 //! - [`logic`]: the logic engine of every agent (facts, rules, consistency, planning
-//!   over tasks). It knows nothing of agents, messages or tokio.
+//!   over tasks). It knows nothing of agents, messages or tokio. Its [`ops`] are the
+//!   language's operators for the interpreter, the engine and generated code alike.
 //! - [`model`]: an agent's static model, the shape generated code emits.
 //! - [`context`]: the recipe context, one method per body statement.
 //! - [`System`]: agents running in one process, and the mission's requests.
@@ -32,6 +33,8 @@ pub use model::{AgentModel, Condition, RecipeDecl, TaskDecl, VarKind, recipe};
 pub use record::{ConstraintGraph, Event, Record, Recorder};
 /// The logic engine, its own crate: it depends on neither tokio nor this runtime.
 pub use roar_logic as logic;
+/// The language's operators and what they compute, which generated code calls.
+pub use roar_logic::ops;
 pub use roar_logic::value;
 pub use system::{MISSION, MissionConstraint, System};
 pub use transport::{Link, TransportError, WireStats, ZenohConfig};

@@ -14,9 +14,9 @@ use std::fmt;
 use std::sync::Arc;
 
 use crate::constraint::ConstraintId;
-use crate::expr::{BinOp as EBin, Domain, Expr, UnOp as EUn, VarRef};
+use crate::expr::{BinOp, Domain, Expr, UnOp, VarRef};
 use crate::logic::{
-    self, BinOp, FactOrigin, Facts, Logic, PlanOptions, Provenance, TaskId, TermId, UnOp,
+    self, FactOrigin, Facts, Logic, PlanOptions, Provenance, TaskId, TermId, Truth,
 };
 use crate::model::{AgentModel, VarKind};
 use crate::value::Value;
@@ -161,29 +161,11 @@ impl Reasoner {
             }
             Expr::Unary(op, a) => {
                 let a = self.term(a)?;
-                let op = match op {
-                    EUn::Not => UnOp::Not,
-                    EUn::Neg => UnOp::Neg,
-                };
-                self.logic.terms_mut().unary(op, a)
+                self.logic.terms_mut().unary(*op, a)
             }
             Expr::Binary(op, a, b) => {
                 let (a, b) = (self.term(a)?, self.term(b)?);
-                let op = match op {
-                    EBin::Or => BinOp::Or,
-                    EBin::And => BinOp::And,
-                    EBin::Eq => BinOp::Eq,
-                    EBin::Ne => BinOp::Ne,
-                    EBin::Lt => BinOp::Lt,
-                    EBin::Le => BinOp::Le,
-                    EBin::Gt => BinOp::Gt,
-                    EBin::Ge => BinOp::Ge,
-                    EBin::Add => BinOp::Add,
-                    EBin::Sub => BinOp::Sub,
-                    EBin::Mul => BinOp::Mul,
-                    EBin::Div => BinOp::Div,
-                };
-                self.logic.terms_mut().binary(op, a, b)
+                self.logic.terms_mut().binary(*op, a, b)
             }
             Expr::Failure(_) => return None,
         })
@@ -218,7 +200,7 @@ impl Reasoner {
     /// reference to another agent's variable) and no task producing the atom: `v` is
     /// assigned directly (LANGUAGE.md §5, "when no task says otherwise").
     fn assignment(&self, atom: &Expr, view: &BTreeMap<VarRef, Value>) -> Option<(VarRef, Value)> {
-        let Expr::Binary(EBin::Eq, a, b) = atom else {
+        let Expr::Binary(BinOp::Eq, a, b) = atom else {
             return None;
         };
         let own = |e: &Expr| match e {
@@ -240,6 +222,19 @@ impl Reasoner {
             post == atom || post_value(post).is_some_and(|(pv, pc)| *pv == v && pc.same(&value))
         });
         (!produced_by_task).then_some((v, value))
+    }
+
+    /// What the engine alone concludes of `goal` from the known values, with no
+    /// constraint: its ground evaluation, which answers as [`Expr::holds`] does where
+    /// that has a value (`Unknown` where it fails, and for what the engine cannot
+    /// represent). The agent asks the interpreter; this is the engine's side of the
+    /// same question, to check that the two agree (LANGUAGE.md §8.1).
+    pub fn holds(&mut self, view: &BTreeMap<VarRef, Value>, goal: &Expr) -> Truth {
+        let Some(goal) = self.term(goal) else {
+            return Truth::Unknown;
+        };
+        let facts = self.facts(view);
+        self.logic.holds(&facts, goal)
     }
 
     /// The first active constraint that `goal` contradicts (docs/DESIGN.md, §3.1 step 2).
@@ -332,11 +327,11 @@ impl Reasoner {
 fn post_value(post: &Expr) -> Option<(&VarRef, Value)> {
     match post {
         Expr::Var(v) => Some((v, Value::Bool(true))),
-        Expr::Unary(EUn::Not, inner) => match &**inner {
+        Expr::Unary(UnOp::Not, inner) => match &**inner {
             Expr::Var(v) => Some((v, Value::Bool(false))),
             _ => None,
         },
-        Expr::Binary(EBin::Eq, a, b) => match (&**a, &**b) {
+        Expr::Binary(BinOp::Eq, a, b) => match (&**a, &**b) {
             (Expr::Var(v), Expr::Const(c)) | (Expr::Const(c), Expr::Var(v)) => Some((v, c.clone())),
             _ => None,
         },

@@ -10,7 +10,7 @@
 use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
 
-use super::expr::{Prec, Site, calls_function, reads};
+use super::expr::{Prec, Site, as_result, calls_function, can_fail, reads};
 use super::{CodegenError, Gen};
 use crate::model::{
     Agent, AgentId, ConstraintKind, Expr, ExprKind, Recipe, Stmt, StmtKind, VarKind,
@@ -193,8 +193,16 @@ impl Gen<'_> {
             let name = &v.name;
             let initial = match &v.init {
                 Some(init) => {
-                    let x = self.typed(init, Site::Constant)?.at(Prec::Postfix);
-                    quote!(#x.to_value())
+                    let x = self.typed(init, Site::Constant)?;
+                    if can_fail(&x.tokens) {
+                        // An initial value without a value (an overflow, a division by
+                        // zero) is the type's default, as if none were written.
+                        let (x, default) = (as_result(x), self.default_value(v.ty)?);
+                        quote!(support::constant(|| #x, #default).to_value())
+                    } else {
+                        let x = x.at(Prec::Postfix);
+                        quote!(#x.to_value())
+                    }
                 }
                 None => {
                     let value = self.default_value(v.ty)?;
@@ -256,7 +264,7 @@ impl Gen<'_> {
         let mut vars = Vec::new();
         reads(c, &mut vars);
         let typed = self.typed(c, Site::Condition { vars: &vars })?;
-        let result = evaluator_result(typed);
+        let result = as_result(typed);
         let captures = vars.iter().enumerate().map(|(i, (a, v))| {
             let slot = format_ident!("v{i}");
             let agent = self.model.agent(*a);
@@ -576,24 +584,6 @@ impl Gen<'_> {
                 }
             }
         })
-    }
-}
-
-/// The evaluator's `Result<bool, EvalError>`: `Ok(x)`, or `f(..)` itself when the
-/// condition is one fallible call `f(..)?` (clippy's `needless_question_mark`). In a
-/// condition every `?` is on an `EvalError`, so dropping the outermost one is exact.
-fn evaluator_result(typed: super::expr::Rust) -> TokenStream {
-    let tokens: Vec<proc_macro2::TokenTree> = typed.tokens.clone().into_iter().collect();
-    match tokens.split_last() {
-        Some((proc_macro2::TokenTree::Punct(p), rest))
-            if p.as_char() == '?' && typed.prec == Prec::Postfix =>
-        {
-            rest.iter().cloned().collect()
-        }
-        _ => {
-            let t = typed.tokens;
-            quote!(Ok(#t))
-        }
     }
 }
 

@@ -4,10 +4,13 @@
 //!
 //! Typed Rust is emitted with the precedence of each piece ([`Rust`]) so that
 //! parentheses appear exactly where Rust needs them: rustc's `unused_parens` would flag
-//! more, and fewer would change the meaning. Every operation that the runtime's
-//! interpreter can fail on (integer division by zero, ordering NaN, reading an unknown
-//! variable) goes through a `support` helper with the same error, and the [`Site`] says
-//! how a fallible piece is unwrapped where the expression stands.
+//! more, and fewer would change the meaning. The typed Rust carries no operator rule of
+//! its own: arithmetic, the order and equality of doubles and the connectives call the
+//! runtime's `rt::ops` (`rt::ops::int_add(a, b)`, `rt::ops::double_lt(x, y)`), the
+//! functions the interpreter and the logic engine evaluate with, so the three agree by
+//! construction (LANGUAGE.md §8.1). Only what has no choice in it stays plain Rust:
+//! the order and equality of ints, and the equality of bools, strings and enums. The
+//! [`Site`] says how a fallible piece is unwrapped where the expression stands.
 
 use proc_macro2::{Literal, TokenStream};
 use quote::{ToTokens, quote};
@@ -64,18 +67,54 @@ pub enum Site<'a> {
     },
     /// A recipe body: `ctx` is in hand, errors are `Failure`s.
     Body,
-    /// A variable's initial value: no variable can be read, errors give the default.
+    /// A variable's initial value: no variable can be read; errors are `EvalError`s,
+    /// and an initial value that has none is its type's default (`support::constant`).
     Constant,
 }
 
 impl Site<'_> {
+    /// `fallible`, a `Result<_, EvalError>`, unwrapped where the expression stands.
     fn unwrap(&self, fallible: TokenStream) -> Rust {
         match self {
-            Site::Condition { .. } => Rust::atom(quote!(#fallible?)),
+            Site::Condition { .. } | Site::Constant => Rust::atom(quote!(#fallible?)),
             Site::Body => Rust::atom(quote!(support::lift(&ctx, #fallible)?)),
-            Site::Constant => Rust::atom(quote!(support::constant(#fallible))),
         }
     }
+
+    /// The error type of a fallible piece here, once unwrapped.
+    fn error_type(&self) -> TokenStream {
+        match self {
+            Site::Condition { .. } | Site::Constant => quote!(rt::value::EvalError),
+            Site::Body => quote!(rt::Failure),
+        }
+    }
+}
+
+/// The tokens of a `Result` of `r`'s value: `r` without its last `?` when it ends with
+/// one (so `Ok(x?)` is never written, clippy's `needless_question_mark`), else `Ok(r)`.
+pub(super) fn as_result(r: Rust) -> TokenStream {
+    let tokens: Vec<proc_macro2::TokenTree> = r.tokens.clone().into_iter().collect();
+    match tokens.split_last() {
+        Some((proc_macro2::TokenTree::Punct(p), rest))
+            if p.as_char() == '?' && r.prec == Prec::Postfix =>
+        {
+            rest.iter().cloned().collect()
+        }
+        _ => {
+            let t = r.tokens;
+            quote!(Ok(#t))
+        }
+    }
+}
+
+/// Whether typed Rust can fail: whether it holds a `?` (a variable read, an operator
+/// of `rt::ops`). Its tokens are all the code generator's, so no other `?` occurs.
+pub(super) fn can_fail(tokens: &TokenStream) -> bool {
+    tokens.clone().into_iter().any(|tree| match tree {
+        proc_macro2::TokenTree::Punct(p) => p.as_char() == '?',
+        proc_macro2::TokenTree::Group(g) => can_fail(&g.stream()),
+        _ => false,
+    })
 }
 
 /// What an expression is made of, for the base of a newtype.
@@ -163,7 +202,8 @@ impl Gen<'_> {
             } else {
                 Rust::atom(quote!(f64::NEG_INFINITY))
             }
-        } else if d.is_sign_negative() && d != 0.0 {
+        } else if d.is_sign_negative() {
+            // `-0.0` included: it is a value of its own (`1.0 / -0.0` names it).
             let lit = Literal::f64_suffixed(-d);
             Rust {
                 tokens: quote!(-#lit),
@@ -314,21 +354,21 @@ impl Gen<'_> {
         })
     }
 
-    /// `-e` as a base value.
+    /// `-e` as a base value. A literal is negated here (`-1` is the literal `-1i64`):
+    /// the largest literal is `i64::MAX`, whose opposite is an int, and a finite
+    /// double's is finite.
     fn negation(&self, operand: &Expr, ty: Type, site: Site<'_>) -> Result<Rust, CodegenError> {
-        let base = self.base_value(operand, site)?;
-        Ok(match self.base(ty) {
-            Base::Int => {
-                let t = base.at(Prec::Postfix);
-                Rust::atom(quote!(#t.wrapping_neg()))
-            }
-            _ => {
-                let t = base.at(Prec::Prefix);
-                Rust {
-                    tokens: quote!(-#t),
-                    prec: Prec::Prefix,
-                }
-            }
+        let base = self.base(ty);
+        match (&operand.kind, base) {
+            (ExprKind::Int(i), Base::Int) => return Ok(self.int_literal(-i)),
+            (ExprKind::Int(i), Base::Double) => return Ok(self.double_literal(-(*i as f64))),
+            (ExprKind::Double(d), _) => return Ok(self.double_literal(-d)),
+            _ => {}
+        }
+        let x = self.base_value(operand, site)?.tokens;
+        Ok(match base {
+            Base::Int => site.unwrap(quote!(rt::ops::int_neg(#x))),
+            _ => site.unwrap(quote!(rt::ops::double_neg(#x))),
         })
     }
 
@@ -370,16 +410,47 @@ impl Gen<'_> {
         Ok(match op {
             B::Or | B::And => {
                 let (a, b) = (self.typed(lhs, site)?, self.typed(rhs, site)?);
-                let (p, sym) = if op == B::Or {
-                    (Prec::Or, quote!(||))
+                if can_fail(&a.tokens) || can_fail(&b.tokens) {
+                    // Kleene's connectives: a side decides however the other fails.
+                    let f = if op == B::Or { quote!(or) } else { quote!(and) };
+                    let e = site.error_type();
+                    let (a, b) = (as_result(a), as_result(b));
+                    Rust::atom(quote!(rt::ops::#f::<#e>(|| #a, || #b)?))
                 } else {
-                    (Prec::And, quote!(&&))
-                };
-                let (x, y) = (a.at(p), b.at(next(p)));
-                Rust {
-                    tokens: quote!(#x #sym #y),
-                    prec: p,
+                    // No side can fail: Kleene's connectives are Rust's.
+                    let (p, sym) = if op == B::Or {
+                        (Prec::Or, quote!(||))
+                    } else {
+                        (Prec::And, quote!(&&))
+                    };
+                    let (x, y) = (a.at(p), b.at(next(p)));
+                    Rust {
+                        tokens: quote!(#x #sym #y),
+                        prec: p,
+                    }
                 }
+            }
+            B::Eq | B::Ne if self.base(lhs.ty) == Base::Double => {
+                let (x, y) = (self.base_value(lhs, site)?, self.base_value(rhs, site)?);
+                let f = if op == B::Eq {
+                    quote!(double_eq)
+                } else {
+                    quote!(double_ne)
+                };
+                let (x, y) = (x.tokens, y.tokens);
+                site.unwrap(quote!(rt::ops::#f(#x, #y)))
+            }
+            B::Eq | B::Ne if self.is_struct(lhs.ty) && self.holds_double(lhs.ty) => {
+                // Field by field as values: a double field has the equality of doubles
+                // (NaN equals nothing), which Rust's derived `==` does not.
+                let (a, b) = (self.typed(lhs, site)?, self.typed(rhs, site)?);
+                let (x, y) = (a.at(Prec::Postfix), b.at(Prec::Postfix));
+                let o = if op == B::Eq { quote!(Eq) } else { quote!(Ne) };
+                site.unwrap(quote!(rt::ops::comparison(
+                    rt::ops::BinOp::#o,
+                    &#x.to_value(),
+                    &#y.to_value()
+                )))
             }
             B::Eq | B::Ne => {
                 let (a, b) = (self.typed(lhs, site)?, self.typed(rhs, site)?);
@@ -399,13 +470,13 @@ impl Gen<'_> {
                 let (x, y) = (self.base_value(lhs, site)?, self.base_value(rhs, site)?);
                 if self.base(lhs.ty) == Base::Double {
                     let f = match op {
-                        B::Lt => quote!(lt),
-                        B::Le => quote!(le),
-                        B::Gt => quote!(gt),
-                        _ => quote!(ge),
+                        B::Lt => quote!(double_lt),
+                        B::Le => quote!(double_le),
+                        B::Gt => quote!(double_gt),
+                        _ => quote!(double_ge),
                     };
                     let (x, y) = (x.tokens, y.tokens);
-                    site.unwrap(quote!(support::#f(#x, #y)))
+                    site.unwrap(quote!(rt::ops::#f(#x, #y)))
                 } else {
                     let sym = match op {
                         B::Lt => quote!(<),
@@ -426,8 +497,24 @@ impl Gen<'_> {
         })
     }
 
-    /// Arithmetic on base values: wrapping for ints (as the interpreter), a checked
-    /// division.
+    fn is_struct(&self, ty: Type) -> bool {
+        matches!(ty, Type::Named(id) if matches!(self.model.ty(id).kind, TypeKind::Struct { .. }))
+    }
+
+    /// Whether a value of `ty` holds a double, in a field or under a newtype.
+    fn holds_double(&self, ty: Type) -> bool {
+        match ty {
+            Type::Double => true,
+            Type::Named(id) => match &self.model.ty(id).kind {
+                TypeKind::Newtype { base } => self.holds_double(*base),
+                TypeKind::Struct { fields } => fields.iter().any(|f| self.holds_double(f.ty)),
+                _ => false,
+            },
+            _ => false,
+        }
+    }
+
+    /// Arithmetic on base values, by `rt::ops` (checked ints, finite doubles).
     fn arithmetic(
         &self,
         op: BinaryOp,
@@ -438,31 +525,18 @@ impl Gen<'_> {
     ) -> Result<Rust, CodegenError> {
         use BinaryOp as B;
         let (x, y) = (self.base_value(lhs, site)?, self.base_value(rhs, site)?);
-        Ok(if self.base(ty) == Base::Int {
-            let recv = x.at(Prec::Postfix);
-            let arg = y.tokens;
-            match op {
-                B::Add => Rust::atom(quote!(#recv.wrapping_add(#arg))),
-                B::Sub => Rust::atom(quote!(#recv.wrapping_sub(#arg))),
-                B::Mul => Rust::atom(quote!(#recv.wrapping_mul(#arg))),
-                _ => {
-                    let x = x.tokens;
-                    site.unwrap(quote!(support::int_div(#x, #arg)))
-                }
-            }
-        } else {
-            let (p, sym) = match op {
-                B::Add => (Prec::Sum, quote!(+)),
-                B::Sub => (Prec::Sum, quote!(-)),
-                B::Mul => (Prec::Product, quote!(*)),
-                _ => (Prec::Product, quote!(/)),
-            };
-            let (x, y) = (x.at(p), y.at(next(p)));
-            Rust {
-                tokens: quote!(#x #sym #y),
-                prec: p,
-            }
-        })
+        let f = match (self.base(ty) == Base::Int, op) {
+            (true, B::Add) => quote!(int_add),
+            (true, B::Sub) => quote!(int_sub),
+            (true, B::Mul) => quote!(int_mul),
+            (true, _) => quote!(int_div),
+            (false, B::Add) => quote!(double_add),
+            (false, B::Sub) => quote!(double_sub),
+            (false, B::Mul) => quote!(double_mul),
+            (false, _) => quote!(double_div),
+        };
+        let (x, y) = (x.tokens, y.tokens);
+        Ok(site.unwrap(quote!(rt::ops::#f(#x, #y))))
     }
 
     /// `failure == none`, `failure != A::E`: a question to the scope's error context.

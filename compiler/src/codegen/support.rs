@@ -1,12 +1,10 @@
 //! The `support` module every generated file carries: conversions between the spec's
-//! types and the runtime's dynamic [`Value`]s, variable reads, and the few operations
-//! whose failure the runtime's interpreter reports as an evaluation error (integer
-//! division by zero, ordering of NaN).
+//! types and the runtime's dynamic [`Value`]s, variable reads, and how an evaluation
+//! error is unwrapped in a body or an initial value.
 //!
 //! It is emitted into each generated file rather than shipped by the runtime so that a
-//! generated module depends only on the runtime's public API, and the compiled
-//! evaluators it backs agree with the runtime's interpreter by construction: every
-//! helper mirrors one rule of `roar_runtime::expr`.
+//! generated module depends only on the runtime's public API. It holds no operator:
+//! generated code calls the runtime's `rt::ops` for those, as the interpreter does.
 //!
 //! [`Value`]: https://docs.rs/roar-runtime (the runtime's `value::Value`)
 
@@ -126,35 +124,11 @@ pub fn module() -> TokenStream {
                 r.map_err(|e| ctx.failure(rt::FailureKind::Unsatisfiable { reasons: vec![e.to_string()] }))
             }
 
-            /// A constant initial value cannot fail but through a division by zero or a
-            /// NaN ordering; the variable then starts at its type's default.
-            pub fn constant<T: Default>(r: Result<T, EvalError>) -> T {
-                r.unwrap_or_default()
-            }
-
-            pub fn int_div(a: i64, b: i64) -> Result<i64, EvalError> {
-                if b == 0 { Err(EvalError::DivisionByZero) } else { Ok(a.wrapping_div(b)) }
-            }
-
-            fn order(a: f64, b: f64) -> Result<::std::cmp::Ordering, EvalError> {
-                a.partial_cmp(&b)
-                    .ok_or_else(|| EvalError::TypeMismatch(format!("{a} and {b} are unordered")))
-            }
-
-            pub fn lt(a: f64, b: f64) -> Result<bool, EvalError> {
-                order(a, b).map(|o| o.is_lt())
-            }
-
-            pub fn le(a: f64, b: f64) -> Result<bool, EvalError> {
-                order(a, b).map(|o| o.is_le())
-            }
-
-            pub fn gt(a: f64, b: f64) -> Result<bool, EvalError> {
-                order(a, b).map(|o| o.is_gt())
-            }
-
-            pub fn ge(a: f64, b: f64) -> Result<bool, EvalError> {
-                order(a, b).map(|o| o.is_ge())
+            /// A constant initial value fails only where an operator has no value (an
+            /// int overflow, a division by zero, a double that is not finite); the
+            /// variable then starts at its type's default.
+            pub fn constant<T>(value: impl FnOnce() -> Result<T, EvalError>, default: T) -> T {
+                value().unwrap_or(default)
             }
 
             /// An argument of a pure function called by the runtime's interpreter.
