@@ -3,84 +3,39 @@
 //! (E0509). They work on the model's types so that they see exactly what the code
 //! generator will.
 
-use crate::model::{BinaryOp, Expr, ExprKind, UnaryOp};
+use roar_logic::ops;
+use roar_logic::value::Value;
 
-/// A value known at compile time.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Constant {
-    Bool(bool),
-    Int(i64),
-    Double(f64),
-}
+use crate::model::{BinaryOp, Expr, ExprKind};
 
-/// The value of a ground expression made of literals and operators, if it has one
-/// (division by zero and overflow have none: they are left to run time).
-fn fold(expr: &Expr) -> Option<Constant> {
-    use Constant as C;
+/// The value of a ground expression made of literals and operators, if it has one:
+/// the operators are the runtime's (`roar_logic::ops`), so an overflow or a division
+/// by zero has none here either, and `false && x` is false whatever `x` is.
+fn fold(expr: &Expr) -> Result<Value, ()> {
     match &expr.kind {
-        ExprKind::Bool(b) => Some(C::Bool(*b)),
-        ExprKind::Int(i) => Some(match expr.ty {
-            crate::model::Type::Int => C::Int(*i),
+        ExprKind::Bool(b) => Ok(Value::Bool(*b)),
+        ExprKind::Int(i) => Ok(match expr.ty {
+            crate::model::Type::Int => Value::Int(*i),
             // An int literal typed as a double (or a newtype over one) is that double.
-            _ => C::Double(*i as f64),
+            _ => Value::Double(*i as f64),
         }),
-        ExprKind::Double(d) => Some(C::Double(*d)),
-        ExprKind::Unary { op, operand } => match (op, fold(operand)?) {
-            (UnaryOp::Not, C::Bool(b)) => Some(C::Bool(!b)),
-            (UnaryOp::Neg, C::Int(i)) => i.checked_neg().map(C::Int),
-            (UnaryOp::Neg, C::Double(d)) => Some(C::Double(-d)),
-            _ => None,
-        },
-        ExprKind::Binary { op, lhs, rhs } => fold_binary(*op, fold(lhs)?, fold(rhs)?),
-        _ => None,
+        ExprKind::Double(d) => Ok(Value::Double(*d)),
+        ExprKind::Unary { op, operand } => ops::unary(*op, &fold(operand)?).map_err(drop),
+        ExprKind::Binary { op, lhs, rhs } => {
+            let side = |e: &Expr| fold(e).and_then(|v| v.boolean().ok_or(()));
+            match op {
+                BinaryOp::And => ops::and(|| side(lhs), || side(rhs)).map(Value::Bool),
+                BinaryOp::Or => ops::or(|| side(lhs), || side(rhs)).map(Value::Bool),
+                _ => ops::binary(*op, &fold(lhs)?, &fold(rhs)?).map_err(drop),
+            }
+        }
+        _ => Err(()),
     }
 }
 
-fn fold_binary(op: BinaryOp, a: Constant, b: Constant) -> Option<Constant> {
-    use BinaryOp as B;
-    use Constant as C;
-    Some(match (a, b) {
-        (C::Bool(a), C::Bool(b)) => C::Bool(match op {
-            B::Or => a || b,
-            B::And => a && b,
-            B::Eq => a == b,
-            B::Ne => a != b,
-            _ => return None,
-        }),
-        (C::Int(a), C::Int(b)) => match op {
-            B::Add => C::Int(a.checked_add(b)?),
-            B::Sub => C::Int(a.checked_sub(b)?),
-            B::Mul => C::Int(a.checked_mul(b)?),
-            B::Div => C::Int(a.checked_div(b)?),
-            _ => C::Bool(compare(op, a.cmp(&b))?),
-        },
-        (C::Double(a), C::Double(b)) => match op {
-            B::Add => C::Double(a + b),
-            B::Sub => C::Double(a - b),
-            B::Mul => C::Double(a * b),
-            B::Div if b != 0.0 => C::Double(a / b),
-            _ => C::Bool(compare(op, a.partial_cmp(&b)?)?),
-        },
-        _ => return None,
-    })
-}
-
-fn compare(op: BinaryOp, ord: std::cmp::Ordering) -> Option<bool> {
-    use std::cmp::Ordering as O;
-    Some(match op {
-        BinaryOp::Eq => ord == O::Equal,
-        BinaryOp::Ne => ord != O::Equal,
-        BinaryOp::Lt => ord == O::Less,
-        BinaryOp::Le => ord != O::Greater,
-        BinaryOp::Gt => ord == O::Greater,
-        BinaryOp::Ge => ord != O::Less,
-        _ => return None,
-    })
-}
-
-/// Whether a condition is false whatever the state (`false`, `1 > 2`).
+/// Whether a condition is false whatever the state (`false`, `1 > 2`, `x && false`).
 pub(super) fn always_false(cond: &Expr) -> bool {
-    fold(cond) == Some(Constant::Bool(false))
+    fold(cond) == Ok(Value::Bool(false))
 }
 
 /// What a `Pre` condition says about the task's error context, when it is one of the
@@ -158,10 +113,22 @@ pub(super) fn contradictory_failure_tests(
 }
 
 /// A value a condition pins a variable to: a folded constant or an enum value.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 enum PinnedValue {
-    Constant(Constant),
+    Constant(Value),
     Enum(crate::model::TypeId, crate::model::EnumValueId),
+}
+
+impl PinnedValue {
+    /// Whether the two are equal (`Some(true)`) or differ, by the language's `==`
+    /// (`-0.0` is `0.0`).
+    fn equals(&self, other: &PinnedValue) -> Option<bool> {
+        match (self, other) {
+            (PinnedValue::Constant(a), PinnedValue::Constant(b)) => a.equals(b),
+            (PinnedValue::Enum(ta, a), PinnedValue::Enum(tb, b)) => Some(ta == tb && a == b),
+            _ => None,
+        }
+    }
 }
 
 /// `v == c` (`equal`) or `v != c`, for a variable or local `v` and a constant `c`,
@@ -177,7 +144,7 @@ fn pin(cond: &Expr) -> Option<(&Expr, bool, PinnedValue)> {
     };
     let value = |e: &Expr| match &e.kind {
         ExprKind::EnumValue { ty, value } => Some(PinnedValue::Enum(*ty, *value)),
-        _ => fold(e).map(PinnedValue::Constant),
+        _ => fold(e).ok().map(PinnedValue::Constant),
     };
     let subject = |e: &Expr| matches!(e.kind, ExprKind::Var { .. } | ExprKind::Local(_));
     if subject(lhs) {
@@ -199,15 +166,15 @@ pub(super) fn contradictory_pins(conds: &[Expr]) -> Option<(usize, usize)> {
         .filter_map(|(i, c)| pin(c).map(|p| (i, p)))
         .collect();
     // A `Pre` has a handful of conditions: the pairwise scan is cheap.
-    for (k, &(i, (v, eq_a, a))) in pins.iter().enumerate() {
-        for &(j, (w, eq_b, b)) in &pins[k + 1..] {
+    for (k, (i, (v, eq_a, a))) in pins.iter().enumerate() {
+        for (j, (w, eq_b, b)) in &pins[k + 1..] {
             let clash = match (eq_a, eq_b) {
-                (true, true) => a != b,
-                (true, false) | (false, true) => a == b,
+                (true, true) => a.equals(b) == Some(false),
+                (true, false) | (false, true) => a.equals(b) == Some(true),
                 (false, false) => false,
             };
             if clash && v.same_as(w) {
-                return Some((i, j));
+                return Some((*i, *j));
             }
         }
     }

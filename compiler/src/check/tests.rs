@@ -1009,6 +1009,21 @@ fn a_pre_pinning_one_variable_to_two_values_is_unselectable() {
 }
 
 #[test]
+fn constant_folding_uses_the_runtimes_operators() {
+    // `e && false` is false whatever `e` (Kleene's `&&`); `0.0 == -0.0`, so pinning
+    // `x` to both is no contradiction; an overflow has no value, so it is not `false`.
+    let c = run(&[
+        "a = agent { controllable = { bool e; double x; } }
+         t = task { post = {{ e == true }} }
+         r1 = recipe { Pre = {{ e && 1 / 0 > 0 && false }} Post = {{ e == true }} body = {} }
+         r2 = recipe { Pre = {{ x == 0.0 } { x == -0.0 }} Post = {{ e == true }} body = {} }
+         r3 = recipe { Pre = {{ 9223372036854775807 + 1 > 0 }} Post = {{ e == true }} body = {} }",
+    ]);
+    assert_eq!(c.codes(), ["W0003"]);
+    assert_eq!(c.text(c.diags[0].primary.span), "e && 1 / 0 > 0 && false");
+}
+
+#[test]
 fn the_deepest_expressions_check_on_a_test_thread_stack() {
     // Just under the syntax layer's bound, nested on the right (`+`) and through unary
     // operators and calls: the recursive walk must fit a 2 MiB test thread.
