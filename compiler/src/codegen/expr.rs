@@ -360,7 +360,7 @@ impl Gen<'_> {
     fn negation(&self, operand: &Expr, ty: Type, site: Site<'_>) -> Result<Rust, CodegenError> {
         let base = self.base(ty);
         match (&operand.kind, base) {
-            (ExprKind::Int(i), Base::Int) => return Ok(self.int_literal(-i)),
+            (ExprKind::Int(i), Base::Int) if *i != i64::MIN => return Ok(self.int_literal(-i)),
             (ExprKind::Int(i), Base::Double) => return Ok(self.double_literal(-(*i as f64))),
             (ExprKind::Double(d), _) => return Ok(self.double_literal(-d)),
             _ => {}
