@@ -1062,17 +1062,17 @@ impl<'l> Closure<'l> {
             Some(Term::Binary(BinOp::Or, a, b)) => self.truth(*a, env).or(self.truth(*b, env)),
             Some(Term::Binary(op, a, b)) if op.is_comparison() => {
                 let (rel, a, b) = normalise(*op, *a, *b, true);
-                let (ra, rb) = (self.resolve(a, env), self.resolve(b, env));
-                if a == b
-                    && ra.value.is_none()
-                    && !self.logic.terms().has_holes(a)
-                    && !self.evaluation_failed(a)
-                {
+                if a == b && !self.logic.terms().has_holes(a) {
                     // The same term: reflexivity, even for a term no fact mentions. Not
-                    // for one whose evaluation failed: `1 / 0 == 1 / 0` has no value.
-                    return Truth::from_bool(matches!(rel, Rel::Eq | Rel::Le));
+                    // for a value (NaN is not equal to itself), nor for a term whose
+                    // evaluation failed (`1 / 0 == 1 / 0` has no value).
+                    let same = self.resolve(a, env);
+                    if same.value.is_none() && !self.evaluation_failed(a) {
+                        return Truth::from_bool(matches!(rel, Rel::Eq | Rel::Le));
+                    }
+                    return self.relation(rel, &same, &same);
                 }
-                self.relation(rel, &ra, &rb)
+                self.relation(rel, &self.resolve(a, env), &self.resolve(b, env))
             }
             Some(Term::Const(Value::Bool(b))) => Truth::from_bool(*b),
             Some(_) => {
