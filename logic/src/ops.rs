@@ -398,7 +398,8 @@ fn arithmetic(op: BinOp, a: &Value, b: &Value) -> Result<Value, EvalError> {
 }
 
 /// `== != < <= > >=` on values (any other operator is a type mismatch): equality
-/// as [`equality`], order as [`order`].
+/// by value (numbers across int and double, structs field by field), order on
+/// numbers only.
 pub fn comparison(op: BinOp, a: &Value, b: &Value) -> Result<bool, EvalError> {
     let refused = |refusal: Refusal<'_>| refusal.error(op, a, b);
     match op {
