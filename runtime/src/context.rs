@@ -23,6 +23,14 @@
 //! Cancellation is not gated: an abort or release drops the action at once, paused or
 //! not, and the `end` block runs with its gate always open.
 //!
+//! Where it sits: a run reaches its agent's loop through [`RecipeMsg`] on a channel the
+//! loop gives it, its target through the [`crate::mailbox`] (the offered make), and its
+//! system's ids and functions through the [`crate::directory`]. It owns the recipe's
+//! types ([`RecipeFn`]) because a model's recipes are functions of a context; the model
+//! imports them, and the context sees the model only as a [`RecipeBook`]. It never
+//! reaches into the agent's state: what it may change (a constraint, an assertion, a
+//! variable's subscribers) it asks the loop for.
+//!
 //! Generated code maps statements one to one:
 //!
 //! | spec                 | generated                                         |
@@ -38,20 +46,89 @@
 //! | `r()`                | `ctx.call_recipe("r").await?`                     |
 //! | `fail(E)`            | `return Err(ctx.fail("E"))`                       |
 
+use std::collections::BTreeMap;
 use std::future::Future;
+use std::pin::Pin;
 use std::sync::Arc;
 use std::time::Duration;
 
-use tokio::sync::{oneshot, watch};
+use tokio::sync::{mpsc, oneshot, watch};
 
-use crate::agent::{Inbox, Msg, Probe, RecipeMsg, RunId, View};
 use crate::constraint::{ConstraintId, ConstraintKind};
+use crate::directory::Directory;
 use crate::expr::{Expr, VarRef};
 use crate::failure::{Failure, FailureKind};
-use crate::model::AgentModel;
+use crate::mailbox::{Msg, Probe};
 use crate::record::SentRecord;
-use crate::system::Shared;
 use crate::value::{EvalError, Value};
+
+/// The future a recipe body (or `end` block) returns.
+pub type RecipeFuture = Pin<Box<dyn Future<Output = Result<(), Failure>> + Send>>;
+/// A recipe body or `end` block: an async function of its context.
+pub type RecipeFn = Arc<dyn Fn(RecipeContext) -> RecipeFuture + Send + Sync>;
+
+/// Wraps an `async` closure or `async fn` as a [`RecipeFn`].
+pub fn recipe<F, Fut>(f: F) -> RecipeFn
+where
+    F: Fn(RecipeContext) -> Fut + Send + Sync + 'static,
+    Fut: Future<Output = Result<(), Failure>> + Send + 'static,
+{
+    Arc::new(move |ctx| Box::pin(f(ctx)))
+}
+
+/// What a run looks up by name in its agent's model: a variable `set` assigns, a
+/// recipe it calls. The model implements it ([`crate::model`]); the context holds it
+/// as this trait so that the context, which every recipe of a model takes, never
+/// names the model (no import cycle between the two).
+pub(crate) trait RecipeBook: Send + Sync {
+    fn has_variable(&self, name: &str) -> bool;
+    /// The body and `end` block of the recipe called `name`.
+    fn recipe_named(&self, name: &str) -> Option<(RecipeFn, Option<RecipeFn>)>;
+}
+
+/// The values an agent sees: its own variables and the remote ones it subscribed to.
+/// Its loop and its recipes' `set` write them; its recipes read them.
+pub(crate) type View = BTreeMap<VarRef, Value>;
+
+/// One run of a recipe, as its agent numbers them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct RunId(u64);
+
+impl RunId {
+    /// The id before the first run.
+    pub const NONE: RunId = RunId(0);
+
+    pub fn next(self) -> RunId {
+        RunId(self.0 + 1)
+    }
+}
+
+/// What a run tells its agent's loop, on a channel of the agent's own that no peer and
+/// no transport holds.
+pub(crate) enum RecipeMsg {
+    Post {
+        run: RunId,
+        id: ConstraintId,
+        kind: ConstraintKind,
+        goal: Arc<Expr>,
+        reply: oneshot::Sender<Result<ConstraintId, Failure>>,
+    },
+    Abort {
+        run: RunId,
+        id: ConstraintId,
+    },
+    Assert {
+        run: RunId,
+        id: ConstraintId,
+        cond: Expr,
+    },
+    Watch {
+        vars: Vec<VarRef>,
+    },
+    Changed {
+        var: Arc<str>,
+    },
+}
 
 /// An error of an agent's functional layer (the generated error enum implements it).
 pub trait AgentError {
@@ -86,11 +163,11 @@ struct Inner {
     /// failing: what a constraint it sends is recorded with.
     serving: ConstraintId,
     avoid: Vec<String>,
-    inbox: Inbox,
+    to_agent: mpsc::UnboundedSender<RecipeMsg>,
     view: Arc<watch::Sender<View>>,
     gate: watch::Receiver<bool>,
-    shared: Arc<Shared>,
-    model: Arc<AgentModel>,
+    directory: Arc<Directory>,
+    book: Arc<dyn RecipeBook>,
 }
 
 pub(crate) struct ContextParts {
@@ -100,11 +177,11 @@ pub(crate) struct ContextParts {
     pub run: RunId,
     pub serving: ConstraintId,
     pub avoid: Vec<String>,
-    pub inbox: Inbox,
+    pub to_agent: mpsc::UnboundedSender<RecipeMsg>,
     pub view: Arc<watch::Sender<View>>,
     pub gate: watch::Receiver<bool>,
-    pub shared: Arc<Shared>,
-    pub model: Arc<AgentModel>,
+    pub directory: Arc<Directory>,
+    pub book: Arc<dyn RecipeBook>,
 }
 
 impl RecipeContext {
@@ -117,11 +194,11 @@ impl RecipeContext {
                 run: p.run,
                 serving: p.serving,
                 avoid: p.avoid,
-                inbox: p.inbox,
+                to_agent: p.to_agent,
                 view: p.view,
                 gate: p.gate,
-                shared: p.shared,
-                model: p.model,
+                directory: p.directory,
+                book: p.book,
             }),
         }
     }
@@ -136,11 +213,11 @@ impl RecipeContext {
             run: i.run,
             serving: i.serving,
             avoid: i.avoid.clone(),
-            inbox: i.inbox.clone(),
+            to_agent: i.to_agent.clone(),
             view: i.view.clone(),
             gate,
-            shared: i.shared.clone(),
-            model: i.model.clone(),
+            directory: i.directory.clone(),
+            book: i.book.clone(),
         })
     }
 
@@ -185,7 +262,7 @@ impl RecipeContext {
 
     /// Evaluates a term on the current values (for `let x = e` over variables).
     pub fn eval(&self, e: &Expr) -> Result<Value, Failure> {
-        e.eval(&*self.inner.view.borrow(), &self.inner.shared.domain)
+        e.eval(&*self.inner.view.borrow(), &self.inner.directory.domain)
             .map_err(|e| self.eval_failure(e))
     }
 
@@ -215,7 +292,7 @@ impl RecipeContext {
     }
 
     fn send(&self, msg: RecipeMsg) -> Result<(), Failure> {
-        if self.inner.inbox.send(Msg::FromRecipe(msg)) {
+        if self.inner.to_agent.send(msg).is_ok() {
             Ok(())
         } else {
             Err(self.down())
@@ -235,7 +312,7 @@ impl RecipeContext {
         } else {
             goal
         };
-        let id = self.inner.shared.next_id();
+        let id = self.inner.directory.next_id();
         let goal = Arc::new(goal);
         let target = target.unwrap_or_else(|| agent.clone());
         if kind == ConstraintKind::Make && self.answered_at_once(id, &target, &goal).await {
@@ -265,7 +342,7 @@ impl RecipeContext {
         goal: &Arc<Expr>,
     ) -> bool {
         let i = &self.inner;
-        let Some(inbox) = i.shared.local_inbox(target) else {
+        let Some(inbox) = i.directory.local_inbox(target) else {
             return false;
         };
         let (answer, answered) = oneshot::channel();
@@ -307,7 +384,7 @@ impl RecipeContext {
     /// `assert (p)`: from now on `p` must stay true, or the recipe fails.
     pub async fn assert(&self, cond: Expr) -> Result<ConstraintId, Failure> {
         self.gated().await?;
-        let id = self.inner.shared.next_id();
+        let id = self.inner.directory.next_id();
         self.send(RecipeMsg::Assert {
             run: self.inner.run,
             id,
@@ -331,7 +408,7 @@ impl RecipeContext {
         loop {
             {
                 let view = rx.borrow_and_update();
-                match cond.holds(&*view, &self.inner.shared.domain) {
+                match cond.holds(&*view, &self.inner.directory.domain) {
                     Ok(true) => return Ok(()),
                     Ok(false) | Err(EvalError::NotKnown(_)) => {}
                     Err(e) => return Err(self.eval_failure(e)),
@@ -352,7 +429,7 @@ impl RecipeContext {
     /// `set v e`: assign one of this agent's variables.
     pub async fn set(&self, var: &str, value: impl Into<Value>) -> Result<(), Failure> {
         self.gated().await?;
-        if self.inner.model.var_kind(var).is_none() {
+        if !self.inner.book.has_variable(var) {
             return Err(self.failure(FailureKind::Unsatisfiable {
                 reasons: vec![format!("`{}` has no variable `{var}`", self.inner.agent)],
             }));
@@ -416,12 +493,11 @@ impl RecipeContext {
     /// the calling recipe.
     pub async fn call_recipe(&self, name: &str) -> Result<(), Failure> {
         self.gated().await?;
-        let Some(recipe) = self.inner.model.recipes.iter().find(|r| &*r.name == name) else {
+        let Some((body, end)) = self.inner.book.recipe_named(name) else {
             return Err(self.failure(FailureKind::Unsatisfiable {
                 reasons: vec![format!("`{}` has no recipe `{name}`", self.inner.agent)],
             }));
         };
-        let (body, end) = (recipe.body.clone(), recipe.end.clone());
         let result = Box::pin(body(self.clone())).await;
         if let Some(end) = end {
             Box::pin(end(self.clone())).await?;

@@ -9,14 +9,18 @@
 //! - [`failure`], [`record`]: failure trees and error contexts; decision events, their
 //!   JSON-lines recording and the constraint graph rebuilt from them.
 //!
-//! The actor itself (`agent`) and the reasoning it asks of the logic (`reasoner`) are
-//! internal: generated code only sees models, contexts and the system.
+//! The actor itself (`agent`), what agents say to each other (`mailbox`) and the
+//! registry they share (`directory`) are internal: generated code only sees models,
+//! contexts and the system. The module map, and the rule that no module imports one
+//! that imports it back, are in ARCHITECTURE.md (`tests/layers.rs` checks the rule).
 
 mod agent;
 pub mod constraint;
 pub mod context;
+mod directory;
 pub mod expr;
 pub mod failure;
+mod mailbox;
 pub mod model;
 pub mod reasoner;
 pub mod record;
@@ -28,7 +32,7 @@ pub use constraint::{ConstraintId, ConstraintKind, LifeState, LiveConstraint, Up
 pub use context::{AgentError, RecipeContext};
 pub use expr::{Domain, Expr, VarRef};
 pub use failure::{ErrorContext, Failure, FailureKind};
-pub use model::{AgentModel, Condition, RecipeDecl, TaskDecl, VarKind, recipe};
+pub use model::{AgentModel, Condition, RecipeDecl, RecipeId, TaskDecl, TaskId, VarKind, recipe};
 pub use record::{ConstraintGraph, Event, Record, Recorder};
 /// The logic engine, its own crate: it depends on neither tokio nor this runtime.
 pub use roar_logic as logic;

@@ -4,8 +4,14 @@
 //! tasks with pre/post [`Condition`]s; recipes with their `Pre`/`Post`, `prefer`,
 //! declaration order (their index), the tasks they implement, the agents they
 //! constrain, and a body (and optional `end`) as an async function over a
-//! [`RecipeContext`]. Actions are not part of the model: the generated constructor
-//! captures the user's implementation in the recipe bodies that call them.
+//! [`RecipeContext`](crate::context::RecipeContext). Actions are not part of the model:
+//! the generated constructor captures the user's implementation in the recipe bodies
+//! that call them.
+//!
+//! Tasks and recipes are identified by [`TaskId`] and [`RecipeId`], their indices in the
+//! model. The recipe types ([`RecipeFn`]) are the context's, re-exported here: the model
+//! imports the context, and the context sees the model only through the `RecipeBook`
+//! it implements, so the two never import each other.
 //!
 //! ```
 //! use roar_runtime::expr::build::*;
@@ -25,14 +31,22 @@
 //! assert!(map.validate().is_ok());
 //! ```
 
-use std::future::Future;
-use std::pin::Pin;
+use std::collections::BTreeSet;
 use std::sync::Arc;
 
-use crate::context::RecipeContext;
+use crate::context::RecipeBook;
+pub use crate::context::{RecipeFn, RecipeFuture, recipe};
 use crate::expr::{Domain, Expr, Scope};
-use crate::failure::Failure;
 use crate::value::{EvalError, Value};
+
+/// A task of an agent's model: its index in [`AgentModel::tasks`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct TaskId(pub usize);
+
+/// A recipe of an agent's model: its index in [`AgentModel::recipes`], which is also
+/// its declaration order (the last tie-breaker between recipes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct RecipeId(pub usize);
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum VarKind {
@@ -113,20 +127,6 @@ impl TaskDecl {
         self.post.push(c.into());
         self
     }
-}
-
-/// The future a recipe body (or `end` block) returns.
-pub type RecipeFuture = Pin<Box<dyn Future<Output = Result<(), Failure>> + Send>>;
-/// A recipe body or `end` block.
-pub type RecipeFn = Arc<dyn Fn(RecipeContext) -> RecipeFuture + Send + Sync>;
-
-/// Wraps an `async` closure or `async fn` as a [`RecipeFn`].
-pub fn recipe<F, Fut>(f: F) -> RecipeFn
-where
-    F: Fn(RecipeContext) -> Fut + Send + Sync + 'static,
-    Fut: Future<Output = Result<(), Failure>> + Send + 'static,
-{
-    Arc::new(move |ctx| Box::pin(f(ctx)))
 }
 
 #[derive(Clone)]
@@ -262,13 +262,27 @@ impl AgentModel {
             .map(|v| v.kind)
     }
 
-    pub fn task_index(&self, name: &str) -> Option<usize> {
-        self.tasks.iter().position(|t| &*t.name == name)
+    pub fn task_id(&self, name: &str) -> Option<TaskId> {
+        self.tasks.iter().position(|t| &*t.name == name).map(TaskId)
+    }
+
+    /// The task `t` (an id of this model).
+    pub fn task_decl(&self, t: TaskId) -> &TaskDecl {
+        &self.tasks[t.0]
+    }
+
+    /// The recipe `r` (an id of this model).
+    pub fn recipe_decl(&self, r: RecipeId) -> &RecipeDecl {
+        &self.recipes[r.0]
+    }
+
+    pub fn task_ids(&self) -> impl Iterator<Item = TaskId> + use<> {
+        (0..self.tasks.len()).map(TaskId)
     }
 
     /// Whether recipe `r` implements task `t` (explicitly, or by its `Post`).
-    pub fn implements(&self, r: usize, t: usize) -> bool {
-        let (Some(recipe), Some(task)) = (self.recipes.get(r), self.tasks.get(t)) else {
+    pub fn implements(&self, r: RecipeId, t: TaskId) -> bool {
+        let (Some(recipe), Some(task)) = (self.recipes.get(r.0), self.tasks.get(t.0)) else {
             return false;
         };
         if !recipe.tasks.is_empty() {
@@ -282,9 +296,28 @@ impl AgentModel {
     }
 
     /// The recipes of task `t`, in declaration order.
-    pub fn recipes_of(&self, t: usize) -> Vec<usize> {
+    pub fn recipes_of(&self, t: TaskId) -> Vec<RecipeId> {
         (0..self.recipes.len())
+            .map(RecipeId)
             .filter(|&r| self.implements(r, t))
+            .collect()
+    }
+
+    /// Tasks every recipe of which constrains one of `avoid` (so a task without
+    /// recipes too): a plan that must not lead to those agents cannot use them.
+    pub fn unavoidable_tasks(&self, avoid: &BTreeSet<String>) -> Vec<TaskId> {
+        if avoid.is_empty() {
+            return Vec::new();
+        }
+        self.task_ids()
+            .filter(|&t| {
+                self.recipes_of(t).iter().all(|&r| {
+                    self.recipe_decl(r)
+                        .constrains
+                        .iter()
+                        .any(|a| avoid.contains(&**a))
+                })
+            })
             .collect()
     }
 
@@ -300,7 +333,7 @@ impl AgentModel {
         }
         for (r, recipe) in self.recipes.iter().enumerate() {
             for t in &recipe.tasks {
-                if self.task_index(t).is_none() {
+                if self.task_id(t).is_none() {
                     return Err(ModelError::UnknownTask {
                         agent,
                         recipe: recipe.name.to_string(),
@@ -308,7 +341,7 @@ impl AgentModel {
                     });
                 }
             }
-            if !(0..self.tasks.len()).any(|t| self.implements(r, t)) {
+            if !self.task_ids().any(|t| self.implements(RecipeId(r), t)) {
                 return Err(ModelError::RecipeWithoutTask {
                     agent,
                     recipe: recipe.name.to_string(),
@@ -316,5 +349,16 @@ impl AgentModel {
             }
         }
         Ok(())
+    }
+}
+
+impl RecipeBook for AgentModel {
+    fn has_variable(&self, name: &str) -> bool {
+        self.var_kind(name).is_some()
+    }
+
+    fn recipe_named(&self, name: &str) -> Option<(RecipeFn, Option<RecipeFn>)> {
+        let recipe = self.recipes.iter().find(|r| &*r.name == name)?;
+        Some((recipe.body.clone(), recipe.end.clone()))
     }
 }

@@ -1,151 +1,79 @@
-//! The in-process system: the directory of agents, the shared recorder and the
-//! mission's entry points (docs/DESIGN.md, §6, in-process transport).
+//! The system: the agents of one process, and the mission's entry points
+//! (docs/DESIGN.md, §6, in-process transport).
 //!
-//! Agents are tokio tasks that find each other by name in the directory and talk over
-//! unbounded channels (an agent's loop never waits on a peer, so a full channel could
-//! only deadlock). Nothing here blocks a thread; everything runs on whatever tokio
-//! runtime calls [`System::spawn`], and a current-thread runtime is the fast default
-//! on a small machine (docs/DESIGN.md, §9 trap 6).
+//! Agents are tokio tasks that find each other by name in the [`Directory`] and talk
+//! over unbounded channels (an agent's loop never waits on a peer, so a full channel
+//! could only deadlock). Nothing here blocks a thread; everything runs on whatever
+//! tokio runtime calls [`System::spawn`], and a current-thread runtime is the fast
+//! default on a small machine (docs/DESIGN.md, §9 trap 6).
 //!
-//! The directory has a remote half once the system is connected
-//! ([`System::connect`], [`crate::transport`]): a name not found among the local agents
-//! is looked up there, and comes back as a proxy inbox, so agents never know whether
-//! a peer runs in this process.
+//! The system owns its agents' tasks (a `JoinSet`): [`System::stop`] ends one, as if
+//! its process had died, and dropping the system ends them all, and with each agent the
+//! recipe runs and helper tasks it owns; a connected system also leaves the distributed
+//! system then ([`crate::transport`]). What the agents share of it (the directory, the
+//! recorder, the ids) is in [`crate::directory`], so that nothing below the system
+//! imports it.
 
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, PoisonError};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::Duration;
 
 use tokio::sync::{mpsc, oneshot};
+use tokio::task::{AbortHandle, JoinSet};
 
-use crate::agent::{self, Inbox, Msg, Request};
+use crate::agent;
 use crate::constraint::{ConstraintId, ConstraintKind, LiveConstraint, Update};
+use crate::directory::Directory;
 use crate::expr::{Domain, Expr, VarRef};
 use crate::failure::{ErrorContext, Failure, FailureKind, ProvenanceStack};
+pub use crate::mailbox::MISSION;
+use crate::mailbox::{AgentName, Inbox, Msg, Request};
 use crate::model::{AgentModel, ModelError};
 use crate::record::{Recorder, SentRecord};
-use crate::transport::{
-    self, Link, REMOTE_ANSWER_TIMEOUT, RemoteAgents, TransportError, ZenohConfig,
-};
+use crate::transport::{self, Link, REMOTE_ANSWER_TIMEOUT, TransportError, ZenohConfig};
 use crate::value::Value;
 
-/// The name the operator's requests are recorded under.
-pub const MISSION: &str = "mission";
-
-pub(crate) struct Shared {
-    directory: Mutex<BTreeMap<Arc<str>, Inbox>>,
-    pub(crate) recorder: Recorder,
-    next_id: AtomicU64,
-    /// Added to every id: a range of its own per process once connected.
-    id_base: AtomicU64,
-    pub(crate) domain: Arc<Domain>,
-    remote: Mutex<Option<Arc<dyn RemoteAgents>>>,
-}
-
-impl Shared {
-    pub(crate) fn next_id(&self) -> ConstraintId {
-        let n = self.next_id.fetch_add(1, Ordering::Relaxed) + 1;
-        ConstraintId(self.id_base.load(Ordering::Relaxed) + n)
-    }
-
-    /// A local agent's inbox, or a proxy for a remote one.
-    pub(crate) fn inbox(&self, agent: &str) -> Option<Inbox> {
-        self.local_inbox(agent)
-            .or_else(|| self.remote().and_then(|r| r.inbox(agent)))
-    }
-
-    /// The inbox of an agent spawned in this process.
-    pub(crate) fn local_inbox(&self, agent: &str) -> Option<Inbox> {
-        self.directory
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .get(agent)
-            .cloned()
-    }
-
-    fn remote(&self) -> Option<Arc<dyn RemoteAgents>> {
-        self.remote
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .clone()
-    }
-
-    /// Plugs in (or, with `None`, unplugs) the remote half of the directory; false if
-    /// one is already plugged in.
-    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
-    pub(crate) fn set_remote(&self, remote: Option<Arc<dyn RemoteAgents>>) -> bool {
-        let mut slot = self.remote.lock().unwrap_or_else(PoisonError::into_inner);
-        if slot.is_some() && remote.is_some() {
-            return false;
-        }
-        *slot = remote;
-        true
-    }
-
-    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
-    pub(crate) fn is_connected(&self) -> bool {
-        self.remote().is_some()
-    }
-
-    /// Moves the ids allocated from now on to the range of `base`.
-    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
-    pub(crate) fn set_id_base(&self, base: u64) {
-        self.id_base.store(base, Ordering::Relaxed);
-    }
-
-    /// The inboxes of the agents spawned in this process, sorted by name.
-    pub(crate) fn local_inboxes(&self) -> Vec<Inbox> {
-        self.directory
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .values()
-            .cloned()
-            .collect()
-    }
-
-    fn remote_inboxes(&self) -> Vec<Inbox> {
-        self.remote().map(|r| r.inboxes()).unwrap_or_default()
-    }
+/// The tasks of a system's agents, and how to end each.
+#[derive(Default)]
+struct AgentTasks {
+    running: JoinSet<()>,
+    by_name: BTreeMap<AgentName, AbortHandle>,
 }
 
 /// A set of agents running in this process.
 pub struct System {
-    shared: Arc<Shared>,
+    directory: Arc<Directory>,
+    agents: Mutex<AgentTasks>,
 }
 
 impl System {
     pub fn new(domain: Domain) -> Self {
         System {
-            shared: Arc::new(Shared {
-                directory: Mutex::default(),
-                recorder: Recorder::new(),
-                next_id: AtomicU64::new(0),
-                id_base: AtomicU64::new(0),
-                domain: Arc::new(domain),
-                remote: Mutex::default(),
-            }),
+            directory: Arc::new(Directory::new(domain)),
+            agents: Mutex::default(),
         }
     }
 
-    /// Starts an agent on the current tokio runtime.
+    /// Starts an agent on the current tokio runtime; its task belongs to the system.
     pub fn spawn(&self, model: AgentModel) -> Result<(), ModelError> {
         model.validate()?;
-        let mut dir = self
-            .shared
-            .directory
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner);
-        if dir.contains_key(&model.name) {
-            return Err(ModelError::DuplicateAgent(model.name.to_string()));
+        let name = model.name.to_string();
+        // Held throughout, so that a `stop` of the same name finds the task.
+        let mut agents = self.agents();
+        let (inbox, actor) = agent::prepare(model, self.directory.clone());
+        let key = inbox.name.clone();
+        if !self.directory.register(inbox) {
+            return Err(ModelError::DuplicateAgent(name));
         }
-        let inbox = agent::start(model, self.shared.clone());
-        dir.insert(inbox.name.clone(), inbox.clone());
-        drop(dir);
-        if let Some(remote) = self.shared.remote() {
-            remote.spawned(&inbox);
-        }
+        // Agents stopped earlier leave their finished tasks to collect.
+        while agents.running.try_join_next().is_some() {}
+        let task = agents.running.spawn(actor);
+        agents.by_name.insert(key, task);
         Ok(())
+    }
+
+    fn agents(&self) -> MutexGuard<'_, AgentTasks> {
+        self.agents.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
     /// Joins the distributed system: the agents spawned here become reachable from the
@@ -153,11 +81,11 @@ impl System {
     /// remotely. Needs a multi-threaded tokio runtime, and the `zenoh` feature (without
     /// it: [`TransportError::NotBuilt`]).
     pub async fn connect(&self, config: ZenohConfig) -> Result<Link, TransportError> {
-        transport::connect(&self.shared, config).await
+        transport::connect(&self.directory, config).await
     }
 
     pub fn recorder(&self) -> &Recorder {
-        &self.shared.recorder
+        &self.directory.recorder
     }
 
     /// The mission asks for `goal` once and waits until it holds or fails.
@@ -194,7 +122,7 @@ impl System {
         kind: ConstraintKind,
         goal: Expr,
     ) -> Result<MissionConstraint, Failure> {
-        let id = self.shared.next_id();
+        let id = self.directory.next_id();
         let goal = Arc::new(goal);
         let goal_text = goal.clone();
         let unsatisfiable = |reason: String| {
@@ -210,12 +138,12 @@ impl System {
             .target(MISSION)
             .ok_or_else(|| unsatisfiable("the goal names no agent".into()))?;
         let inbox = self
-            .shared
+            .directory
             .inbox(&target)
             .ok_or_else(|| unsatisfiable(format!("no agent `{target}`")))?;
-        let (tx, rx) = mpsc::unbounded_channel();
         let mission: Arc<str> = MISSION.into();
-        self.shared.recorder.record_sent(
+        let (from, rx) = Inbox::open(AgentName::from(mission.clone()));
+        self.directory.recorder.record_sent(
             &mission,
             SentRecord {
                 id,
@@ -231,10 +159,7 @@ impl System {
             id,
             kind,
             goal,
-            from: Inbox {
-                name: mission.clone(),
-                tx,
-            },
+            from,
             provenance: ProvenanceStack::new(mission, None),
             context: ErrorContext::default(),
         };
@@ -252,13 +177,11 @@ impl System {
     /// Stops an agent, as if its process had died: what depends on it fails with
     /// *agent down* (docs/DESIGN.md, §6). False if there is no such agent.
     pub fn stop(&self, agent: &str) -> bool {
-        let removed = self
-            .shared
-            .directory
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .remove(agent);
-        removed.is_some_and(|inbox| inbox.send(Msg::Stop))
+        let mut agents = self.agents();
+        if let Some(task) = agents.by_name.remove(agent) {
+            task.abort();
+        }
+        self.directory.remove(agent).is_some()
     }
 
     /// Every constraint alive in the system, sorted by id: those served here and, when
@@ -266,14 +189,14 @@ impl System {
     /// answer within a few seconds is left out).
     pub async fn live_constraints(&self) -> Vec<LiveConstraint> {
         let mut out = Vec::new();
-        for inbox in self.shared.local_inboxes() {
+        for inbox in self.directory.local_inboxes() {
             out.extend(
                 ask(&inbox, |reply| Msg::Live { reply }, None)
                     .await
                     .unwrap_or_default(),
             );
         }
-        for inbox in self.shared.remote_inboxes() {
+        for inbox in self.directory.remote_inboxes() {
             let live = ask(
                 &inbox,
                 |reply| Msg::Live { reply },
@@ -287,9 +210,12 @@ impl System {
 
     /// The current value of a readable or controllable variable.
     pub async fn value(&self, var: &VarRef) -> Option<Value> {
-        let (inbox, limit) = match self.shared.local_inbox(&var.agent) {
+        let (inbox, limit) = match self.directory.local_inbox(&var.agent) {
             Some(local) => (local, None),
-            None => (self.shared.inbox(&var.agent)?, Some(REMOTE_ANSWER_TIMEOUT)),
+            None => (
+                self.directory.inbox(&var.agent)?,
+                Some(REMOTE_ANSWER_TIMEOUT),
+            ),
         };
         let read = |reply| Msg::Read {
             var: var.var.clone(),
@@ -317,10 +243,11 @@ async fn ask<T>(
 }
 
 impl Drop for System {
+    /// Ends every agent's task (and with it their recipe runs and helpers: dropping the
+    /// `JoinSet` aborts them), and leaves the distributed system if connected.
     fn drop(&mut self) {
-        for inbox in self.shared.local_inboxes() {
-            inbox.send(Msg::Stop);
-        }
+        self.agents().running.abort_all();
+        self.directory.disconnect();
     }
 }
 

@@ -16,8 +16,9 @@
 //!   a correlation number and comes back as a `reply` message to the asking node; the
 //!   asker keeps the `oneshot` sender until then, and drops it (the receiver sees the
 //!   peer gone) when the agent asked disappears. Messages an agent sends only to itself
-//!   (`Stop`, recipe messages, `TargetDown`…) have no wire form: a remote process
-//!   cannot stop or impersonate the internals of an agent.
+//!   (recipe messages, a teardown's or a negotiation's end, a peer gone) are not
+//!   `Msg`s at all but private to the agent, and stopping an agent is its system's
+//!   business: a remote process cannot stop or impersonate the internals of an agent.
 //! - **Keys.** `roar/<system>/agent/<name>` carries an agent's messages (one subscriber,
 //!   in the process that runs it); `roar/<system>/node/<node>` carries what goes back to
 //!   a process rather than an agent: replies, and updates for the mission, which may
@@ -46,9 +47,10 @@ pub(crate) mod wire;
 mod zenoh_link;
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Duration;
 
-use crate::agent::Inbox;
+use crate::directory::Directory;
 
 pub use wire::MAX_MESSAGE_BYTES;
 
@@ -186,17 +188,6 @@ pub struct WireStats {
     pub refused_version: u64,
 }
 
-/// The remote half of the directory, as the system sees it: agents of other processes
-/// by name, and the hook that makes agents spawned after connecting reachable.
-pub(crate) trait RemoteAgents: Send + Sync {
-    /// A proxy inbox for a remote agent that is alive.
-    fn inbox(&self, agent: &str) -> Option<Inbox>;
-    /// The proxies of every remote agent alive, sorted by name.
-    fn inboxes(&self) -> Vec<Inbox>;
-    /// A local agent was spawned after connecting.
-    fn spawned(&self, inbox: &Inbox);
-}
-
 /// How long the system waits for a remote agent's answer to `live_constraints` or
 /// `value` before leaving it out (the agent is alive, its answer lost).
 pub(crate) const REMOTE_ANSWER_TIMEOUT: Duration = Duration::from_secs(5);
@@ -241,18 +232,19 @@ impl Link {
     }
 }
 
+/// Plugs the remote half into `directory` (see [`crate::directory::RemoteAgents`]).
 #[cfg(feature = "zenoh")]
 pub(crate) async fn connect(
-    shared: &std::sync::Arc<crate::system::Shared>,
+    directory: &Arc<Directory>,
     config: ZenohConfig,
 ) -> Result<Link, TransportError> {
-    let inner = zenoh_link::LinkInner::open(shared, config).await?;
+    let inner = zenoh_link::LinkInner::open(directory, config).await?;
     Ok(Link { inner })
 }
 
 #[cfg(not(feature = "zenoh"))]
 pub(crate) async fn connect(
-    _shared: &std::sync::Arc<crate::system::Shared>,
+    _directory: &Arc<Directory>,
     _config: ZenohConfig,
 ) -> Result<Link, TransportError> {
     Err(TransportError::NotBuilt)

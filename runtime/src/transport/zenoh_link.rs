@@ -4,16 +4,22 @@
 //!
 //! Zenoh calls subscriber callbacks on its own threads; they only decode and send on
 //! unbounded channels (never block), and anything that must wait or spawn goes to the
-//! tokio runtime that called [`crate::System::connect`], kept as a `Handle`.
+//! tokio runtime that called [`crate::System::connect`], kept as a `Handle`. Every task
+//! the link starts (a proxy's forwarder, a reply waiting for its agent, a local agent's
+//! declaration and watch) belongs to the node's `JoinSet`, which is aborted when the
+//! link closes or its system is dropped; the last one, which closes the session after
+//! the link is dropped, holds the node until it is done.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::future::Future;
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError, Weak};
 use std::time::Duration;
 
 use tokio::runtime::{Handle, RuntimeFlavor};
-use tokio::sync::{mpsc, oneshot, watch};
+use tokio::sync::{oneshot, watch};
+use tokio::task::JoinSet;
 use zenoh::Session;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
@@ -21,12 +27,12 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::{Sample, SampleKind};
 
 use super::wire::{self, Addr, Answer, Envelope, Refusal, WIRE_VERSION, WireCounters, WireMsg};
-use super::{RemoteAgents, TransportError, WireStats, ZenohConfig};
-use crate::agent::{Inbox, Msg, Request};
+use super::{TransportError, WireStats, ZenohConfig};
 use crate::constraint::{ConstraintId, LiveConstraint, Update};
+use crate::directory::{Directory, RemoteAgents};
 use crate::expr::Expr;
 use crate::failure::{Failure, FailureKind, ProvenanceStack};
-use crate::system::{MISSION, Shared};
+use crate::mailbox::{AgentName, Inbox, MISSION, Msg, Request};
 use crate::value::Value;
 
 /// Ids of a connected process: `tag << ID_TAG_SHIFT`, the tag 23 bits, never 0.
@@ -129,13 +135,21 @@ struct State {
     subscribers: Vec<Subscriber<()>>,
 }
 
+/// The tasks of a link, and whether it still starts any.
+struct Tasks {
+    set: JoinSet<()>,
+    open: bool,
+}
+
 /// This process in the distributed system.
 struct Node {
     system: String,
     id: String,
     session: Session,
     runtime: Handle,
-    shared: Weak<Shared>,
+    directory: Weak<Directory>,
+    /// Every task the link started.
+    tasks: Mutex<Tasks>,
     limit: usize,
     counters: WireCounters,
     next_corr: AtomicU64,
@@ -154,14 +168,14 @@ pub(crate) struct LinkInner {
 
 impl LinkInner {
     pub(crate) async fn open(
-        shared: &Arc<Shared>,
+        directory: &Arc<Directory>,
         config: ZenohConfig,
     ) -> Result<LinkInner, TransportError> {
         let runtime = Handle::current();
         if runtime.runtime_flavor() == RuntimeFlavor::CurrentThread {
             return Err(TransportError::CurrentThreadRuntime);
         }
-        if shared.is_connected() {
+        if directory.is_connected() {
             return Err(TransportError::AlreadyConnected);
         }
         let invalid = |name: &str| {
@@ -171,7 +185,7 @@ impl LinkInner {
             })
         };
         invalid(&config.system)?;
-        let locals = shared.local_inboxes();
+        let locals = directory.local_inboxes();
         for inbox in &locals {
             invalid(&inbox.name)?;
         }
@@ -184,7 +198,11 @@ impl LinkInner {
             id,
             session,
             runtime,
-            shared: Arc::downgrade(shared),
+            directory: Arc::downgrade(directory),
+            tasks: Mutex::new(Tasks {
+                set: JoinSet::new(),
+                open: true,
+            }),
             limit: config.max_message_bytes,
             counters: WireCounters::default(),
             next_corr: AtomicU64::new(0),
@@ -193,11 +211,11 @@ impl LinkInner {
             state: Mutex::default(),
             this: this.clone(),
         });
-        if !shared.set_remote(Some(node.clone())) {
+        if !directory.set_remote(Some(node.clone())) {
             node.session.close().await.map_err(zenoh_error)?;
             return Err(TransportError::AlreadyConnected);
         }
-        shared.set_id_base(id_tag(&node.id) << ID_TAG_SHIFT);
+        directory.set_id_base(id_tag(&node.id) << ID_TAG_SHIFT);
         let link = LinkInner { node };
         if let Err(e) = link.node.declare_node_subscribers().await {
             link.node.shutdown();
@@ -220,13 +238,15 @@ impl LinkInner {
         agents: &[&str],
         timeout: Duration,
     ) -> Result<(), TransportError> {
-        let shared = self.node.shared.upgrade();
+        let directory = self.node.directory.upgrade();
         let missing = |alive: &BTreeSet<Arc<str>>| -> Vec<String> {
             agents
                 .iter()
                 .filter(|a| {
                     !alive.contains(**a)
-                        && shared.as_ref().is_none_or(|s| s.local_inbox(a).is_none())
+                        && directory
+                            .as_ref()
+                            .is_none_or(|d| d.local_inbox(a).is_none())
                 })
                 .map(|a| a.to_string())
                 .collect()
@@ -253,10 +273,13 @@ impl LinkInner {
 impl Drop for LinkInner {
     fn drop(&mut self) {
         if self.node.shutdown() {
-            let session = self.node.session.clone();
-            self.node.runtime.spawn(async move {
-                let _ = session.close().await;
-            });
+            // Closing is async and `drop` is not: a last task closes the session, and
+            // holds the node (whose set owns it) until it has.
+            let node = self.node.clone();
+            let task = async move {
+                let _ = node.session.close().await;
+            };
+            self.node.tasks().set.spawn_on(task, &self.node.runtime);
         }
     }
 }
@@ -281,11 +304,15 @@ impl RemoteAgents for Node {
     fn spawned(&self, inbox: &Inbox) {
         let Some(node) = self.me() else { return };
         let inbox = inbox.clone();
-        self.runtime.spawn(async move {
+        self.spawn(async move {
             if let Some(local) = node.declare_local(&inbox).await {
                 node.keep_local(inbox, local);
             }
         });
+    }
+
+    fn disconnect(&self) {
+        self.shutdown();
     }
 }
 
@@ -296,6 +323,21 @@ impl Node {
 
     fn me(&self) -> Option<Arc<Node>> {
         self.this.upgrade()
+    }
+
+    fn tasks(&self) -> MutexGuard<'_, Tasks> {
+        self.tasks.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Starts `task` on the link's runtime, in the link's set (none once closed).
+    fn spawn(&self, task: impl Future<Output = ()> + Send + 'static) {
+        let mut tasks = self.tasks();
+        if !tasks.open {
+            return;
+        }
+        // Tasks that ended (replies sent, proxies stopped) are collected as others start.
+        while tasks.set.try_join_next().is_some() {}
+        tasks.set.spawn_on(task, &self.runtime);
     }
 
     fn agent_key(&self, agent: &str) -> String {
@@ -320,10 +362,15 @@ impl Node {
             state.closed = true;
             std::mem::take(&mut *state)
         };
-        if let Some(shared) = self.shared.upgrade() {
-            shared.set_remote(None);
+        if let Some(directory) = self.directory.upgrade() {
+            directory.set_remote(None);
         }
         self.closing.send_replace(true);
+        {
+            let mut tasks = self.tasks();
+            tasks.open = false;
+            tasks.set.abort_all();
+        }
         // Proxies, tokens, subscribers and pending replies go here: remote agents look
         // down to local ones, local ones disappear for the others.
         drop(state);
@@ -361,7 +408,7 @@ impl Node {
     /// Declares the subscriber, then the token, of a local agent: a peer that sees the
     /// token can reach it.
     async fn declare_local(self: &Arc<Self>, inbox: &Inbox) -> Option<LocalAgent> {
-        let name = inbox.name.clone();
+        let name = inbox.name.shared().clone();
         {
             let mut state = self.state();
             if state.closed || state.locals.contains_key(&name) {
@@ -411,15 +458,16 @@ impl Node {
             if state.closed {
                 Some(local)
             } else {
-                state.locals.insert(inbox.name.clone(), local)
+                state.locals.insert(inbox.name.shared().clone(), local)
             }
         };
         drop(refused);
         let mut closing = self.closing.subscribe();
-        self.runtime.clone().spawn(async move {
+        let node = self.clone();
+        self.spawn(async move {
             tokio::select! {
-                () = inbox.tx.closed() => {
-                    let gone = self.state().locals.remove(&inbox.name);
+                () = inbox.closed() => {
+                    let gone = node.state().locals.remove(&*inbox.name);
                     drop(gone);
                 }
                 _ = closing.wait_for(|c| *c) => {}
@@ -463,14 +511,11 @@ impl Node {
 
     /// An inbox named `agent` whose messages are put, in order, on `key`.
     fn start_proxy(self: Arc<Self>, agent: Arc<str>, key: String) -> Proxy {
-        let (tx, mut rx) = mpsc::unbounded_channel();
+        let (inbox, mut rx) = Inbox::open(AgentName::from(agent.clone()));
         let (stop, mut stopped) = oneshot::channel::<()>();
-        let inbox = Inbox {
-            name: agent.clone(),
-            tx,
-        };
-        self.runtime.clone().spawn(async move {
-            let publisher = self
+        let node = self.clone();
+        self.spawn(async move {
+            let publisher = node
                 .session
                 .declare_publisher(key.clone())
                 .congestion_control(CongestionControl::Block)
@@ -488,7 +533,7 @@ impl Node {
                     biased;
                     _ = &mut stopped => break,
                     msg = rx.recv() => match msg {
-                        Some(msg) => self.forward(&publisher, &agent, msg).await,
+                        Some(msg) => node.forward(&publisher, &agent, msg).await,
                         None => break,
                     },
                 }
@@ -597,12 +642,6 @@ impl Node {
                 let _ = probe.answer.send(false);
                 return None;
             }
-            // What an agent tells only itself has no wire form.
-            Msg::FromRecipe(_)
-            | Msg::TornDown { .. }
-            | Msg::NegotiationDone { .. }
-            | Msg::TargetDown { .. }
-            | Msg::Stop => return None,
         };
         Some((wire, None))
     }
@@ -612,7 +651,7 @@ impl Node {
     fn addr_out(&self, inbox: &Inbox, id: ConstraintId, target: &Arc<str>) -> Addr {
         if &*inbox.name == MISSION {
             let mut state = self.state();
-            state.missions_here.retain(|_, (_, m)| !m.tx.is_closed());
+            state.missions_here.retain(|_, (_, m)| !m.is_closed());
             state
                 .missions_here
                 .insert(id, (target.clone(), inbox.clone()));
@@ -663,7 +702,7 @@ impl Node {
         let me = self.me()?;
         let (tx, rx) = oneshot::channel();
         let key = self.node_key(node);
-        self.runtime.spawn(async move {
+        self.spawn(async move {
             // A reply channel dropped unanswered is told too: the asker's waits end.
             let answer = rx.await.map(answer).unwrap_or(Answer::Dropped);
             me.put(&key, WireMsg::Reply { corr, answer }).await;
@@ -761,7 +800,7 @@ impl Node {
             WireMsg::Reply { .. } => return Err("a reply sent to an agent".into()),
         };
         // An agent that stopped meanwhile drops it, as a closed inbox would.
-        if let Some(inbox) = self.shared.upgrade().and_then(|s| s.local_inbox(agent)) {
+        if let Some(inbox) = self.directory.upgrade().and_then(|d| d.local_inbox(agent)) {
             inbox.send(msg);
         }
         Ok(())
@@ -777,8 +816,8 @@ impl Node {
                 .mission_proxy(&addr.node)
                 .ok_or_else(|| "closed".into());
         }
-        let shared = self.shared.upgrade().ok_or("the system is gone")?;
-        if shared.local_inbox(&addr.agent).is_some() {
+        let directory = self.directory.upgrade().ok_or("the system is gone")?;
+        if directory.local_inbox(&addr.agent).is_some() {
             return Err(format!("`{}` is an agent of this process", addr.agent));
         }
         // The sender is alive even if its token has not arrived yet.
@@ -830,9 +869,9 @@ impl Node {
             return;
         };
         let local = self
-            .shared
+            .directory
             .upgrade()
-            .is_some_and(|s| s.local_inbox(agent).is_some());
+            .is_some_and(|d| d.local_inbox(agent).is_some());
         if local || wire::check_chunk(agent).is_err() {
             return;
         }

@@ -1,0 +1,154 @@
+//! The directory: the registry every agent of a system shares.
+//!
+//! It holds who is where: the inboxes of the agents spawned in this process, by name,
+//! and, once the system is connected, the remote half, which the transport plugs in as
+//! a [`RemoteAgents`]: a name not found among the local agents is looked up there and
+//! comes back as a proxy inbox, so an agent never knows whether a peer runs in this
+//! process. Beside the names, it holds what every agent, recipe context and the
+//! transport need of their system: the allocator of constraint ids, the recorder and
+//! the domain's functions.
+//!
+//! Why it is a module of its own: the agents and the transport need this much of the
+//! system and nothing else (not its tasks, not the mission's API), so they depend on
+//! the directory and never on `system`, and the directory depends on the mailbox
+//! alone. It never spawns, never sends and never decides: it answers lookups.
+
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
+
+use crate::constraint::ConstraintId;
+use crate::expr::Domain;
+use crate::mailbox::{AgentName, Inbox};
+use crate::record::Recorder;
+
+/// The remote half of the directory: agents of other processes by name, and the hooks
+/// by which the transport follows the local half.
+pub(crate) trait RemoteAgents: Send + Sync {
+    /// A proxy inbox for a remote agent that is alive.
+    fn inbox(&self, agent: &str) -> Option<Inbox>;
+    /// The proxies of every remote agent alive, sorted by name.
+    fn inboxes(&self) -> Vec<Inbox>;
+    /// A local agent was spawned after connecting: make it reachable.
+    fn spawned(&self, inbox: &Inbox);
+    /// The system is gone: leave the distributed system, end every task of the link.
+    fn disconnect(&self);
+}
+
+/// Who is where in one system, and what its agents share.
+pub(crate) struct Directory {
+    local: Mutex<BTreeMap<AgentName, Inbox>>,
+    remote: Mutex<Option<Arc<dyn RemoteAgents>>>,
+    next_id: AtomicU64,
+    /// Added to every id: a range of its own per process once connected.
+    id_base: AtomicU64,
+    pub recorder: Recorder,
+    pub domain: Arc<Domain>,
+}
+
+impl Directory {
+    pub fn new(domain: Domain) -> Self {
+        Directory {
+            local: Mutex::default(),
+            remote: Mutex::default(),
+            next_id: AtomicU64::new(0),
+            id_base: AtomicU64::new(0),
+            recorder: Recorder::new(),
+            domain: Arc::new(domain),
+        }
+    }
+
+    pub fn next_id(&self) -> ConstraintId {
+        let n = self.next_id.fetch_add(1, Ordering::Relaxed) + 1;
+        ConstraintId(self.id_base.load(Ordering::Relaxed) + n)
+    }
+
+    /// A local agent's inbox, or a proxy for a remote one.
+    pub fn inbox(&self, agent: &str) -> Option<Inbox> {
+        self.local_inbox(agent)
+            .or_else(|| self.remote().and_then(|r| r.inbox(agent)))
+    }
+
+    /// The inbox of an agent spawned in this process.
+    pub fn local_inbox(&self, agent: &str) -> Option<Inbox> {
+        self.locals().get(agent).cloned()
+    }
+
+    /// The inboxes of the agents spawned in this process, sorted by name.
+    pub fn local_inboxes(&self) -> Vec<Inbox> {
+        self.locals().values().cloned().collect()
+    }
+
+    /// The proxies of the remote agents alive (none unless connected).
+    pub fn remote_inboxes(&self) -> Vec<Inbox> {
+        self.remote().map(|r| r.inboxes()).unwrap_or_default()
+    }
+
+    /// Adds a local agent; false if the name is taken. Once connected, the transport
+    /// is told, so that the agent becomes reachable from the other processes.
+    pub fn register(&self, inbox: Inbox) -> bool {
+        {
+            let mut local = self.locals();
+            if local.contains_key(&inbox.name) {
+                return false;
+            }
+            local.insert(inbox.name.clone(), inbox.clone());
+        }
+        // Outside the lock: the transport may look names up while it declares.
+        if let Some(remote) = self.remote() {
+            remote.spawned(&inbox);
+        }
+        true
+    }
+
+    /// Removes a local agent; its inbox if it was there.
+    pub fn remove(&self, agent: &str) -> Option<Inbox> {
+        self.locals().remove(agent)
+    }
+
+    /// Plugs in (or, with `None`, unplugs) the remote half; false if one is already
+    /// plugged in.
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub fn set_remote(&self, remote: Option<Arc<dyn RemoteAgents>>) -> bool {
+        let mut slot = self.remote.lock().unwrap_or_else(PoisonError::into_inner);
+        if slot.is_some() && remote.is_some() {
+            return false;
+        }
+        *slot = remote;
+        true
+    }
+
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub fn is_connected(&self) -> bool {
+        self.remote().is_some()
+    }
+
+    /// Leaves the distributed system, if connected (the system is being dropped).
+    pub fn disconnect(&self) {
+        let remote = self
+            .remote
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take();
+        if let Some(remote) = remote {
+            remote.disconnect();
+        }
+    }
+
+    /// Moves the ids allocated from now on to the range of `base`.
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub fn set_id_base(&self, base: u64) {
+        self.id_base.store(base, Ordering::Relaxed);
+    }
+
+    fn locals(&self) -> std::sync::MutexGuard<'_, BTreeMap<AgentName, Inbox>> {
+        self.local.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    fn remote(&self) -> Option<Arc<dyn RemoteAgents>> {
+        self.remote
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+}
