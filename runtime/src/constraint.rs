@@ -2,13 +2,13 @@
 //!
 //! The life cycle is explicit so that every transition is one recorded event and one
 //! message: the target owns the state of a constraint it serves and tells the requester
-//! each change through an [`Update`]; the requester only pauses, resumes and releases.
+//! each change through an [`Update`](crate::Update) (a message, so it is the mailbox's);
+//! the requester only pauses, resumes and releases. This module names what a constraint
+//! is and nothing else: failures and messages refer to it, it refers to none of them.
 
 use std::fmt;
 
 use serde::{Deserialize, Serialize};
-
-use crate::failure::Failure;
 
 /// Unique in a [`crate::System`]; also the `identifier` that `ensure` and `assert` return.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
@@ -59,27 +59,4 @@ impl LifeState {
     pub fn is_holding(self) -> bool {
         matches!(self, LifeState::Holding | LifeState::HoldingAgain)
     }
-}
-
-/// What the target tells the requester about a constraint.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Update {
-    Holding,
-    TemporarilyFailed,
-    HoldingAgain,
-    Succeeded,
-    Failed(Failure),
-}
-
-/// A constraint alive somewhere in the system, as [`crate::System::live_constraints`]
-/// lists it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LiveConstraint {
-    pub id: ConstraintId,
-    pub kind: ConstraintKind,
-    pub from: String,
-    pub to: String,
-    pub goal: String,
-    pub state: LifeState,
 }

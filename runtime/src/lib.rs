@@ -28,10 +28,11 @@ pub mod remote;
 pub mod system;
 pub mod transport;
 
-pub use constraint::{ConstraintId, ConstraintKind, LifeState, LiveConstraint, Update};
+pub use constraint::{ConstraintId, ConstraintKind, LifeState};
 pub use context::{AgentError, RecipeContext};
 pub use expr::{Domain, Expr, VarRef};
 pub use failure::{ErrorContext, Failure, FailureKind};
+pub use mailbox::{LiveConstraint, Update};
 pub use model::{AgentModel, Condition, RecipeDecl, RecipeId, TaskDecl, TaskId, VarKind, recipe};
 pub use record::{ConstraintGraph, Event, Record, Recorder};
 /// The logic engine, its own crate: it depends on neither tokio nor this runtime.

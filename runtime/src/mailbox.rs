@@ -10,8 +10,10 @@
 //! to `agent/`, so no peer, local or remote, can stop an agent or impersonate its
 //! internals.
 //!
-//! This module knows data types only (constraints, terms, failures, the record of a
-//! sent constraint); it never spawns and never decides. The directory, the agents, the
+//! The life-cycle [`Update`] a target sends its requester and the [`LiveConstraint`]s
+//! an agent lists are messages too, and public (`roar_runtime::Update`). This module
+//! knows data types only (constraints, terms, failures, the record of a sent
+//! constraint); it never spawns and never decides. The directory, the agents, the
 //! recipe context, the system and the transport all build on it.
 
 use std::borrow::Borrow;
@@ -19,11 +21,12 @@ use std::fmt;
 use std::ops::Deref;
 use std::sync::Arc;
 
+use serde::{Deserialize, Serialize};
 use tokio::sync::{mpsc, oneshot};
 
-use crate::constraint::{ConstraintId, ConstraintKind, LiveConstraint, Update};
+use crate::constraint::{ConstraintId, ConstraintKind, LifeState};
 use crate::expr::{Expr, VarRef};
-use crate::failure::{ErrorContext, ProvenanceStack};
+use crate::failure::{ErrorContext, Failure, ProvenanceStack};
 use crate::record::SentRecord;
 use crate::value::Value;
 
@@ -79,6 +82,29 @@ impl fmt::Debug for AgentName {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         fmt::Debug::fmt(&*self.0, f)
     }
+}
+
+/// What the target tells the requester about a constraint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Update {
+    Holding,
+    TemporarilyFailed,
+    HoldingAgain,
+    Succeeded,
+    Failed(Failure),
+}
+
+/// A constraint alive somewhere in the system, as [`crate::System::live_constraints`]
+/// lists it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LiveConstraint {
+    pub id: ConstraintId,
+    pub kind: ConstraintKind,
+    pub from: String,
+    pub to: String,
+    pub goal: String,
+    pub state: LifeState,
 }
 
 /// Where to send an agent (or the mission) a message.

@@ -22,12 +22,12 @@ use tokio::sync::{mpsc, oneshot};
 use tokio::task::{AbortHandle, JoinSet};
 
 use crate::agent;
-use crate::constraint::{ConstraintId, ConstraintKind, LiveConstraint, Update};
+use crate::constraint::{ConstraintId, ConstraintKind};
 use crate::directory::Directory;
 use crate::expr::{Domain, Expr, VarRef};
 use crate::failure::{ErrorContext, Failure, FailureKind, ProvenanceStack};
 pub use crate::mailbox::MISSION;
-use crate::mailbox::{AgentName, Inbox, Msg, Request};
+use crate::mailbox::{AgentName, Inbox, LiveConstraint, Msg, Request, Update};
 use crate::model::{AgentModel, ModelError};
 use crate::record::{Recorder, SentRecord};
 use crate::transport::{self, Link, REMOTE_ANSWER_TIMEOUT, TransportError, ZenohConfig};

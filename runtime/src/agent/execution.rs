@@ -18,11 +18,11 @@ use tokio::sync::watch;
 use tokio::task::JoinError;
 
 use super::{Activity, Agent, Cancel, Note, Run, Stage, Standing, Suspension};
-use crate::constraint::{ConstraintId, ConstraintKind, Update};
+use crate::constraint::{ConstraintId, ConstraintKind};
 use crate::context::{ContextParts, RecipeContext, RunId, View};
 use crate::expr::{Expr, Scope, VarRef};
 use crate::failure::{ErrorContext, Failure, FailureKind, ProvenanceStack};
-use crate::mailbox::Msg;
+use crate::mailbox::{Msg, Update};
 use crate::model::{RecipeId, TaskId};
 use crate::record::Event;
 use crate::value::Value;

@@ -15,11 +15,11 @@ use std::collections::{BTreeSet, VecDeque};
 use tokio::sync::oneshot;
 
 use super::{Activity, Agent, Cancel, Served, Stage, Standing, Suspension, TaskExec};
-use crate::constraint::{ConstraintId, ConstraintKind, LifeState, LiveConstraint, Update};
+use crate::constraint::{ConstraintId, ConstraintKind, LifeState};
 use crate::context::{RunId, View};
 use crate::expr::{Expr, Scope, VarRef};
 use crate::failure::{Failure, FailureKind};
-use crate::mailbox::{Msg, Probe, Request};
+use crate::mailbox::{LiveConstraint, Msg, Probe, Request, Update};
 use crate::model::TaskId;
 use crate::reasoner::Step;
 use crate::record::Event;

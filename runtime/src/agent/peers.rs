@@ -15,10 +15,10 @@ use std::sync::Arc;
 use tokio::sync::oneshot;
 
 use super::{Agent, Answer, Negotiation, Note};
-use crate::constraint::{ConstraintId, ConstraintKind, Update};
+use crate::constraint::{ConstraintId, ConstraintKind};
 use crate::expr::VarRef;
 use crate::failure::{Failure, FailureKind};
-use crate::mailbox::{AgentName, Inbox, Msg};
+use crate::mailbox::{AgentName, Inbox, Msg, Update};
 use crate::model::VarKind;
 use crate::record::Event;
 use crate::value::Value;

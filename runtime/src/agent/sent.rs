@@ -14,11 +14,11 @@ use std::sync::Arc;
 use tokio::sync::oneshot;
 
 use super::{Agent, Answer, Cancel, Negotiation, Sent, Stage, Suspension};
-use crate::constraint::{ConstraintId, ConstraintKind, Update};
+use crate::constraint::{ConstraintId, ConstraintKind};
 use crate::context::RunId;
 use crate::expr::Expr;
 use crate::failure::{ErrorContext, Failure, FailureKind, ProvenanceStack};
-use crate::mailbox::{AgentName, Msg, Request};
+use crate::mailbox::{AgentName, Msg, Request, Update};
 use crate::record::SentRecord;
 
 impl Agent {

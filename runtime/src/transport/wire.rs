@@ -8,17 +8,39 @@
 //! serde_json's recursion limit (128), so a hostile nesting is an error, not a stack
 //! overflow; the sender checks the same bound ([`MAX_WIRE_EXPR_DEPTH`]) so that a
 //! constraint too deep to be read fails at once on its side instead of vanishing.
+//!
+//! The envelope, its version, the size limit and the name check are the transport's;
+//! what is inside is a [`Payload`]: the agents' messages ([`WireMsg`]) today, and any
+//! other kind of traffic between the processes of a system (the action link's calls,
+//! for one) as a payload of its own beside them, with the same checks, the same
+//! counters and no second format.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use crate::constraint::{ConstraintId, ConstraintKind, LiveConstraint, Update};
+use crate::constraint::{ConstraintId, ConstraintKind};
 use crate::expr::{Expr, VarRef};
 use crate::failure::{ErrorContext, ProvenanceLink};
+use crate::mailbox::{LiveConstraint, Update};
 use crate::value::Value;
 
-use super::WireStats;
+/// What crossed the wire, and what was refused.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WireStats {
+    /// Messages put on the wire.
+    pub sent: u64,
+    /// Messages received and delivered.
+    pub received: u64,
+    /// Refused: not an envelope, an unknown message, an invalid name, a reply nobody
+    /// waits for, a message on the wrong key.
+    pub refused_malformed: u64,
+    /// Refused before decoding: larger than the limit.
+    pub refused_oversized: u64,
+    /// Refused: an envelope of another version.
+    pub refused_version: u64,
+}
 
 /// The version of the envelope this build speaks.
 pub(crate) const WIRE_VERSION: u64 = 1;
@@ -109,11 +131,21 @@ pub(crate) enum Answer {
     Dropped,
 }
 
+/// What an envelope carries: one kind of traffic, with the checks of its own.
+pub(crate) trait Payload: Serialize + DeserializeOwned {
+    /// Every name it carries (agent, node, variable) is a valid key chunk.
+    fn check_names(&self) -> Result<(), String>;
+    /// Refuses, before encoding, what the receiver could not read (too deep a term).
+    fn check_encodable(&self) -> Result<(), EncodeError> {
+        Ok(())
+    }
+}
+
 #[derive(Debug, PartialEq, Serialize, Deserialize)]
-pub(crate) struct Envelope {
+pub(crate) struct Envelope<M = WireMsg> {
     pub v: u64,
     pub from: String,
-    pub msg: WireMsg,
+    pub msg: M,
 }
 
 /// Only the version, to tell a message of another version from a malformed one.
@@ -144,13 +176,11 @@ pub(crate) enum EncodeError {
     Unencodable(String),
 }
 
-pub(crate) fn encode(envelope: &Envelope, limit: usize) -> Result<Vec<u8>, EncodeError> {
-    if let WireMsg::Constrain { goal, .. } = &envelope.msg {
-        let depth = expr_depth(goal);
-        if depth > MAX_WIRE_EXPR_DEPTH {
-            return Err(EncodeError::TooDeep { depth });
-        }
-    }
+pub(crate) fn encode<M: Payload>(
+    envelope: &Envelope<M>,
+    limit: usize,
+) -> Result<Vec<u8>, EncodeError> {
+    envelope.msg.check_encodable()?;
     let bytes =
         serde_json::to_vec(envelope).map_err(|e| EncodeError::Unencodable(e.to_string()))?;
     if bytes.len() > limit {
@@ -162,14 +192,14 @@ pub(crate) fn encode(envelope: &Envelope, limit: usize) -> Result<Vec<u8>, Encod
     Ok(bytes)
 }
 
-pub(crate) fn decode(bytes: &[u8], limit: usize) -> Result<Envelope, Refusal> {
+pub(crate) fn decode<M: Payload>(bytes: &[u8], limit: usize) -> Result<Envelope<M>, Refusal> {
     if bytes.len() > limit {
         return Err(Refusal::Oversized {
             size: bytes.len(),
             limit,
         });
     }
-    let envelope: Envelope = match serde_json::from_slice(bytes) {
+    let envelope: Envelope<M> = match serde_json::from_slice(bytes) {
         Ok(e) => e,
         Err(e) => {
             return Err(match serde_json::from_slice::<VersionOnly>(bytes) {
@@ -200,23 +230,41 @@ pub(crate) fn check_chunk(name: &str) -> Result<(), String> {
     }
 }
 
-fn check_names(envelope: &Envelope) -> Result<(), String> {
+fn check_names<M: Payload>(envelope: &Envelope<M>) -> Result<(), String> {
     check_chunk(&envelope.from)?;
-    let addr = |a: &Addr| check_chunk(&a.agent).and_then(|()| check_chunk(&a.node));
-    match &envelope.msg {
-        WireMsg::Constrain { from, .. } => addr(from),
-        WireMsg::Subscribe { var, subscriber } => check_chunk(var).and_then(|()| addr(subscriber)),
-        WireMsg::VarChanged { var, .. } => {
-            check_chunk(&var.agent).and_then(|()| check_chunk(&var.var))
+    envelope.msg.check_names()
+}
+
+impl Payload for WireMsg {
+    fn check_names(&self) -> Result<(), String> {
+        let addr = |a: &Addr| check_chunk(&a.agent).and_then(|()| check_chunk(&a.node));
+        match self {
+            WireMsg::Constrain { from, .. } => addr(from),
+            WireMsg::Subscribe { var, subscriber } => {
+                check_chunk(var).and_then(|()| addr(subscriber))
+            }
+            WireMsg::VarChanged { var, .. } => {
+                check_chunk(&var.agent).and_then(|()| check_chunk(&var.var))
+            }
+            WireMsg::Negotiate { avoid, .. } => check_chunk(avoid),
+            WireMsg::Read { var, .. } => check_chunk(var),
+            WireMsg::Release { .. }
+            | WireMsg::Pause { .. }
+            | WireMsg::Resume { .. }
+            | WireMsg::Update { .. }
+            | WireMsg::Live { .. }
+            | WireMsg::Reply { .. } => Ok(()),
         }
-        WireMsg::Negotiate { avoid, .. } => check_chunk(avoid),
-        WireMsg::Read { var, .. } => check_chunk(var),
-        WireMsg::Release { .. }
-        | WireMsg::Pause { .. }
-        | WireMsg::Resume { .. }
-        | WireMsg::Update { .. }
-        | WireMsg::Live { .. }
-        | WireMsg::Reply { .. } => Ok(()),
+    }
+
+    fn check_encodable(&self) -> Result<(), EncodeError> {
+        if let WireMsg::Constrain { goal, .. } = self {
+            let depth = expr_depth(goal);
+            if depth > MAX_WIRE_EXPR_DEPTH {
+                return Err(EncodeError::TooDeep { depth });
+            }
+        }
+        Ok(())
     }
 }
 
@@ -276,6 +324,11 @@ mod tests {
     use crate::expr::build::*;
     use crate::failure::{Failure, FailureKind};
     use proptest::prelude::*;
+
+    /// The agents' messages: what these tests decode.
+    fn decode(bytes: &[u8], limit: usize) -> Result<Envelope, Refusal> {
+        super::decode(bytes, limit)
+    }
 
     fn node() -> String {
         "a1b2c3".to_string()

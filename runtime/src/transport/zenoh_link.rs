@@ -12,7 +12,6 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::future::Future;
-use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError, Weak};
 use std::time::Duration;
@@ -26,24 +25,20 @@ use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
 use zenoh::sample::{Sample, SampleKind};
 
-use super::wire::{self, Addr, Answer, Envelope, Refusal, WIRE_VERSION, WireCounters, WireMsg};
-use super::{TransportError, WireStats, ZenohConfig};
-use crate::constraint::{ConstraintId, LiveConstraint, Update};
+use super::config::{TransportError, ZenohConfig};
+use super::wire::{
+    self, Addr, Answer, Envelope, Refusal, WIRE_VERSION, WireCounters, WireMsg, WireStats,
+};
+use crate::constraint::ConstraintId;
 use crate::directory::{Directory, RemoteAgents};
 use crate::expr::Expr;
 use crate::failure::{Failure, FailureKind, ProvenanceStack};
-use crate::mailbox::{AgentName, Inbox, MISSION, Msg, Request};
+use crate::mailbox::{AgentName, Inbox, LiveConstraint, MISSION, Msg, Request, Update};
 use crate::value::Value;
 
 /// Ids of a connected process: `tag << ID_TAG_SHIFT`, the tag 23 bits, never 0.
 const ID_TAG_SHIFT: u32 = 40;
 const ID_TAG_BITS: u32 = 23;
-
-pub(crate) fn check_config_file(path: &Path) -> Result<(), String> {
-    zenoh::Config::from_file(path)
-        .map(drop)
-        .map_err(|e| e.to_string())
-}
 
 fn zenoh_error(e: impl std::fmt::Display) -> TransportError {
     TransportError::Zenoh(e.to_string())
