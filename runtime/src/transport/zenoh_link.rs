@@ -12,7 +12,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::future::Future;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError, Weak};
 use std::time::Duration;
 
@@ -152,6 +152,8 @@ struct Node {
     alive: watch::Sender<BTreeSet<Arc<str>>>,
     /// Set once the link closes: tasks waiting on local agents end.
     closing: watch::Sender<bool>,
+    /// Set once the link has closed its session, or started to.
+    session_closed: AtomicBool,
     state: Mutex<State>,
     /// Itself, for the tasks it spawns.
     this: Weak<Node>,
@@ -203,6 +205,7 @@ impl LinkInner {
             next_corr: AtomicU64::new(0),
             alive: watch::Sender::new(BTreeSet::new()),
             closing: watch::Sender::new(false),
+            session_closed: AtomicBool::new(false),
             state: Mutex::default(),
             this: this.clone(),
         });
@@ -259,6 +262,7 @@ impl LinkInner {
 
     pub(crate) async fn close(self) {
         self.node.shutdown();
+        self.node.session_closed.store(true, Ordering::Relaxed);
         if let Err(e) = self.node.session.close().await {
             tracing::warn!(target: "roar::transport", error = %e, "closing the Zenoh session");
         }
@@ -267,7 +271,9 @@ impl LinkInner {
 
 impl Drop for LinkInner {
     fn drop(&mut self) {
-        if self.node.shutdown() {
+        self.node.shutdown();
+        // Left already if its system was dropped first; the session is still open.
+        if !self.node.session_closed.swap(true, Ordering::Relaxed) {
             // Closing is async and `drop` is not: a last task closes the session, and
             // holds the node (whose set owns it) until it has.
             let node = self.node.clone();
