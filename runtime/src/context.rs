@@ -23,11 +23,11 @@
 //! Cancellation is not gated: an abort or release drops the action at once, paused or
 //! not, and the `end` block runs with its gate always open.
 //!
-//! Where it sits: a run reaches its agent's loop through [`RecipeMsg`] on a channel the
-//! loop gives it, its target through the [`crate::mailbox`] (the offered make), and its
-//! system's ids and functions through the [`crate::directory`]. It owns the recipe's
+//! Where it sits: a run reaches its agent's loop through `RecipeMsg` on a channel the
+//! loop gives it, its target through the mailbox (the offered make), and its
+//! system's ids and functions through the directory. It owns the recipe's
 //! types ([`RecipeFn`]) because a model's recipes are functions of a context; the model
-//! imports them, and the context sees the model only as a [`RecipeBook`]. It never
+//! imports them, and the context sees the model only as a `RecipeBook`. It never
 //! reaches into the agent's state: what it may change (a constraint, an assertion, a
 //! variable's subscribers) it asks the loop for.
 //!

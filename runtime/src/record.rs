@@ -9,7 +9,7 @@
 //! deterministic on a paused clock.
 //!
 //! Recording sits on the path of every constraint (three records per `make`), so the
-//! log does not store [`Record`]s: it stores [`Entry`]s, where the two events of every
+//! log does not store [`Record`]s: it stores `Entry`s, where the two events of every
 //! round trip (a constraint sent, a transition without failure) allocate nothing, and
 //! a make answered at once is one entry for its three records. The
 //! names are the agents' shared `Arc<str>`s and the goal is the very term that was

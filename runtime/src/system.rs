@@ -1,7 +1,7 @@
 //! The system: the agents of one process, and the mission's entry points
 //! (docs/DESIGN.md, §6, in-process transport).
 //!
-//! Agents are tokio tasks that find each other by name in the [`Directory`] and talk
+//! Agents are tokio tasks that find each other by name in the directory and talk
 //! over unbounded channels (an agent's loop never waits on a peer, so a full channel
 //! could only deadlock). Nothing here blocks a thread; everything runs on whatever
 //! tokio runtime calls [`System::spawn`], and a current-thread runtime is the fast
@@ -11,7 +11,7 @@
 //! its process had died, and dropping the system ends them all, and with each agent the
 //! recipe runs and helper tasks it owns; a connected system also leaves the distributed
 //! system then ([`crate::transport`]). What the agents share of it (the directory, the
-//! recorder, the ids) is in [`crate::directory`], so that nothing below the system
+//! recorder, the ids) is in the directory module, so that nothing below the system
 //! imports it.
 
 use std::collections::BTreeMap;
@@ -174,8 +174,9 @@ impl System {
         })
     }
 
-    /// Stops an agent, as if its process had died: what depends on it fails with
-    /// *agent down* (docs/DESIGN.md, §6). False if there is no such agent.
+    /// Stops an agent, as if its process had died: its task is aborted (with its recipe
+    /// runs and helpers), what it had not handled yet is lost, and what depends on it
+    /// fails with *agent down* (docs/DESIGN.md, §6). False if there is no such agent.
     pub fn stop(&self, agent: &str) -> bool {
         let mut agents = self.agents();
         if let Some(task) = agents.by_name.remove(agent) {

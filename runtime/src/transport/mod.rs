@@ -10,7 +10,7 @@
 //!   many, and a remote agent that disappears is a closed inbox, which the actor
 //!   already turns into *agent down*.
 //! - **What cannot cross the wire is translated, not serialized.** An `Inbox` inside a
-//!   message (a request's requester, a subscriber) travels as an [`wire::Addr`] (agent
+//!   message (a request's requester, a subscriber) travels as an `Addr` (agent
 //!   name and node) and becomes a proxy inbox on the other side. A `oneshot` reply
 //!   (release acknowledgement, negotiation answer, live constraints, a read) travels as
 //!   a correlation number and comes back as a `reply` message to the asking node; the
@@ -31,7 +31,7 @@
 //!   *agent down* within the lease, never a hang. The loopback configuration shortens
 //!   the lease to [`ZenohConfig::LOOPBACK_LEASE`].
 //! - **Wire format: JSON in a versioned envelope** (`{"v":1,"from":node,"msg":{…}}`,
-//!   see [`wire`]): self-describing, readable in a capture, and serde_json is already a
+//!   see `wire.rs`): self-describing, readable in a capture, and serde_json is already a
 //!   dependency. The size limit is checked before decoding, the version before the
 //!   message is trusted, and every name is checked to be a valid key chunk. What is
 //!   refused is logged (`tracing::warn!`) and counted in [`WireStats`], never a panic.
