@@ -180,6 +180,7 @@ impl Agent {
         self.last_run = self.last_run.next();
         let run = self.last_run;
         let gate = watch::Sender::new(requested == Suspension::Running);
+        let to_agent = self.recipe_sender();
         let decl = self.model.recipe_decl(recipe);
         let ctx = RecipeContext::new(ContextParts {
             agent: self.name.clone(),
@@ -188,7 +189,7 @@ impl Agent {
             run,
             serving: id,
             avoid: context.failing_agents(),
-            to_agent: self.to_self.clone(),
+            to_agent,
             view: self.view.clone(),
             gate: gate.subscribe(),
             directory: self.directory.clone(),

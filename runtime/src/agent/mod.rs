@@ -267,8 +267,11 @@ struct Agent {
     reasoner: Reasoner,
     /// This agent's own inbox, as its requests and subscriptions name it.
     inbox: Inbox,
-    /// Given to each run's context: what its recipes tell this loop.
-    to_self: mpsc::UnboundedSender<RecipeMsg>,
+    /// What its runs tell this loop: a sender for each run's context, and the
+    /// receiver the loop reads. Opened with the first run, so that an agent that never
+    /// runs a recipe (a resource agent) keeps no channel for it.
+    to_self: Option<mpsc::UnboundedSender<RecipeMsg>>,
+    from_recipes: Option<mpsc::UnboundedReceiver<RecipeMsg>>,
     view: Arc<watch::Sender<View>>,
     subscribers: BTreeMap<Arc<str>, Vec<Inbox>>,
     subscribed: BTreeSet<VarRef>,
@@ -293,7 +296,6 @@ pub(crate) fn prepare(
 ) -> (Inbox, impl Future<Output = ()> + Send + 'static) {
     let name = model.name.clone();
     let (inbox, rx) = Inbox::open(AgentName::from(name.clone()));
-    let (to_self, from_recipes) = mpsc::unbounded_channel();
     let view: View = model
         .variables
         .iter()
@@ -314,7 +316,8 @@ pub(crate) fn prepare(
         directory,
         reasoner,
         inbox: inbox.clone(),
-        to_self,
+        to_self: None,
+        from_recipes: None,
         view: Arc::new(watch::Sender::new(view)),
         subscribers: BTreeMap::new(),
         subscribed: BTreeSet::new(),
@@ -328,24 +331,22 @@ pub(crate) fn prepare(
         pending_conflicts: BTreeMap::new(),
         last_run: RunId::NONE,
     };
-    (inbox, agent.run(rx, from_recipes))
+    (inbox, agent.run(rx))
 }
 
 impl Agent {
     /// Runs until the task is aborted: the agent holds a sender of both its channels,
     /// so neither ever closes under it.
-    async fn run(
-        mut self,
-        mut inbox: mpsc::UnboundedReceiver<Msg>,
-        mut from_recipes: mpsc::UnboundedReceiver<RecipeMsg>,
-    ) {
+    async fn run(mut self, mut inbox: mpsc::UnboundedReceiver<Msg>) {
         loop {
             tokio::select! {
                 biased;
                 Some(done) = self.recipes.join_next_with_id(), if !self.recipes.is_empty() => {
                     self.on_task_done(done);
                 }
-                Some(msg) = from_recipes.recv() => self.on_recipe_msg(msg),
+                Some(msg) = next_recipe_msg(&mut self.from_recipes), if self.recipes_may_speak() => {
+                    self.on_recipe_msg(msg);
+                }
                 Some(note) = self.helpers.join_next(), if !self.helpers.is_empty() => match note {
                     Ok(note) => {
                         if let Note::TargetDown { .. } = note {
@@ -364,6 +365,32 @@ impl Agent {
                     Some(msg) => self.handle(msg),
                     None => return,
                 },
+            }
+        }
+    }
+
+    /// Whether a recipe context may have something to say: one is alive (the loop
+    /// holds a sender of its own, hence `> 1`), or what the last one said is still
+    /// queued. The count is read first: a context sends before it is dropped, so
+    /// once it is seen gone its messages are seen queued. An agent with no run does
+    /// not poll the channel, which keeps its wake-ups (a make answered at once) as
+    /// cheap as with one channel.
+    fn recipes_may_speak(&self) -> bool {
+        let Some(to_self) = &self.to_self else {
+            return false;
+        };
+        to_self.strong_count() > 1 || self.from_recipes.as_ref().is_some_and(|rx| !rx.is_empty())
+    }
+
+    /// The sender a new run's context gets, the channel opened on the first run.
+    fn recipe_sender(&mut self) -> mpsc::UnboundedSender<RecipeMsg> {
+        match &self.to_self {
+            Some(tx) => tx.clone(),
+            None => {
+                let (tx, rx) = mpsc::unbounded_channel();
+                self.to_self = Some(tx.clone());
+                self.from_recipes = Some(rx);
+                tx
             }
         }
     }
@@ -419,5 +446,14 @@ impl Agent {
             Note::NegotiationDone { id, switched } => self.on_negotiation_done(id, switched),
             Note::TargetDown { agent } => self.on_target_down(agent),
         }
+    }
+}
+
+/// The next message of the agent's runs (`None` before its first run; the loop polls
+/// it only when `Agent::recipes_may_speak`).
+async fn next_recipe_msg(rx: &mut Option<mpsc::UnboundedReceiver<RecipeMsg>>) -> Option<RecipeMsg> {
+    match rx {
+        Some(rx) => rx.recv().await,
+        None => None,
     }
 }
