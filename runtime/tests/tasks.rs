@@ -9,7 +9,9 @@ mod support;
 
 use std::time::Duration;
 
-use roar_runtime::{AgentModel, Domain, RecipeContext, RecipeDecl, System, TaskDecl, recipe};
+use roar_runtime::{
+    AgentModel, Domain, MissionConstraint, RecipeContext, RecipeDecl, System, TaskDecl, recipe,
+};
 use support::*;
 
 fn alive() -> usize {
@@ -97,15 +99,7 @@ async fn dropping_a_system_mid_mission_ends_its_agents_their_recipes_and_helpers
     }
     let agents = 6;
     assert_eq!(settled(agents).await, agents);
-    let navigating = system
-        .ensure(is_true("pos", "moving"))
-        .await
-        .expect("pos moves via 3DMap");
-    // The negotiation runs, recipes hold their ensures.
-    let tracking = system
-        .ensure(is_true("targetPos", "tracking"))
-        .await
-        .expect("negotiated");
+    let (navigating, tracking) = figure6_mission(&system).await;
     assert!(alive() > agents, "recipes are running");
     drop(system);
     assert_eq!(settled(0).await, 0);
@@ -113,6 +107,20 @@ async fn dropping_a_system_mid_mission_ends_its_agents_their_recipes_and_helpers
     let (mut navigating, mut tracking) = (navigating, tracking);
     assert_eq!(navigating.next_update().await, None);
     assert_eq!(tracking.next_update().await, None);
+}
+
+/// Figure 6's mission: pos navigates, then targetPos tracks, which pos gives way to
+/// (a negotiation); both held when this returns.
+async fn figure6_mission(system: &System) -> (MissionConstraint, MissionConstraint) {
+    let navigating = system
+        .ensure(is_true("pos", "moving"))
+        .await
+        .expect("pos moves via 3DMap");
+    let tracking = system
+        .ensure(is_true("targetPos", "tracking"))
+        .await
+        .expect("negotiated");
+    (navigating, tracking)
 }
 
 /// Figure 6, each recipe resetting its agent's flag in its `end` block, so that the
@@ -142,14 +150,7 @@ async fn a_negotiated_mission_released_twice_leaves_no_more_tasks_the_second_tim
     }
     let mut after = Vec::new();
     for _ in 0..2 {
-        let navigating = system
-            .ensure(is_true("pos", "moving"))
-            .await
-            .expect("pos moves");
-        let tracking = system
-            .ensure(is_true("targetPos", "tracking"))
-            .await
-            .expect("negotiated");
+        let (navigating, tracking) = figure6_mission(&system).await;
         navigating.release().await;
         tracking.release().await;
         assert_no_leak(&system).await;
