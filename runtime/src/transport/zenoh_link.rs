@@ -4,40 +4,41 @@
 //!
 //! Zenoh calls subscriber callbacks on its own threads; they only decode and send on
 //! unbounded channels (never block), and anything that must wait or spawn goes to the
-//! tokio runtime that called [`crate::System::connect`], kept as a `Handle`.
+//! tokio runtime that called [`crate::System::connect`], kept as a `Handle`. Every task
+//! the link starts (a proxy's forwarder, a reply waiting for its agent, a local agent's
+//! declaration and watch) belongs to the node's `JoinSet`, which is aborted when the
+//! link closes or its system is dropped; the last one, which closes the session after
+//! the link is dropped, holds the node until it is done.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::Path;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::future::Future;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError, Weak};
 use std::time::Duration;
 
 use tokio::runtime::{Handle, RuntimeFlavor};
-use tokio::sync::{mpsc, oneshot, watch};
+use tokio::sync::{oneshot, watch};
+use tokio::task::JoinSet;
 use zenoh::Session;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
 use zenoh::sample::{Sample, SampleKind};
 
-use super::wire::{self, Addr, Answer, Envelope, Refusal, WIRE_VERSION, WireCounters, WireMsg};
-use super::{RemoteAgents, TransportError, WireStats, ZenohConfig};
-use crate::agent::{Inbox, Msg, Request};
-use crate::constraint::{ConstraintId, LiveConstraint, Update};
+use super::config::{TransportError, ZenohConfig};
+use super::wire::{
+    self, Addr, Answer, Envelope, Refusal, WIRE_VERSION, WireCounters, WireMsg, WireStats,
+};
+use crate::constraint::ConstraintId;
+use crate::directory::{Directory, RemoteAgents};
 use crate::expr::Expr;
 use crate::failure::{Failure, FailureKind, ProvenanceStack};
-use crate::system::{MISSION, Shared};
+use crate::mailbox::{AgentName, Inbox, LiveConstraint, MISSION, Msg, Request, Update};
 use crate::value::Value;
 
 /// Ids of a connected process: `tag << ID_TAG_SHIFT`, the tag 23 bits, never 0.
 const ID_TAG_SHIFT: u32 = 40;
 const ID_TAG_BITS: u32 = 23;
-
-pub(crate) fn check_config_file(path: &Path) -> Result<(), String> {
-    zenoh::Config::from_file(path)
-        .map(drop)
-        .map_err(|e| e.to_string())
-}
 
 fn zenoh_error(e: impl std::fmt::Display) -> TransportError {
     TransportError::Zenoh(e.to_string())
@@ -129,13 +130,21 @@ struct State {
     subscribers: Vec<Subscriber<()>>,
 }
 
+/// The tasks of a link, and whether it still starts any.
+struct Tasks {
+    set: JoinSet<()>,
+    open: bool,
+}
+
 /// This process in the distributed system.
 struct Node {
     system: String,
     id: String,
     session: Session,
     runtime: Handle,
-    shared: Weak<Shared>,
+    directory: Weak<Directory>,
+    /// Every task the link started.
+    tasks: Mutex<Tasks>,
     limit: usize,
     counters: WireCounters,
     next_corr: AtomicU64,
@@ -143,6 +152,8 @@ struct Node {
     alive: watch::Sender<BTreeSet<Arc<str>>>,
     /// Set once the link closes: tasks waiting on local agents end.
     closing: watch::Sender<bool>,
+    /// Set once the link has closed its session, or started to.
+    session_closed: AtomicBool,
     state: Mutex<State>,
     /// Itself, for the tasks it spawns.
     this: Weak<Node>,
@@ -154,14 +165,14 @@ pub(crate) struct LinkInner {
 
 impl LinkInner {
     pub(crate) async fn open(
-        shared: &Arc<Shared>,
+        directory: &Arc<Directory>,
         config: ZenohConfig,
     ) -> Result<LinkInner, TransportError> {
         let runtime = Handle::current();
         if runtime.runtime_flavor() == RuntimeFlavor::CurrentThread {
             return Err(TransportError::CurrentThreadRuntime);
         }
-        if shared.is_connected() {
+        if directory.is_connected() {
             return Err(TransportError::AlreadyConnected);
         }
         let invalid = |name: &str| {
@@ -171,7 +182,7 @@ impl LinkInner {
             })
         };
         invalid(&config.system)?;
-        let locals = shared.local_inboxes();
+        let locals = directory.local_inboxes();
         for inbox in &locals {
             invalid(&inbox.name)?;
         }
@@ -184,20 +195,25 @@ impl LinkInner {
             id,
             session,
             runtime,
-            shared: Arc::downgrade(shared),
+            directory: Arc::downgrade(directory),
+            tasks: Mutex::new(Tasks {
+                set: JoinSet::new(),
+                open: true,
+            }),
             limit: config.max_message_bytes,
             counters: WireCounters::default(),
             next_corr: AtomicU64::new(0),
             alive: watch::Sender::new(BTreeSet::new()),
             closing: watch::Sender::new(false),
+            session_closed: AtomicBool::new(false),
             state: Mutex::default(),
             this: this.clone(),
         });
-        if !shared.set_remote(Some(node.clone())) {
+        if !directory.set_remote(Some(node.clone())) {
             node.session.close().await.map_err(zenoh_error)?;
             return Err(TransportError::AlreadyConnected);
         }
-        shared.set_id_base(id_tag(&node.id) << ID_TAG_SHIFT);
+        directory.set_id_base(id_tag(&node.id) << ID_TAG_SHIFT);
         let link = LinkInner { node };
         if let Err(e) = link.node.declare_node_subscribers().await {
             link.node.shutdown();
@@ -220,13 +236,15 @@ impl LinkInner {
         agents: &[&str],
         timeout: Duration,
     ) -> Result<(), TransportError> {
-        let shared = self.node.shared.upgrade();
+        let directory = self.node.directory.upgrade();
         let missing = |alive: &BTreeSet<Arc<str>>| -> Vec<String> {
             agents
                 .iter()
                 .filter(|a| {
                     !alive.contains(**a)
-                        && shared.as_ref().is_none_or(|s| s.local_inbox(a).is_none())
+                        && directory
+                            .as_ref()
+                            .is_none_or(|d| d.local_inbox(a).is_none())
                 })
                 .map(|a| a.to_string())
                 .collect()
@@ -244,6 +262,7 @@ impl LinkInner {
 
     pub(crate) async fn close(self) {
         self.node.shutdown();
+        self.node.session_closed.store(true, Ordering::Relaxed);
         if let Err(e) = self.node.session.close().await {
             tracing::warn!(target: "roar::transport", error = %e, "closing the Zenoh session");
         }
@@ -252,11 +271,16 @@ impl LinkInner {
 
 impl Drop for LinkInner {
     fn drop(&mut self) {
-        if self.node.shutdown() {
-            let session = self.node.session.clone();
-            self.node.runtime.spawn(async move {
-                let _ = session.close().await;
-            });
+        self.node.shutdown();
+        // Left already if its system was dropped first; the session is still open.
+        if !self.node.session_closed.swap(true, Ordering::Relaxed) {
+            // Closing is async and `drop` is not: a last task closes the session, and
+            // holds the node (whose set owns it) until it has.
+            let node = self.node.clone();
+            let task = async move {
+                let _ = node.session.close().await;
+            };
+            self.node.tasks().set.spawn_on(task, &self.node.runtime);
         }
     }
 }
@@ -281,11 +305,15 @@ impl RemoteAgents for Node {
     fn spawned(&self, inbox: &Inbox) {
         let Some(node) = self.me() else { return };
         let inbox = inbox.clone();
-        self.runtime.spawn(async move {
+        self.spawn(async move {
             if let Some(local) = node.declare_local(&inbox).await {
                 node.keep_local(inbox, local);
             }
         });
+    }
+
+    fn disconnect(&self) {
+        self.shutdown();
     }
 }
 
@@ -296,6 +324,21 @@ impl Node {
 
     fn me(&self) -> Option<Arc<Node>> {
         self.this.upgrade()
+    }
+
+    fn tasks(&self) -> MutexGuard<'_, Tasks> {
+        self.tasks.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Starts `task` on the link's runtime, in the link's set (none once closed).
+    fn spawn(&self, task: impl Future<Output = ()> + Send + 'static) {
+        let mut tasks = self.tasks();
+        if !tasks.open {
+            return;
+        }
+        // Tasks that ended (replies sent, proxies stopped) are collected as others start.
+        while tasks.set.try_join_next().is_some() {}
+        tasks.set.spawn_on(task, &self.runtime);
     }
 
     fn agent_key(&self, agent: &str) -> String {
@@ -320,10 +363,15 @@ impl Node {
             state.closed = true;
             std::mem::take(&mut *state)
         };
-        if let Some(shared) = self.shared.upgrade() {
-            shared.set_remote(None);
+        if let Some(directory) = self.directory.upgrade() {
+            directory.set_remote(None);
         }
         self.closing.send_replace(true);
+        {
+            let mut tasks = self.tasks();
+            tasks.open = false;
+            tasks.set.abort_all();
+        }
         // Proxies, tokens, subscribers and pending replies go here: remote agents look
         // down to local ones, local ones disappear for the others.
         drop(state);
@@ -361,7 +409,7 @@ impl Node {
     /// Declares the subscriber, then the token, of a local agent: a peer that sees the
     /// token can reach it.
     async fn declare_local(self: &Arc<Self>, inbox: &Inbox) -> Option<LocalAgent> {
-        let name = inbox.name.clone();
+        let name = inbox.name.shared().clone();
         {
             let mut state = self.state();
             if state.closed || state.locals.contains_key(&name) {
@@ -411,15 +459,16 @@ impl Node {
             if state.closed {
                 Some(local)
             } else {
-                state.locals.insert(inbox.name.clone(), local)
+                state.locals.insert(inbox.name.shared().clone(), local)
             }
         };
         drop(refused);
         let mut closing = self.closing.subscribe();
-        self.runtime.clone().spawn(async move {
+        let node = self.clone();
+        self.spawn(async move {
             tokio::select! {
-                () = inbox.tx.closed() => {
-                    let gone = self.state().locals.remove(&inbox.name);
+                () = inbox.closed() => {
+                    let gone = node.state().locals.remove(&*inbox.name);
                     drop(gone);
                 }
                 _ = closing.wait_for(|c| *c) => {}
@@ -463,14 +512,11 @@ impl Node {
 
     /// An inbox named `agent` whose messages are put, in order, on `key`.
     fn start_proxy(self: Arc<Self>, agent: Arc<str>, key: String) -> Proxy {
-        let (tx, mut rx) = mpsc::unbounded_channel();
+        let (inbox, mut rx) = Inbox::open(AgentName::from(agent.clone()));
         let (stop, mut stopped) = oneshot::channel::<()>();
-        let inbox = Inbox {
-            name: agent.clone(),
-            tx,
-        };
-        self.runtime.clone().spawn(async move {
-            let publisher = self
+        let node = self.clone();
+        self.spawn(async move {
+            let publisher = node
                 .session
                 .declare_publisher(key.clone())
                 .congestion_control(CongestionControl::Block)
@@ -488,7 +534,7 @@ impl Node {
                     biased;
                     _ = &mut stopped => break,
                     msg = rx.recv() => match msg {
-                        Some(msg) => self.forward(&publisher, &agent, msg).await,
+                        Some(msg) => node.forward(&publisher, &agent, msg).await,
                         None => break,
                     },
                 }
@@ -597,12 +643,6 @@ impl Node {
                 let _ = probe.answer.send(false);
                 return None;
             }
-            // What an agent tells only itself has no wire form.
-            Msg::FromRecipe(_)
-            | Msg::TornDown { .. }
-            | Msg::NegotiationDone { .. }
-            | Msg::TargetDown { .. }
-            | Msg::Stop => return None,
         };
         Some((wire, None))
     }
@@ -612,7 +652,7 @@ impl Node {
     fn addr_out(&self, inbox: &Inbox, id: ConstraintId, target: &Arc<str>) -> Addr {
         if &*inbox.name == MISSION {
             let mut state = self.state();
-            state.missions_here.retain(|_, (_, m)| !m.tx.is_closed());
+            state.missions_here.retain(|_, (_, m)| !m.is_closed());
             state
                 .missions_here
                 .insert(id, (target.clone(), inbox.clone()));
@@ -663,7 +703,7 @@ impl Node {
         let me = self.me()?;
         let (tx, rx) = oneshot::channel();
         let key = self.node_key(node);
-        self.runtime.spawn(async move {
+        self.spawn(async move {
             // A reply channel dropped unanswered is told too: the asker's waits end.
             let answer = rx.await.map(answer).unwrap_or(Answer::Dropped);
             me.put(&key, WireMsg::Reply { corr, answer }).await;
@@ -761,7 +801,7 @@ impl Node {
             WireMsg::Reply { .. } => return Err("a reply sent to an agent".into()),
         };
         // An agent that stopped meanwhile drops it, as a closed inbox would.
-        if let Some(inbox) = self.shared.upgrade().and_then(|s| s.local_inbox(agent)) {
+        if let Some(inbox) = self.directory.upgrade().and_then(|d| d.local_inbox(agent)) {
             inbox.send(msg);
         }
         Ok(())
@@ -777,8 +817,8 @@ impl Node {
                 .mission_proxy(&addr.node)
                 .ok_or_else(|| "closed".into());
         }
-        let shared = self.shared.upgrade().ok_or("the system is gone")?;
-        if shared.local_inbox(&addr.agent).is_some() {
+        let directory = self.directory.upgrade().ok_or("the system is gone")?;
+        if directory.local_inbox(&addr.agent).is_some() {
             return Err(format!("`{}` is an agent of this process", addr.agent));
         }
         // The sender is alive even if its token has not arrived yet.
@@ -830,9 +870,9 @@ impl Node {
             return;
         };
         let local = self
-            .shared
+            .directory
             .upgrade()
-            .is_some_and(|s| s.local_inbox(agent).is_some());
+            .is_some_and(|d| d.local_inbox(agent).is_some());
         if local || wire::check_chunk(agent).is_err() {
             return;
         }
