@@ -1,6 +1,7 @@
 //! The runtime's structure, checked (ARCHITECTURE.md, "Invariants"): no module of
 //! `runtime/src` imports a module that imports it back, directly or through others (the
-//! module graph has no cycle), and no source file of `runtime/src` is over 1,000 lines.
+//! module graph has no cycle). File sizes are checked for the whole workspace by the
+//! root package's `tests/source_files.rs`.
 //!
 //! A module is a file: `lib.rs` is the crate root, `a/mod.rs` is `a`, `a/b.rs` is
 //! `a::b`; inline modules (`mod tests { … }`) belong to their file. Module `m` imports
@@ -526,16 +527,6 @@ fn no_module_of_the_runtime_imports_one_that_imports_it_back() {
         "import cycles in runtime/src:\n{}",
         described.join("\n")
     );
-}
-
-#[test]
-fn no_source_file_of_the_runtime_is_over_1000_lines() {
-    let long: Vec<String> = runtime_sources()
-        .into_iter()
-        .filter(|(_, _, text)| text.lines().count() > 1000)
-        .map(|(_, path, text)| format!("{path}: {} lines", text.lines().count()))
-        .collect();
-    assert!(long.is_empty(), "split these files: {long:?}");
 }
 
 /// The scan itself, on sources made up for it: what it must see, and what it must not.
