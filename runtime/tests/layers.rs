@@ -30,147 +30,64 @@ enum Token {
 }
 
 /// The tokens of Rust source, with their lines, comments and literals skipped.
+///
+/// proc-macro2 lexes the file (as a proc macro would see it), so comments, strings,
+/// raw strings, chars and lifetimes are Rust's own; the scan below needs only names,
+/// `::`, braces, `;` and `,`. Paths inside macro calls stay visible as tokens, which a
+/// parse into syn's tree would hide.
 fn tokens(src: &str) -> Vec<(Token, usize)> {
-    let chars: Vec<char> = src.chars().collect();
-    let mut out = Vec::new();
-    let (mut i, mut line) = (0, 1);
-    let at = |i: usize| chars.get(i).copied().unwrap_or('\0');
-    while i < chars.len() {
-        let c = chars[i];
-        match c {
-            '\n' => {
-                line += 1;
-                i += 1;
-            }
-            c if c.is_whitespace() => i += 1,
-            '/' if at(i + 1) == '/' => {
-                while i < chars.len() && chars[i] != '\n' {
-                    i += 1;
+    use proc_macro2::{Delimiter, Spacing, TokenStream, TokenTree};
+    fn flatten(stream: TokenStream, out: &mut Vec<(Token, usize)>) {
+        let mut trees = stream.into_iter().peekable();
+        while let Some(tree) = trees.next() {
+            let line = tree.span().start().line;
+            match tree {
+                TokenTree::Ident(ident) => {
+                    let name = ident.to_string();
+                    let name = name.strip_prefix("r#").unwrap_or(&name).to_string();
+                    out.push((Token::Ident(name), line));
                 }
-            }
-            '/' if at(i + 1) == '*' => {
-                let mut depth = 0;
-                loop {
-                    if i >= chars.len() {
-                        break;
-                    }
-                    if chars[i] == '/' && at(i + 1) == '*' {
-                        depth += 1;
-                        i += 2;
-                    } else if chars[i] == '*' && at(i + 1) == '/' {
-                        depth -= 1;
-                        i += 2;
-                        if depth == 0 {
-                            break;
-                        }
+                TokenTree::Punct(p) if p.as_char() == ':' && p.spacing() == Spacing::Joint => {
+                    if matches!(trees.peek(), Some(TokenTree::Punct(q)) if q.as_char() == ':') {
+                        trees.next();
+                        out.push((Token::PathSep, line));
                     } else {
-                        if chars[i] == '\n' {
-                            line += 1;
-                        }
-                        i += 1;
+                        out.push((Token::Other, line));
                     }
                 }
-            }
-            '"' => i = skip_string(&chars, i + 1, 0, &mut line),
-            'r' | 'b' if raw_string_start(&chars, i).is_some() => {
-                let (start, hashes) = raw_string_start(&chars, i).unwrap_or((i, 0));
-                i = skip_string(&chars, start, hashes, &mut line);
-            }
-            'b' if at(i + 1) == '"' => i = skip_string(&chars, i + 2, 0, &mut line),
-            '\'' => {
-                // A char literal ('x', '\n', '\u{..}') or a lifetime ('a).
-                if at(i + 1) == '\\' {
-                    i += 3;
-                    while i < chars.len() && chars[i] != '\'' {
-                        i += 1;
+                TokenTree::Punct(p) => out.push((
+                    match p.as_char() {
+                        ';' => Token::Semi,
+                        ',' => Token::Comma,
+                        _ => Token::Other,
+                    },
+                    line,
+                )),
+                TokenTree::Literal(_) => {}
+                TokenTree::Group(group) => {
+                    let (open, close) = match group.delimiter() {
+                        Delimiter::Brace => (Some(Token::Open), Some(Token::Close)),
+                        Delimiter::None => (None, None),
+                        _ => (Some(Token::Other), Some(Token::Other)),
+                    };
+                    let end = group.span_close().start().line;
+                    if let Some(open) = open {
+                        out.push((open, line));
                     }
-                    i += 1;
-                } else if at(i + 2) == '\'' {
-                    i += 3;
-                } else {
-                    i += 1;
+                    flatten(group.stream(), out);
+                    if let Some(close) = close {
+                        out.push((close, end));
+                    }
                 }
-            }
-            c if c.is_alphabetic() || c == '_' => {
-                let start = i;
-                while i < chars.len() && (chars[i].is_alphanumeric() || chars[i] == '_') {
-                    i += 1;
-                }
-                out.push((Token::Ident(chars[start..i].iter().collect()), line));
-            }
-            c if c.is_ascii_digit() => {
-                while i < chars.len() && (chars[i].is_alphanumeric() || chars[i] == '_') {
-                    i += 1;
-                }
-            }
-            ':' if at(i + 1) == ':' => {
-                out.push((Token::PathSep, line));
-                i += 2;
-            }
-            '{' => {
-                out.push((Token::Open, line));
-                i += 1;
-            }
-            '}' => {
-                out.push((Token::Close, line));
-                i += 1;
-            }
-            ';' => {
-                out.push((Token::Semi, line));
-                i += 1;
-            }
-            ',' => {
-                out.push((Token::Comma, line));
-                i += 1;
-            }
-            _ => {
-                out.push((Token::Other, line));
-                i += 1;
             }
         }
     }
+    let stream: TokenStream = src
+        .parse()
+        .unwrap_or_else(|e| panic!("a runtime source does not lex as Rust: {e}"));
+    let mut out = Vec::new();
+    flatten(stream, &mut out);
     out
-}
-
-/// `r"`, `r#"`, `br#"`…: where the string's text starts, and its number of `#`.
-fn raw_string_start(chars: &[char], i: usize) -> Option<(usize, usize)> {
-    let prev_is_ident = i > 0 && (chars[i - 1].is_alphanumeric() || chars[i - 1] == '_');
-    if prev_is_ident {
-        return None;
-    }
-    let mut j = i;
-    if chars.get(j) == Some(&'b') {
-        j += 1;
-    }
-    if chars.get(j) != Some(&'r') {
-        return None;
-    }
-    j += 1;
-    let mut hashes = 0;
-    while chars.get(j) == Some(&'#') {
-        hashes += 1;
-        j += 1;
-    }
-    (chars.get(j) == Some(&'"')).then_some((j + 1, hashes))
-}
-
-/// Skips a string whose text starts at `i`; returns the index after its end.
-fn skip_string(chars: &[char], mut i: usize, hashes: usize, line: &mut usize) -> usize {
-    while i < chars.len() {
-        match chars[i] {
-            '\\' if hashes == 0 => i += 2,
-            '"' if (0..hashes).all(|k| chars.get(i + 1 + k) == Some(&'#')) => {
-                return i + 1 + hashes;
-            }
-            c => {
-                if c == '\n' {
-                    *line += 1;
-                }
-                i += 1;
-            }
-        }
-    }
-    i
 }
 
 /// The paths of a `use` tree starting at `tokens[i]` (after `use`), and the index of
