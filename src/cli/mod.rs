@@ -13,7 +13,7 @@
 //! Several processes (`--transport zenoh`): each process runs the agents `--agents`
 //! names; the one started with `--robot` also owns the simulated robot, the world task
 //! and the operator, and prints the summary and the report; the others serve until the
-//! mission ends (see [`crate::distributed`]). Combinations that cannot work (a subset
+//! mission ends (see `crate::distributed`, built with the `zenoh` feature). Combinations that cannot work (a subset
 //! of agents in one process, endpoints without Zenoh, a time scale on the paused clock)
 //! are refused as clap usage errors.
 

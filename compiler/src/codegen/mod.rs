@@ -13,8 +13,8 @@
 //! condition as a logic term and as a compiled evaluator) and its recipe bodies, then
 //! the constructor `agents(...)`, the remote forwarding of actions (`Forwarded`,
 //! `dispatch`), and last the `support` glue. The generator is split the same way:
-//! [`types`] (types and the domain), [`agent`] (agents and the constructor),
-//! [`remote`], [`expr`] (terms and typed Rust), [`support`].
+//! `types.rs` (types and the domain), `agent.rs` (agents and the constructor),
+//! `remote.rs`, `expr.rs` (terms and typed Rust), `support.rs`.
 //!
 //! The core does no IO: [`generate`] is a pure function; the CLI and the build API
 //! write the result.
