@@ -125,6 +125,9 @@ pub enum EvalError {
     NaNCompared(Operation),
     #[error("no field `{0}`")]
     NoField(String),
+    /// A rule's logic variable outside its rule: it stands for any term, no value.
+    #[error("`{0}` is a logic variable of a rule, it has no value")]
+    LogicVariable(String),
 }
 
 // ----- building, and the engine's questions (no answer: `None`) ------------------

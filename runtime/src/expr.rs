@@ -62,6 +62,11 @@ pub enum Expr {
     /// `failure == none` (`None`) or `failure == A::E` (`Some("A::E")`): only meaningful in
     /// a recipe's `Pre`, where it reads the task's error context.
     Failure(Option<Arc<str>>),
+    /// A logic variable of a rule (LANGUAGE.md §6), which matches any term: it belongs
+    /// in a [`crate::model::RuleDecl`] alone. It has no value, so a condition or a
+    /// constraint that holds one fails to evaluate, and the reasoner cannot reason
+    /// about it.
+    Hole(Arc<str>),
 }
 
 impl PartialEq for Expr {
@@ -75,6 +80,7 @@ impl PartialEq for Expr {
             (Unary(o, a), Unary(p, b)) => o == p && a == b,
             (Binary(o, a1, a2), Binary(p, b1, b2)) => o == p && a1 == b1 && a2 == b2,
             (Failure(a), Failure(b)) => a == b,
+            (Hole(a), Hole(b)) => a == b,
             _ => false,
         }
     }
@@ -164,6 +170,7 @@ impl Expr {
                 ops::binary(*op, &x, &y)
             }
             Expr::Failure(error) => Ok(Value::Bool(scope.failure_is(error.as_deref()))),
+            Expr::Hole(name) => Err(EvalError::LogicVariable(name.to_string())),
         }
     }
 
@@ -228,7 +235,7 @@ impl Expr {
             Expr::Call(_, args) => args.iter().find_map(|a| a.find_var(wanted)),
             Expr::Field(e, _) | Expr::Unary(_, e) => e.find_var(wanted),
             Expr::Binary(_, a, b) => a.find_var(wanted).or_else(|| b.find_var(wanted)),
-            Expr::Const(_) | Expr::Failure(_) => None,
+            Expr::Const(_) | Expr::Failure(_) | Expr::Hole(_) => None,
         }
     }
 
@@ -241,7 +248,7 @@ impl Expr {
                     .cloned()
                     .ok_or_else(|| EvalError::UnknownVariable(r.to_string()))?,
             ),
-            Expr::Const(_) | Expr::Var(_) | Expr::Failure(_) => self.clone(),
+            Expr::Const(_) | Expr::Var(_) | Expr::Failure(_) | Expr::Hole(_) => self.clone(),
             Expr::Call(f, args) => Expr::Call(
                 f.clone(),
                 args.iter()
@@ -270,6 +277,19 @@ impl Expr {
         }
     }
 
+    /// The logic variables of the term, left to right, each once.
+    pub fn holes(&self) -> Vec<Arc<str>> {
+        let mut out: Vec<Arc<str>> = Vec::new();
+        self.walk(&mut |e| {
+            if let Expr::Hole(name) = e
+                && !out.contains(name)
+            {
+                out.push(name.clone());
+            }
+        });
+        out
+    }
+
     /// `v == c` or `c == v`: the variable and the constant.
     pub fn as_binding(&self) -> Option<(&VarRef, &Value)> {
         match self {
@@ -290,7 +310,7 @@ impl Expr {
                 a.walk(f);
                 b.walk(f);
             }
-            Expr::Const(_) | Expr::Var(_) | Expr::Failure(_) => {}
+            Expr::Const(_) | Expr::Var(_) | Expr::Failure(_) | Expr::Hole(_) => {}
         }
     }
 
@@ -331,6 +351,7 @@ impl Expr {
             }
             Expr::Failure(None) => write!(f, "failure == none"),
             Expr::Failure(Some(e)) => write!(f, "failure == {e}"),
+            Expr::Hole(name) => write!(f, "{name}"),
         }
     }
 }
@@ -370,6 +391,10 @@ pub mod build {
     /// `failure == A::E`.
     pub fn failure_is(error: &str) -> Expr {
         Expr::Failure(Some(error.into()))
+    }
+    /// A rule's logic variable (LANGUAGE.md §6).
+    pub fn hole(name: &str) -> Expr {
+        Expr::Hole(name.into())
     }
 
     macro_rules! binary {

@@ -92,11 +92,15 @@ pub enum FailureKind {
     Unsatisfiable {
         reasons: Vec<String>,
     },
-    /// The constraint contradicts `with`, which the target holds for `provenance`.
+    /// The constraint contradicts `with`, which the target holds for `provenance`;
+    /// `proof` is the logic engine's why, naming the rules it used and any other held
+    /// constraint that takes part.
     Conflict {
         with: ConstraintId,
         with_goal: String,
         provenance: Vec<ProvenanceLink>,
+        #[serde(default)]
+        proof: String,
     },
     /// An action failed, or the recipe ran `fail(E)`: `error` is `A::E`.
     ActionError {
@@ -133,10 +137,15 @@ impl fmt::Display for FailureKind {
                 with,
                 with_goal,
                 provenance,
+                proof,
             } => {
                 write!(f, "conflict with {with} `{with_goal}`, held for ")?;
                 let chain: Vec<&str> = provenance.iter().map(|l| l.agent.as_str()).collect();
-                write!(f, "{}", chain.join(" <- "))
+                write!(f, "{}", chain.join(" <- "))?;
+                if !proof.is_empty() {
+                    write!(f, ": {proof}")?;
+                }
+                Ok(())
             }
             FailureKind::ActionError { error } => write!(f, "error {error}"),
             FailureKind::AssertionViolated { assertion } => {

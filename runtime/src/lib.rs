@@ -34,7 +34,9 @@ pub use context::{AgentError, RecipeContext};
 pub use expr::{Domain, Expr, VarRef};
 pub use failure::{ErrorContext, Failure, FailureKind};
 pub use mailbox::{LiveConstraint, Update};
-pub use model::{AgentModel, Condition, RecipeDecl, RecipeId, TaskDecl, TaskId, VarKind, recipe};
+pub use model::{
+    AgentModel, Condition, RecipeDecl, RecipeId, RuleDecl, TaskDecl, TaskId, VarKind, recipe,
+};
 pub use record::{ConstraintGraph, Event, Record, Recorder};
 /// The logic engine, its own crate: it depends on neither tokio nor this runtime.
 pub use roar_logic as logic;

@@ -194,6 +194,50 @@ impl std::fmt::Debug for RecipeDecl {
     }
 }
 
+/// A rule of the domain (LANGUAGE.md §6): `premises |- conclusions`, its logic
+/// variables written [`Expr::Hole`] (`build::hole("A")`). No conclusion: the premises
+/// cannot all hold at once. No premise: the conclusions are axioms, true in every
+/// state. The reasoner adds the rules of the agent's model to its logic, so holds,
+/// consistency and planning reason with them.
+#[derive(Clone, Debug)]
+pub struct RuleDecl {
+    pub name: Arc<str>,
+    pub premises: Vec<Expr>,
+    pub conclusions: Vec<Expr>,
+}
+
+impl RuleDecl {
+    pub fn new(name: &str) -> Self {
+        RuleDecl {
+            name: name.into(),
+            premises: Vec::new(),
+            conclusions: Vec::new(),
+        }
+    }
+    pub fn premise(mut self, e: Expr) -> Self {
+        self.premises.push(e);
+        self
+    }
+    pub fn conclusion(mut self, e: Expr) -> Self {
+        self.conclusions.push(e);
+        self
+    }
+
+    /// Why the rule cannot be reasoned with, if it cannot: a logic variable of a
+    /// conclusion that no premise binds would stand for anything at all.
+    fn problem(&self) -> Option<String> {
+        let bound: Vec<Arc<str>> = self.premises.iter().flat_map(Expr::holes).collect();
+        let unbound = self
+            .conclusions
+            .iter()
+            .flat_map(Expr::holes)
+            .find(|hole| !bound.contains(hole))?;
+        Some(format!(
+            "the logic variable `{unbound}` of a conclusion appears in no premise"
+        ))
+    }
+}
+
 /// A model that cannot be run, found when the agent is spawned.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ModelError {
@@ -207,6 +251,12 @@ pub enum ModelError {
     },
     #[error("recipe `{recipe}` of `{agent}` implements no task")]
     RecipeWithoutTask { agent: String, recipe: String },
+    #[error("rule `{rule}` of `{agent}` cannot be reasoned with: {reason}")]
+    BadRule {
+        agent: String,
+        rule: String,
+        reason: String,
+    },
     #[error("agent `{0}` is already running")]
     DuplicateAgent(String),
 }
@@ -217,6 +267,9 @@ pub struct AgentModel {
     pub variables: Vec<VariableDecl>,
     pub tasks: Vec<TaskDecl>,
     pub recipes: Vec<RecipeDecl>,
+    /// The domain's rules this agent reasons with (the code generator gives each agent
+    /// the rules that name its vocabulary).
+    pub rules: Vec<RuleDecl>,
     /// The planner's node budget for each decision of this agent (docs/DESIGN.md,
     /// §3.1 step 3): at most this many steps are tried on states or subgoals before
     /// the planner gives up. A budget that runs out fails the constraint with its own
@@ -234,6 +287,7 @@ impl AgentModel {
             variables: Vec::new(),
             tasks: Vec::new(),
             recipes: Vec::new(),
+            rules: Vec::new(),
             planner_budget: crate::logic::PlanOptions::DEFAULT_MAX_NODES,
         }
     }
@@ -269,6 +323,10 @@ impl AgentModel {
     }
     pub fn recipe(mut self, recipe: RecipeDecl) -> Self {
         self.recipes.push(recipe);
+        self
+    }
+    pub fn rule(mut self, rule: RuleDecl) -> Self {
+        self.rules.push(rule);
         self
     }
 
@@ -345,6 +403,15 @@ impl AgentModel {
                 return Err(ModelError::DuplicateVariable {
                     agent,
                     var: v.name.to_string(),
+                });
+            }
+        }
+        for rule in &self.rules {
+            if let Some(reason) = rule.problem() {
+                return Err(ModelError::BadRule {
+                    agent,
+                    rule: rule.name.to_string(),
+                    reason,
                 });
             }
         }

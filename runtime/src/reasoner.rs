@@ -86,6 +86,8 @@ pub struct Reasoner {
     active_terms: BTreeMap<ConstraintId, Option<TermId>>,
     /// The planner's node budget per decision (`AgentModel::planner_budget`).
     budget: usize,
+    /// The conclusions of the rules without premise: true in every fact set.
+    axioms: Vec<TermId>,
 }
 
 impl Reasoner {
@@ -129,7 +131,9 @@ impl Reasoner {
             domain: domain.clone(),
             active_terms: BTreeMap::new(),
             budget: model.planner_budget,
+            axioms: Vec::new(),
         };
+        reasoner.add_rules(model);
         for task in &model.tasks {
             let pre: Option<Vec<TermId>> =
                 task.pre.iter().map(|c| reasoner.term(&c.term)).collect();
@@ -144,9 +148,40 @@ impl Reasoner {
         reasoner
     }
 
+    /// The model's rules into the engine (LANGUAGE.md §6); a rule without premise
+    /// states axioms. A rule the engine cannot represent (an opaque constant) is left
+    /// out: `AgentModel::validate` has refused those it could not reason with.
+    fn add_rules(&mut self, model: &AgentModel) {
+        for rule in &model.rules {
+            let premises: Option<Vec<TermId>> =
+                rule.premises.iter().map(|e| self.rule_term(e)).collect();
+            let conclusions: Option<Vec<TermId>> =
+                rule.conclusions.iter().map(|e| self.rule_term(e)).collect();
+            let (Some(premises), Some(conclusions)) = (premises, conclusions) else {
+                continue;
+            };
+            if premises.is_empty() {
+                self.axioms.extend(conclusions);
+            } else {
+                // Refused only for a hole no premise binds, which validation refuses.
+                let _ = self.logic.add_rule(&rule.name, &premises, &conclusions);
+            }
+        }
+    }
+
     /// Interns a term; `None` for what the engine cannot represent (opaque constants,
-    /// `failure` tests).
+    /// `failure` tests, a rule's logic variable outside its rule).
     fn term(&mut self, e: &Expr) -> Option<TermId> {
+        self.intern(e, false)
+    }
+
+    /// Interns a term of a rule: its logic variables are the engine's holes.
+    fn rule_term(&mut self, e: &Expr) -> Option<TermId> {
+        self.intern(e, true)
+    }
+
+    /// Interns a term, its logic variables as holes when `holes` allows them.
+    fn intern(&mut self, e: &Expr, holes: bool) -> Option<TermId> {
         let t = self.logic.terms_mut();
         Some(match e {
             // Opaque values are never reasoned about.
@@ -154,23 +189,26 @@ impl Reasoner {
             Expr::Const(v) => t.constant(v.clone()),
             Expr::Var(r) => t.var(&r.to_string()),
             Expr::Call(f, args) => {
-                let args: Option<Vec<TermId>> = args.iter().map(|a| self.term(a)).collect();
+                let args: Option<Vec<TermId>> =
+                    args.iter().map(|a| self.intern(a, holes)).collect();
                 let args = args?;
                 self.logic.terms_mut().app(f, &args)
             }
             Expr::Field(base, name) => {
-                let base = self.term(base)?;
+                let base = self.intern(base, holes)?;
                 self.logic.terms_mut().field(base, name)
             }
             Expr::Unary(op, a) => {
-                let a = self.term(a)?;
+                let a = self.intern(a, holes)?;
                 self.logic.terms_mut().unary(*op, a)
             }
             Expr::Binary(op, a, b) => {
-                let (a, b) = (self.term(a)?, self.term(b)?);
+                let (a, b) = (self.intern(a, holes)?, self.rule_term(b)?);
                 self.logic.terms_mut().binary(*op, a, b)
             }
             Expr::Failure(_) => return None,
+            Expr::Hole(name) if holes => t.hole(name),
+            Expr::Hole(_) => return None,
         })
     }
 
@@ -189,9 +227,18 @@ impl Reasoner {
         self.active_terms.remove(&id);
     }
 
+    /// An empty fact set but for the axioms of the rules.
+    fn base_facts(&self) -> Facts {
+        let mut facts = Facts::new();
+        for &axiom in &self.axioms {
+            facts.assert(axiom, Provenance::Query);
+        }
+        facts
+    }
+
     /// The known values as facts.
     fn facts(&mut self, view: &BTreeMap<VarRef, Value>) -> Facts {
-        let mut facts = Facts::new();
+        let mut facts = self.base_facts();
         for (var, value) in view.iter().filter(|(_, value)| !value.has_opaque()) {
             let symbol = self.logic.terms_mut().symbol(&var.to_string());
             facts.set_value(symbol, value.clone(), Provenance::Query);
@@ -243,7 +290,7 @@ impl Reasoner {
     /// The first active constraint that `goal` contradicts (docs/DESIGN.md, §3.1 step 2).
     pub fn conflict(&mut self, goal: &Expr, active: &[(ConstraintId, &Expr)]) -> Option<Clash> {
         let goal = self.term(goal)?;
-        let mut facts = Facts::new();
+        let mut facts = self.base_facts();
         for (id, e) in active {
             if let Some(atom) = self.constraint_term(*id, e) {
                 facts.assert(atom, Provenance::Asserted(FactOrigin(id.0)));
@@ -253,7 +300,7 @@ impl Reasoner {
         let with = conflict.origins().first().map(|o| ConstraintId(o.0))?;
         Some(Clash {
             with,
-            reason: conflict.reason.clone(),
+            reason: proof(&conflict, with),
         })
     }
 
@@ -327,6 +374,30 @@ impl Reasoner {
         }));
         Ok(steps)
     }
+}
+
+/// The engine's proof of a clash with `with`, in one line: the contradiction (an
+/// inconsistency rule names itself), the atoms the rules derived on the way and the
+/// rule of each, and the other held constraints that take part.
+fn proof(conflict: &logic::Conflict, with: ConstraintId) -> String {
+    let mut out = conflict.reason.clone();
+    if !conflict.derivations.is_empty() {
+        out.push_str(&format!(", from {}", conflict.derivations.join(", ")));
+    }
+    let others: Vec<String> = conflict
+        .clashing
+        .iter()
+        .filter_map(|fact| match fact.provenance {
+            Provenance::Asserted(FactOrigin(origin)) if ConstraintId(origin) != with => {
+                Some(format!("{} `{}`", ConstraintId(origin), fact.text))
+            }
+            _ => None,
+        })
+        .collect();
+    if !others.is_empty() {
+        out.push_str(&format!(", together with {}", others.join(", ")));
+    }
+    out
 }
 
 /// The value a post-condition gives one variable, if it is of that simple form.

@@ -491,7 +491,9 @@ async fn an_unresolvable_conflict_fails_with_a_tree_that_reaches_the_top() {
          \x20   caused by: targetPos task track recipe stereo_on_target #5 \
          `stereo::orientation == orientation::target`: a constraint it needs failed\n\
          \x20     caused by: stereo #5 `stereo::orientation == orientation::target`: conflict with #3 \
-         `stereo::orientation == orientation::forward`, held for 3DMap <- pos <- mission"
+         `stereo::orientation == orientation::forward`, held for 3DMap <- pos <- mission: \
+         `stereo::orientation` is orientation::forward and `orientation::target` is \
+         orientation::target, yet they must be equal"
     );
     let answers = negotiation_answers(&system);
     assert_eq!(

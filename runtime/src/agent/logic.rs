@@ -167,15 +167,21 @@ impl Agent {
             .collect();
         let clash = self.reasoner.conflict(&goal, &active).and_then(|c| {
             let o = self.served.get(&c.with)?;
-            Some((c.with, o.req.goal.to_string(), o.req.provenance.to_vec()))
+            Some((
+                c.with,
+                o.req.goal.to_string(),
+                o.req.provenance.to_vec(),
+                c.reason,
+            ))
         });
-        if let Some((with, with_goal, provenance)) = clash {
+        if let Some((with, with_goal, provenance, proof)) = clash {
             return self.fail(
                 id,
                 FailureKind::Conflict {
                     with,
                     with_goal,
                     provenance,
+                    proof,
                 },
                 Vec::new(),
             );

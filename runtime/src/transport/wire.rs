@@ -239,7 +239,11 @@ impl Payload for WireMsg {
     fn check_names(&self) -> Result<(), String> {
         let addr = |a: &Addr| check_chunk(&a.agent).and_then(|()| check_chunk(&a.node));
         match self {
-            WireMsg::Constrain { from, .. } => addr(from),
+            WireMsg::Constrain { from, goal, .. } => match goal.holes().first() {
+                // A rule's logic variable belongs in a rule, never in a constraint.
+                Some(hole) => Err(format!("the goal holds the logic variable `{hole}`")),
+                None => addr(from),
+            },
             WireMsg::Subscribe { var, subscriber } => {
                 check_chunk(var).and_then(|()| addr(subscriber))
             }
@@ -270,7 +274,7 @@ impl Payload for WireMsg {
 
 fn expr_depth(e: &Expr) -> usize {
     1 + match e {
-        Expr::Const(_) | Expr::Var(_) | Expr::Failure(_) => 0,
+        Expr::Const(_) | Expr::Var(_) | Expr::Failure(_) | Expr::Hole(_) => 0,
         Expr::Call(_, args) => args.iter().map(expr_depth).max().unwrap_or(0),
         Expr::Field(inner, _) | Expr::Unary(_, inner) => expr_depth(inner),
         Expr::Binary(_, a, b) => expr_depth(a).max(expr_depth(b)),
@@ -351,6 +355,7 @@ mod tests {
                     agent: "3DMap".into(),
                     serving: Some(ConstraintId(2)),
                 }],
+                proof: "`stereo::orientation` cannot be both".into(),
             },
         );
         let msgs = vec![
