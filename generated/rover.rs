@@ -1989,6 +1989,21 @@ pub fn pos_model(
                 .constrains("control")
                 .constrains("nav"),
         )
+        .rule(
+            rt::RuleDecl::new("symmetry")
+                .premise(
+                    t::lt(
+                        t::call("distance", vec![t::hole("A"), t::hole("B")]),
+                        t::hole("D"),
+                    ),
+                )
+                .conclusion(
+                    t::lt(
+                        t::call("distance", vec![t::hole("B"), t::hole("A")]),
+                        t::hole("D"),
+                    ),
+                ),
+        )
 }
 
 /// The body of recipe `3DPath_reach_goal`.

@@ -6,7 +6,7 @@
 //! constrain, and a body (and optional `end`) as an async function over a
 //! [`RecipeContext`](crate::context::RecipeContext). Actions are not part of the model:
 //! the generated constructor captures the user's implementation in the recipe bodies
-//! that call them.
+//! that call them. The domain's rules the agent reasons with are [`RuleDecl`]s.
 //!
 //! Tasks and recipes are identified by [`TaskId`] and [`RecipeId`], their indices in the
 //! model. The recipe types ([`RecipeFn`]) are the context's, re-exported here: the model

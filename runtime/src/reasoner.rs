@@ -326,6 +326,9 @@ impl Reasoner {
                 None => rest.push(atom),
             }
         }
+        if let Some(broken) = self.assignments_break_rules(view, &after, &steps) {
+            return Err(broken);
+        }
         if rest
             .iter()
             .all(|a| a.holds(&after, &self.domain) == Ok(true))
@@ -398,6 +401,43 @@ fn proof(conflict: &logic::Conflict, with: ConstraintId) -> String {
         out.push_str(&format!(", together with {}", others.join(", ")));
     }
     out
+}
+
+impl Reasoner {
+    /// Direct assignments are steps too: with rules, the values they leave must be
+    /// consistent, as the state after any task must (an inconsistency rule forbids
+    /// `open` and `locked` together: locking an open arm is no plan). Values that are
+    /// inconsistent already are not the assignments' doing, and are not checked.
+    fn assignments_break_rules(
+        &mut self,
+        before: &BTreeMap<VarRef, Value>,
+        after: &BTreeMap<VarRef, Value>,
+        steps: &[Step],
+    ) -> Option<NoPlan> {
+        if steps.is_empty() || self.logic.rules().is_empty() {
+            return None;
+        }
+        let after_facts = self.facts(after);
+        let conflict = self.logic.check(&after_facts).err()?;
+        let before_facts = self.facts(before);
+        if self.logic.check(&before_facts).is_err() {
+            return None;
+        }
+        let steps: Vec<String> = steps
+            .iter()
+            .map(|s| match s {
+                Step::Assign(var, value) => format!("set {var} {value}"),
+                Step::Task(t) => format!("task #{t}"),
+            })
+            .collect();
+        Some(NoPlan {
+            reasons: vec![format!(
+                "{} would break: {}",
+                steps.join(", "),
+                conflict.reason
+            )],
+        })
+    }
 }
 
 /// The value a post-condition gives one variable, if it is of that simple form.

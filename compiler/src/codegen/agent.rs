@@ -230,6 +230,7 @@ impl Gen<'_> {
         for (r, recipe) in agent.recipes.iter().enumerate() {
             recipes.push(self.recipe_decl(id, r, recipe)?);
         }
+        let rules = self.agent_rules(id)?;
         let uses_domain = self.model_uses_domain(agent);
         let domain_param = if uses_domain {
             quote!(domain: &::std::sync::Arc<impl Domain>,)
@@ -254,6 +255,7 @@ impl Gen<'_> {
                     #(#vars)*
                     #(#tasks)*
                     #(#recipes)*
+                    #(#rules)*
             }
         })
     }

@@ -606,6 +606,7 @@ impl Gen<'_> {
                 let v = &self.model.agent(*agent).var(*var).name;
                 quote!(t::var(#a, #v))
             }
+            K::Local(l) if let Some(name) = self.hole_name(*l) => quote!(t::hole(#name)),
             K::Local(_) | K::Field { .. } if self.is_local_place(e) => {
                 let path = self.place_path(e)?;
                 quote!(t::val(#path.to_value()))
@@ -729,9 +730,10 @@ impl Gen<'_> {
     }
 
     /// A local, or a field path over one: a constant in a term, snapshotted by the body.
+    /// (In a rule, a local is a logic variable: no place.)
     pub(super) fn is_local_place(&self, e: &Expr) -> bool {
         match &e.kind {
-            ExprKind::Local(_) => true,
+            ExprKind::Local(_) => self.current_holes.borrow().is_empty(),
             ExprKind::Field { base, .. } => self.is_local_place(base),
             _ => false,
         }

@@ -14,7 +14,8 @@
 //! the constructor `agents(...)`, the remote forwarding of actions (`Forwarded`,
 //! `dispatch`), and last the `support` glue. The generator is split the same way:
 //! [`types`] (types and the domain), [`agent`] (agents and the constructor),
-//! [`remote`], [`expr`] (terms and typed Rust), [`support`].
+//! [`rules`] (the domain's rules in each agent's model), [`remote`], [`expr`] (terms
+//! and typed Rust), [`support`].
 //!
 //! The core does no IO: [`generate`] is a pure function; the CLI and the build API
 //! write the result.
@@ -23,6 +24,7 @@ mod agent;
 mod expr;
 pub mod names;
 mod remote;
+mod rules;
 mod support;
 mod types;
 
@@ -317,11 +319,23 @@ fn params(params: &[crate::model::Param]) -> Vec<Ident> {
 }
 
 /// The generator's state: the model, its Rust names, and the recipe being emitted
-/// (whose locals the expressions refer to).
+/// (whose locals the expressions refer to) or the rule (whose logic variables they
+/// are).
 struct Gen<'m> {
     model: &'m Model,
     names: Names,
     current_locals: RefCell<Vec<Ident>>,
+    /// The logic variables of the rule being emitted; empty outside a rule.
+    current_holes: RefCell<Vec<String>>,
+}
+
+/// While it lives, terms are a rule's ([`Gen::enter_rule`]).
+struct InRule<'g>(&'g RefCell<Vec<String>>);
+
+impl Drop for InRule<'_> {
+    fn drop(&mut self) {
+        self.0.borrow_mut().clear();
+    }
 }
 
 impl<'m> Gen<'m> {
@@ -330,6 +344,7 @@ impl<'m> Gen<'m> {
             model,
             names: Names::new(model),
             current_locals: RefCell::new(Vec::new()),
+            current_holes: RefCell::new(Vec::new()),
         })
     }
 
@@ -339,6 +354,18 @@ impl<'m> Gen<'m> {
             .get(local.index())
             .cloned()
             .ok_or_else(|| CodegenError::internal("a local outside its recipe"))
+    }
+
+    /// The logic variable `local` of the rule being emitted, if one is.
+    fn hole_name(&self, local: LocalId) -> Option<String> {
+        self.current_holes.borrow().get(local.index()).cloned()
+    }
+
+    /// Emits the terms of a rule whose logic variables are `holes` until the guard
+    /// drops: its locals are those variables.
+    fn enter_rule(&self, holes: Vec<String>) -> InRule<'_> {
+        *self.current_holes.borrow_mut() = holes;
+        InRule(&self.current_holes)
     }
 
     /// The Rust type of a spec type.
