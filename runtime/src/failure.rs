@@ -109,8 +109,12 @@ pub enum FailureKind {
     AssertionViolated {
         assertion: String,
     },
+    /// After the body, `post` does not hold: an atom of the task's post, or (`recipe`
+    /// names it) one of the recipe's own `Post`.
     PostConditionNotReached {
         post: String,
+        #[serde(default)]
+        recipe: Option<String>,
     },
     /// A constraint the recipe needed failed (the cause says why).
     ConstraintFailed,
@@ -151,9 +155,16 @@ impl fmt::Display for FailureKind {
             FailureKind::AssertionViolated { assertion } => {
                 write!(f, "assertion violated: `{assertion}`")
             }
-            FailureKind::PostConditionNotReached { post } => {
+            FailureKind::PostConditionNotReached { post, recipe: None } => {
                 write!(f, "post-condition not reached: `{post}`")
             }
+            FailureKind::PostConditionNotReached {
+                post,
+                recipe: Some(recipe),
+            } => write!(
+                f,
+                "post-condition of recipe `{recipe}` not reached: `{post}`"
+            ),
             FailureKind::ConstraintFailed => write!(f, "a constraint it needs failed"),
             FailureKind::AgentDown { agent } => write!(f, "agent `{agent}` is down"),
             FailureKind::Timeout => write!(f, "timeout"),

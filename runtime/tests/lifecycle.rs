@@ -139,7 +139,8 @@ async fn a_recipe_that_misses_its_post_condition_fails_and_the_next_is_chosen() 
         ended,
         vec![
             Some(FailureKind::PostConditionNotReached {
-                post: "a::done == true".into()
+                post: "a::done == true".into(),
+                recipe: None,
             }),
             None
         ]

@@ -23,7 +23,7 @@ use crate::context::{ContextParts, RecipeContext, RunId, View};
 use crate::expr::{Expr, Scope, VarRef};
 use crate::failure::{ErrorContext, Failure, FailureKind, ProvenanceStack};
 use crate::mailbox::{Msg, Update};
-use crate::model::{RecipeId, TaskId};
+use crate::model::{Condition, RecipeId, TaskId};
 use crate::record::Event;
 use crate::value::Value;
 
@@ -354,24 +354,33 @@ impl Agent {
         }
     }
 
-    /// A body that ended without making its task's post true has failed (§3.2).
+    /// A body that ended without making its task's post true has failed (§3.2); so
+    /// has one that did not make its own `Post` true, the atoms it promises beyond
+    /// the task's (LANGUAGE.md §7).
     fn check_post(&self, task: TaskId, recipe: RecipeId) -> Result<(), Failure> {
-        let decl = self.model.task_decl(task);
+        let (decl, recipe_decl) = (self.model.task_decl(task), self.model.recipe_decl(recipe));
         let view = self.view.borrow();
-        match decl
-            .post
-            .iter()
-            .find(|p| p.holds(&*view, &self.directory.domain) != Ok(true))
-        {
+        let unmet = |p: &&Condition| p.holds(&*view, &self.directory.domain) != Ok(true);
+        let missed = match decl.post.iter().find(unmet) {
+            Some(p) => Some((p, None)),
+            None => recipe_decl
+                .post
+                .iter()
+                .filter(|p| !decl.post.iter().any(|q| q.term == p.term))
+                .find(unmet)
+                .map(|p| (p, Some(recipe_decl.name.to_string()))),
+        };
+        match missed {
             None => Ok(()),
-            Some(p) => Err(Failure::new(
+            Some((p, recipe_post)) => Err(Failure::new(
                 &self.name,
                 FailureKind::PostConditionNotReached {
                     post: p.term.to_string(),
+                    recipe: recipe_post,
                 },
             )
             .in_task(Some(&decl.name))
-            .in_recipe(Some(&self.model.recipe_decl(recipe).name))),
+            .in_recipe(Some(&recipe_decl.name))),
         }
     }
 
