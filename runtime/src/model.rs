@@ -36,7 +36,7 @@ use std::sync::Arc;
 
 use crate::context::RecipeBook;
 pub use crate::context::{RecipeFn, RecipeFuture, recipe};
-use crate::expr::{Domain, Expr, Scope};
+use crate::expr::{Domain, Expr, Scope, VarRef};
 use crate::value::{EvalError, Value};
 
 /// A task of an agent's model: its index in [`AgentModel::tasks`].
@@ -394,6 +394,24 @@ impl AgentModel {
                 })
             })
             .collect()
+    }
+
+    /// The other agents' variables that the tasks (pre and post) and the recipes
+    /// (`Pre`) read, in order, each once: what planning and recipe choice evaluate
+    /// besides the agent's own variables.
+    pub fn remote_reads(&self) -> Vec<VarRef> {
+        let conditions = self
+            .tasks
+            .iter()
+            .flat_map(|t| t.pre.iter().chain(&t.post))
+            .chain(self.recipes.iter().flat_map(|r| r.pre.iter()));
+        let mut out: Vec<VarRef> = Vec::new();
+        for read in conditions.flat_map(|c| c.term.reads()) {
+            if read.agent != self.name && !out.contains(&read) {
+                out.push(read);
+            }
+        }
+        out
     }
 
     pub fn validate(&self) -> Result<(), ModelError> {

@@ -186,7 +186,30 @@ impl Agent {
                 Vec::new(),
             );
         }
+        if self.awaits_model_values(id) {
+            return;
+        }
         self.replan(id);
+    }
+
+    /// Before the first plan: the other agents' variables the tasks and recipes read
+    /// are subscribed to, and the decision waits for their values (`monitor` comes
+    /// back here), so that their pres are evaluated on live values.
+    fn awaits_model_values(&mut self, id: ConstraintId) -> bool {
+        let missing = self.watch_model_reads();
+        let Some(s) = self.served.get_mut(&id) else {
+            return false;
+        };
+        if missing.is_empty() {
+            return false;
+        }
+        for var in missing {
+            if !s.reads.contains(&var) {
+                s.reads.push(var);
+            }
+        }
+        s.standing.set_activity(Activity::AwaitingValues);
+        true
     }
 
     pub(super) fn replan(&mut self, id: ConstraintId) {

@@ -275,6 +275,9 @@ struct Agent {
     view: Arc<watch::Sender<View>>,
     subscribers: BTreeMap<Arc<str>, Vec<Inbox>>,
     subscribed: BTreeSet<VarRef>,
+    /// The other agents' variables its tasks and recipes read (`remote_reads`):
+    /// subscribed to before it plans, so that it plans on their live values.
+    model_reads: Arc<[VarRef]>,
     peers: BTreeMap<AgentName, Inbox>,
     served: BTreeMap<ConstraintId, Served>,
     runs: BTreeMap<RunId, Run>,
@@ -310,6 +313,7 @@ pub(crate) fn prepare(
         })
         .collect();
     let reasoner = Reasoner::new(&model, &directory.domain);
+    let model_reads = model.remote_reads().into();
     let agent = Agent {
         name,
         model: Arc::new(model),
@@ -321,6 +325,7 @@ pub(crate) fn prepare(
         view: Arc::new(watch::Sender::new(view)),
         subscribers: BTreeMap::new(),
         subscribed: BTreeSet::new(),
+        model_reads,
         peers: BTreeMap::new(),
         served: BTreeMap::new(),
         runs: BTreeMap::new(),

@@ -66,6 +66,19 @@ impl Agent {
         ok
     }
 
+    /// Subscribes to the other agents' variables its tasks and recipes read (those of
+    /// agents it can reach); the ones subscribed whose value has not arrived yet.
+    pub(super) fn watch_model_reads(&mut self) -> Vec<VarRef> {
+        let reads = Arc::clone(&self.model_reads);
+        self.subscribe(&reads);
+        let view = self.view.borrow();
+        reads
+            .iter()
+            .filter(|v| self.subscribed.contains(*v) && !view.contains_key(*v))
+            .cloned()
+            .collect()
+    }
+
     pub(super) fn on_subscribe(&mut self, var: Arc<str>, subscriber: Inbox) {
         if !matches!(
             self.model.var_kind(&var),
@@ -123,13 +136,14 @@ impl Agent {
                 var: key.to_string(),
                 value: value.to_string(),
             });
-            if let Some(subs) = self.subscribers.get(var) {
-                for s in subs {
+            if let Some(subs) = self.subscribers.get_mut(var) {
+                // A subscriber that stopped is forgotten.
+                subs.retain(|s| {
                     s.send(Msg::VarChanged {
                         var: key.clone(),
                         value: value.clone(),
-                    });
-                }
+                    })
+                });
             }
             self.monitor(Some(&key));
         }
