@@ -92,11 +92,15 @@ pub enum FailureKind {
     Unsatisfiable {
         reasons: Vec<String>,
     },
-    /// The constraint contradicts `with`, which the target holds for `provenance`.
+    /// The constraint contradicts `with`, which the target holds for `provenance`;
+    /// `proof` is the logic engine's why, naming the rules it used and any other held
+    /// constraint that takes part.
     Conflict {
         with: ConstraintId,
         with_goal: String,
         provenance: Vec<ProvenanceLink>,
+        #[serde(default)]
+        proof: String,
     },
     /// An action failed, or the recipe ran `fail(E)`: `error` is `A::E`.
     ActionError {
@@ -105,8 +109,12 @@ pub enum FailureKind {
     AssertionViolated {
         assertion: String,
     },
+    /// After the body, `post` does not hold: an atom of the task's post, or (`recipe`
+    /// names it) one of the recipe's own `Post`.
     PostConditionNotReached {
         post: String,
+        #[serde(default)]
+        recipe: Option<String>,
     },
     /// A constraint the recipe needed failed (the cause says why).
     ConstraintFailed,
@@ -133,18 +141,30 @@ impl fmt::Display for FailureKind {
                 with,
                 with_goal,
                 provenance,
+                proof,
             } => {
                 write!(f, "conflict with {with} `{with_goal}`, held for ")?;
                 let chain: Vec<&str> = provenance.iter().map(|l| l.agent.as_str()).collect();
-                write!(f, "{}", chain.join(" <- "))
+                write!(f, "{}", chain.join(" <- "))?;
+                if !proof.is_empty() {
+                    write!(f, ": {proof}")?;
+                }
+                Ok(())
             }
             FailureKind::ActionError { error } => write!(f, "error {error}"),
             FailureKind::AssertionViolated { assertion } => {
                 write!(f, "assertion violated: `{assertion}`")
             }
-            FailureKind::PostConditionNotReached { post } => {
+            FailureKind::PostConditionNotReached { post, recipe: None } => {
                 write!(f, "post-condition not reached: `{post}`")
             }
+            FailureKind::PostConditionNotReached {
+                post,
+                recipe: Some(recipe),
+            } => write!(
+                f,
+                "post-condition of recipe `{recipe}` not reached: `{post}`"
+            ),
             FailureKind::ConstraintFailed => write!(f, "a constraint it needs failed"),
             FailureKind::AgentDown { agent } => write!(f, "agent `{agent}` is down"),
             FailureKind::Timeout => write!(f, "timeout"),
