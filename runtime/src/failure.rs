@@ -86,11 +86,18 @@ impl ProvenanceStack {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum FailureKind {
-    /// No plan reaches the goal, the planner's budget ran out before it could decide
-    /// (its reason then reads "the planner's budget of N nodes was exhausted ...",
-    /// which proves nothing about the goal), or no recipe is left for a task.
+    /// No plan reaches the goal, or no recipe is left for a task.
     Unsatisfiable {
         reasons: Vec<String>,
+    },
+    /// The planner tried `budget` steps (nodes) and stopped after `explored` of them,
+    /// before it found a plan or proved there is none (docs/DESIGN.md, §3.1 step 3).
+    /// It proves nothing about the goal: a larger budget
+    /// ([`AgentModel::planner_budget`](crate::model::AgentModel::planner_budget)) may
+    /// find a plan.
+    PlannerBudgetExhausted {
+        budget: usize,
+        explored: usize,
     },
     /// The constraint contradicts `with`, which the target holds for `provenance`.
     Conflict {
@@ -129,6 +136,13 @@ impl fmt::Display for FailureKind {
                 }
                 Ok(())
             }
+            FailureKind::PlannerBudgetExhausted { budget, explored } => write!(
+                f,
+                "the planner's budget of {} was exhausted ({} explored) before it found a \
+                 plan or proved there is none",
+                nodes(*budget),
+                nodes(*explored)
+            ),
             FailureKind::Conflict {
                 with,
                 with_goal,
@@ -151,6 +165,11 @@ impl fmt::Display for FailureKind {
             FailureKind::Panic { message } => write!(f, "panic: {message}"),
         }
     }
+}
+
+/// `n node(s)`.
+fn nodes(n: usize) -> String {
+    format!("{n} node{}", if n == 1 { "" } else { "s" })
 }
 
 /// Where a failure happened on the constraint it concerns.

@@ -219,9 +219,9 @@ pub struct AgentModel {
     pub recipes: Vec<RecipeDecl>,
     /// The planner's node budget for each decision of this agent (docs/DESIGN.md,
     /// §3.1 step 3): at most this many steps are tried on states or subgoals before
-    /// the planner gives up. A budget that runs out fails the constraint with its own
-    /// reason ("the planner's budget of N nodes was exhausted"), never with "no plan":
-    /// a plan may exist beyond it. Defaults to
+    /// the planner gives up. A budget that runs out fails the constraint with a kind
+    /// of its own, [`FailureKind::PlannerBudgetExhausted`](crate::failure::FailureKind),
+    /// never with "no plan": a plan may exist beyond it. Defaults to
     /// [`PlanOptions::DEFAULT_MAX_NODES`](crate::logic::PlanOptions::DEFAULT_MAX_NODES);
     /// set it with [`AgentModel::planner_budget()`].
     pub planner_budget: usize,

@@ -15,6 +15,7 @@ use std::sync::Arc;
 
 use crate::constraint::ConstraintId;
 use crate::expr::{BinOp, Domain, Expr, UnOp, VarRef};
+use crate::failure::FailureKind;
 use crate::logic::{
     self, FactOrigin, Facts, Logic, PlanOptions, Provenance, TaskId, TermId, Truth,
 };
@@ -53,15 +54,29 @@ impl Step {
     }
 }
 
-/// Why no plan was found.
+/// Why no plan was found: none exists (the reasons say why), or the search was cut
+/// short by the agent's budget, which proves nothing about the goal.
 #[derive(Clone, Debug, PartialEq)]
-pub struct NoPlan {
-    pub reasons: Vec<String>,
+pub enum NoPlan {
+    None { reasons: Vec<String> },
+    BudgetExhausted { budget: usize, explored: usize },
+}
+
+impl NoPlan {
+    /// The failure the constraint fails with.
+    pub fn into_kind(self) -> FailureKind {
+        match self {
+            NoPlan::None { reasons } => FailureKind::Unsatisfiable { reasons },
+            NoPlan::BudgetExhausted { budget, explored } => {
+                FailureKind::PlannerBudgetExhausted { budget, explored }
+            }
+        }
+    }
 }
 
 impl fmt::Display for NoPlan {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.reasons.join("; "))
+        write!(f, "{}", self.clone().into_kind())
     }
 }
 
@@ -258,9 +273,9 @@ impl Reasoner {
     }
 
     /// A shortest plan for `goal` from the known values, without the excluded tasks,
-    /// within the agent's planner budget (docs/DESIGN.md, §3.1 step 3). When the
-    /// budget runs out, the reason says so ("the planner's budget of N nodes was
-    /// exhausted ..."), apart from the reasons that prove no plan exists.
+    /// within the agent's planner budget (docs/DESIGN.md, §3.1 step 3). A budget that
+    /// runs out is [`NoPlan::BudgetExhausted`], apart from the reasons that prove no
+    /// plan exists.
     pub fn plan(
         &mut self,
         view: &BTreeMap<VarRef, Value>,
@@ -285,7 +300,7 @@ impl Reasoner {
         {
             return Ok(steps);
         }
-        let unexpressible = || NoPlan {
+        let unexpressible = || NoPlan::None {
             reasons: vec![format!("`{goal}` cannot be reasoned about")],
         };
         let atoms: Option<Vec<TermId>> = rest.into_iter().map(|a| self.term(a)).collect();
@@ -300,6 +315,10 @@ impl Reasoner {
             ..PlanOptions::default()
         };
         let plan = self.logic.plan(&facts, &atoms, &options).map_err(|no| {
+            if let Some(budget) = no.budget_exhausted() {
+                let explored = no.nodes;
+                return NoPlan::BudgetExhausted { budget, explored };
+            }
             let mut reasons = vec![no.to_string()];
             let failed: Vec<&str> = options
                 .excluded
@@ -309,7 +328,7 @@ impl Reasoner {
             if !failed.is_empty() {
                 reasons.push(format!("already failed: {}", failed.join(", ")));
             }
-            NoPlan { reasons }
+            NoPlan::None { reasons }
         })?;
         steps.extend(plan.steps.iter().filter_map(|step| {
             match step {

@@ -43,21 +43,25 @@ fn reasons(kind: &FailureKind) -> &[String] {
 }
 
 #[tokio::test(start_paused = true)]
-async fn a_budget_run_out_is_its_own_reason_not_no_plan() {
+async fn a_budget_run_out_is_its_own_failure_not_no_plan() {
     let system = System::new(Domain::new());
     system.spawn(arm().planner_budget(1)).expect("valid model");
     let err = system
         .make(stage_is(3))
         .await
         .expect_err("one node cannot find a plan of three tasks");
-    let reasons = reasons(&err.kind);
     assert_eq!(
-        reasons,
-        [
-            "the planner's budget of 1 node was exhausted before it found a plan or proved \
-          there is none"
-        ],
+        err.kind,
+        FailureKind::PlannerBudgetExhausted {
+            budget: 1,
+            explored: 1
+        },
         "{err}"
+    );
+    assert_eq!(
+        err.to_string(),
+        "arm #1 `arm::stage == 3`: the planner's budget of 1 node was exhausted (1 node \
+         explored) before it found a plan or proved there is none"
     );
     assert!(!err.to_string().contains("no plan"), "{err}");
     assert_eq!(
@@ -65,6 +69,31 @@ async fn a_budget_run_out_is_its_own_reason_not_no_plan() {
         Some(Value::Int(0)),
         "nothing ran"
     );
+    assert_no_leak(&system).await;
+}
+
+#[tokio::test(start_paused = true)]
+async fn a_budget_raised_on_the_model_finds_the_plan_a_small_one_cut_short() {
+    // Two nodes are not enough for three tasks; the user raises the agent's budget on
+    // the model it spawns, and the same goal is planned.
+    let system = System::new(Domain::new());
+    system.spawn(arm().planner_budget(2)).expect("valid model");
+    let err = system.make(stage_is(3)).await.expect_err("two nodes");
+    assert!(
+        matches!(
+            err.kind,
+            FailureKind::PlannerBudgetExhausted { budget: 2, .. }
+        ),
+        "{err}"
+    );
+    let system = System::new(Domain::new());
+    let mut model = arm();
+    model.planner_budget = 3;
+    system.spawn(model).expect("valid model");
+    system
+        .make(stage_is(3))
+        .await
+        .expect("three nodes find the plan of three tasks");
     assert_no_leak(&system).await;
 }
 

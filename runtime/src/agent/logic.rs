@@ -196,13 +196,7 @@ impl Agent {
         match planned {
             Err(no) => {
                 let causes = s.failures.clone();
-                self.fail(
-                    id,
-                    FailureKind::Unsatisfiable {
-                        reasons: no.reasons,
-                    },
-                    causes,
-                )
+                self.fail(id, no.into_kind(), causes)
             }
             Ok(steps) => {
                 let names = steps.iter().map(|st| st.describe(&self.model)).collect();
