@@ -68,6 +68,7 @@
 //! post; the result must be consistent.
 
 pub mod facts;
+pub mod names;
 pub mod ops;
 pub mod plan;
 pub mod term;

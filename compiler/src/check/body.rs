@@ -5,7 +5,9 @@
 //! analyses need from a recipe (the recipes it calls, the agents its constraints name,
 //! whether its `Post` typed completely) is collected into [`CheckedRecipe`] on the way.
 
-use crate::diagnostics::{Code, Diagnostic, Span, closest};
+use roar_logic::names::nearest;
+
+use crate::diagnostics::{Code, Diagnostic, Span};
 use crate::model::{
     self, AgentId, ConstraintKind, Expr, ExprKind, LocalId, RecipeId, StmtKind, TaskId, Type,
 };
@@ -173,7 +175,7 @@ impl<'a> Checker<'a> {
         if let Some(&id) = info.task_names.get(name.name.as_str()) {
             return Some(id);
         }
-        let best = closest(&name.name, info.model.tasks.iter().map(|t| t.name.as_str()));
+        let best = nearest(&name.name, info.model.tasks.iter().map(|t| t.name.as_str()));
         let mut d = Diagnostic::new(
             Code::UnknownTask,
             format!(
@@ -553,7 +555,7 @@ impl<'a> Checker<'a> {
             }
             None => {
                 let vars = info.model.vars.iter().map(|v| v.name.as_str());
-                let best = closest(&target.name.name, vars).map(str::to_string);
+                let best = nearest(&target.name.name, vars).map(str::to_string);
                 let mut d = Diagnostic::new(
                     Code::UnknownVariable,
                     format!(
@@ -593,7 +595,7 @@ impl<'a> Checker<'a> {
             return Some(*e);
         }
         let errors = info.model.errors.iter().map(|e| e.name.as_str());
-        let best = closest(&path.name.name, errors).map(str::to_string);
+        let best = nearest(&path.name.name, errors).map(str::to_string);
         let message = if foreign {
             format!(
                 "`fail` takes an error of `{}`, not `{}`",

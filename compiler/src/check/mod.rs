@@ -31,9 +31,10 @@ mod types;
 #[cfg(test)]
 mod tests;
 
+use roar_logic::names::nearest;
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
-use crate::diagnostics::{Code, Diagnostic, Diagnostics, Span, closest};
+use crate::diagnostics::{Code, Diagnostic, Diagnostics, Span};
 use crate::model::{
     self, ActionId, AgentId, ErrorId, FunctionId, RecipeId, TaskId, Type, TypeDef, TypeId,
     TypeKind, VarId, VarKind,
@@ -276,7 +277,7 @@ impl<'a> Checker<'a> {
             name.span,
             "not a type of this spec set",
         );
-        if let Some(best) = closest(&name.name, candidates) {
+        if let Some(best) = nearest(&name.name, candidates) {
             d = d.with_hint(format!("did you mean `{best}`?"));
         }
         self.report(d);

@@ -186,16 +186,3 @@ impl IntoIterator for Diagnostics {
         self.items.into_iter()
     }
 }
-
-/// The closest candidate to `name` by edit distance, for "did you mean" hints. `None`
-/// when nothing is close enough to be a plausible typo.
-pub fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    let limit = (name.chars().count() / 3).max(1);
-    candidates
-        .into_iter()
-        .filter(|c| *c != name)
-        .map(|c| (strsim::damerau_levenshtein(name, c), c))
-        .filter(|(d, c)| *d <= limit || c.eq_ignore_ascii_case(name))
-        .min_by(|a, b| a.0.cmp(&b.0).then_with(|| a.1.cmp(b.1)))
-        .map(|(_, c)| c)
-}

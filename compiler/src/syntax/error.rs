@@ -10,10 +10,11 @@
 //! recovery.
 
 use lalrpop_util::{ErrorRecovery, ParseError};
+use roar_logic::names::nearest;
 
 use super::lexer::Token;
 use super::tree::ParseState;
-use crate::diagnostics::{Code, Diagnostic, closest};
+use crate::diagnostics::{Code, Diagnostic};
 
 pub(crate) type Recovery<'s> = ErrorRecovery<usize, Token<'s>, ()>;
 
@@ -116,7 +117,7 @@ impl<'s> ParseState<'s> {
             format!("expected {wanted}"),
         );
         if let Token::Ident(written) = token.1
-            && let Some(keyword) = closest(written, quoted_words(expected))
+            && let Some(keyword) = nearest(written, quoted_words(expected))
         {
             d = d.with_hint(format!("did you mean `{keyword}`?"));
         } else if context == Context::Statement && matches!(token.1, Token::RParen) {

@@ -12,10 +12,12 @@
 // grammar's header), unboxed here once into the tree.
 #![allow(clippy::vec_box)]
 
+use roar_logic::names::nearest;
+
 use super::ast::*;
 use super::error::{Context, Recovery, join_or};
 use super::tree::ParseState;
-use crate::diagnostics::{Code, Diagnostic, Span, closest};
+use crate::diagnostics::{Code, Diagnostic, Span};
 
 /// One entry of a file as parsed, before fields are assembled into items.
 pub enum Top {
@@ -519,7 +521,7 @@ impl<'s> ParseState<'s> {
             key_span,
             "unknown field",
         );
-        diagnostic = match closest(&lower, fields.iter().copied()) {
+        diagnostic = match nearest(&lower, fields.iter().copied()) {
             Some(best) => diagnostic.with_hint(format!("did you mean `{best}`?")),
             None => diagnostic.with_note(format!(
                 "the fields of {} are {}",

@@ -7,7 +7,9 @@
 //! action may be called. Calls are checked in place: a call's arguments are typed
 //! against its parameters one by one, with no copy of the signature.
 
-use crate::diagnostics::{Code, Diagnostic, Span, closest};
+use roar_logic::names::nearest;
+
+use crate::diagnostics::{Code, Diagnostic, Span};
 use crate::model::{self, AgentId, Expr, ExprKind};
 use crate::syntax::ast;
 
@@ -255,7 +257,7 @@ impl<'a> Checker<'a> {
             candidates.extend(self.functions.iter().map(|f| f.name.as_str()));
         }
         candidates.sort_unstable();
-        let best = closest(name, candidates).map(str::to_string);
+        let best = nearest(name, candidates).map(str::to_string);
         let mut d = Diagnostic::new(
             Code::UnknownFunction,
             format!("unknown function `{}`", callee.to_text()),

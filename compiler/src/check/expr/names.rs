@@ -4,12 +4,14 @@
 //! A bare name is looked up nearest first: a local of the recipe, a member of the
 //! current agent, an enum value (named by its enum when the context expects one), and in
 //! a rule a logic variable; a qualified one `Q::x` by its qualifier, an agent or an enum.
-//! Every unknown name gets its "did you mean" from [`closest`], over the candidates of
+//! Every unknown name gets its "did you mean" from [`nearest`], over the candidates of
 //! the scope it was looked up in; the unknown agent is reported here alone
 //! ([`Checker::unknown_agent`]), for calls and `set` too. Struct fields (`e.x`) are
 //! names too, resolved against the struct's type.
 
-use crate::diagnostics::{Code, Diagnostic, Span, closest};
+use roar_logic::names::nearest;
+
+use crate::diagnostics::{Code, Diagnostic, Span};
 use crate::model::{self, AgentId, Expr, ExprKind, LocalId, Type, VarKind};
 use crate::syntax::ast;
 
@@ -48,7 +50,7 @@ impl<'a> Checker<'a> {
         let Some(index) = fields.iter().position(|f| f.name == field.name) else {
             let struct_name = self.type_name(base.ty);
             let best =
-                closest(&field.name, fields.iter().map(|f| f.name.as_str())).map(|b| b.to_string());
+                nearest(&field.name, fields.iter().map(|f| f.name.as_str())).map(|b| b.to_string());
             let mut d = Diagnostic::new(
                 Code::UnknownStructField,
                 format!("the struct `{struct_name}` has no field `{}`", field.name),
@@ -104,7 +106,7 @@ impl<'a> Checker<'a> {
                 let def = &self.types[ty.index()];
                 let d = match &def.kind {
                     model::TypeKind::Enum { values } => {
-                        let best = closest(name, values.iter().map(|v| v.name.as_str()));
+                        let best = nearest(name, values.iter().map(|v| v.name.as_str()));
                         let d = Diagnostic::new(
                             Code::UnknownEnumValue,
                             format!("the enum `{}` has no value `{name}`", def.name),
@@ -150,7 +152,7 @@ impl<'a> Checker<'a> {
                 typed(ExprKind::Error { agent, error }, Type::Failure, path.span)
             }
             None => {
-                let best = closest(name, info.members.keys().copied()).map(str::to_string);
+                let best = nearest(name, info.members.keys().copied()).map(str::to_string);
                 let agent_name = info.model.name.clone();
                 let (code, what) = if expected == Some(Type::Failure) {
                     (Code::UnknownError, "error")
@@ -323,7 +325,7 @@ impl<'a> Checker<'a> {
             path.span,
             "not an error of this agent",
         );
-        d = match closest(name, errors) {
+        d = match nearest(name, errors) {
             Some(best) => d.with_hint(format!("did you mean `{best}`?")),
             None => d.with_hint("another agent's error is written `A::E`"),
         };
@@ -338,7 +340,7 @@ impl<'a> Checker<'a> {
         }
         candidates.extend(self.enum_values.keys().copied());
         candidates.sort_unstable();
-        let mut hint = closest(name, candidates).map(|b| format!("did you mean `{b}`?"));
+        let mut hint = nearest(name, candidates).map(|b| format!("did you mean `{b}`?"));
         if hint.is_none() {
             // Another agent's variable must be qualified.
             let owner = self.agents.iter().find(|a| {
@@ -376,7 +378,7 @@ impl<'a> Checker<'a> {
                 may_name == Qualifier::AgentOrEnum && matches!(t.kind, model::TypeKind::Enum { .. })
             })
             .map(|t| t.name.as_str());
-        let best = closest(&qualifier.name, agents.chain(enums)).map(str::to_string);
+        let best = nearest(&qualifier.name, agents.chain(enums)).map(str::to_string);
         let label = match may_name {
             Qualifier::Agent => "not an agent of this spec set",
             Qualifier::AgentOrEnum => "neither an agent nor an enum of this spec set",
