@@ -401,6 +401,11 @@ pub enum ExprKind {
         function: FunctionId,
         args: Vec<Expr>,
     },
+    /// `point { x = 1.0, ... }`: one value per field, in the struct's declaration order.
+    StructLit {
+        ty: TypeId,
+        fields: Vec<Expr>,
+    },
     ActionCall {
         agent: AgentId,
         action: ActionId,
@@ -456,6 +461,9 @@ impl Expr {
                     args: b,
                 },
             ) => f == g && all_same(a, b),
+            (K::StructLit { ty: s, fields: a }, K::StructLit { ty: t, fields: b }) => {
+                s == t && all_same(a, b)
+            }
             (
                 K::ActionCall {
                     agent: x,
@@ -513,6 +521,10 @@ impl Expr {
             K::Call { function, args } => {
                 function.hash(h);
                 args.iter().for_each(|a| a.hash_meaning(h));
+            }
+            K::StructLit { ty, fields } => {
+                ty.hash(h);
+                fields.iter().for_each(|a| a.hash_meaning(h));
             }
             K::ActionCall {
                 agent,

@@ -57,6 +57,9 @@ pub enum Expr {
     /// A pure function of the domain.
     Call(Arc<str>, Vec<Expr>),
     Field(Arc<Expr>, Arc<str>),
+    /// A struct literal `point { x = e, ... }` whose fields are not all constants yet
+    /// (fields in declaration order); [`build::structure`] folds one whose fields are.
+    Struct(Arc<str>, Arc<[(Arc<str>, Expr)]>),
     Unary(UnOp, Arc<Expr>),
     Binary(BinOp, Arc<Expr>, Arc<Expr>),
     /// `failure == none` (`None`) or `failure == A::E` (`Some("A::E")`): only meaningful in
@@ -72,6 +75,7 @@ impl PartialEq for Expr {
             (Var(a), Var(b)) => a == b,
             (Call(f, a), Call(g, b)) => f == g && a == b,
             (Field(a, f), Field(b, g)) => f == g && a == b,
+            (Struct(s, a), Struct(t, b)) => s == t && a == b,
             (Unary(o, a), Unary(p, b)) => o == p && a == b,
             (Binary(o, a1, a2), Binary(p, b1, b2)) => o == p && a1 == b1 && a2 == b2,
             (Failure(a), Failure(b)) => a == b,
@@ -151,6 +155,16 @@ impl Expr {
                 domain.call(name, &args)
             }
             Expr::Field(e, name) => Ok(e.eval(scope, domain)?.field(name)?.clone()),
+            Expr::Struct(ty, fields) => {
+                let fields = fields
+                    .iter()
+                    .map(|(n, e)| Ok((n.clone(), e.eval(scope, domain)?)))
+                    .collect::<Result<Vec<_>, EvalError>>()?;
+                Ok(Value::Struct {
+                    ty: ty.clone(),
+                    fields: fields.into(),
+                })
+            }
             Expr::Unary(op, e) => ops::unary(*op, &*e.eval_ref(scope, domain)?),
             // Kleene's connectives: a side may decide however the other fails.
             Expr::Binary(BinOp::And, a, b) => {
@@ -226,6 +240,7 @@ impl Expr {
         match self {
             Expr::Var(r) => wanted(r).then_some(r),
             Expr::Call(_, args) => args.iter().find_map(|a| a.find_var(wanted)),
+            Expr::Struct(_, fields) => fields.iter().find_map(|(_, e)| e.find_var(wanted)),
             Expr::Field(e, _) | Expr::Unary(_, e) => e.find_var(wanted),
             Expr::Binary(_, a, b) => a.find_var(wanted).or_else(|| b.find_var(wanted)),
             Expr::Const(_) | Expr::Failure(_) => None,
@@ -249,6 +264,13 @@ impl Expr {
                     .collect::<Result<_, _>>()?,
             ),
             Expr::Field(e, n) => Expr::Field(Arc::new(e.snapshot(agent, scope)?), n.clone()),
+            Expr::Struct(ty, fields) => build::structure(
+                ty,
+                fields
+                    .iter()
+                    .map(|(n, e)| Ok((&**n, e.snapshot(agent, scope)?)))
+                    .collect::<Result<Vec<_>, EvalError>>()?,
+            ),
             Expr::Unary(o, e) => Expr::Unary(*o, Arc::new(e.snapshot(agent, scope)?)),
             Expr::Binary(o, a, b) => Expr::Binary(
                 *o,
@@ -285,6 +307,7 @@ impl Expr {
         f(self);
         match self {
             Expr::Call(_, args) => args.iter().for_each(|a| a.walk(f)),
+            Expr::Struct(_, fields) => fields.iter().for_each(|(_, e)| e.walk(f)),
             Expr::Field(e, _) | Expr::Unary(_, e) => e.walk(f),
             Expr::Binary(_, a, b) => {
                 a.walk(f);
@@ -311,6 +334,15 @@ impl Expr {
             Expr::Field(e, n) => {
                 e.fmt_prec(f, POSTFIX_PRECEDENCE)?;
                 write!(f, ".{n}")
+            }
+            Expr::Struct(ty, fields) => {
+                write!(f, "{ty} {{")?;
+                for (i, (n, e)) in fields.iter().enumerate() {
+                    let sep = if i > 0 { ", " } else { " " };
+                    write!(f, "{sep}{n}: ")?;
+                    e.fmt_prec(f, 0)?;
+                }
+                write!(f, " }}")
             }
             Expr::Unary(op, e) => {
                 write!(f, "{op}")?;
@@ -356,6 +388,24 @@ pub mod build {
     }
     pub fn field(e: Expr, name: &str) -> Expr {
         Expr::Field(Arc::new(e), name.into())
+    }
+    /// `ty { name = e, ... }`, fields in declaration order: a constant when every field
+    /// is one (what the logic engine reasons about), a term to evaluate otherwise.
+    pub fn structure<'a>(ty: &str, fields: impl IntoIterator<Item = (&'a str, Expr)>) -> Expr {
+        let fields: Vec<(&str, Expr)> = fields.into_iter().collect();
+        let constants: Option<Vec<(&str, Value)>> = fields
+            .iter()
+            .map(|(n, e)| match e {
+                Expr::Const(v) => Some((*n, v.clone())),
+                _ => None,
+            })
+            .collect();
+        if let Some(values) = constants {
+            return Expr::Const(Value::structure(ty, &values));
+        }
+        let fields: Vec<(Arc<str>, Expr)> =
+            fields.into_iter().map(|(n, e)| (n.into(), e)).collect();
+        Expr::Struct(ty.into(), fields.into())
     }
     pub fn not(e: Expr) -> Expr {
         Expr::Unary(UnOp::Not, Arc::new(e))
@@ -445,6 +495,54 @@ mod tests {
         assert_eq!(e.to_string(), "(true || false) && 1 + 2 * 3 == 7");
         assert_eq!(e.holds(&scope, &Domain::new()), Ok(true));
         assert_eq!(e.conjuncts().len(), 2);
+    }
+
+    #[test]
+    fn a_struct_literal_evaluates_live_and_is_a_constant_once_snapshotted() {
+        let literal = structure(
+            "point",
+            [
+                ("x", var("dispatcher", "bay")),
+                ("y", mul(val(2.0), var("dispatcher", "bay"))),
+                ("z", var("crane", "height")),
+            ],
+        );
+        assert_eq!(
+            literal.to_string(),
+            "point { x: dispatcher::bay, y: 2.0 * dispatcher::bay, z: crane::height }"
+        );
+        let mut scope = BTreeMap::new();
+        scope.insert(VarRef::new("dispatcher", "bay"), Value::Double(3.0));
+        let expected = |z: f64| {
+            Value::structure(
+                "point",
+                &[("x", 3.0.into()), ("y", 6.0.into()), ("z", z.into())],
+            )
+        };
+        assert!(matches!(
+            literal.eval(&scope, &Domain::new()),
+            Err(EvalError::NotKnown(v)) if v == "crane::height"
+        ));
+        scope.insert(VarRef::new("crane", "height"), Value::Double(1.0));
+        assert_eq!(literal.eval(&scope, &Domain::new()), Ok(expected(1.0)));
+        assert_eq!(literal.target("dispatcher").as_deref(), Some("crane"));
+        // The sender's snapshot leaves the target's variable symbolic...
+        let snap = literal
+            .snapshot("dispatcher", &scope)
+            .expect("bay is known");
+        assert_eq!(snap.reads(), vec![VarRef::new("crane", "height")]);
+        // ... and the target's own snapshot makes it a constant.
+        let ground = snap.snapshot("crane", &scope).expect("height is known");
+        assert!(
+            matches!(&ground, Expr::Struct(..)),
+            "2.0 * 3.0 is still a term"
+        );
+        assert_eq!(
+            ground.eval(&BTreeMap::new(), &Domain::new()),
+            Ok(expected(1.0))
+        );
+        let constants = structure("point", [("x", val(1.0)), ("y", val(2.0))]);
+        assert!(matches!(constants, Expr::Const(Value::Struct { .. })));
     }
 
     mod properties {

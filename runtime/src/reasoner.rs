@@ -170,6 +170,19 @@ impl Reasoner {
                 let (a, b) = (self.term(a)?, self.term(b)?);
                 self.logic.terms_mut().binary(*op, a, b)
             }
+            // The engine has no struct constructor: a literal that reads no variable is
+            // evaluated to its constant (`point { x = 2.0 * 3.0, ... }` after the
+            // sender's snapshot); one over live variables is the interpreter's alone.
+            Expr::Struct(..) => {
+                if !e.reads().is_empty() {
+                    return None;
+                }
+                let value = e.eval(&BTreeMap::new(), &self.domain).ok()?;
+                if value.has_opaque() {
+                    return None;
+                }
+                self.logic.terms_mut().constant(value)
+            }
             Expr::Failure(_) => return None,
         })
     }

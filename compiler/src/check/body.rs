@@ -48,7 +48,9 @@ pub(super) fn named_agents(e: &Expr, f: &mut impl FnMut(AgentId)) {
             named_agents(lhs, f);
             named_agents(rhs, f);
         }
-        ExprKind::Call { args, .. } | ExprKind::ActionCall { args, .. } => {
+        ExprKind::Call { args, .. }
+        | ExprKind::ActionCall { args, .. }
+        | ExprKind::StructLit { fields: args, .. } => {
             args.iter().for_each(|a| named_agents(a, f));
         }
         ExprKind::Constraint(c) => named_agents(&c.cond, f),

@@ -608,9 +608,9 @@ fn used_locals(block: &[Stmt]) -> Vec<crate::model::LocalId> {
                 walk(lhs, out);
                 walk(rhs, out);
             }
-            ExprKind::Call { args, .. } | ExprKind::ActionCall { args, .. } => {
-                args.iter().for_each(|a| walk(a, out))
-            }
+            ExprKind::Call { args, .. }
+            | ExprKind::ActionCall { args, .. }
+            | ExprKind::StructLit { fields: args, .. } => args.iter().for_each(|a| walk(a, out)),
             ExprKind::Constraint(c) => walk(&c.cond, out),
             _ => {}
         }

@@ -278,6 +278,16 @@ impl Gen<'_> {
                 }
                 Rust::atom(quote!(domain.#f(#(#out),*)))
             }
+            K::StructLit { ty, fields } => {
+                let name = &self.names.types[ty.index()];
+                let mut out = Vec::with_capacity(fields.len());
+                for (i, value) in fields.iter().enumerate() {
+                    let f = self.field_name(e.ty, crate::model::FieldId::from_index(i))?;
+                    let value = self.typed(value, site)?.tokens;
+                    out.push(quote!(#f: #value));
+                }
+                Rust::atom(quote!(#name { #(#out),* }))
+            }
             K::ActionCall { .. } | K::Constraint(_) => {
                 return Err(CodegenError::internal(
                     "an action call or a constraint inside an expression",
@@ -684,6 +694,21 @@ impl Gen<'_> {
                     .collect::<Result<Vec<_>, _>>()?;
                 quote!(t::call(#name, vec![#(#args),*]))
             }
+            K::StructLit { ty, fields } => {
+                let def = self.model.ty(*ty);
+                let TypeKind::Struct { fields: decls } = &def.kind else {
+                    return Err(CodegenError::internal(
+                        "a literal of a type that is no struct",
+                    ));
+                };
+                let ty_name = &def.name;
+                let names = decls.iter().map(|f| &f.name);
+                let values = fields
+                    .iter()
+                    .map(|a| self.term(a))
+                    .collect::<Result<Vec<_>, _>>()?;
+                quote!(t::structure(#ty_name, vec![#((#names, #values)),*]))
+            }
             K::ActionCall { .. } | K::Constraint(_) => {
                 return Err(CodegenError::internal(
                     "an action call or a constraint inside a term",
@@ -764,6 +789,7 @@ pub fn reads(e: &Expr, out: &mut Vec<(crate::model::AgentId, crate::model::VarId
         K::Call { args, .. } | K::ActionCall { args, .. } => {
             args.iter().for_each(|a| reads(a, out))
         }
+        K::StructLit { fields, .. } => fields.iter().for_each(|a| reads(a, out)),
         K::Constraint(c) => reads(&c.cond, out),
         _ => {}
     }
@@ -778,6 +804,7 @@ pub fn calls_function(e: &Expr) -> bool {
         K::Unary { operand, .. } => calls_function(operand),
         K::Binary { lhs, rhs, .. } => calls_function(lhs) || calls_function(rhs),
         K::ActionCall { args, .. } => args.iter().any(calls_function),
+        K::StructLit { fields, .. } => fields.iter().any(calls_function),
         _ => false,
     }
 }

@@ -75,6 +75,7 @@ codes! {
     InvalidNewtypeBase = "E0406", "a newtype over a type that cannot be its base";
     NonConstantInit = "E0407", "a variable's initial value that is not a constant";
     EmptyEnum = "E0408", "an enum without values";
+    StructLiteral = "E0409", "a struct literal that does not give each field of a struct once";
     // Statements, constraints and recipes (LANGUAGE.md §5 to §8).
     SetForeignVariable = "E0500", "`set` on another agent's variable or on a local";
     ConstraintWithoutTarget = "E0501", "a constraint that names no agent variable";

@@ -317,6 +317,14 @@ pub enum ExprKind {
         lhs: Box<Expr>,
         rhs: Box<Expr>,
     },
+    /// `point { x = 1.0, y = 2.0, z = 0.0 }`: a struct value, its fields as written
+    /// (`names[i] = values[i]`, in the order written; the checker matches them to the
+    /// struct's fields).
+    StructLit {
+        ty: Ident,
+        names: Vec<Ident>,
+        values: Vec<Expr>,
+    },
     /// `make(p)`, `ensure(p)`, `wait(p)`, `assert(p)`: expressions, because
     /// `let ok = make(p)` and `let id = ensure(p)` are legal.
     Primitive {
@@ -393,6 +401,7 @@ impl ExprKind {
             ExprKind::Primitive { arg, .. } => (Some(arg), None, &[]),
             ExprKind::Binary { lhs, rhs, .. } => (Some(lhs), Some(rhs), &[]),
             ExprKind::Call { args, .. } => (None, None, args),
+            ExprKind::StructLit { values, .. } => (None, None, values),
             ExprKind::Bool(_)
             | ExprKind::Int(_)
             | ExprKind::Double(_)

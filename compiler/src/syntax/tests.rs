@@ -68,6 +68,14 @@ fn sexpr(e: &Expr) -> String {
         ExprKind::Primitive { primitive, arg, .. } => {
             format!("({} {})", primitive.as_str(), sexpr(arg))
         }
+        ExprKind::StructLit { ty, names, values } => {
+            let fields: Vec<_> = names
+                .iter()
+                .zip(values)
+                .map(|(n, v)| format!(" ({} {})", n.name, sexpr(v)))
+                .collect();
+            format!("(struct {}{})", ty.name, fields.concat())
+        }
         ExprKind::Error => "<error>".into(),
     }
 }
@@ -949,4 +957,21 @@ mod never_panics {
             }
         }
     }
+}
+
+#[test]
+fn struct_literals_are_primaries_with_fields_in_the_order_written() {
+    assert_eq!(
+        expr_of("point { y = 2.0, x = a + 1, } == p"),
+        "(== (struct point (y 2.0) (x (+ a 1))) p)"
+    );
+    assert_eq!(expr_of("point {}.x"), "(. (struct point) x)");
+    assert_eq!(
+        expr_of("leg { from = point { x = 0.0 }, to = q }"),
+        "(struct leg (from (struct point (x 0.0))) (to q))"
+    );
+    assert_eq!(
+        body_of("set p point { x = 1.0 } wait (p == q)"),
+        ["(set p (struct point (x 1.0)))", "(wait (== p q))"]
+    );
 }

@@ -186,6 +186,18 @@ impl<'s> ParseState<'s> {
         Box::new(Expr::too_deep(span))
     }
 
+    /// `point { x = 1.0, ... }`: the fields as written, checked by the checker.
+    pub fn struct_literal(
+        &mut self,
+        ty: Ident,
+        fields: Vec<(Ident, Box<Expr>)>,
+        start: usize,
+        end: usize,
+    ) -> Box<Expr> {
+        let (names, values) = fields.into_iter().map(|(n, v)| (n, *v)).unzip();
+        self.expr(ExprKind::StructLit { ty, names, values }, start, end)
+    }
+
     pub fn call(&mut self, callee: Path, args: Vec<Expr>, start: usize, end: usize) -> Box<Expr> {
         self.expr(ExprKind::Call { callee, args }, start, end)
     }

@@ -272,6 +272,7 @@ fn expr_depth(e: &Expr) -> usize {
     1 + match e {
         Expr::Const(_) | Expr::Var(_) | Expr::Failure(_) => 0,
         Expr::Call(_, args) => args.iter().map(expr_depth).max().unwrap_or(0),
+        Expr::Struct(_, fields) => fields.iter().map(|(_, e)| expr_depth(e)).max().unwrap_or(0),
         Expr::Field(inner, _) | Expr::Unary(_, inner) => expr_depth(inner),
         Expr::Binary(_, a, b) => expr_depth(a).max(expr_depth(b)),
     }

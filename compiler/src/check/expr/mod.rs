@@ -168,6 +168,9 @@ impl<'a> Checker<'a> {
             ast::ExprKind::Path(path) => self.path(cx, path, expected),
             ast::ExprKind::Field { base, field } => self.field(cx, base, field, span),
             ast::ExprKind::Call { callee, args } => self.call(cx, callee, args, span, false),
+            ast::ExprKind::StructLit { ty, names, values } => {
+                self.struct_literal(cx, ty, names, values, span)
+            }
             ast::ExprKind::Unary {
                 op,
                 op_span,

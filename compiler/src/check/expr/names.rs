@@ -78,6 +78,142 @@ impl<'a> Checker<'a> {
         )
     }
 
+    /// `point { x = 1.0, y = 2.0, z = 0.0 }`: every field of the struct, each once, in
+    /// any order (E0409 at the missing or repeated field, E0306 at an unknown one); the
+    /// model holds the values in the struct's declaration order.
+    pub(super) fn struct_literal(
+        &mut self,
+        cx: &mut Cx,
+        ty: &ast::Ident,
+        names: &[ast::Ident],
+        values: &[ast::Expr],
+        span: Span,
+    ) -> Option<Expr> {
+        let resolved = match self.globals.get(ty.name.as_str()).copied() {
+            Some(Global::Type(id)) => Some(id),
+            _ => {
+                self.resolve_type(ty)?;
+                None
+            }
+        };
+        let fields = resolved.and_then(|id| match &self.types[id.index()].kind {
+            model::TypeKind::Struct { fields } => Some((id, fields.clone())),
+            _ => None,
+        });
+        let Some((id, fields)) = fields else {
+            self.report(
+                Diagnostic::new(
+                    Code::StructLiteral,
+                    format!(
+                        "`{}` is not a struct: it has no literal with fields",
+                        ty.name
+                    ),
+                    ty.span,
+                    "not a struct",
+                )
+                .with_hint("a literal `T { f = e, ... }` builds a value of a struct `T`"),
+            );
+            for value in values {
+                self.expr(cx, value, None);
+            }
+            return None;
+        };
+        let mut given: Vec<Option<(Span, Expr)>> = vec![None; fields.len()];
+        let mut complete = true;
+        // An unknown field is most often a misspelt one: it is the one report.
+        let mut misspelt = false;
+        for (name, value) in names.iter().zip(values) {
+            let Some(index) = fields.iter().position(|f| f.name == name.name) else {
+                let best =
+                    closest(&name.name, fields.iter().map(|f| f.name.as_str())).map(str::to_string);
+                let mut d = Diagnostic::new(
+                    Code::UnknownStructField,
+                    format!("the struct `{}` has no field `{}`", ty.name, name.name),
+                    name.span,
+                    "unknown field",
+                );
+                if let Some(best) = best {
+                    d = d.with_hint(format!("did you mean `{best}`?"));
+                }
+                self.report(d);
+                self.expr(cx, value, None);
+                complete = false;
+                misspelt = true;
+                continue;
+            };
+            if let Some((first, _)) = &given[index] {
+                let first = *first;
+                self.report(
+                    Diagnostic::new(
+                        Code::StructLiteral,
+                        format!("the field `{}` is given twice", name.name),
+                        name.span,
+                        "given again here",
+                    )
+                    .with_secondary(first, "first given here")
+                    .with_hint("give each field once"),
+                );
+                self.expr(cx, value, None);
+                complete = false;
+                continue;
+            }
+            let field = model::FieldId::from_index(index);
+            if self.broken.fields.contains(&(id, field)) {
+                self.expr(cx, value, None);
+                complete = false;
+                continue;
+            }
+            match self.expect(cx, value, fields[index].ty) {
+                Some(v) => given[index] = Some((name.span, v)),
+                None => complete = false,
+            }
+        }
+        let missing: Vec<&model::Field> = fields
+            .iter()
+            .zip(&given)
+            .filter(|(f, g)| g.is_none() && !names.iter().any(|n| n.name == f.name))
+            .map(|(f, _)| f)
+            .collect();
+        if let Some(first) = missing.first().filter(|_| !misspelt) {
+            let list: Vec<String> = missing.iter().map(|f| format!("`{}`", f.name)).collect();
+            let (noun, verb) = if missing.len() == 1 {
+                ("field", "is")
+            } else {
+                ("fields", "are")
+            };
+            self.report(
+                Diagnostic::new(
+                    Code::StructLiteral,
+                    format!(
+                        "the {noun} {} of `{}` {verb} missing",
+                        list.join(", "),
+                        ty.name
+                    ),
+                    span,
+                    format!("no {}", list.join(", ")),
+                )
+                .with_secondary(first.span, "declared here")
+                .with_hint("a struct literal gives every field of its struct"),
+            );
+            return None;
+        }
+        if !complete {
+            return None;
+        }
+        let values = given
+            .into_iter()
+            .map(|g| g.map(|(_, v)| v))
+            .collect::<Option<Vec<_>>>()?;
+        typed(
+            ExprKind::StructLit {
+                ty: id,
+                fields: values,
+            },
+            Type::Named(id),
+            span,
+        )
+    }
+
     /// A value named by a path: a local, a variable, an error, an enum value, or in a
     /// rule a logic variable.
     pub(super) fn path(
