@@ -27,7 +27,7 @@ struct Hoist {
 
 impl spec::CraneActions for &'static Hoist {
     async fn travel(&self, l: Leg) -> Result<Point, spec::CraneError> {
-        let to = l.to.clone();
+        let to = l.to;
         self.legs.lock().expect("not poisoned").push(l);
         Ok(to)
     }
