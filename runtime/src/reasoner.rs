@@ -462,7 +462,7 @@ impl Reasoner {
                 Step::Task(t) => format!("task #{t}"),
             })
             .collect();
-        Some(NoPlan {
+        Some(NoPlan::None {
             reasons: vec![format!(
                 "{} would break: {}",
                 steps.join(", "),

@@ -42,6 +42,7 @@ fn names(e: &Expr, out: &mut BTreeSet<Name>) {
             names(rhs, out);
         }
         ExprKind::Constraint(c) => names(&c.cond, out),
+        ExprKind::StructLit { fields, .. } => fields.iter().for_each(|f| names(f, out)),
         ExprKind::Bool(_)
         | ExprKind::Int(_)
         | ExprKind::Double(_)

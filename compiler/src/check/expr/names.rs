@@ -127,7 +127,7 @@ impl<'a> Checker<'a> {
         for (name, value) in names.iter().zip(values) {
             let Some(index) = fields.iter().position(|f| f.name == name.name) else {
                 let best =
-                    closest(&name.name, fields.iter().map(|f| f.name.as_str())).map(str::to_string);
+                    nearest(&name.name, fields.iter().map(|f| f.name.as_str())).map(str::to_string);
                 let mut d = Diagnostic::new(
                     Code::UnknownStructField,
                     format!("the struct `{}` has no field `{}`", ty.name, name.name),
