@@ -17,25 +17,29 @@ use ::roar_runtime as rt;
 #[allow(unused_imports)]
 use rt::expr::build as t;
 #[allow(unused_imports)]
-use self::support::SpecValue as _;
+use rt::spec::SpecValue as _;
 
-/// `point` of the spec.
+/// From `specs/geometry.roar:3`, struct `point`.
 #[derive(
     Clone,
     Copy,
     Debug,
     Default,
     PartialEq,
-    ::serde::Serialize,
-    ::serde::Deserialize,
+    rt::serde::Serialize,
+    rt::serde::Deserialize,
 )]
+#[serde(crate = "::roar_runtime::serde")]
 pub struct Point {
+    /// From `specs/geometry.roar:4`, field `x`.
     pub x: f64,
+    /// From `specs/geometry.roar:4`, field `y`.
     pub y: f64,
+    /// From `specs/geometry.roar:4`, field `z`.
     pub z: f64,
 }
 
-impl support::SpecValue for Point {
+impl rt::spec::SpecValue for Point {
     fn to_value(&self) -> rt::Value {
         rt::Value::structure(
             "point",
@@ -47,39 +51,40 @@ impl support::SpecValue for Point {
         )
     }
     fn from_value(value: &rt::Value) -> Result<Self, rt::value::EvalError> {
-        support::check_struct(value, "point")?;
+        rt::spec::check_struct(value, "point")?;
         Ok(Point {
-            x: support::SpecValue::from_value(value.field("x")?)?,
-            y: support::SpecValue::from_value(value.field("y")?)?,
-            z: support::SpecValue::from_value(value.field("z")?)?,
+            x: rt::spec::SpecValue::from_value(value.field("x")?)?,
+            y: rt::spec::SpecValue::from_value(value.field("y")?)?,
+            z: rt::spec::SpecValue::from_value(value.field("z")?)?,
         })
     }
 }
 
-/// `dist` of the spec.
+/// From `specs/geometry.roar:7`, newtype `dist`.
 #[derive(
     Clone,
     Copy,
     Debug,
     Default,
     PartialEq,
-    ::serde::Serialize,
-    ::serde::Deserialize,
+    rt::serde::Serialize,
+    rt::serde::Deserialize,
 )]
+#[serde(crate = "::roar_runtime::serde")]
 #[derive(PartialOrd)]
 #[serde(transparent)]
 pub struct Dist(pub f64);
 
-impl support::SpecValue for Dist {
+impl rt::spec::SpecValue for Dist {
     fn to_value(&self) -> rt::Value {
         self.0.to_value()
     }
     fn from_value(value: &rt::Value) -> Result<Self, rt::value::EvalError> {
-        support::SpecValue::from_value(value).map(Dist)
+        rt::spec::SpecValue::from_value(value).map(Dist)
     }
 }
 
-/// `terrain` of the spec.
+/// From `specs/geometry.roar:11`, enum `terrain`.
 #[derive(
     Clone,
     Copy,
@@ -88,18 +93,21 @@ impl support::SpecValue for Dist {
     PartialEq,
     Eq,
     Hash,
-    ::serde::Serialize,
-    ::serde::Deserialize
+    rt::serde::Serialize,
+    rt::serde::Deserialize
 )]
+#[serde(crate = "::roar_runtime::serde")]
 pub enum Terrain {
+    /// From `specs/geometry.roar:11`, value `flat`.
     #[default]
     #[serde(rename = "flat")]
     Flat,
+    /// From `specs/geometry.roar:11`, value `rough`.
     #[serde(rename = "rough")]
     Rough,
 }
 
-impl support::SpecValue for Terrain {
+impl rt::spec::SpecValue for Terrain {
     fn to_value(&self) -> rt::Value {
         let variant = match self {
             Terrain::Flat => "flat",
@@ -113,15 +121,15 @@ impl support::SpecValue for Terrain {
                 match &**variant {
                     "flat" => Ok(Terrain::Flat),
                     "rough" => Ok(Terrain::Rough),
-                    _ => Err(support::mismatch("terrain", value)),
+                    _ => Err(rt::spec::mismatch("terrain", value)),
                 }
             }
-            _ => Err(support::mismatch("terrain", value)),
+            _ => Err(rt::spec::mismatch("terrain", value)),
         }
     }
 }
 
-/// `orientation` of the spec.
+/// From `specs/geometry.roar:14`, enum `orientation`.
 #[derive(
     Clone,
     Copy,
@@ -130,18 +138,21 @@ impl support::SpecValue for Terrain {
     PartialEq,
     Eq,
     Hash,
-    ::serde::Serialize,
-    ::serde::Deserialize
+    rt::serde::Serialize,
+    rt::serde::Deserialize
 )]
+#[serde(crate = "::roar_runtime::serde")]
 pub enum Orientation {
+    /// From `specs/geometry.roar:14`, value `forward`.
     #[default]
     #[serde(rename = "forward")]
     Forward,
+    /// From `specs/geometry.roar:14`, value `target`.
     #[serde(rename = "target")]
     Target,
 }
 
-impl support::SpecValue for Orientation {
+impl rt::spec::SpecValue for Orientation {
     fn to_value(&self) -> rt::Value {
         let variant = match self {
             Orientation::Forward => "forward",
@@ -155,15 +166,15 @@ impl support::SpecValue for Orientation {
                 match &**variant {
                     "forward" => Ok(Orientation::Forward),
                     "target" => Ok(Orientation::Target),
-                    _ => Err(support::mismatch("orientation", value)),
+                    _ => Err(rt::spec::mismatch("orientation", value)),
                 }
             }
-            _ => Err(support::mismatch("orientation", value)),
+            _ => Err(rt::spec::mismatch("orientation", value)),
         }
     }
 }
 
-/// `follower` of the spec.
+/// From `specs/geometry.roar:17`, enum `follower`.
 #[derive(
     Clone,
     Copy,
@@ -172,20 +183,24 @@ impl support::SpecValue for Orientation {
     PartialEq,
     Eq,
     Hash,
-    ::serde::Serialize,
-    ::serde::Deserialize
+    rt::serde::Serialize,
+    rt::serde::Deserialize
 )]
+#[serde(crate = "::roar_runtime::serde")]
 pub enum Follower {
+    /// From `specs/geometry.roar:17`, value `idle`.
     #[default]
     #[serde(rename = "idle")]
     Idle,
+    /// From `specs/geometry.roar:17`, value `arcs`.
     #[serde(rename = "arcs")]
     Arcs,
+    /// From `specs/geometry.roar:17`, value `avoidance`.
     #[serde(rename = "avoidance")]
     Avoidance,
 }
 
-impl support::SpecValue for Follower {
+impl rt::spec::SpecValue for Follower {
     fn to_value(&self) -> rt::Value {
         let variant = match self {
             Follower::Idle => "idle",
@@ -201,10 +216,10 @@ impl support::SpecValue for Follower {
                     "idle" => Ok(Follower::Idle),
                     "arcs" => Ok(Follower::Arcs),
                     "avoidance" => Ok(Follower::Avoidance),
-                    _ => Err(support::mismatch("follower", value)),
+                    _ => Err(rt::spec::mismatch("follower", value)),
                 }
             }
-            _ => Err(support::mismatch("follower", value)),
+            _ => Err(rt::spec::mismatch("follower", value)),
         }
     }
 }
@@ -212,13 +227,16 @@ impl support::SpecValue for Follower {
 /// The pure functions of the logic domain, written by you. They must be
 /// functions of their arguments: the reasoner calls them when it likes.
 pub trait Domain: Send + Sync + 'static {
-    /// `distance` of the spec.
+    /// From `specs/geometry.roar:8`, function `distance`.
     fn distance(&self, a: Point, b: Point) -> Dist;
 }
 
 /// The errors of `2DMap`, as its actions report them.
+///
+/// From `specs/2DMap.roar:3`, agent `2DMap`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum _2DMapError {
+    /// From `specs/2DMap.roar:5`, error `2DMap::No_data`.
     NoData,
 }
 
@@ -257,18 +275,22 @@ impl ::std::fmt::Display for _2DMapError {
 impl ::std::error::Error for _2DMapError {}
 
 /// The functional layer of `2DMap`: its actions, written by you.
+///
+/// From `specs/2DMap.roar:3`, agent `2DMap`.
 pub trait _2DMapActions: Send + Sync + 'static {
-    /// `merge_depth_segments` of the spec.
+    /// From `specs/2DMap.roar:9`, action `merge_depth_segments` of `2DMap`.
     fn merge_depth_segments(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DMapError>> + Send;
-    /// `merge_scan_segments` of the spec.
+    /// From `specs/2DMap.roar:10`, action `merge_scan_segments` of `2DMap`.
     fn merge_scan_segments(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DMapError>> + Send;
 }
 
 /// The static model of `2DMap`, its recipes running on your implementations.
+///
+/// From `specs/2DMap.roar:3`, agent `2DMap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -286,7 +308,7 @@ pub fn _2dmap_model(actions: &::std::sync::Arc<impl _2DMapActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("2DMap", "fresh");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -310,7 +332,7 @@ pub fn _2dmap_model(actions: &::std::sync::Arc<impl _2DMapActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("2DMap", "fresh");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -341,7 +363,7 @@ pub fn _2dmap_model(actions: &::std::sync::Arc<impl _2DMapActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("2DMap", "fresh");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -356,7 +378,9 @@ pub fn _2dmap_model(actions: &::std::sync::Arc<impl _2DMapActions>) -> rt::Agent
         )
 }
 
-/// The body of recipe `segments_from_stereo`.
+/// The body of the recipe.
+///
+/// From `specs/2DMap.roar:16`, recipe `segments_from_stereo` of `2DMap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -380,7 +404,9 @@ async fn _2dmap_segments_from_stereo(
     Ok(())
 }
 
-/// The `end` block of recipe `segments_from_stereo`.
+/// The `end` block of the recipe.
+///
+/// From `specs/2DMap.roar:16`, recipe `segments_from_stereo` of `2DMap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -394,7 +420,9 @@ async fn _2dmap_segments_from_stereo_end(
     Ok(())
 }
 
-/// The body of recipe `segments_from_laser`.
+/// The body of the recipe.
+///
+/// From `specs/2DMap.roar:28`, recipe `segments_from_laser` of `2DMap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -411,7 +439,9 @@ async fn _2dmap_segments_from_laser(
     Ok(())
 }
 
-/// The `end` block of recipe `segments_from_laser`.
+/// The `end` block of the recipe.
+///
+/// From `specs/2DMap.roar:28`, recipe `segments_from_laser` of `2DMap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -426,8 +456,11 @@ async fn _2dmap_segments_from_laser_end(
 }
 
 /// The errors of `2DPath`, as its actions report them.
+///
+/// From `specs/2DPath.roar:2`, agent `2DPath`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum _2DPathError {
+    /// From `specs/2DPath.roar:5`, error `2DPath::Blocked`.
     Blocked,
 }
 
@@ -466,8 +499,10 @@ impl ::std::fmt::Display for _2DPathError {
 impl ::std::error::Error for _2DPathError {}
 
 /// The functional layer of `2DPath`: its actions, written by you.
+///
+/// From `specs/2DPath.roar:2`, agent `2DPath`.
 pub trait _2DPathActions: Send + Sync + 'static {
-    /// `avoid` of the spec.
+    /// From `specs/2DPath.roar:9`, action `avoid` of `2DPath`.
     fn avoid(
         &self,
         towards: Point,
@@ -475,6 +510,8 @@ pub trait _2DPathActions: Send + Sync + 'static {
 }
 
 /// The static model of `2DPath`, its recipes running on your implementations.
+///
+/// From `specs/2DPath.roar:2`, agent `2DPath`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -497,7 +534,7 @@ pub fn _2dpath_model(actions: &::std::sync::Arc<impl _2DPathActions>) -> rt::Age
                         {
                             let v0 = rt::VarRef::new("2DPath", "planning");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -521,7 +558,7 @@ pub fn _2dpath_model(actions: &::std::sync::Arc<impl _2DPathActions>) -> rt::Age
                         {
                             let v0 = rt::VarRef::new("2DPath", "planning");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -532,7 +569,9 @@ pub fn _2dpath_model(actions: &::std::sync::Arc<impl _2DPathActions>) -> rt::Age
         )
 }
 
-/// The body of recipe `avoidance`.
+/// The body of the recipe.
+///
+/// From `specs/2DPath.roar:15`, recipe `avoidance` of `2DPath`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -544,11 +583,13 @@ async fn _2dpath_avoidance(
     actions: ::std::sync::Arc<impl _2DPathActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("planning", true.to_value()).await?;
-    ctx.action(actions.avoid(support::get::<Point>(&ctx, "2DPath", "goal")?)).await?;
+    ctx.action(actions.avoid(rt::spec::get::<Point>(&ctx, "2DPath", "goal")?)).await?;
     Ok(())
 }
 
-/// The `end` block of recipe `avoidance`.
+/// The `end` block of the recipe.
+///
+/// From `specs/2DPath.roar:15`, recipe `avoidance` of `2DPath`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -561,9 +602,13 @@ async fn _2dpath_avoidance_end(ctx: rt::RecipeContext) -> Result<(), rt::Failure
 }
 
 /// The errors of `3DMap`, as its actions report them.
+///
+/// From `specs/3DMap.roar:4`, agent `3DMap`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum _3DMapError {
+    /// From `specs/3DMap.roar:11`, error `3DMap::No_data`.
     NoData,
+    /// From `specs/3DMap.roar:11`, error `3DMap::Incoherent`.
     Incoherent,
 }
 
@@ -605,22 +650,26 @@ impl ::std::fmt::Display for _3DMapError {
 impl ::std::error::Error for _3DMapError {}
 
 /// The functional layer of `3DMap`: its actions, written by you.
+///
+/// From `specs/3DMap.roar:4`, agent `3DMap`.
 pub trait _3DMapActions: Send + Sync + 'static {
-    /// `clear_dtm` of the spec.
+    /// From `specs/3DMap.roar:14`, action `clear_dtm` of `3DMap`.
     fn clear_dtm(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DMapError>> + Send;
-    /// `panorama` of the spec.
+    /// From `specs/3DMap.roar:16`, action `panorama` of `3DMap`.
     fn panorama(
         &self,
     ) -> impl ::std::future::Future<Output = Result<Point, _3DMapError>> + Send;
-    /// `merge_dtm` of the spec.
+    /// From `specs/3DMap.roar:18`, action `merge_dtm` of `3DMap`.
     fn merge_dtm(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DMapError>> + Send;
 }
 
 /// The static model of `3DMap`, its recipes running on your implementations.
+///
+/// From `specs/3DMap.roar:4`, agent `3DMap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -645,7 +694,7 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("3DMap", "isEmpty");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == false,
+                                rt::spec::read::<bool>(scope, &v0)? == false,
                             )
                         },
                     ),
@@ -656,7 +705,7 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("3DMap", "isEmpty");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -670,7 +719,7 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("3DMap", "isEmpty");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == false,
+                                rt::spec::read::<bool>(scope, &v0)? == false,
                             )
                         },
                     ),
@@ -681,7 +730,7 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("3DMap", "isEmpty");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == false,
+                                rt::spec::read::<bool>(scope, &v0)? == false,
                             )
                         },
                     ),
@@ -692,7 +741,7 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("3DMap", "fresh");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -706,7 +755,7 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("3DMap", "isEmpty");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -717,7 +766,7 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("3DMap", "isEmpty");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == false,
+                                rt::spec::read::<bool>(scope, &v0)? == false,
                             )
                         },
                     ),
@@ -741,7 +790,7 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("3DMap", "isEmpty");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -765,7 +814,7 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("3DMap", "isEmpty");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == false,
+                                rt::spec::read::<bool>(scope, &v0)? == false,
                             )
                         },
                     ),
@@ -790,7 +839,7 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("3DMap", "isEmpty");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == false,
+                                rt::spec::read::<bool>(scope, &v0)? == false,
                             )
                         },
                     ),
@@ -801,7 +850,7 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("3DMap", "fresh");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -815,7 +864,9 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
         )
 }
 
-/// The body of recipe `reset_map`.
+/// The body of the recipe.
+///
+/// From `specs/3DMap.roar:35`, recipe `reset_map` of `3DMap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -832,7 +883,9 @@ async fn _3dmap_reset_map(
     Ok(())
 }
 
-/// The body of recipe `look_around`.
+/// The body of the recipe.
+///
+/// From `specs/3DMap.roar:45`, recipe `look_around` of `3DMap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -857,7 +910,9 @@ async fn _3dmap_look_around(
     Ok(())
 }
 
-/// The body of recipe `merge_stereo`.
+/// The body of the recipe.
+///
+/// From `specs/3DMap.roar:57`, recipe `merge_stereo` of `3DMap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -881,7 +936,9 @@ async fn _3dmap_merge_stereo(
     Ok(())
 }
 
-/// The `end` block of recipe `merge_stereo`.
+/// The `end` block of the recipe.
+///
+/// From `specs/3DMap.roar:57`, recipe `merge_stereo` of `3DMap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -894,9 +951,13 @@ async fn _3dmap_merge_stereo_end(ctx: rt::RecipeContext) -> Result<(), rt::Failu
 }
 
 /// The errors of `3DPath`, as its actions report them.
+///
+/// From `specs/3DPath.roar:2`, agent `3DPath`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum _3DPathError {
+    /// From `specs/3DPath.roar:5`, error `3DPath::Path_not_found`.
     PathNotFound,
+    /// From `specs/3DPath.roar:5`, error `3DPath::No_map`.
     NoMap,
 }
 
@@ -938,8 +999,10 @@ impl ::std::fmt::Display for _3DPathError {
 impl ::std::error::Error for _3DPathError {}
 
 /// The functional layer of `3DPath`: its actions, written by you.
+///
+/// From `specs/3DPath.roar:2`, agent `3DPath`.
 pub trait _3DPathActions: Send + Sync + 'static {
-    /// `select_arcs` of the spec.
+    /// From `specs/3DPath.roar:10`, action `select_arcs` of `3DPath`.
     fn select_arcs(
         &self,
         towards: Point,
@@ -947,6 +1010,8 @@ pub trait _3DPathActions: Send + Sync + 'static {
 }
 
 /// The static model of `3DPath`, its recipes running on your implementations.
+///
+/// From `specs/3DPath.roar:2`, agent `3DPath`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -969,7 +1034,7 @@ pub fn _3dpath_model(actions: &::std::sync::Arc<impl _3DPathActions>) -> rt::Age
                         {
                             let v0 = rt::VarRef::new("3DPath", "planning");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -993,7 +1058,7 @@ pub fn _3dpath_model(actions: &::std::sync::Arc<impl _3DPathActions>) -> rt::Age
                         {
                             let v0 = rt::VarRef::new("3DPath", "planning");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -1006,7 +1071,9 @@ pub fn _3dpath_model(actions: &::std::sync::Arc<impl _3DPathActions>) -> rt::Age
         )
 }
 
-/// The body of recipe `arc_selection`.
+/// The body of the recipe.
+///
+/// From `specs/3DPath.roar:16`, recipe `arc_selection` of `3DPath`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -1018,12 +1085,14 @@ async fn _3dpath_arc_selection(
     actions: ::std::sync::Arc<impl _3DPathActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("planning", true.to_value()).await?;
-    ctx.action(actions.select_arcs(support::get::<Point>(&ctx, "3DPath", "goal")?))
+    ctx.action(actions.select_arcs(rt::spec::get::<Point>(&ctx, "3DPath", "goal")?))
         .await?;
     Ok(())
 }
 
-/// The `end` block of recipe `arc_selection`.
+/// The `end` block of the recipe.
+///
+/// From `specs/3DPath.roar:16`, recipe `arc_selection` of `3DPath`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -1036,8 +1105,11 @@ async fn _3dpath_arc_selection_end(ctx: rt::RecipeContext) -> Result<(), rt::Fai
 }
 
 /// The errors of `control`, as its actions report them.
+///
+/// From `specs/control.roar:5`, agent `control`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ControlError {
+    /// From `specs/control.roar:7`, error `control::Blocked`.
     Blocked,
 }
 
@@ -1076,22 +1148,26 @@ impl ::std::fmt::Display for ControlError {
 impl ::std::error::Error for ControlError {}
 
 /// The functional layer of `control`: its actions, written by you.
+///
+/// From `specs/control.roar:5`, agent `control`.
 pub trait ControlActions: Send + Sync + 'static {
-    /// `follow_arcs` of the spec.
+    /// From `specs/control.roar:11`, action `follow_arcs` of `control`.
     fn follow_arcs(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send;
-    /// `follow_avoidance` of the spec.
+    /// From `specs/control.roar:12`, action `follow_avoidance` of `control`.
     fn follow_avoidance(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send;
-    /// `halt` of the spec.
+    /// From `specs/control.roar:14`, action `halt` of `control`.
     fn halt(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send;
 }
 
 /// The static model of `control`, its recipes running on your implementations.
+///
+/// From `specs/control.roar:5`, agent `control`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -1112,7 +1188,7 @@ pub fn control_model(actions: &::std::sync::Arc<impl ControlActions>) -> rt::Age
                         {
                             let v0 = rt::VarRef::new("control", "tracker");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<Follower>(scope, &v0)? == Follower::Arcs,
+                                rt::spec::read::<Follower>(scope, &v0)? == Follower::Arcs,
                             )
                         },
                     ),
@@ -1129,7 +1205,7 @@ pub fn control_model(actions: &::std::sync::Arc<impl ControlActions>) -> rt::Age
                         {
                             let v0 = rt::VarRef::new("control", "tracker");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<Follower>(scope, &v0)?
+                                rt::spec::read::<Follower>(scope, &v0)?
                                     == Follower::Avoidance,
                             )
                         },
@@ -1157,7 +1233,7 @@ pub fn control_model(actions: &::std::sync::Arc<impl ControlActions>) -> rt::Age
                         {
                             let v0 = rt::VarRef::new("control", "tracker");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<Follower>(scope, &v0)? == Follower::Arcs,
+                                rt::spec::read::<Follower>(scope, &v0)? == Follower::Arcs,
                             )
                         },
                     ),
@@ -1193,7 +1269,7 @@ pub fn control_model(actions: &::std::sync::Arc<impl ControlActions>) -> rt::Age
                         {
                             let v0 = rt::VarRef::new("control", "tracker");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<Follower>(scope, &v0)?
+                                rt::spec::read::<Follower>(scope, &v0)?
                                     == Follower::Avoidance,
                             )
                         },
@@ -1211,7 +1287,9 @@ pub fn control_model(actions: &::std::sync::Arc<impl ControlActions>) -> rt::Age
         )
 }
 
-/// The body of recipe `track_arcs`.
+/// The body of the recipe.
+///
+/// From `specs/control.roar:24`, recipe `track_arcs` of `control`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -1227,7 +1305,9 @@ async fn control_track_arcs(
     Ok(())
 }
 
-/// The `end` block of recipe `track_arcs`.
+/// The `end` block of the recipe.
+///
+/// From `specs/control.roar:24`, recipe `track_arcs` of `control`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -1243,7 +1323,9 @@ async fn control_track_arcs_end(
     Ok(())
 }
 
-/// The body of recipe `track_avoidance`.
+/// The body of the recipe.
+///
+/// From `specs/control.roar:36`, recipe `track_avoidance` of `control`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -1259,7 +1341,9 @@ async fn control_track_avoidance(
     Ok(())
 }
 
-/// The `end` block of recipe `track_avoidance`.
+/// The `end` block of the recipe.
+///
+/// From `specs/control.roar:36`, recipe `track_avoidance` of `control`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -1276,8 +1360,11 @@ async fn control_track_avoidance_end(
 }
 
 /// The errors of `laser2D`, as its actions report them.
+///
+/// From `specs/laser2D.roar:3`, agent `laser2D`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Laser2DError {
+    /// From `specs/laser2D.roar:5`, error `laser2D::Down`.
     Down,
 }
 
@@ -1316,14 +1403,18 @@ impl ::std::fmt::Display for Laser2DError {
 impl ::std::error::Error for Laser2DError {}
 
 /// The functional layer of `laser2D`: its actions, written by you.
+///
+/// From `specs/laser2D.roar:3`, agent `laser2D`.
 pub trait Laser2DActions: Send + Sync + 'static {
-    /// `sweep` of the spec.
+    /// From `specs/laser2D.roar:9`, action `sweep` of `laser2D`.
     fn sweep(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, Laser2DError>> + Send;
 }
 
 /// The static model of `laser2D`, its recipes running on your implementations.
+///
+/// From `specs/laser2D.roar:3`, agent `laser2D`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -1341,7 +1432,7 @@ pub fn laser2d_model(actions: &::std::sync::Arc<impl Laser2DActions>) -> rt::Age
                         {
                             let v0 = rt::VarRef::new("laser2D", "scanning");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -1365,7 +1456,7 @@ pub fn laser2d_model(actions: &::std::sync::Arc<impl Laser2DActions>) -> rt::Age
                         {
                             let v0 = rt::VarRef::new("laser2D", "scanning");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -1378,7 +1469,9 @@ pub fn laser2d_model(actions: &::std::sync::Arc<impl Laser2DActions>) -> rt::Age
         )
 }
 
-/// The body of recipe `sweep_scans`.
+/// The body of the recipe.
+///
+/// From `specs/laser2D.roar:15`, recipe `sweep_scans` of `laser2D`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -1394,7 +1487,9 @@ async fn laser2d_sweep_scans(
     Ok(())
 }
 
-/// The `end` block of recipe `sweep_scans`.
+/// The `end` block of the recipe.
+///
+/// From `specs/laser2D.roar:15`, recipe `sweep_scans` of `laser2D`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -1407,8 +1502,11 @@ async fn laser2d_sweep_scans_end(ctx: rt::RecipeContext) -> Result<(), rt::Failu
 }
 
 /// The errors of `nav`, as its actions report them.
+///
+/// From `specs/nav.roar:3`, agent `nav`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum NavError {
+    /// From `specs/nav.roar:5`, error `nav::No_map`.
     NoMap,
 }
 
@@ -1447,14 +1545,18 @@ impl ::std::fmt::Display for NavError {
 impl ::std::error::Error for NavError {}
 
 /// The functional layer of `nav`: its actions, written by you.
+///
+/// From `specs/nav.roar:3`, agent `nav`.
 pub trait NavActions: Send + Sync + 'static {
-    /// `select_mode` of the spec.
+    /// From `specs/nav.roar:9`, action `select_mode` of `nav`.
     fn select_mode(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, NavError>> + Send;
 }
 
 /// The static model of `nav`, its recipes running on your implementations.
+///
+/// From `specs/nav.roar:3`, agent `nav`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -1473,7 +1575,7 @@ pub fn nav_model(actions: &::std::sync::Arc<impl NavActions>) -> rt::AgentModel 
                         {
                             let v0 = rt::VarRef::new("nav", "selecting");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -1497,7 +1599,7 @@ pub fn nav_model(actions: &::std::sync::Arc<impl NavActions>) -> rt::AgentModel 
                         {
                             let v0 = rt::VarRef::new("nav", "selecting");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -1511,7 +1613,9 @@ pub fn nav_model(actions: &::std::sync::Arc<impl NavActions>) -> rt::AgentModel 
         )
 }
 
-/// The body of recipe `select_from_travmap`.
+/// The body of the recipe.
+///
+/// From `specs/nav.roar:15`, recipe `select_from_travmap` of `nav`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -1528,7 +1632,9 @@ async fn nav_select_from_travmap(
     Ok(())
 }
 
-/// The `end` block of recipe `select_from_travmap`.
+/// The `end` block of the recipe.
+///
+/// From `specs/nav.roar:15`, recipe `select_from_travmap` of `nav`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -1541,8 +1647,11 @@ async fn nav_select_from_travmap_end(ctx: rt::RecipeContext) -> Result<(), rt::F
 }
 
 /// The errors of `pos`, as its actions report them.
+///
+/// From `specs/pos.roar:11`, agent `pos`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum PosError {
+    /// From `specs/pos.roar:18`, error `pos::Lost`.
     Lost,
 }
 
@@ -1581,21 +1690,23 @@ impl ::std::fmt::Display for PosError {
 impl ::std::error::Error for PosError {}
 
 /// The functional layer of `pos`: its actions, written by you.
+///
+/// From `specs/pos.roar:11`, agent `pos`.
 pub trait PosActions: Send + Sync + 'static {
-    /// `localise_in` of the spec.
+    /// From `specs/pos.roar:26`, action `localise_in` of `pos`.
     fn localise_in(
         &self,
         goal: Point,
         within: Dist,
         keep: Terrain,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
-    /// `localise_to` of the spec.
+    /// From `specs/pos.roar:27`, action `localise_to` of `pos`.
     fn localise_to(
         &self,
         goal: Point,
         within: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
-    /// `localise_giving_way` of the spec.
+    /// From `specs/pos.roar:30`, action `localise_giving_way` of `pos`.
     fn localise_giving_way(
         &self,
         goal: Point,
@@ -1604,6 +1715,8 @@ pub trait PosActions: Send + Sync + 'static {
 }
 
 /// The static model of `pos`, its recipes running on your implementations.
+///
+/// From `specs/pos.roar:11`, agent `pos`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -1646,11 +1759,11 @@ pub fn pos_model(
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
                                 domain
                                     .distance(
-                                        support::read::<Point>(scope, &v0)?,
-                                        support::read::<Point>(scope, &v1)?,
+                                        rt::spec::read::<Point>(scope, &v0)?,
+                                        rt::spec::read::<Point>(scope, &v1)?,
                                     )
                                     .0,
-                                support::read::<Dist>(scope, &v2)?.0,
+                                rt::spec::read::<Dist>(scope, &v2)?.0,
                             )
                         },
                     ),
@@ -1685,7 +1798,7 @@ pub fn pos_model(
                         {
                             let v0 = rt::VarRef::new("pos", "mode");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<Terrain>(scope, &v0)? == Terrain::Rough,
+                                rt::spec::read::<Terrain>(scope, &v0)? == Terrain::Rough,
                             )
                         },
                     ),
@@ -1707,11 +1820,11 @@ pub fn pos_model(
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
                                 domain
                                     .distance(
-                                        support::read::<Point>(scope, &v0)?,
-                                        support::read::<Point>(scope, &v1)?,
+                                        rt::spec::read::<Point>(scope, &v0)?,
+                                        rt::spec::read::<Point>(scope, &v1)?,
                                     )
                                     .0,
-                                support::read::<Dist>(scope, &v2)?.0,
+                                rt::spec::read::<Dist>(scope, &v2)?.0,
                             )
                         },
                     ),
@@ -1755,11 +1868,11 @@ pub fn pos_model(
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
                                 domain
                                     .distance(
-                                        support::read::<Point>(scope, &v0)?,
-                                        support::read::<Point>(scope, &v1)?,
+                                        rt::spec::read::<Point>(scope, &v0)?,
+                                        rt::spec::read::<Point>(scope, &v1)?,
                                     )
                                     .0,
-                                support::read::<Dist>(scope, &v2)?.0,
+                                rt::spec::read::<Dist>(scope, &v2)?.0,
                             )
                         },
                     ),
@@ -1799,7 +1912,7 @@ pub fn pos_model(
                         {
                             let v0 = rt::VarRef::new("pos", "mode");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<Terrain>(scope, &v0)? == Terrain::Flat,
+                                rt::spec::read::<Terrain>(scope, &v0)? == Terrain::Flat,
                             )
                         },
                     ),
@@ -1821,11 +1934,11 @@ pub fn pos_model(
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
                                 domain
                                     .distance(
-                                        support::read::<Point>(scope, &v0)?,
-                                        support::read::<Point>(scope, &v1)?,
+                                        rt::spec::read::<Point>(scope, &v0)?,
+                                        rt::spec::read::<Point>(scope, &v1)?,
                                     )
                                     .0,
-                                support::read::<Dist>(scope, &v2)?.0,
+                                rt::spec::read::<Dist>(scope, &v2)?.0,
                             )
                         },
                     ),
@@ -1873,11 +1986,11 @@ pub fn pos_model(
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
                                 domain
                                     .distance(
-                                        support::read::<Point>(scope, &v0)?,
-                                        support::read::<Point>(scope, &v1)?,
+                                        rt::spec::read::<Point>(scope, &v0)?,
+                                        rt::spec::read::<Point>(scope, &v1)?,
                                     )
                                     .0,
-                                support::read::<Dist>(scope, &v2)?.0,
+                                rt::spec::read::<Dist>(scope, &v2)?.0,
                             )
                         },
                     ),
@@ -1924,11 +2037,11 @@ pub fn pos_model(
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
                                 domain
                                     .distance(
-                                        support::read::<Point>(scope, &v0)?,
-                                        support::read::<Point>(scope, &v1)?,
+                                        rt::spec::read::<Point>(scope, &v0)?,
+                                        rt::spec::read::<Point>(scope, &v1)?,
                                     )
                                     .0,
-                                support::read::<Dist>(scope, &v2)?.0,
+                                rt::spec::read::<Dist>(scope, &v2)?.0,
                             )
                         },
                     ),
@@ -1975,11 +2088,11 @@ pub fn pos_model(
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
                                 domain
                                     .distance(
-                                        support::read::<Point>(scope, &v0)?,
-                                        support::read::<Point>(scope, &v1)?,
+                                        rt::spec::read::<Point>(scope, &v0)?,
+                                        rt::spec::read::<Point>(scope, &v1)?,
                                     )
                                     .0,
-                                support::read::<Dist>(scope, &v2)?.0,
+                                rt::spec::read::<Dist>(scope, &v2)?.0,
                             )
                         },
                     ),
@@ -1991,7 +2104,9 @@ pub fn pos_model(
         )
 }
 
-/// The body of recipe `3DPath_reach_goal`.
+/// The body of the recipe.
+///
+/// From `specs/pos.roar:41`, recipe `3DPath_reach_goal` of `pos`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2016,8 +2131,8 @@ async fn pos_3dpath_reach_goal(
     ctx.action(
             actions
                 .localise_in(
-                    support::get::<Point>(&ctx, "pos", "goal")?,
-                    support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
+                    rt::spec::get::<Point>(&ctx, "pos", "goal")?,
+                    rt::spec::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                     Terrain::Rough,
                 ),
         )
@@ -2041,7 +2156,9 @@ async fn pos_3dpath_reach_goal(
     Ok(())
 }
 
-/// The body of recipe `3DPath_reach_goal_planning_failed`.
+/// The body of the recipe.
+///
+/// From `specs/pos.roar:59`, recipe `3DPath_reach_goal_planning_failed` of `pos`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2057,7 +2174,9 @@ async fn pos_3dpath_reach_goal_planning_failed(
     Ok(())
 }
 
-/// The body of recipe `2DPath_reach_goal`.
+/// The body of the recipe.
+///
+/// From `specs/pos.roar:74`, recipe `2DPath_reach_goal` of `pos`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2082,8 +2201,8 @@ async fn pos_2dpath_reach_goal(
     ctx.action(
             actions
                 .localise_in(
-                    support::get::<Point>(&ctx, "pos", "goal")?,
-                    support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
+                    rt::spec::get::<Point>(&ctx, "pos", "goal")?,
+                    rt::spec::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                     Terrain::Flat,
                 ),
         )
@@ -2107,7 +2226,9 @@ async fn pos_2dpath_reach_goal(
     Ok(())
 }
 
-/// The body of recipe `2DPath_reach_goal_any_ground`.
+/// The body of the recipe.
+///
+/// From `specs/pos.roar:95`, recipe `2DPath_reach_goal_any_ground` of `pos`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2132,8 +2253,8 @@ async fn pos_2dpath_reach_goal_any_ground(
     ctx.action(
             actions
                 .localise_giving_way(
-                    support::get::<Point>(&ctx, "pos", "goal")?,
-                    support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
+                    rt::spec::get::<Point>(&ctx, "pos", "goal")?,
+                    rt::spec::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                 ),
         )
         .await?;
@@ -2153,7 +2274,9 @@ async fn pos_2dpath_reach_goal_any_ground(
     Ok(())
 }
 
-/// The body of recipe `2DPath_reach_goal_without_stereo`.
+/// The body of the recipe.
+///
+/// From `specs/pos.roar:112`, recipe `2DPath_reach_goal_without_stereo` of `pos`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2178,8 +2301,8 @@ async fn pos_2dpath_reach_goal_without_stereo(
     ctx.action(
             actions
                 .localise_to(
-                    support::get::<Point>(&ctx, "pos", "goal")?,
-                    support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
+                    rt::spec::get::<Point>(&ctx, "pos", "goal")?,
+                    rt::spec::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                 ),
         )
         .await?;
@@ -2196,7 +2319,9 @@ async fn pos_2dpath_reach_goal_without_stereo(
     Ok(())
 }
 
-/// The body of recipe `2DPath_reach_goal_without_3dpath`.
+/// The body of the recipe.
+///
+/// From `specs/pos.roar:130`, recipe `2DPath_reach_goal_without_3dpath` of `pos`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2221,8 +2346,8 @@ async fn pos_2dpath_reach_goal_without_3dpath(
     ctx.action(
             actions
                 .localise_to(
-                    support::get::<Point>(&ctx, "pos", "goal")?,
-                    support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
+                    rt::spec::get::<Point>(&ctx, "pos", "goal")?,
+                    rt::spec::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                 ),
         )
         .await?;
@@ -2240,10 +2365,15 @@ async fn pos_2dpath_reach_goal_without_3dpath(
 }
 
 /// The errors of `stereo`, as its actions report them.
+///
+/// From `specs/stereo.roar:4`, agent `stereo`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum StereoError {
+    /// From `specs/stereo.roar:10`, error `stereo::Overexposed`.
     Overexposed,
+    /// From `specs/stereo.roar:10`, error `stereo::Underexposed`.
     Underexposed,
+    /// From `specs/stereo.roar:10`, error `stereo::Bench_stuck`.
     BenchStuck,
 }
 
@@ -2288,24 +2418,28 @@ impl ::std::fmt::Display for StereoError {
 impl ::std::error::Error for StereoError {}
 
 /// The functional layer of `stereo`: its actions, written by you.
+///
+/// From `specs/stereo.roar:4`, agent `stereo`.
 pub trait StereoActions: Send + Sync + 'static {
-    /// `rotate` of the spec.
+    /// From `specs/stereo.roar:13`, action `rotate` of `stereo`.
     fn rotate(
         &self,
         towards: Orientation,
     ) -> impl ::std::future::Future<Output = Result<bool, StereoError>> + Send;
-    /// `acquire` of the spec.
+    /// From `specs/stereo.roar:16`, action `acquire` of `stereo`.
     fn acquire(
         &self,
         adaptive: bool,
     ) -> impl ::std::future::Future<Output = Result<bool, StereoError>> + Send;
-    /// `expose` of the spec.
+    /// From `specs/stereo.roar:18`, action `expose` of `stereo`.
     fn expose(
         &self,
     ) -> impl ::std::future::Future<Output = Result<f64, StereoError>> + Send;
 }
 
 /// The static model of `stereo`, its recipes running on your implementations.
+///
+/// From `specs/stereo.roar:4`, agent `stereo`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2328,7 +2462,7 @@ pub fn stereo_model(actions: &::std::sync::Arc<impl StereoActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("stereo", "heading");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<Orientation>(scope, &v0)?
+                                rt::spec::read::<Orientation>(scope, &v0)?
                                     == Orientation::Forward,
                             )
                         },
@@ -2346,7 +2480,7 @@ pub fn stereo_model(actions: &::std::sync::Arc<impl StereoActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("stereo", "heading");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<Orientation>(scope, &v0)?
+                                rt::spec::read::<Orientation>(scope, &v0)?
                                     == Orientation::Target,
                             )
                         },
@@ -2361,7 +2495,7 @@ pub fn stereo_model(actions: &::std::sync::Arc<impl StereoActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("stereo", "streaming");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -2388,7 +2522,7 @@ pub fn stereo_model(actions: &::std::sync::Arc<impl StereoActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("stereo", "heading");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<Orientation>(scope, &v0)?
+                                rt::spec::read::<Orientation>(scope, &v0)?
                                     == Orientation::Forward,
                             )
                         },
@@ -2416,7 +2550,7 @@ pub fn stereo_model(actions: &::std::sync::Arc<impl StereoActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("stereo", "heading");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<Orientation>(scope, &v0)?
+                                rt::spec::read::<Orientation>(scope, &v0)?
                                     == Orientation::Target,
                             )
                         },
@@ -2441,7 +2575,7 @@ pub fn stereo_model(actions: &::std::sync::Arc<impl StereoActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("stereo", "streaming");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -2474,7 +2608,7 @@ pub fn stereo_model(actions: &::std::sync::Arc<impl StereoActions>) -> rt::Agent
                         {
                             let v0 = rt::VarRef::new("stereo", "streaming");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -2487,7 +2621,9 @@ pub fn stereo_model(actions: &::std::sync::Arc<impl StereoActions>) -> rt::Agent
         )
 }
 
-/// The body of recipe `rotate_forward`.
+/// The body of the recipe.
+///
+/// From `specs/stereo.roar:32`, recipe `rotate_forward` of `stereo`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2503,7 +2639,9 @@ async fn stereo_rotate_forward(
     Ok(())
 }
 
-/// The body of recipe `rotate_to_target`.
+/// The body of the recipe.
+///
+/// From `specs/stereo.roar:40`, recipe `rotate_to_target` of `stereo`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2519,7 +2657,9 @@ async fn stereo_rotate_to_target(
     Ok(())
 }
 
-/// The body of recipe `capture`.
+/// The body of the recipe.
+///
+/// From `specs/stereo.roar:50`, recipe `capture` of `stereo`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2535,7 +2675,9 @@ async fn stereo_capture(
     Ok(())
 }
 
-/// The `end` block of recipe `capture`.
+/// The `end` block of the recipe.
+///
+/// From `specs/stereo.roar:50`, recipe `capture` of `stereo`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2547,7 +2689,9 @@ async fn stereo_capture_end(ctx: rt::RecipeContext) -> Result<(), rt::Failure> {
     Ok(())
 }
 
-/// The body of recipe `adjust_exposure`.
+/// The body of the recipe.
+///
+/// From `specs/stereo.roar:62`, recipe `adjust_exposure` of `stereo`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2565,7 +2709,9 @@ async fn stereo_adjust_exposure(
     Ok(())
 }
 
-/// The `end` block of recipe `adjust_exposure`.
+/// The `end` block of the recipe.
+///
+/// From `specs/stereo.roar:62`, recipe `adjust_exposure` of `stereo`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2578,8 +2724,11 @@ async fn stereo_adjust_exposure_end(ctx: rt::RecipeContext) -> Result<(), rt::Fa
 }
 
 /// The errors of `targetPos`, as its actions report them.
+///
+/// From `specs/targetPos.roar:3`, agent `targetPos`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum TargetPosError {
+    /// From `specs/targetPos.roar:5`, error `targetPos::Target_lost`.
     TargetLost,
 }
 
@@ -2618,14 +2767,18 @@ impl ::std::fmt::Display for TargetPosError {
 impl ::std::error::Error for TargetPosError {}
 
 /// The functional layer of `targetPos`: its actions, written by you.
+///
+/// From `specs/targetPos.roar:3`, agent `targetPos`.
 pub trait TargetPosActions: Send + Sync + 'static {
-    /// `track_target` of the spec.
+    /// From `specs/targetPos.roar:9`, action `track_target` of `targetPos`.
     fn track_target(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, TargetPosError>> + Send;
 }
 
 /// The static model of `targetPos`, its recipes running on your implementations.
+///
+/// From `specs/targetPos.roar:3`, agent `targetPos`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2650,7 +2803,7 @@ pub fn target_pos_model(
                         {
                             let v0 = rt::VarRef::new("targetPos", "tracked");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -2682,7 +2835,7 @@ pub fn target_pos_model(
                         {
                             let v0 = rt::VarRef::new("targetPos", "tracked");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -2696,7 +2849,9 @@ pub fn target_pos_model(
         )
 }
 
-/// The body of recipe `track_with_stereo`.
+/// The body of the recipe.
+///
+/// From `specs/targetPos.roar:15`, recipe `track_with_stereo` of `targetPos`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2720,7 +2875,9 @@ async fn target_pos_track_with_stereo(
     Ok(())
 }
 
-/// The `end` block of recipe `track_with_stereo`.
+/// The `end` block of the recipe.
+///
+/// From `specs/targetPos.roar:15`, recipe `track_with_stereo` of `targetPos`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2735,8 +2892,11 @@ async fn target_pos_track_with_stereo_end(
 }
 
 /// The errors of `travmap`, as its actions report them.
+///
+/// From `specs/travmap.roar:3`, agent `travmap`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum TravmapError {
+    /// From `specs/travmap.roar:5`, error `travmap::No_data`.
     NoData,
 }
 
@@ -2775,18 +2935,22 @@ impl ::std::fmt::Display for TravmapError {
 impl ::std::error::Error for TravmapError {}
 
 /// The functional layer of `travmap`: its actions, written by you.
+///
+/// From `specs/travmap.roar:3`, agent `travmap`.
 pub trait TravmapActions: Send + Sync + 'static {
-    /// `merge_travmap` of the spec.
+    /// From `specs/travmap.roar:9`, action `merge_travmap` of `travmap`.
     fn merge_travmap(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, TravmapError>> + Send;
-    /// `keep_travmap` of the spec.
+    /// From `specs/travmap.roar:11`, action `keep_travmap` of `travmap`.
     fn keep_travmap(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, TravmapError>> + Send;
 }
 
 /// The static model of `travmap`, its recipes running on your implementations.
+///
+/// From `specs/travmap.roar:3`, agent `travmap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2804,7 +2968,7 @@ pub fn travmap_model(actions: &::std::sync::Arc<impl TravmapActions>) -> rt::Age
                         {
                             let v0 = rt::VarRef::new("travmap", "fresh");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -2828,7 +2992,7 @@ pub fn travmap_model(actions: &::std::sync::Arc<impl TravmapActions>) -> rt::Age
                         {
                             let v0 = rt::VarRef::new("travmap", "fresh");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -2866,7 +3030,7 @@ pub fn travmap_model(actions: &::std::sync::Arc<impl TravmapActions>) -> rt::Age
                         {
                             let v0 = rt::VarRef::new("travmap", "fresh");
                             move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
-                                support::read::<bool>(scope, &v0)? == true,
+                                rt::spec::read::<bool>(scope, &v0)? == true,
                             )
                         },
                     ),
@@ -2879,7 +3043,9 @@ pub fn travmap_model(actions: &::std::sync::Arc<impl TravmapActions>) -> rt::Age
         )
 }
 
-/// The body of recipe `from_stereo_depth`.
+/// The body of the recipe.
+///
+/// From `specs/travmap.roar:18`, recipe `from_stereo_depth` of `travmap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2896,7 +3062,9 @@ async fn travmap_from_stereo_depth(
     Ok(())
 }
 
-/// The `end` block of recipe `from_stereo_depth`.
+/// The `end` block of the recipe.
+///
+/// From `specs/travmap.roar:18`, recipe `from_stereo_depth` of `travmap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2910,7 +3078,9 @@ async fn travmap_from_stereo_depth_end(
     Ok(())
 }
 
-/// The body of recipe `without_stereo`.
+/// The body of the recipe.
+///
+/// From `specs/travmap.roar:28`, recipe `without_stereo` of `travmap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2926,7 +3096,9 @@ async fn travmap_without_stereo(
     Ok(())
 }
 
-/// The `end` block of recipe `without_stereo`.
+/// The `end` block of the recipe.
+///
+/// From `specs/travmap.roar:28`, recipe `without_stereo` of `travmap`.
 #[allow(
     clippy::bool_comparison,
     clippy::eq_op,
@@ -2957,22 +3129,115 @@ impl Agents {
     }
 }
 
-/// The agents of the spec set over your domain and your actions.
-#[allow(clippy::too_many_arguments)]
-pub fn agents(
-    domain: impl Domain,
-    _2dmap: impl _2DMapActions,
-    _2dpath: impl _2DPathActions,
-    _3dmap: impl _3DMapActions,
-    _3dpath: impl _3DPathActions,
-    control: impl ControlActions,
-    laser2d: impl Laser2DActions,
-    nav: impl NavActions,
-    pos: impl PosActions,
-    stereo: impl StereoActions,
-    target_pos: impl TargetPosActions,
-    travmap: impl TravmapActions,
+/// Your functional layer, by name: the logic domain's pure functions and the
+/// actions of every agent that has some. Every field must be given, so a
+/// missing implementation does not compile.
+pub struct Implementations<
+    DomainImpl: Domain,
+    _2DMapImpl: _2DMapActions,
+    _2DPathImpl: _2DPathActions,
+    _3DMapImpl: _3DMapActions,
+    _3DPathImpl: _3DPathActions,
+    ControlImpl: ControlActions,
+    Laser2DImpl: Laser2DActions,
+    NavImpl: NavActions,
+    PosImpl: PosActions,
+    StereoImpl: StereoActions,
+    TargetPosImpl: TargetPosActions,
+    TravmapImpl: TravmapActions,
+> {
+    /// The pure functions of the logic domain ([`Domain`]).
+    pub domain: DomainImpl,
+    /// The actions of `2DMap` ([`_2DMapActions`]).
+    ///
+    /// From `specs/2DMap.roar:3`, agent `2DMap`.
+    pub _2dmap: _2DMapImpl,
+    /// The actions of `2DPath` ([`_2DPathActions`]).
+    ///
+    /// From `specs/2DPath.roar:2`, agent `2DPath`.
+    pub _2dpath: _2DPathImpl,
+    /// The actions of `3DMap` ([`_3DMapActions`]).
+    ///
+    /// From `specs/3DMap.roar:4`, agent `3DMap`.
+    pub _3dmap: _3DMapImpl,
+    /// The actions of `3DPath` ([`_3DPathActions`]).
+    ///
+    /// From `specs/3DPath.roar:2`, agent `3DPath`.
+    pub _3dpath: _3DPathImpl,
+    /// The actions of `control` ([`ControlActions`]).
+    ///
+    /// From `specs/control.roar:5`, agent `control`.
+    pub control: ControlImpl,
+    /// The actions of `laser2D` ([`Laser2DActions`]).
+    ///
+    /// From `specs/laser2D.roar:3`, agent `laser2D`.
+    pub laser2d: Laser2DImpl,
+    /// The actions of `nav` ([`NavActions`]).
+    ///
+    /// From `specs/nav.roar:3`, agent `nav`.
+    pub nav: NavImpl,
+    /// The actions of `pos` ([`PosActions`]).
+    ///
+    /// From `specs/pos.roar:11`, agent `pos`.
+    pub pos: PosImpl,
+    /// The actions of `stereo` ([`StereoActions`]).
+    ///
+    /// From `specs/stereo.roar:4`, agent `stereo`.
+    pub stereo: StereoImpl,
+    /// The actions of `targetPos` ([`TargetPosActions`]).
+    ///
+    /// From `specs/targetPos.roar:3`, agent `targetPos`.
+    pub target_pos: TargetPosImpl,
+    /// The actions of `travmap` ([`TravmapActions`]).
+    ///
+    /// From `specs/travmap.roar:3`, agent `travmap`.
+    pub travmap: TravmapImpl,
+}
+
+/// The agents of the spec set over your implementations.
+pub fn agents<
+    DomainImpl: Domain,
+    _2DMapImpl: _2DMapActions,
+    _2DPathImpl: _2DPathActions,
+    _3DMapImpl: _3DMapActions,
+    _3DPathImpl: _3DPathActions,
+    ControlImpl: ControlActions,
+    Laser2DImpl: Laser2DActions,
+    NavImpl: NavActions,
+    PosImpl: PosActions,
+    StereoImpl: StereoActions,
+    TargetPosImpl: TargetPosActions,
+    TravmapImpl: TravmapActions,
+>(
+    implementations: Implementations<
+        DomainImpl,
+        _2DMapImpl,
+        _2DPathImpl,
+        _3DMapImpl,
+        _3DPathImpl,
+        ControlImpl,
+        Laser2DImpl,
+        NavImpl,
+        PosImpl,
+        StereoImpl,
+        TargetPosImpl,
+        TravmapImpl,
+    >,
 ) -> Agents {
+    let Implementations {
+        domain,
+        _2dmap,
+        _2dpath,
+        _3dmap,
+        _3dpath,
+        control,
+        laser2d,
+        nav,
+        pos,
+        stereo,
+        target_pos,
+        travmap,
+    } = implementations;
     let domain = ::std::sync::Arc::new(domain);
     let _2dmap = ::std::sync::Arc::new(_2dmap);
     let _2dpath = ::std::sync::Arc::new(_2dpath);
@@ -3019,7 +3284,7 @@ impl<F: rt::remote::ActionForwarder> _2DMapActions for Forwarded<F> {
     fn merge_depth_segments(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DMapError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("2DMap", "merge_depth_segments", Vec::new()),
             _2DMapError::from_name,
@@ -3028,7 +3293,7 @@ impl<F: rt::remote::ActionForwarder> _2DMapActions for Forwarded<F> {
     fn merge_scan_segments(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DMapError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("2DMap", "merge_scan_segments", Vec::new()),
             _2DMapError::from_name,
@@ -3041,7 +3306,7 @@ impl<F: rt::remote::ActionForwarder> _2DPathActions for Forwarded<F> {
         &self,
         towards: Point,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DPathError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("2DPath", "avoid", vec![towards.to_value()]),
             _2DPathError::from_name,
@@ -3053,7 +3318,7 @@ impl<F: rt::remote::ActionForwarder> _3DMapActions for Forwarded<F> {
     fn clear_dtm(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DMapError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("3DMap", "clear_dtm", Vec::new()),
             _3DMapError::from_name,
@@ -3062,7 +3327,7 @@ impl<F: rt::remote::ActionForwarder> _3DMapActions for Forwarded<F> {
     fn panorama(
         &self,
     ) -> impl ::std::future::Future<Output = Result<Point, _3DMapError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("3DMap", "panorama", Vec::new()),
             _3DMapError::from_name,
@@ -3071,7 +3336,7 @@ impl<F: rt::remote::ActionForwarder> _3DMapActions for Forwarded<F> {
     fn merge_dtm(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DMapError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("3DMap", "merge_dtm", Vec::new()),
             _3DMapError::from_name,
@@ -3084,7 +3349,7 @@ impl<F: rt::remote::ActionForwarder> _3DPathActions for Forwarded<F> {
         &self,
         towards: Point,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DPathError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new(
                 "3DPath",
@@ -3100,7 +3365,7 @@ impl<F: rt::remote::ActionForwarder> ControlActions for Forwarded<F> {
     fn follow_arcs(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("control", "follow_arcs", Vec::new()),
             ControlError::from_name,
@@ -3109,7 +3374,7 @@ impl<F: rt::remote::ActionForwarder> ControlActions for Forwarded<F> {
     fn follow_avoidance(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("control", "follow_avoidance", Vec::new()),
             ControlError::from_name,
@@ -3118,7 +3383,7 @@ impl<F: rt::remote::ActionForwarder> ControlActions for Forwarded<F> {
     fn halt(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("control", "halt", Vec::new()),
             ControlError::from_name,
@@ -3130,7 +3395,7 @@ impl<F: rt::remote::ActionForwarder> Laser2DActions for Forwarded<F> {
     fn sweep(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, Laser2DError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("laser2D", "sweep", Vec::new()),
             Laser2DError::from_name,
@@ -3142,7 +3407,7 @@ impl<F: rt::remote::ActionForwarder> NavActions for Forwarded<F> {
     fn select_mode(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, NavError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("nav", "select_mode", Vec::new()),
             NavError::from_name,
@@ -3157,7 +3422,7 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
         within: Dist,
         keep: Terrain,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new(
                 "pos",
@@ -3172,7 +3437,7 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
         goal: Point,
         within: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new(
                 "pos",
@@ -3187,7 +3452,7 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
         goal: Point,
         within: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new(
                 "pos",
@@ -3204,7 +3469,7 @@ impl<F: rt::remote::ActionForwarder> StereoActions for Forwarded<F> {
         &self,
         towards: Orientation,
     ) -> impl ::std::future::Future<Output = Result<bool, StereoError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("stereo", "rotate", vec![towards.to_value()]),
             StereoError::from_name,
@@ -3214,7 +3479,7 @@ impl<F: rt::remote::ActionForwarder> StereoActions for Forwarded<F> {
         &self,
         adaptive: bool,
     ) -> impl ::std::future::Future<Output = Result<bool, StereoError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("stereo", "acquire", vec![adaptive.to_value()]),
             StereoError::from_name,
@@ -3223,7 +3488,7 @@ impl<F: rt::remote::ActionForwarder> StereoActions for Forwarded<F> {
     fn expose(
         &self,
     ) -> impl ::std::future::Future<Output = Result<f64, StereoError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("stereo", "expose", Vec::new()),
             StereoError::from_name,
@@ -3235,7 +3500,7 @@ impl<F: rt::remote::ActionForwarder> TargetPosActions for Forwarded<F> {
     fn track_target(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, TargetPosError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("targetPos", "track_target", Vec::new()),
             TargetPosError::from_name,
@@ -3247,7 +3512,7 @@ impl<F: rt::remote::ActionForwarder> TravmapActions for Forwarded<F> {
     fn merge_travmap(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, TravmapError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("travmap", "merge_travmap", Vec::new()),
             TravmapError::from_name,
@@ -3256,7 +3521,7 @@ impl<F: rt::remote::ActionForwarder> TravmapActions for Forwarded<F> {
     fn keep_travmap(
         &self,
     ) -> impl ::std::future::Future<Output = Result<bool, TravmapError>> + Send {
-        support::forward(
+        rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new("travmap", "keep_travmap", Vec::new()),
             TravmapError::from_name,
@@ -3274,123 +3539,123 @@ pub async fn dispatch<A: AllActions>(
 ) -> Result<rt::Value, rt::remote::ActionFailure> {
     match (call.agent.as_str(), call.action.as_str()) {
         ("2DMap", "merge_depth_segments") => {
-            support::remote_arity(&call, 0)?;
-            support::remote_answer(_2DMapActions::merge_depth_segments(actions).await)
+            rt::spec::remote_arity(&call, 0)?;
+            rt::spec::remote_answer(_2DMapActions::merge_depth_segments(actions).await)
         }
         ("2DMap", "merge_scan_segments") => {
-            support::remote_arity(&call, 0)?;
-            support::remote_answer(_2DMapActions::merge_scan_segments(actions).await)
+            rt::spec::remote_arity(&call, 0)?;
+            rt::spec::remote_answer(_2DMapActions::merge_scan_segments(actions).await)
         }
         ("2DPath", "avoid") => {
-            support::remote_arity(&call, 1)?;
-            support::remote_answer(
-                _2DPathActions::avoid(actions, support::remote_arg(&call, 0)?).await,
+            rt::spec::remote_arity(&call, 1)?;
+            rt::spec::remote_answer(
+                _2DPathActions::avoid(actions, rt::spec::remote_arg(&call, 0)?).await,
             )
         }
         ("3DMap", "clear_dtm") => {
-            support::remote_arity(&call, 0)?;
-            support::remote_answer(_3DMapActions::clear_dtm(actions).await)
+            rt::spec::remote_arity(&call, 0)?;
+            rt::spec::remote_answer(_3DMapActions::clear_dtm(actions).await)
         }
         ("3DMap", "panorama") => {
-            support::remote_arity(&call, 0)?;
-            support::remote_answer(_3DMapActions::panorama(actions).await)
+            rt::spec::remote_arity(&call, 0)?;
+            rt::spec::remote_answer(_3DMapActions::panorama(actions).await)
         }
         ("3DMap", "merge_dtm") => {
-            support::remote_arity(&call, 0)?;
-            support::remote_answer(_3DMapActions::merge_dtm(actions).await)
+            rt::spec::remote_arity(&call, 0)?;
+            rt::spec::remote_answer(_3DMapActions::merge_dtm(actions).await)
         }
         ("3DPath", "select_arcs") => {
-            support::remote_arity(&call, 1)?;
-            support::remote_answer(
-                _3DPathActions::select_arcs(actions, support::remote_arg(&call, 0)?)
+            rt::spec::remote_arity(&call, 1)?;
+            rt::spec::remote_answer(
+                _3DPathActions::select_arcs(actions, rt::spec::remote_arg(&call, 0)?)
                     .await,
             )
         }
         ("control", "follow_arcs") => {
-            support::remote_arity(&call, 0)?;
-            support::remote_answer(ControlActions::follow_arcs(actions).await)
+            rt::spec::remote_arity(&call, 0)?;
+            rt::spec::remote_answer(ControlActions::follow_arcs(actions).await)
         }
         ("control", "follow_avoidance") => {
-            support::remote_arity(&call, 0)?;
-            support::remote_answer(ControlActions::follow_avoidance(actions).await)
+            rt::spec::remote_arity(&call, 0)?;
+            rt::spec::remote_answer(ControlActions::follow_avoidance(actions).await)
         }
         ("control", "halt") => {
-            support::remote_arity(&call, 0)?;
-            support::remote_answer(ControlActions::halt(actions).await)
+            rt::spec::remote_arity(&call, 0)?;
+            rt::spec::remote_answer(ControlActions::halt(actions).await)
         }
         ("laser2D", "sweep") => {
-            support::remote_arity(&call, 0)?;
-            support::remote_answer(Laser2DActions::sweep(actions).await)
+            rt::spec::remote_arity(&call, 0)?;
+            rt::spec::remote_answer(Laser2DActions::sweep(actions).await)
         }
         ("nav", "select_mode") => {
-            support::remote_arity(&call, 0)?;
-            support::remote_answer(NavActions::select_mode(actions).await)
+            rt::spec::remote_arity(&call, 0)?;
+            rt::spec::remote_answer(NavActions::select_mode(actions).await)
         }
         ("pos", "localise_in") => {
-            support::remote_arity(&call, 3)?;
-            support::remote_answer(
+            rt::spec::remote_arity(&call, 3)?;
+            rt::spec::remote_answer(
                 PosActions::localise_in(
                         actions,
-                        support::remote_arg(&call, 0)?,
-                        support::remote_arg(&call, 1)?,
-                        support::remote_arg(&call, 2)?,
+                        rt::spec::remote_arg(&call, 0)?,
+                        rt::spec::remote_arg(&call, 1)?,
+                        rt::spec::remote_arg(&call, 2)?,
                     )
                     .await,
             )
         }
         ("pos", "localise_to") => {
-            support::remote_arity(&call, 2)?;
-            support::remote_answer(
+            rt::spec::remote_arity(&call, 2)?;
+            rt::spec::remote_answer(
                 PosActions::localise_to(
                         actions,
-                        support::remote_arg(&call, 0)?,
-                        support::remote_arg(&call, 1)?,
+                        rt::spec::remote_arg(&call, 0)?,
+                        rt::spec::remote_arg(&call, 1)?,
                     )
                     .await,
             )
         }
         ("pos", "localise_giving_way") => {
-            support::remote_arity(&call, 2)?;
-            support::remote_answer(
+            rt::spec::remote_arity(&call, 2)?;
+            rt::spec::remote_answer(
                 PosActions::localise_giving_way(
                         actions,
-                        support::remote_arg(&call, 0)?,
-                        support::remote_arg(&call, 1)?,
+                        rt::spec::remote_arg(&call, 0)?,
+                        rt::spec::remote_arg(&call, 1)?,
                     )
                     .await,
             )
         }
         ("stereo", "rotate") => {
-            support::remote_arity(&call, 1)?;
-            support::remote_answer(
-                StereoActions::rotate(actions, support::remote_arg(&call, 0)?).await,
+            rt::spec::remote_arity(&call, 1)?;
+            rt::spec::remote_answer(
+                StereoActions::rotate(actions, rt::spec::remote_arg(&call, 0)?).await,
             )
         }
         ("stereo", "acquire") => {
-            support::remote_arity(&call, 1)?;
-            support::remote_answer(
-                StereoActions::acquire(actions, support::remote_arg(&call, 0)?).await,
+            rt::spec::remote_arity(&call, 1)?;
+            rt::spec::remote_answer(
+                StereoActions::acquire(actions, rt::spec::remote_arg(&call, 0)?).await,
             )
         }
         ("stereo", "expose") => {
-            support::remote_arity(&call, 0)?;
-            support::remote_answer(StereoActions::expose(actions).await)
+            rt::spec::remote_arity(&call, 0)?;
+            rt::spec::remote_answer(StereoActions::expose(actions).await)
         }
         ("targetPos", "track_target") => {
-            support::remote_arity(&call, 0)?;
-            support::remote_answer(TargetPosActions::track_target(actions).await)
+            rt::spec::remote_arity(&call, 0)?;
+            rt::spec::remote_answer(TargetPosActions::track_target(actions).await)
         }
         ("travmap", "merge_travmap") => {
-            support::remote_arity(&call, 0)?;
-            support::remote_answer(TravmapActions::merge_travmap(actions).await)
+            rt::spec::remote_arity(&call, 0)?;
+            rt::spec::remote_answer(TravmapActions::merge_travmap(actions).await)
         }
         ("travmap", "keep_travmap") => {
-            support::remote_arity(&call, 0)?;
-            support::remote_answer(TravmapActions::keep_travmap(actions).await)
+            rt::spec::remote_arity(&call, 0)?;
+            rt::spec::remote_answer(TravmapActions::keep_travmap(actions).await)
         }
         _ => {
             Err(
-                support::no_such_action(
+                rt::spec::no_such_action(
                     &call,
                     &[
                         "2DMap",
@@ -3423,223 +3688,14 @@ pub fn runtime_domain(domain: &::std::sync::Arc<impl Domain>) -> rt::Domain {
                         Ok(
                             domain
                                 .distance(
-                                    support::arg::<Point>(a0)?,
-                                    support::arg::<Point>(a1)?,
+                                    rt::spec::arg::<Point>(a0)?,
+                                    rt::spec::arg::<Point>(a1)?,
                                 )
                                 .to_value(),
                         )
                     }
-                    _ => Err(support::arity("distance", 2usize, args.len())),
+                    _ => Err(rt::spec::arity("distance", 2usize, args.len())),
                 }
             },
         )
-}
-
-/// Glue between the typed spec and the runtime's dynamic values; used by the code
-/// above, rarely needed by hand.
-#[allow(dead_code)]
-pub mod support {
-    use ::roar_runtime as rt;
-    use rt::value::{EvalError, Value};
-    /// A spec type that the runtime carries as a dynamic [`Value`].
-    pub trait SpecValue: Sized {
-        fn to_value(&self) -> Value;
-        fn from_value(value: &Value) -> Result<Self, EvalError>;
-    }
-    impl SpecValue for bool {
-        fn to_value(&self) -> Value {
-            Value::Bool(*self)
-        }
-        fn from_value(value: &Value) -> Result<Self, EvalError> {
-            value.as_bool()
-        }
-    }
-    impl SpecValue for i64 {
-        fn to_value(&self) -> Value {
-            Value::Int(*self)
-        }
-        fn from_value(value: &Value) -> Result<Self, EvalError> {
-            match value {
-                Value::Int(i) => Ok(*i),
-                other => Err(mismatch("int", other)),
-            }
-        }
-    }
-    impl SpecValue for f64 {
-        fn to_value(&self) -> Value {
-            Value::Double(*self)
-        }
-        /// An int is accepted where a double is expected, as in the language.
-        fn from_value(value: &Value) -> Result<Self, EvalError> {
-            value.as_f64()
-        }
-    }
-    impl SpecValue for String {
-        fn to_value(&self) -> Value {
-            Value::str(self)
-        }
-        fn from_value(value: &Value) -> Result<Self, EvalError> {
-            match value {
-                Value::Str(s) => Ok(s.to_string()),
-                other => Err(mismatch("string", other)),
-            }
-        }
-    }
-    /// An `identifier` travels as its number.
-    impl SpecValue for rt::ConstraintId {
-        fn to_value(&self) -> Value {
-            Value::Int(i64::try_from(self.0).unwrap_or(i64::MAX))
-        }
-        fn from_value(value: &Value) -> Result<Self, EvalError> {
-            match value {
-                Value::Int(i) => Ok(rt::ConstraintId(u64::try_from(*i).unwrap_or(0))),
-                other => Err(mismatch("identifier", other)),
-            }
-        }
-    }
-    pub fn mismatch(expected: &str, found: &Value) -> EvalError {
-        EvalError::TypeMismatch(format!("expected {expected}, found {found}"))
-    }
-    /// Fails unless `value` is a struct of the spec type `ty`.
-    pub fn check_struct(value: &Value, ty: &str) -> Result<(), EvalError> {
-        match value {
-            Value::Struct { ty: found, .. } if &**found == ty => Ok(()),
-            other => Err(mismatch(ty, other)),
-        }
-    }
-    /// A variable read by a compiled evaluator: unknown is an error, as for the
-    /// interpreter.
-    pub fn read<T: SpecValue>(
-        scope: &dyn rt::expr::Scope,
-        var: &rt::VarRef,
-    ) -> Result<T, EvalError> {
-        let value = scope
-            .value(var)
-            .ok_or_else(|| EvalError::NotKnown(var.to_string()))?;
-        T::from_value(value)
-    }
-    /// A variable read by a recipe body: the last value its agent knows.
-    pub fn get<T: SpecValue>(
-        ctx: &rt::RecipeContext,
-        agent: &str,
-        var: &str,
-    ) -> Result<T, rt::Failure> {
-        let var = rt::VarRef::new(agent, var);
-        let value = ctx.read(&var).ok_or_else(|| EvalError::NotKnown(var.to_string()));
-        lift(ctx, value.and_then(|v| T::from_value(&v)))
-    }
-    /// An evaluation error in a body fails the recipe, as the runtime's
-    /// `RecipeContext::eval` does.
-    pub fn lift<T>(
-        ctx: &rt::RecipeContext,
-        r: Result<T, EvalError>,
-    ) -> Result<T, rt::Failure> {
-        r.map_err(|e| {
-            ctx
-                .failure(rt::FailureKind::Unsatisfiable {
-                    reasons: vec![e.to_string()],
-                })
-        })
-    }
-    /// A constant initial value fails only where an operator has no value (an
-    /// int overflow, a division by zero, a double that is not finite); the
-    /// variable then starts at its type's default.
-    pub fn constant<T>(value: impl FnOnce() -> Result<T, EvalError>, default: T) -> T {
-        value().unwrap_or(default)
-    }
-    /// An argument of a pure function called by the runtime's interpreter.
-    pub fn arg<T: SpecValue>(value: &Value) -> Result<T, String> {
-        T::from_value(value).map_err(|e| e.to_string())
-    }
-    pub fn arity(function: &str, expected: usize, found: usize) -> String {
-        format!("`{function}` takes {expected} argument(s), {found} given")
-    }
-    /// Runs an action where the functional layer lives and reads the answer as
-    /// the action's result. What the spec's errors cannot express ends the
-    /// action (`rt::remote::unexpressible`).
-    pub async fn forward<F, T, E>(
-        forwarder: F,
-        call: rt::remote::ActionCall,
-        error: fn(&str) -> Option<E>,
-    ) -> Result<T, E>
-    where
-        F: rt::remote::ActionForwarder,
-        T: SpecValue,
-    {
-        use rt::remote::ActionFailure;
-        let name = format!("{}.{}", call.agent, call.action);
-        let agent = call.agent.clone();
-        let failure = match forwarder.call(call).await {
-            Ok(value) => {
-                match T::from_value(&value) {
-                    Ok(result) => return Ok(result),
-                    Err(e) => ActionFailure::BadCall(format!("the answer {value}: {e}")),
-                }
-            }
-            Err(ActionFailure::Spec(spec)) => {
-                match error(&spec) {
-                    Some(e) => return Err(e),
-                    None => {
-                        ActionFailure::BadCall(
-                            format!("`{spec}` is not an error of `{agent}`"),
-                        )
-                    }
-                }
-            }
-            Err(other) => other,
-        };
-        rt::remote::unexpressible(&name, &failure)
-    }
-    /// A remote call has as many arguments as its action has parameters.
-    pub fn remote_arity(
-        call: &rt::remote::ActionCall,
-        expected: usize,
-    ) -> Result<(), rt::remote::ActionFailure> {
-        if call.args.len() == expected {
-            Ok(())
-        } else {
-            let what = arity(
-                &format!("{}.{}", call.agent, call.action),
-                expected,
-                call.args.len(),
-            );
-            Err(rt::remote::ActionFailure::BadCall(what))
-        }
-    }
-    /// Argument `index` of a remote call, as its parameter's type.
-    pub fn remote_arg<T: SpecValue>(
-        call: &rt::remote::ActionCall,
-        index: usize,
-    ) -> Result<T, rt::remote::ActionFailure> {
-        let bad = |what: String| {
-            rt::remote::ActionFailure::BadCall(
-                format!(
-                    "argument {} of `{}.{}`: {what}", index + 1, call.agent, call.action
-                ),
-            )
-        };
-        let value = call.args.get(index).ok_or_else(|| bad("missing".to_string()))?;
-        T::from_value(value).map_err(|e| bad(e.to_string()))
-    }
-    /// The answer to a remote call: the result as a value, or the spec error by
-    /// its name.
-    pub fn remote_answer<T: SpecValue, E: rt::AgentError>(
-        result: Result<T, E>,
-    ) -> Result<Value, rt::remote::ActionFailure> {
-        result
-            .map(|value| value.to_value())
-            .map_err(|e| rt::remote::ActionFailure::Spec(e.name().to_string()))
-    }
-    /// A remote call to no action of this spec set.
-    pub fn no_such_action(
-        call: &rt::remote::ActionCall,
-        agents: &[&str],
-    ) -> rt::remote::ActionFailure {
-        let what = if agents.contains(&call.agent.as_str()) {
-            format!("agent `{}` has no action `{}`", call.agent, call.action)
-        } else {
-            format!("no agent `{}` with actions in this spec set", call.agent)
-        };
-        rt::remote::ActionFailure::BadCall(what)
-    }
 }

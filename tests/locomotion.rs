@@ -37,9 +37,11 @@ fn plans(system: &roar_runtime::System) -> Vec<Vec<String>> {
 
 #[tokio::test(start_paused = true)]
 async fn pos_equals_goal_plans_init_then_move_and_ends_at_the_goal() {
-    let system = loco::agents(NoFunctions)
-        .spawn()
-        .expect("the generated model is valid");
+    let system = loco::agents(loco::Implementations {
+        domain: NoFunctions,
+    })
+    .spawn()
+    .expect("the generated model is valid");
 
     system
         .make(eq(var("loco", "goal"), val(5i64)))
@@ -85,9 +87,11 @@ async fn pos_equals_goal_plans_init_then_move_and_ends_at_the_goal() {
 
 #[tokio::test(start_paused = true)]
 async fn the_private_flag_is_not_readable_from_outside_and_init_runs_once() {
-    let system = loco::agents(NoFunctions)
-        .spawn()
-        .expect("the generated model is valid");
+    let system = loco::agents(loco::Implementations {
+        domain: NoFunctions,
+    })
+    .spawn()
+    .expect("the generated model is valid");
     for goal in [5i64, -3] {
         system
             .make(eq(var("loco", "goal"), val(goal)))
@@ -111,9 +115,11 @@ async fn the_private_flag_is_not_readable_from_outside_and_init_runs_once() {
 
 #[tokio::test(start_paused = true)]
 async fn goal_equals_pos_written_as_the_post_plans_the_same() {
-    let system = loco::agents(NoFunctions)
-        .spawn()
-        .expect("the generated model is valid");
+    let system = loco::agents(loco::Implementations {
+        domain: NoFunctions,
+    })
+    .spawn()
+    .expect("the generated model is valid");
     system
         .make(eq(var("loco", "goal"), val(5i64)))
         .await

@@ -9,12 +9,12 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
 
 use roar_rover::agents::spec::Dist;
-use roar_rover::agents::spec::support::SpecValue;
 use roar_rover::agents::{Rover, point, with_publish_relay};
 use roar_rover::distributed::{ActionServer, ZenohForwarder};
 use roar_rover::mission::{new_rover, scenario};
 use roar_runtime::Value;
 use roar_runtime::remote::{ActionCall, ActionFailure, ActionForwarder};
+use roar_runtime::spec::SpecValue;
 use zenoh::Session;
 
 fn free_endpoint() -> String {

@@ -10,11 +10,11 @@
 use std::future::Future;
 use std::sync::{Arc, Mutex};
 
-use remote::support::SpecValue;
 use remote::{ArmActions, ArmError, Grip, Point};
 use roar_codegen_cases::codegen_remote as remote;
 use roar_runtime::expr::build::{eq, val, var};
 use roar_runtime::remote::{ActionCall, ActionFailure, ActionForwarder};
+use roar_runtime::spec::SpecValue;
 use roar_runtime::{Failure, FailureKind, System, Value, VarRef};
 
 struct NoFunctions;
@@ -143,18 +143,24 @@ async fn mission(system: &System, target: Value) -> Outcome {
 /// The mission on the real actions, then on forwarded ones: outcomes and robot calls.
 async fn direct_and_forwarded(target: Value) -> [(Outcome, Vec<String>); 2] {
     let direct_arm = Arc::new(Arm::default());
-    let direct = remote::agents(NoFunctions, ArcArm(Arc::clone(&direct_arm)))
-        .spawn()
-        .expect("the generated model is valid");
+    let direct = remote::agents(remote::Implementations {
+        domain: NoFunctions,
+        arm: ArcArm(Arc::clone(&direct_arm)),
+    })
+    .spawn()
+    .expect("the generated model is valid");
     let direct = mission(&direct, target.clone()).await;
 
     let robot = Arc::new(Arm::default());
     let wire = Wire {
         robot: Arc::clone(&robot),
     };
-    let forwarded = remote::agents(NoFunctions, remote::Forwarded(wire))
-        .spawn()
-        .expect("the generated model is valid");
+    let forwarded = remote::agents(remote::Implementations {
+        domain: NoFunctions,
+        arm: remote::Forwarded(wire),
+    })
+    .spawn()
+    .expect("the generated model is valid");
     let forwarded = mission(&forwarded, target).await;
     [(direct, direct_arm.calls()), (forwarded, robot.calls())]
 }
@@ -229,9 +235,12 @@ fn panics(failure: &Failure) -> Vec<String> {
 }
 
 async fn mission_answered(answer: Result<Value, ActionFailure>) -> Failure {
-    let system = remote::agents(NoFunctions, remote::Forwarded(Answers(answer)))
-        .spawn()
-        .expect("the generated model is valid");
+    let system = remote::agents(remote::Implementations {
+        domain: NoFunctions,
+        arm: remote::Forwarded(Answers(answer)),
+    })
+    .spawn()
+    .expect("the generated model is valid");
     let outcome = mission(&system, point(1.0, 1.0)).await;
     assert_eq!(outcome.at, Some(Point::default().to_value()), "not moved");
     outcome.result.expect_err("no recipe can reach the target")
@@ -283,9 +292,12 @@ async fn after_a_lost_call_the_agent_recovers_through_a_recipe_that_takes_any_fa
         },
         lost: Arc::new(Mutex::new(false)),
     };
-    let system = remote::agents(NoFunctions, remote::Forwarded(forwarder))
-        .spawn()
-        .expect("the generated model is valid");
+    let system = remote::agents(remote::Implementations {
+        domain: NoFunctions,
+        arm: remote::Forwarded(forwarder),
+    })
+    .spawn()
+    .expect("the generated model is valid");
     let outcome = mission(&system, point(1.0, 1.0)).await;
     assert_eq!(outcome.result, Ok(()));
     assert_eq!(outcome.at, Some(point(1.0, 1.0)));

@@ -36,7 +36,10 @@ impl stereo::StereoActions for PanTilt {
 
 #[test]
 fn the_model_declares_the_spec_variables_tasks_and_recipes_in_order() {
-    let agents = stereo::agents(Sunny, PanTilt::default());
+    let agents = stereo::agents(stereo::Implementations {
+        domain: Sunny,
+        stereo: PanTilt::default(),
+    });
     let [model] = agents.models.as_slice() else {
         panic!("one agent")
     };
@@ -80,7 +83,10 @@ fn the_model_declares_the_spec_variables_tasks_and_recipes_in_order() {
 
 #[test]
 fn compiled_evaluators_agree_with_the_terms() {
-    let agents = stereo::agents(Sunny, PanTilt::default());
+    let agents = stereo::agents(stereo::Implementations {
+        domain: Sunny,
+        stereo: PanTilt::default(),
+    });
     let model = &agents.models[0];
     let mut scope = std::collections::BTreeMap::new();
     scope.insert(
@@ -113,9 +119,12 @@ fn compiled_evaluators_agree_with_the_terms() {
 
 #[tokio::test(start_paused = true)]
 async fn a_recipe_body_calls_the_users_action_and_sets_the_variable() {
-    let system = stereo::agents(Sunny, PanTilt::default())
-        .spawn()
-        .expect("valid model");
+    let system = stereo::agents(stereo::Implementations {
+        domain: Sunny,
+        stereo: PanTilt::default(),
+    })
+    .spawn()
+    .expect("valid model");
     system
         .make(eq(
             var("stereo", "heading"),
@@ -165,7 +174,7 @@ mod domain_types {
 
     #[test]
     fn initial_values_are_the_spec_constants_and_type_defaults() {
-        let agents = spec::agents(Flatland);
+        let agents = spec::agents(spec::Implementations { domain: Flatland });
         let model = &agents.models[0];
         assert_eq!(&*model.name, "3DMap");
         assert_eq!(initial(model, "count"), "-3");
@@ -195,7 +204,7 @@ mod domain_types {
 
     #[test]
     fn compiled_evaluators_agree_with_the_terms_through_the_users_functions() {
-        let agents = spec::agents(Flatland);
+        let agents = spec::agents(spec::Implementations { domain: Flatland });
         let model = &agents.models[0];
         let conditions: Vec<_> = model
             .tasks

@@ -49,7 +49,9 @@ struct Paths {
 
 impl Paths {
     fn new() -> Paths {
-        let agents = spec::agents(NoFunctions);
+        let agents = spec::agents(spec::Implementations {
+            domain: NoFunctions,
+        });
         let model: &AgentModel = &agents.models[0];
         let reasoner = Reasoner::new(model, &agents.domain);
         let conditions = model
@@ -412,7 +414,9 @@ fn literals_alone_follow_the_same_rules() {
 
 #[test]
 fn an_initial_value_without_a_value_is_the_types_default() {
-    let agents = spec::agents(NoFunctions);
+    let agents = spec::agents(spec::Implementations {
+        domain: NoFunctions,
+    });
     let initial = |name: &str| {
         agents.models[0]
             .variables
@@ -429,7 +433,11 @@ fn an_initial_value_without_a_value_is_the_types_default() {
 /// A recipe body: `set q a / b > 0 || b == 0`, `set r a + b`, `set summed true`.
 #[tokio::test(start_paused = true)]
 async fn a_body_sets_what_has_a_value_and_fails_on_an_overflow() {
-    let system = spec::agents(NoFunctions).spawn().expect("valid model");
+    let system = spec::agents(spec::Implementations {
+        domain: NoFunctions,
+    })
+    .spawn()
+    .expect("valid model");
     let summed = || eq(var("edges", "summed"), val(true));
     system.make(eq(var("edges", "a"), val(6))).await.expect("a");
     system.make(eq(var("edges", "b"), val(0))).await.expect("b");
@@ -437,7 +445,11 @@ async fn a_body_sets_what_has_a_value_and_fails_on_an_overflow() {
     assert_eq!(system.value(&v("q")).await, Some(Value::Bool(true)));
     assert_eq!(system.value(&v("r")).await, Some(Value::Int(6)));
 
-    let system = spec::agents(NoFunctions).spawn().expect("valid model");
+    let system = spec::agents(spec::Implementations {
+        domain: NoFunctions,
+    })
+    .spawn()
+    .expect("valid model");
     system
         .make(eq(var("edges", "a"), val(i64::MAX)))
         .await

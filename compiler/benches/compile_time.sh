@@ -40,7 +40,6 @@ publish = false
 
 [dependencies]
 roar-runtime.workspace = true
-serde.workspace = true
 
 [[bin]]
 name = "loco"
@@ -82,16 +81,18 @@ struct D;
 $3
 
 fn main() {
-    let agents = specs::agents(D$4);
+    let agents = specs::agents(specs::Implementations { domain: D,$4 });
     let call = ActionCall::new("a", "b", vec![]);
     let dispatched = specs::dispatch(&specs::Forwarded(Nowhere), call);
     println!("{} {}", agents.models.len(), std::mem::size_of_val(&dispatched));
 }
 E
 }
-actions=$(awk '/^pub fn agents\(/,/^\) -> Agents/' generated/rover.rs | grep -c 'impl .*Actions')
+# Every agent's actions are a field of `Implementations`, named after the agent.
+fields=$(awk '/^pub struct Implementations</,/^}/' generated/rover.rs |
+    sed -n 's/^    pub \([a-z0-9_]*\): .*/\1/p' | grep -v '^domain$')
 forwarded=""
-for _ in $(seq "$actions"); do forwarded="$forwarded, specs::Forwarded(Nowhere)"; done
+for field in $fields; do forwarded="$forwarded $field: specs::Forwarded(Nowhere),"; done
 probe rover rover.rs 'impl specs::Domain for D {
     fn distance(&self, _: specs::Point, _: specs::Point) -> specs::Dist {
         specs::Dist::default()

@@ -14,17 +14,21 @@
 //! This is a shell around the IO-free core (like the CLI): it reads the spec files,
 //! prints `cargo:rerun-if-changed` for every one of them (imports included) and for the
 //! existing spec directories (a new file reruns the script), writes the module only
-//! when its bytes change (so an unchanged spec does not rebuild the crate), relays
-//! warnings as `cargo:warning`, and on an error returns a [`BuildError`] whose text is
-//! the rendered diagnostics and a one-line verdict. `BuildError`'s `Debug` is that
-//! text too, so `fn main() -> Result<(), BuildError>` stops the build with a readable
-//! message.
+//! when its bytes change (so an unchanged spec does not rebuild the crate), handles the
+//! specs' warnings as [`Warnings`] says (relayed as `cargo:warning`, dropped, or
+//! refused), and on an error returns a [`BuildError`] whose text is the rendered
+//! diagnostics and a one-line verdict. `BuildError`'s `Debug` is that text too, so
+//! `fn main() -> Result<(), BuildError>` stops the build with a readable message.
+//!
+//! Files are named relative to the crate being built (`CARGO_MANIFEST_DIR`) when they
+//! are under it, in the header and in the items' docs alike, so the generated text is
+//! the same on every machine however the paths were given.
 
 use std::fmt;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use crate::codegen::{self, CodegenError, Header};
+use crate::codegen::{self, CodegenError, Header, RuntimePath};
 use crate::diagnostics::render;
 use crate::driver::{self, CheckOutcome, UnreadableRoot, fs};
 
@@ -35,6 +39,20 @@ pub struct Builder {
     out_dir: Option<PathBuf>,
     file_name: String,
     cargo_directives: bool,
+    warnings: Warnings,
+    runtime_path: String,
+}
+
+/// What the build does with the specs' warnings (errors always stop it).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Warnings {
+    /// Printed as `cargo:warning` lines, once per change of the specs (the default).
+    #[default]
+    Cargo,
+    /// Not printed (`roarc check` still lists them); [`Generated::warnings`] has them.
+    Quiet,
+    /// Refused: a warning fails the build with its diagnostic, as an error does.
+    Deny,
 }
 
 impl Default for Builder {
@@ -62,6 +80,8 @@ impl Builder {
             out_dir: None,
             file_name: "roar.rs".into(),
             cargo_directives: true,
+            warnings: Warnings::Cargo,
+            runtime_path: "::roar_runtime".into(),
         }
     }
 
@@ -96,8 +116,23 @@ impl Builder {
         self
     }
 
+    /// What to do with the specs' warnings; default [`Warnings::Cargo`].
+    pub fn warnings(mut self, warnings: Warnings) -> Self {
+        self.warnings = warnings;
+        self
+    }
+
+    /// The path the generated code reaches the runtime by; default `::roar_runtime`.
+    /// For a crate that renames the dependency (`rt = { package = "roar-runtime" }`:
+    /// `::rt`) or reaches it through a re-export (`crate::deps::roar`).
+    pub fn runtime_path(mut self, path: &str) -> Self {
+        self.runtime_path = path.to_string();
+        self
+    }
+
     /// Checks the specs and generates the module, writing nothing.
     pub fn generate(&self) -> Result<Generated, BuildError> {
+        let runtime = RuntimePath::parse(&self.runtime_path).map_err(BuildError::Option)?;
         let existing: Vec<PathBuf> = self.paths.iter().filter(|p| p.exists()).cloned().collect();
         if self.cargo_directives {
             // A missing path is not watched: cargo would count it as changed on every
@@ -120,7 +155,15 @@ impl Builder {
             }
         }
         let warnings = rendered(&outcome, false);
-        let code = generate_checked(&outcome)?;
+        if self.warnings == Warnings::Deny && !warnings.is_empty() {
+            return Err(BuildError::DeniedWarnings {
+                rendered: warnings.concat(),
+                warnings: warnings.len(),
+            });
+        }
+        let manifest_dir = std::env::var_os("CARGO_MANIFEST_DIR").map(PathBuf::from);
+        let names = display_names(&outcome, manifest_dir.as_deref());
+        let code = generate_named(&outcome, &names, &runtime)?;
         Ok(Generated {
             code,
             sources,
@@ -139,21 +182,62 @@ impl Builder {
         };
         let generated = self.generate()?;
         if self.cargo_directives {
-            for warning in &generated.warnings {
-                for line in warning.lines() {
-                    println!("cargo:warning={line}");
-                }
+            for directive in self.warning_directives(&generated) {
+                println!("{directive}");
             }
         }
         let path = out_dir.join(&self.file_name);
         write_if_changed(&path, &generated.code)?;
         Ok(path)
     }
+
+    /// The `cargo:warning=` lines [`Builder::compile`] prints for `generated`'s
+    /// warnings: one per line of each rendered warning with [`Warnings::Cargo`], none
+    /// otherwise.
+    pub fn warning_directives(&self, generated: &Generated) -> Vec<String> {
+        if self.warnings != Warnings::Cargo {
+            return Vec::new();
+        }
+        generated
+            .warnings
+            .iter()
+            .flat_map(|w| w.lines())
+            .map(|line| format!("cargo:warning={line}"))
+            .collect()
+    }
 }
 
-/// The module for a checked spec set, or the error that stops the build: its rendered
-/// diagnostics when it has errors. The CLI's `build` and the [`Builder`] share it.
+/// The module for a checked spec set, over `::roar_runtime`, its files named as they
+/// were loaded, or the error that stops the build: its rendered diagnostics when it has
+/// errors. The CLI's `build` and the [`Builder`] share it.
 pub fn generate_checked(outcome: &CheckOutcome) -> Result<String, BuildError> {
+    let names = display_names(outcome, None);
+    generate_named(outcome, &names, &RuntimePath::default())
+}
+
+/// The files of `outcome` as the generated text names them: relative to `base` when
+/// under it (the crate being built), else as they were loaded.
+fn display_names(outcome: &CheckOutcome, base: Option<&Path>) -> Vec<String> {
+    outcome
+        .db
+        .ids()
+        .map(|id| {
+            let name = &outcome.db.get(id).name;
+            base.and_then(|base| Path::new(name).strip_prefix(base).ok())
+                .map_or_else(
+                    || name.clone(),
+                    |relative| relative.to_string_lossy().replace('\\', "/"),
+                )
+        })
+        .collect()
+}
+
+/// [`generate_checked`] with the files named `names` and the runtime at `runtime`.
+fn generate_named(
+    outcome: &CheckOutcome,
+    names: &[String],
+    runtime: &RuntimePath,
+) -> Result<String, BuildError> {
     if outcome.has_errors() {
         return Err(BuildError::Specs {
             rendered: rendered(outcome, true).concat(),
@@ -166,12 +250,11 @@ pub fn generate_checked(outcome: &CheckOutcome) -> Result<String, BuildError> {
         .ok_or(BuildError::Codegen(CodegenError::Internal(
             "no model without an error".into(),
         )))?;
-    let sources = outcome
-        .db
-        .ids()
-        .map(|id| outcome.db.get(id).name.clone())
-        .collect();
-    codegen::generate(model, &Header { sources }).map_err(BuildError::Codegen)
+    let header = Header {
+        sources: names,
+        db: &outcome.db,
+    };
+    codegen::generate(model, &header, runtime).map_err(BuildError::Codegen)
 }
 
 /// The diagnostics of `outcome` rendered for people, errors or warnings.
@@ -209,6 +292,13 @@ pub enum BuildError {
         rendered: String,
         errors: usize,
     },
+    /// The specs have warnings and the build denies them ([`Warnings::Deny`]).
+    DeniedWarnings {
+        rendered: String,
+        warnings: usize,
+    },
+    /// An option of the [`Builder`] that cannot be used (a runtime path that is no path).
+    Option(String),
     Codegen(CodegenError),
     Io {
         path: PathBuf,
@@ -229,6 +319,15 @@ impl fmt::Display for BuildError {
                     "{rendered}roarc: {errors} error{plural} in the ROAR specs; nothing was generated"
                 )
             }
+            BuildError::DeniedWarnings { rendered, warnings } => {
+                let plural = if *warnings == 1 { "" } else { "s" };
+                write!(
+                    f,
+                    "{rendered}roarc: {warnings} warning{plural} in the ROAR specs, and the build \
+                     denies warnings (`Warnings::Deny`); nothing was generated"
+                )
+            }
+            BuildError::Option(e) => write!(f, "roarc: {e}"),
             BuildError::Codegen(e) => write!(f, "roarc: {e}"),
             BuildError::Io { path, error } => {
                 write!(f, "roarc: cannot write `{}`: {error}", path.display())

@@ -17,4 +17,4 @@ pub mod model;
 pub mod source;
 pub mod syntax;
 
-pub use builder::Builder;
+pub use builder::{Builder, Warnings};

@@ -10,6 +10,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 use codespan_reporting::term::termcolor::{ColorChoice, StandardStream};
 use roarc::builder::{self, BuildError};
+use roarc::codegen;
 use roarc::diagnostics::render;
 use roarc::driver::{self, CheckOutcome, fs};
 
@@ -29,7 +30,7 @@ enum Command {
     /// Parse and check a spec set, report every problem, generate nothing.
     Check(CheckArgs),
     /// Check a spec set and write its Rust module; on an error, print the diagnostics and
-    /// write nothing.
+    /// write nothing. `--list` prints the Rust names generated for each spec item.
     Build(BuildArgs),
     /// Print the static constraint graph (which agent's recipes constrain which agent) as
     /// Graphviz DOT on stdout.
@@ -41,8 +42,12 @@ struct BuildArgs {
     #[command(flatten)]
     check: CheckArgs,
     /// The Rust file to write (left untouched when its content would not change).
-    #[arg(short, long, value_name = "FILE")]
-    output: PathBuf,
+    #[arg(short, long, value_name = "FILE", required_unless_present = "list")]
+    output: Option<PathBuf>,
+    /// Print on stdout the Rust names generated for each spec item (types, functions,
+    /// agents, their errors, actions and recipes).
+    #[arg(long)]
+    list: bool,
 }
 
 #[derive(clap::Args)]
@@ -107,10 +112,25 @@ fn build(args: &BuildArgs) -> ExitCode {
         return usage_error(&format!("cannot write diagnostics: {e}"));
     }
     match builder::generate_checked(&outcome) {
-        Ok(code) => match builder::write_if_changed(&args.output, &code) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => usage_error(&e.to_string()),
-        },
+        Ok(code) => {
+            if let Some(output) = &args.output
+                && let Err(e) = builder::write_if_changed(output, &code)
+            {
+                return usage_error(&e.to_string());
+            }
+            if args.list {
+                let model = outcome.model.as_ref();
+                let text = model.map(|m| codegen::list::to_text(&codegen::list::entries(m)));
+                let mut out = std::io::stdout().lock();
+                if let Err(e) = out
+                    .write_all(text.unwrap_or_default().as_bytes())
+                    .and_then(|()| out.flush())
+                {
+                    return usage_error(&format!("cannot write the list: {e}"));
+                }
+            }
+            ExitCode::SUCCESS
+        }
         // The diagnostics are already printed.
         Err(BuildError::Specs { .. }) => ExitCode::from(EXIT_ERRORS),
         Err(e) => {

@@ -264,7 +264,7 @@ fn the_builder_writes_to_its_out_dir_only_when_the_bytes_change() {
     assert!(
         empty
             .code
-            .contains("pub fn agents(_domain: impl Domain) -> Agents"),
+            .contains("pub fn agents<DomainImpl: Domain>(\n    implementations: Implementations<DomainImpl>,\n) -> Agents"),
         "{}",
         empty.code
     );
@@ -280,4 +280,197 @@ fn the_builder_writes_to_its_out_dir_only_when_the_bytes_change() {
         "Debug is the readable text"
     );
     assert!(!dir.join("broken.rs").exists());
+}
+
+/// `actions.roar` has one warning (W0001, the local `unused`).
+fn warned(warnings: roarc::Warnings) -> roarc::Builder {
+    roarc::Builder::new()
+        .spec_file(root().join("tests/codegen/cases/actions.roar"))
+        .cargo_directives(false)
+        .warnings(warnings)
+}
+
+#[test]
+fn the_builder_relays_warnings_to_cargo_by_default() {
+    let builder = warned(roarc::Warnings::Cargo);
+    let generated = builder
+        .generate()
+        .expect("a warning does not stop the build");
+    assert_eq!(generated.warnings.len(), 1, "{:?}", generated.warnings);
+    let directives = builder.warning_directives(&generated);
+    assert!(
+        directives.iter().all(|d| d.starts_with("cargo:warning=")),
+        "{directives:?}"
+    );
+    assert!(
+        directives
+            .iter()
+            .any(|d| d.contains("W0001") && d.contains("the local `unused` is never read")),
+        "{directives:?}"
+    );
+    assert_eq!(
+        roarc::Builder::new().warning_directives(&generated),
+        directives,
+        "Cargo is the default"
+    );
+}
+
+#[test]
+fn a_quiet_builder_prints_no_warning_but_still_reports_them() {
+    let builder = warned(roarc::Warnings::Quiet);
+    let generated = builder
+        .generate()
+        .expect("a warning does not stop the build");
+    assert_eq!(generated.warnings.len(), 1);
+    assert!(builder.warning_directives(&generated).is_empty());
+}
+
+#[test]
+fn a_builder_that_denies_warnings_fails_with_the_diagnostic_and_writes_nothing() {
+    let dir = scratch("deny");
+    let builder = warned(roarc::Warnings::Deny)
+        .out_dir(&dir)
+        .file_name("actions.rs");
+    let err = builder.compile().expect_err("the warning fails the build");
+    assert!(
+        matches!(err, BuildError::DeniedWarnings { warnings: 1, .. }),
+        "{err}"
+    );
+    let text = err.to_string();
+    assert!(
+        text.contains("warning[W0001]: the local `unused` is never read")
+            && text.contains("actions.roar:34:13")
+            && text.ends_with("nothing was generated"),
+        "{text}"
+    );
+    assert!(!dir.join("actions.rs").exists());
+    // A spec set without warnings builds under `Deny`.
+    roarc::Builder::new()
+        .spec_file(root().join("tests/codegen/cases/locomotion.roar"))
+        .cargo_directives(false)
+        .warnings(roarc::Warnings::Deny)
+        .generate()
+        .expect("no warning, no failure");
+}
+
+#[test]
+fn the_builder_names_the_runtime_by_the_path_it_is_given_and_refuses_a_non_path() {
+    let builder = roarc::Builder::new()
+        .spec_file(root().join("tests/codegen/cases/domain_types.roar"))
+        .cargo_directives(false);
+    let default = builder.generate().expect("generates").code;
+    assert!(default.contains("use ::roar_runtime as rt;"), "{default}");
+    assert!(default.contains(r#"#[serde(crate = "::roar_runtime::serde")]"#));
+    let renamed = builder
+        .clone()
+        .runtime_path("crate::deps::roar")
+        .generate()
+        .expect("generates")
+        .code;
+    assert!(
+        renamed.contains("use crate::deps::roar as rt;"),
+        "{renamed}"
+    );
+    assert!(renamed.contains(r#"#[serde(crate = "crate::deps::roar::serde")]"#));
+    assert!(
+        renamed
+            .lines()
+            .filter(|l| !l.trim_start().starts_with("//"))
+            .all(|l| !l.contains("roar_runtime")),
+        "only the path given reaches the runtime"
+    );
+    for bad in ["", "roar runtime", "::roar_runtime::<u8>", "3d"] {
+        let err = builder
+            .clone()
+            .runtime_path(bad)
+            .generate()
+            .expect_err("not a crate path");
+        assert!(
+            matches!(&err, BuildError::Option(what) if what.contains("runtime path")),
+            "{bad}: {err}"
+        );
+    }
+}
+
+#[test]
+fn every_public_item_says_which_spec_item_and_line_it_comes_from() {
+    let code = generate(&["tests/codegen/cases/remote.roar"]);
+    for origin in [
+        "/// From `tests/codegen/cases/remote.roar:6`, agent `arm`.",
+        "/// From `tests/codegen/cases/remote.roar:3`, struct `point`.",
+    ] {
+        assert!(code.contains(origin), "{origin} in\n{code}");
+    }
+    // Each public type, trait and model of a spec item has a doc naming its origin.
+    let lines: Vec<&str> = code.lines().collect();
+    for (i, line) in lines.iter().enumerate() {
+        let item = line.trim_start();
+        let public = item.starts_with("pub struct")
+            || item.starts_with("pub enum")
+            || item.starts_with("pub trait")
+            || (item.starts_with("pub fn") && item.contains("_model("));
+        // These belong to the whole spec set, not to one of its items.
+        let whole_set = [
+            "Agents",
+            "Implementations",
+            "Domain",
+            "AllActions",
+            "Forwarded",
+        ]
+        .iter()
+        .any(|name| item.split([' ', '<', ':', '(']).any(|w| w == *name));
+        if public && !whole_set {
+            let docs: Vec<&str> = lines[..i]
+                .iter()
+                .rev()
+                .take_while(|l| !l.trim().is_empty())
+                .copied()
+                .collect();
+            assert!(
+                docs.iter()
+                    .any(|d| d.contains("/// From `tests/codegen/cases/remote.roar:")),
+                "no origin for `{item}`: {docs:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn roarc_build_list_prints_the_rust_name_of_each_spec_item() {
+    let output = roarc(&["build", "--list", "tests/codegen/cases/remote.roar"]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let list = String::from_utf8_lossy(&output.stdout);
+    let line = |spec: &str| {
+        list.lines()
+            .find(|l| l.trim_start().starts_with(spec))
+            .unwrap_or_else(|| panic!("`{spec}` in\n{list}"))
+            .to_string()
+    };
+    assert!(
+        line("agent arm").contains("ArmActions")
+            && line("agent arm").contains("Implementations::arm"),
+        "{list}"
+    );
+    assert!(line("struct point").ends_with("Point"), "{list}");
+    assert!(
+        line("action reach").ends_with("ArmActions::reach"),
+        "{list}"
+    );
+    assert!(
+        line("error Out_of_reach").ends_with("ArmError::OutOfReach"),
+        "{list}"
+    );
+    let failed = roarc(&[
+        "build",
+        "--list",
+        "tests/golden/err/abort_non_identifier.roar",
+    ]);
+    assert_eq!(failed.status.code(), Some(1));
+    assert!(failed.stdout.is_empty());
+    let usage = roarc(&["build", "tests/codegen/cases/remote.roar"]);
+    assert_eq!(usage.status.code(), Some(2), "neither `-o` nor `--list`");
 }

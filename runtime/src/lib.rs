@@ -9,6 +9,9 @@
 //! - [`transport`]: the same agents over several processes (Zenoh, `zenoh` feature).
 //! - [`failure`], [`record`]: failure trees and error contexts; decision events, their
 //!   JSON-lines recording and the constraint graph rebuilt from them.
+//! - [`spec`]: what generated code needs beside the model ([`spec::SpecValue`], the
+//!   conversions of a spec's types to [`Value`]s), and [`serde`], re-exported so that
+//!   the generated types derive it with no dependency of the user's crate but this one.
 //!
 //! The actor itself (`agent`), what agents say to each other (`mailbox`) and the
 //! registry they share (`directory`) are internal: generated code only sees models,
@@ -26,6 +29,7 @@ pub mod model;
 pub mod reasoner;
 pub mod record;
 pub mod remote;
+pub mod spec;
 pub mod system;
 pub mod transport;
 
@@ -41,6 +45,9 @@ pub use roar_logic as logic;
 /// The language's operators and what they compute, which generated code calls.
 pub use roar_logic::ops;
 pub use roar_logic::value;
+/// The serde generated types derive (`#[serde(crate = "::roar_runtime::serde")]`): a
+/// crate with generated code depends on the runtime alone.
+pub use serde;
 pub use system::{MISSION, MissionConstraint, System};
 pub use transport::{Link, TransportError, WireStats, ZenohConfig};
 pub use value::{Opaque, Value};

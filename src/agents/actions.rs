@@ -10,7 +10,6 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use roar_runtime::Failure;
 
-use super::spec::support::SpecValue;
 use super::spec::{
     _2DMapActions, _2DMapError, _2DPathActions, _2DPathError, _3DMapActions, _3DMapError,
     _3DPathActions, _3DPathError, ControlActions, ControlError, Dist, Domain, Laser2DActions,
@@ -19,6 +18,7 @@ use super::spec::{
 };
 use super::{Rover, RoverState, Stamped, publish};
 use crate::sim::{BenchOrientation, LaserError, PathError, Pose, StereoError as BenchError, Zone};
+use roar_runtime::spec::SpecValue;
 
 /// Ticks without an arc before 3DPath reports `Path_not_found` (1 s).
 const PATH_PATIENCE: u32 = 10;

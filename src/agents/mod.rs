@@ -240,20 +240,20 @@ impl RecipeLog for Rover {
 /// recipe body and `end` block runs in the publishing scope (module docs).
 pub fn with_functional_layer(rover: &Rover) -> spec::Agents {
     let layer = FunctionalLayer::new(rover.clone());
-    let agents = spec::agents(
-        layer.clone(),
-        layer.clone(),
-        layer.clone(),
-        layer.clone(),
-        layer.clone(),
-        layer.clone(),
-        layer.clone(),
-        layer.clone(),
-        layer.clone(),
-        layer.clone(),
-        layer.clone(),
-        layer,
-    );
+    let agents = spec::agents(spec::Implementations {
+        domain: layer.clone(),
+        _2dmap: layer.clone(),
+        _2dpath: layer.clone(),
+        _3dmap: layer.clone(),
+        _3dpath: layer.clone(),
+        control: layer.clone(),
+        laser2d: layer.clone(),
+        nav: layer.clone(),
+        pos: layer.clone(),
+        stereo: layer.clone(),
+        target_pos: layer.clone(),
+        travmap: layer,
+    });
     in_publishing_scope(agents, Arc::new(rover.clone()))
 }
 

@@ -237,20 +237,20 @@ pub async fn serve_agents(
         .await
         .map_err(|e| format!("cannot follow the mission: {e}"))?;
     let f = Forwarded(forwarder.clone());
-    let agents = spec::agents(
+    let agents = spec::agents(spec::Implementations {
         domain,
-        f.clone(),
-        f.clone(),
-        f.clone(),
-        f.clone(),
-        f.clone(),
-        f.clone(),
-        f.clone(),
-        f.clone(),
-        f.clone(),
-        f.clone(),
-        f,
-    );
+        _2dmap: f.clone(),
+        _2dpath: f.clone(),
+        _3dmap: f.clone(),
+        _3dpath: f.clone(),
+        control: f.clone(),
+        laser2d: f.clone(),
+        nav: f.clone(),
+        pos: f.clone(),
+        stereo: f.clone(),
+        target_pos: f.clone(),
+        travmap: f,
+    });
     let agents = in_publishing_scope(agents, forwarder.recipe_log());
     let recorder_started = Instant::now();
     let system = spawn_local(agents, plan)?;

@@ -36,11 +36,11 @@ use roar_runtime::{
 use serde::Serialize;
 use tokio::sync::watch;
 
-use crate::agents::spec::support::SpecValue;
 use crate::agents::{Rover, TICK, with_functional_layer};
 use crate::sim::{
     Fault, FaultKind, FaultSchedule, FaultTransition, Pose, SimEvent, Simulator, World, Zone,
 };
+use roar_runtime::spec::SpecValue;
 
 pub use scenario::{SCENARIO_NAMES, Scenario, scenario, scenarios};
 

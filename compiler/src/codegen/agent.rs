@@ -73,14 +73,22 @@ impl Gen<'_> {
                 }
             }
         };
-        let doc = format!(
-            " The errors of `{}`, as its actions report them.",
-            agent.name
+        let doc = self.doc(
+            &format!(
+                " The errors of `{}`, as its actions report them.",
+                agent.name
+            ),
+            agent.span,
+            &format!("agent `{}`", agent.name),
         );
+        let variant_docs = agent
+            .errors
+            .iter()
+            .map(|e| self.doc("", e.span, &format!("error `{}::{}`", agent.name, e.name)));
         quote! {
-            #[doc = #doc]
+            #doc
             #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-            pub enum #name { #(#variants,)* }
+            pub enum #name { #(#variant_docs #variants,)* }
 
             impl #name {
                 /// The error's name in the spec, without the agent.
@@ -124,19 +132,27 @@ impl Gen<'_> {
                 .map(|p| self.rust_type(p.ty))
                 .collect::<Result<Vec<_>, _>>()?;
             let ret = self.rust_type(action.ret)?;
-            let doc = format!(" `{}` of the spec.", action.name);
+            let doc = self.doc(
+                "",
+                action.span,
+                &format!("action `{}` of `{}`", action.name, agent.name),
+            );
             methods.push(quote! {
-                #[doc = #doc]
+                #doc
                 fn #method(&self, #(#params: #types),*)
                     -> impl ::std::future::Future<Output = Result<#ret, #error>> + Send;
             });
         }
-        let doc = format!(
-            " The functional layer of `{}`: its actions, written by you.",
-            agent.name
+        let doc = self.doc(
+            &format!(
+                " The functional layer of `{}`: its actions, written by you.",
+                agent.name
+            ),
+            agent.span,
+            &format!("agent `{}`", agent.name),
         );
         Ok(quote! {
-            #[doc = #doc]
+            #doc
             pub trait #name: Send + Sync + 'static {
                 #(#methods)*
             }
@@ -198,7 +214,7 @@ impl Gen<'_> {
                         // An initial value without a value (an overflow, a division by
                         // zero) is the type's default, as if none were written.
                         let (x, default) = (as_result(x), self.default_value(v.ty)?);
-                        quote!(support::constant(|| #x, #default).to_value())
+                        quote!(rt::spec::constant(|| #x, #default).to_value())
                     } else {
                         let x = x.at(Prec::Postfix);
                         quote!(#x.to_value())
@@ -243,11 +259,15 @@ impl Gen<'_> {
             quote!(actions: &::std::sync::Arc<impl #tr>,)
         };
         let lints = spec_lints();
-        let doc = format!(
-            " The static model of `{spec_name}`, its recipes running on your implementations."
+        let doc = self.doc(
+            &format!(
+                " The static model of `{spec_name}`, its recipes running on your implementations."
+            ),
+            agent.span,
+            &format!("agent `{spec_name}`"),
         );
         Ok(quote! {
-            #[doc = #doc]
+            #doc
             #lints
             pub fn #model_fn(#domain_param #actions_param) -> rt::AgentModel {
                 rt::AgentModel::new(#spec_name)
@@ -367,7 +387,15 @@ impl Gen<'_> {
             id,
             &names.recipes[r],
             &recipe.body,
-            &format!(" The body of recipe `{}`.", recipe.name),
+            &self.doc(
+                " The body of the recipe.",
+                recipe.span,
+                &format!(
+                    "recipe `{}` of `{}`",
+                    recipe.name,
+                    self.model.agent(id).name
+                ),
+            ),
             recipe,
         )?;
         let end = if recipe.end.is_empty() {
@@ -377,7 +405,15 @@ impl Gen<'_> {
                 id,
                 &names.ends[r],
                 &recipe.end,
-                &format!(" The `end` block of recipe `{}`.", recipe.name),
+                &self.doc(
+                    " The `end` block of the recipe.",
+                    recipe.span,
+                    &format!(
+                        "recipe `{}` of `{}`",
+                        recipe.name,
+                        self.model.agent(id).name
+                    ),
+                ),
                 recipe,
             )?
         };
@@ -390,7 +426,7 @@ impl Gen<'_> {
         id: AgentId,
         f: &Ident,
         block: &[Stmt],
-        doc: &str,
+        doc: &TokenStream,
         recipe: &Recipe,
     ) -> Result<TokenStream, CodegenError> {
         let names = &self.names.agents[id.index()];
@@ -417,7 +453,7 @@ impl Gen<'_> {
         }
         let lints = spec_lints();
         Ok(quote! {
-            #[doc = #doc]
+            #doc
             #lints
             async fn #f(#(#params),*) -> Result<(), rt::Failure> {
                 #(#stmts)*
@@ -522,37 +558,39 @@ impl Gen<'_> {
         })
     }
 
+    /// `Agents`, `Implementations` (the user's implementations by name: a missing one
+    /// does not compile, and no argument order is to be remembered) and `agents`.
     pub(super) fn constructor(&self) -> Result<TokenStream, CodegenError> {
-        let mut params = Vec::new();
+        let domain_impl = &self.names.domain_impl;
+        let mut params = vec![domain_impl.clone()];
+        let mut generics = vec![quote!(#domain_impl: Domain)];
+        let mut fields = Vec::new();
+        let mut bindings = vec![quote!(domain)];
         let mut arcs = Vec::new();
         let mut models = Vec::new();
-        let mut any_domain = !self.model.functions.is_empty();
         for (i, agent) in self.model.agents.iter().enumerate() {
             let names = &self.names.agents[i];
             let model_fn = &names.model_fn;
             let mut args = Vec::new();
             if self.model_uses_domain(agent) {
-                any_domain = true;
                 args.push(quote!(&domain));
             }
             if !agent.actions.is_empty() {
-                let (param, tr) = (&names.param, &names.actions_trait);
-                params.push(quote!(#param: impl #tr));
+                let (param, tr, ty) = (&names.param, &names.actions_trait, &names.impl_type);
+                params.push(ty.clone());
+                generics.push(quote!(#ty: #tr));
+                let doc = self.doc(
+                    &format!(" The actions of `{}` ([`{tr}`]).", agent.name),
+                    agent.span,
+                    &format!("agent `{}`", agent.name),
+                );
+                fields.push(quote!(#doc pub #param: #ty));
+                bindings.push(quote!(#param));
                 arcs.push(quote!(let #param = ::std::sync::Arc::new(#param);));
                 args.push(quote!(&#param));
             }
             models.push(quote!(#model_fn(#(#args),*)));
         }
-        let domain_param = if any_domain {
-            quote!(domain)
-        } else {
-            quote!(_domain)
-        };
-        let domain_arc = if any_domain {
-            quote!(let domain = ::std::sync::Arc::new(domain);)
-        } else {
-            quote!(let domain = ::std::sync::Arc::new(_domain);)
-        };
         Ok(quote! {
             /// The agents of the spec set with their models, ready to be spawned.
             pub struct Agents {
@@ -573,10 +611,21 @@ impl Gen<'_> {
                 }
             }
 
-            /// The agents of the spec set over your domain and your actions.
-            #[allow(clippy::too_many_arguments)]
-            pub fn agents(#domain_param: impl Domain, #(#params),*) -> Agents {
-                #domain_arc
+            /// Your functional layer, by name: the logic domain's pure functions and the
+            /// actions of every agent that has some. Every field must be given, so a
+            /// missing implementation does not compile.
+            pub struct Implementations<#(#generics),*> {
+                /// The pure functions of the logic domain ([`Domain`]).
+                pub domain: #domain_impl,
+                #(#fields,)*
+            }
+
+            /// The agents of the spec set over your implementations.
+            pub fn agents<#(#generics),*>(
+                implementations: Implementations<#(#params),*>,
+            ) -> Agents {
+                let Implementations { #(#bindings),* } = implementations;
+                let domain = ::std::sync::Arc::new(domain);
                 #(#arcs)*
                 Agents {
                     domain: runtime_domain(&domain),

@@ -68,7 +68,7 @@ pub enum Site<'a> {
     /// A recipe body: `ctx` is in hand, errors are `Failure`s.
     Body,
     /// A variable's initial value: no variable can be read; errors are `EvalError`s,
-    /// and an initial value that has none is its type's default (`support::constant`).
+    /// and an initial value that has none is its type's default (`rt::spec::constant`).
     Constant,
 }
 
@@ -77,7 +77,7 @@ impl Site<'_> {
     fn unwrap(&self, fallible: TokenStream) -> Rust {
         match self {
             Site::Condition { .. } | Site::Constant => Rust::atom(quote!(#fallible?)),
-            Site::Body => Rust::atom(quote!(support::lift(&ctx, #fallible)?)),
+            Site::Body => Rust::atom(quote!(rt::spec::lift(&ctx, #fallible)?)),
         }
     }
 
@@ -234,12 +234,12 @@ impl Gen<'_> {
                                     )
                                 })?;
                         let v = quote::format_ident!("v{i}");
-                        Rust::atom(quote!(support::read::<#ty>(scope, &#v)?))
+                        Rust::atom(quote!(rt::spec::read::<#ty>(scope, &#v)?))
                     }
                     Site::Body => {
                         let a = &self.model.agent(*agent).name;
                         let v = &self.model.agent(*agent).var(*var).name;
-                        Rust::atom(quote!(support::get::<#ty>(&ctx, #a, #v)?))
+                        Rust::atom(quote!(rt::spec::get::<#ty>(&ctx, #a, #v)?))
                     }
                     Site::Constant => {
                         return Err(CodegenError::unsupported(

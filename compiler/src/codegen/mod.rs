@@ -11,19 +11,25 @@
 //! The module is laid out for its reader: the domain's types, the `Domain` trait of
 //! pure functions, then per agent its error enum, its action trait, its model (each
 //! condition as a logic term and as a compiled evaluator) and its recipe bodies, then
-//! the constructor `agents(...)`, the remote forwarding of actions (`Forwarded`,
-//! `dispatch`), and last the `support` glue. The generator is split the same way:
+//! the constructor `agents(Implementations { .. })`, the remote forwarding of actions
+//! (`Forwarded`, `dispatch`). The glue every spec set shares (conversions to the
+//! runtime's values, variable reads) is the runtime's `roar_runtime::spec`, so a
+//! generated file holds only what its specs say. The generator is split the same way:
 //! [`types`] (types and the domain), [`agent`] (agents and the constructor),
-//! [`remote`], [`expr`] (terms and typed Rust), [`support`].
+//! [`remote`], [`expr`] (terms and typed Rust); [`list`] names what it generates.
+//!
+//! Every public item's doc says which spec item it comes from and where (`From
+//! `specs/pos.roar:12`, task `goto``), with the file named as the header names it: the
+//! build names files relative to its crate, so the text is the same on every machine.
 //!
 //! The core does no IO: [`generate`] is a pure function; the CLI and the build API
 //! write the result.
 
 mod agent;
 mod expr;
+pub mod list;
 pub mod names;
 mod remote;
-mod support;
 mod types;
 
 use std::cell::RefCell;
@@ -32,7 +38,9 @@ use std::fmt;
 use proc_macro2::{Ident, TokenStream};
 use quote::quote;
 
+use crate::diagnostics::Span;
 use crate::model::{LocalId, Model, Type, TypeKind};
+use crate::source::SourceDb;
 use names::{Namespace, ident, snake_case, upper_camel};
 
 /// Why code could not be generated for a checked model: a construct the generator does
@@ -69,17 +77,74 @@ impl fmt::Display for CodegenError {
 
 impl std::error::Error for CodegenError {}
 
-/// How the generated file introduces itself.
-#[derive(Clone, Debug, Default)]
-pub struct Header {
-    /// The spec files it comes from, as the user named them (relative paths keep the
-    /// output the same on every machine).
-    pub sources: Vec<String>,
+/// How the generated file introduces itself and its items.
+#[derive(Clone, Copy, Debug)]
+pub struct Header<'a> {
+    /// The spec files it comes from, in the order of their ids in `db`, as the header
+    /// and the items' docs name them (relative paths keep the output the same on every
+    /// machine).
+    pub sources: &'a [String],
+    /// The files' text, for the line each item's doc names.
+    pub db: &'a SourceDb,
 }
 
-/// The Rust module for `model`, formatted, header first.
-pub fn generate(model: &Model, header: &Header) -> Result<String, CodegenError> {
-    let generator = Gen::new(model)?;
+/// The crate path the generated code reaches the runtime by, when the user's crate
+/// does not call it `roar_runtime` (a renamed dependency, a re-export).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RuntimePath(String);
+
+impl RuntimePath {
+    /// A path of plain segments (`::roar_runtime`, `crate::deps::roar`), or why not.
+    pub fn parse(path: &str) -> Result<RuntimePath, String> {
+        let parsed: syn::Path = syn::parse_str(path)
+            .map_err(|e| format!("the runtime path `{path}` is not a Rust path: {e}"))?;
+        if parsed
+            .segments
+            .iter()
+            .any(|s| !matches!(s.arguments, syn::PathArguments::None))
+        {
+            return Err(format!(
+                "the runtime path `{path}` names a crate or module, without generic arguments"
+            ));
+        }
+        let segments: Vec<String> = parsed
+            .segments
+            .iter()
+            .map(|s| s.ident.to_string())
+            .collect();
+        let leading = if parsed.leading_colon.is_some() {
+            "::"
+        } else {
+            ""
+        };
+        Ok(RuntimePath(format!("{leading}{}", segments.join("::"))))
+    }
+
+    /// The path as written in generated attributes: `::roar_runtime`.
+    fn text(&self) -> &str {
+        &self.0
+    }
+
+    fn tokens(&self) -> Result<TokenStream, CodegenError> {
+        self.0
+            .parse()
+            .map_err(|e| CodegenError::Internal(format!("the runtime path: {e}")))
+    }
+}
+
+impl Default for RuntimePath {
+    fn default() -> Self {
+        RuntimePath("::roar_runtime".into())
+    }
+}
+
+/// The Rust module for `model`, formatted, header first, over the runtime at `runtime`.
+pub fn generate(
+    model: &Model,
+    header: &Header,
+    runtime: &RuntimePath,
+) -> Result<String, CodegenError> {
+    let generator = Gen::new(model, header, runtime)?;
     let tokens = generator.module()?;
     let file: syn::File = syn::parse2(tokens)
         .map_err(|e| CodegenError::Internal(format!("the generated tokens do not parse: {e}")))?;
@@ -118,17 +183,19 @@ fn header_text(header: &Header) -> String {
         out.push_str("// Source: an empty spec set.\n");
     } else {
         out.push_str("// Sources:\n");
-        for source in &header.sources {
-            // A newline in a path would end the comment: keep the header one comment.
-            let source: String = source
-                .chars()
-                .map(|c| if c.is_control() { '?' } else { c })
-                .collect();
-            out.push_str(&format!("//   {source}\n"));
+        for source in header.sources {
+            out.push_str(&format!("//   {}\n", one_line(source)));
         }
     }
     out.push('\n');
     out
+}
+
+/// A newline in a path would end a comment: keep each mention of a file one line.
+fn one_line(text: &str) -> String {
+    text.chars()
+        .map(|c| if c.is_control() { '?' } else { c })
+        .collect()
 }
 
 /// Rust names of everything the module declares, decided once up front.
@@ -143,6 +210,8 @@ struct Names {
     functions: Vec<Ident>,
     /// Per function, its parameters.
     function_params: Vec<Vec<Ident>>,
+    /// The type parameter of `Implementations` for the domain.
+    domain_impl: Ident,
     agents: Vec<AgentNames>,
 }
 
@@ -153,8 +222,10 @@ struct AgentNames {
     actions: Vec<Ident>,
     action_params: Vec<Vec<Ident>>,
     model_fn: Ident,
-    /// The constructor's parameter for this agent's actions.
+    /// The field of `Implementations` for this agent's actions.
     param: Ident,
+    /// Its type parameter.
+    impl_type: Ident,
     recipes: Vec<Ident>,
     ends: Vec<Ident>,
     /// Per recipe, its locals.
@@ -164,6 +235,7 @@ struct AgentNames {
 /// Type-namespace names the module uses itself or that would shadow the prelude.
 const RESERVED_TYPES: &[&str] = &[
     "Agents",
+    "Implementations",
     "AllActions",
     "Forwarded",
     "Domain",
@@ -268,6 +340,7 @@ impl Names {
                     action_params: a.actions.iter().map(|x| params(&x.params)).collect(),
                     model_fn: ident(&values_ns.claim(&format!("{snake}_model"))),
                     param: ident(&params_ns.claim(&snake)),
+                    impl_type: ident(&types_ns.claim(&format!("{camel}Impl"))),
                     recipes: a
                         .recipes
                         .iter()
@@ -296,12 +369,14 @@ impl Names {
                 }
             })
             .collect();
+        let domain_impl = ident(&types_ns.claim("DomainImpl"));
         Names {
             types,
             fields,
             variants,
             functions,
             function_params,
+            domain_impl,
             agents,
         }
     }
@@ -320,17 +395,58 @@ fn params(params: &[crate::model::Param]) -> Vec<Ident> {
 /// (whose locals the expressions refer to).
 struct Gen<'m> {
     model: &'m Model,
+    header: &'m Header<'m>,
+    runtime: &'m RuntimePath,
     names: Names,
     current_locals: RefCell<Vec<Ident>>,
 }
 
 impl<'m> Gen<'m> {
-    fn new(model: &'m Model) -> Result<Self, CodegenError> {
+    fn new(
+        model: &'m Model,
+        header: &'m Header<'m>,
+        runtime: &'m RuntimePath,
+    ) -> Result<Self, CodegenError> {
         Ok(Gen {
             model,
+            header,
+            runtime,
             names: Names::new(model),
             current_locals: RefCell::new(Vec::new()),
         })
+    }
+
+    /// `From `specs/pos.roar:12`, task `goto`.`: where the spec item `what` of a
+    /// generated item was written, for its doc.
+    fn origin(&self, span: Span, what: &str) -> String {
+        let file = self
+            .header
+            .sources
+            .get(span.file as usize)
+            .map_or("?", String::as_str);
+        let line = if (span.file as usize) < self.header.db.len() {
+            self.header
+                .db
+                .get(span.file)
+                .line_col(span.start as usize)
+                .0
+        } else {
+            0
+        };
+        format!(" From `{}:{line}`, {what}.", one_line(file))
+    }
+
+    /// The doc attributes of a generated item: what it is, then where it comes from.
+    fn doc(&self, summary: &str, span: Span, what: &str) -> TokenStream {
+        let origin = self.origin(span, what);
+        if summary.is_empty() {
+            return quote!(#[doc = #origin]);
+        }
+        quote! {
+            #[doc = #summary]
+            #[doc = ""]
+            #[doc = #origin]
+        }
     }
 
     fn local_name(&self, local: LocalId) -> Result<Ident, CodegenError> {
@@ -398,13 +514,13 @@ impl<'m> Gen<'m> {
             .collect::<Result<Vec<_>, _>>()?;
         let constructor = self.constructor()?;
         let remote = self.remote()?;
-        let support = support::module();
+        let runtime = self.runtime.tokens()?;
         Ok(quote! {
-            use ::roar_runtime as rt;
+            use #runtime as rt;
             #[allow(unused_imports)]
             use rt::expr::build as t;
             #[allow(unused_imports)]
-            use self::support::SpecValue as _;
+            use rt::spec::SpecValue as _;
 
             #types
             #domain
@@ -412,7 +528,6 @@ impl<'m> Gen<'m> {
             #constructor
             #remote
             #runtime_domain
-            #support
         })
     }
 }

@@ -91,7 +91,7 @@ impl Gen<'_> {
             methods.push(quote! {
                 fn #method(&self, #(#params: #types),*)
                     -> impl ::std::future::Future<Output = Result<#ret, #error>> + Send {
-                    support::forward(
+                    rt::spec::forward(
                         self.0.clone(),
                         rt::remote::ActionCall::new(#agent_name, #action_name, #args),
                         #error::from_name,
@@ -120,12 +120,12 @@ impl Gen<'_> {
                 let arity = Literal::usize_unsuffixed(action.params.len());
                 let args = (0..action.params.len()).map(|k| {
                     let k = Literal::usize_unsuffixed(k);
-                    quote!(support::remote_arg(&call, #k)?)
+                    quote!(rt::spec::remote_arg(&call, #k)?)
                 });
                 arms.push(quote! {
                     (#agent_name, #action_name) => {
-                        support::remote_arity(&call, #arity)?;
-                        support::remote_answer(#tr::#method(actions, #(#args),*).await)
+                        rt::spec::remote_arity(&call, #arity)?;
+                        rt::spec::remote_answer(#tr::#method(actions, #(#args),*).await)
                     }
                 });
             }
@@ -134,7 +134,7 @@ impl Gen<'_> {
         let (actions, body) = if arms.is_empty() {
             (
                 quote!(_actions),
-                quote!(Err(support::no_such_action(&call, &[]))),
+                quote!(Err(rt::spec::no_such_action(&call, &[]))),
             )
         } else {
             (
@@ -142,7 +142,7 @@ impl Gen<'_> {
                 quote! {
                     match (call.agent.as_str(), call.action.as_str()) {
                         #(#arms)*
-                        _ => Err(support::no_such_action(&call, &[#(#agents),*])),
+                        _ => Err(rt::spec::no_such_action(&call, &[#(#agents),*])),
                     }
                 },
             )

@@ -6,6 +6,8 @@
 //! Derives follow what a type holds: every type is `Clone + Debug + Default`; one
 //! without an opaque value inside is also `PartialEq` and serde; one made only of
 //! `Copy` parts is `Copy` (pure functions then take it by value, others by reference).
+//! Serde is reached through the runtime's re-export (`#[serde(crate = ...)]`), so the
+//! user's crate needs no serde of its own.
 //! Opaque types wrap the runtime's `Opaque`, so the user's data rides along unseen.
 
 use proc_macro2::TokenStream;
@@ -31,7 +33,12 @@ impl Gen<'_> {
             quote!()
         };
         let plain = if self.is_plain(ty) {
-            quote!(PartialEq, ::serde::Serialize, ::serde::Deserialize,)
+            quote!(PartialEq, rt::serde::Serialize, rt::serde::Deserialize,)
+        } else {
+            quote!()
+        };
+        let serde_crate = if self.is_plain(ty) {
+            self.serde_crate()
         } else {
             quote!()
         };
@@ -42,7 +49,14 @@ impl Gen<'_> {
         } else {
             quote!(Default,)
         };
-        quote!(#[derive(Clone, #copy Debug, #default #plain)])
+        quote!(#[derive(Clone, #copy Debug, #default #plain)] #serde_crate)
+    }
+
+    /// `#[serde(crate = "::roar_runtime::serde")]`: serde's derives name the runtime's
+    /// re-export instead of a serde of the user's crate.
+    fn serde_crate(&self) -> TokenStream {
+        let path = format!("{}::serde", self.runtime.text());
+        quote!(#[serde(crate = #path)])
     }
 
     fn has_identifier_field(&self, id: TypeId) -> bool {
@@ -85,7 +99,13 @@ impl Gen<'_> {
     fn type_def(&self, id: TypeId, def: &TypeDef) -> Result<TokenStream, CodegenError> {
         let name = &self.names.types[id.index()];
         let spec_name = &def.name;
-        let doc = format!(" `{spec_name}` of the spec.");
+        let kind = match &def.kind {
+            TypeKind::Struct { .. } => "struct",
+            TypeKind::Newtype { .. } => "newtype",
+            TypeKind::Enum { .. } => "enum",
+            TypeKind::Opaque => "opaque type",
+        };
+        let doc = self.doc("", def.span, &format!("{kind} `{spec_name}`"));
         Ok(match &def.kind {
             TypeKind::Struct { fields } => {
                 let derives = self.derives(id);
@@ -94,26 +114,27 @@ impl Gen<'_> {
                 for (f, field) in idents.iter().zip(fields) {
                     let ty = self.rust_type(field.ty)?;
                     let rename = serde_rename(self.is_plain(Type::Named(id)), &field.name, f);
-                    decls.push(quote!(#rename pub #f: #ty));
+                    let field_doc = self.doc("", field.span, &format!("field `{}`", field.name));
+                    decls.push(quote!(#field_doc #rename pub #f: #ty));
                 }
                 let spec_fields = fields.iter().map(|f| &f.name);
                 let spec_fields2 = spec_fields.clone();
                 let default = self.manual_default(id, fields)?;
                 quote! {
-                    #[doc = #doc]
+                    #doc
                     #derives
                     pub struct #name { #(#decls,)* }
 
                     #default
 
-                    impl support::SpecValue for #name {
+                    impl rt::spec::SpecValue for #name {
                         fn to_value(&self) -> rt::Value {
                             rt::Value::structure(#spec_name, &[#((#spec_fields, self.#idents.to_value())),*])
                         }
                         fn from_value(value: &rt::Value) -> Result<Self, rt::value::EvalError> {
-                            support::check_struct(value, #spec_name)?;
+                            rt::spec::check_struct(value, #spec_name)?;
                             Ok(#name {
-                                #(#idents: support::SpecValue::from_value(value.field(#spec_fields2)?)?,)*
+                                #(#idents: rt::spec::SpecValue::from_value(value.field(#spec_fields2)?)?,)*
                             })
                         }
                     }
@@ -133,18 +154,18 @@ impl Gen<'_> {
                 };
                 let base = self.rust_type(*base)?;
                 quote! {
-                    #[doc = #doc]
+                    #doc
                     #derives
                     #ordered
                     #transparent
                     pub struct #name(pub #base);
 
-                    impl support::SpecValue for #name {
+                    impl rt::spec::SpecValue for #name {
                         fn to_value(&self) -> rt::Value {
                             self.0.to_value()
                         }
                         fn from_value(value: &rt::Value) -> Result<Self, rt::value::EvalError> {
-                            support::SpecValue::from_value(value).map(#name)
+                            rt::spec::SpecValue::from_value(value).map(#name)
                         }
                     }
                 }
@@ -159,19 +180,22 @@ impl Gen<'_> {
                 let spec_values: Vec<&String> = values.iter().map(|v| &v.name).collect();
                 let decls = idents
                     .iter()
-                    .zip(&spec_values)
+                    .zip(values)
                     .enumerate()
-                    .map(|(i, (v, spec))| {
+                    .map(|(i, (v, value))| {
                         let default = if i == 0 { quote!(#[default]) } else { quote!() };
-                        let rename = serde_rename(true, spec, v);
-                        quote!(#default #rename #v)
+                        let rename = serde_rename(true, &value.name, v);
+                        let doc = self.doc("", value.span, &format!("value `{}`", value.name));
+                        quote!(#doc #default #rename #v)
                     });
+                let serde_crate = self.serde_crate();
                 quote! {
-                    #[doc = #doc]
-                    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, ::serde::Serialize, ::serde::Deserialize)]
+                    #doc
+                    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, rt::serde::Serialize, rt::serde::Deserialize)]
+                    #serde_crate
                     pub enum #name { #(#decls,)* }
 
-                    impl support::SpecValue for #name {
+                    impl rt::spec::SpecValue for #name {
                         fn to_value(&self) -> rt::Value {
                             let variant = match self { #(#name::#idents => #spec_values,)* };
                             rt::Value::enumeration(#spec_name, variant)
@@ -180,21 +204,24 @@ impl Gen<'_> {
                             match value {
                                 rt::Value::Enum { ty, variant } if &**ty == #spec_name => match &**variant {
                                     #(#spec_values => Ok(#name::#idents),)*
-                                    _ => Err(support::mismatch(#spec_name, value)),
+                                    _ => Err(rt::spec::mismatch(#spec_name, value)),
                                 },
-                                _ => Err(support::mismatch(#spec_name, value)),
+                                _ => Err(rt::spec::mismatch(#spec_name, value)),
                             }
                         }
                     }
                 }
             }
             TypeKind::Opaque => {
-                let doc = format!(
-                    " `{spec_name}` of the spec, an opaque type: it carries any `Send + Sync` \
-                     value of yours, which [`{name}::get`] gives back. Its default holds `()`."
+                let summary = format!(
+                    " It carries any `Send + Sync` value of yours, which [`{name}::get`] gives \
+                     back. Its default holds `()`."
                 );
+                let origin = self.origin(def.span, &format!("opaque type `{spec_name}`"));
                 quote! {
-                    #[doc = #doc]
+                    #[doc = #origin]
+                    #[doc = ""]
+                    #[doc = #summary]
                     #[derive(Clone, Debug)]
                     pub struct #name(pub rt::Opaque);
 
@@ -215,14 +242,14 @@ impl Gen<'_> {
                         }
                     }
 
-                    impl support::SpecValue for #name {
+                    impl rt::spec::SpecValue for #name {
                         fn to_value(&self) -> rt::Value {
                             rt::Value::Opaque(self.0.clone())
                         }
                         fn from_value(value: &rt::Value) -> Result<Self, rt::value::EvalError> {
                             match value {
                                 rt::Value::Opaque(o) if o.type_name() == #spec_name => Ok(#name(o.clone())),
-                                _ => Err(support::mismatch(#spec_name, value)),
+                                _ => Err(rt::spec::mismatch(#spec_name, value)),
                             }
                         }
                     }
@@ -254,9 +281,9 @@ impl Gen<'_> {
                 .map(|p| self.param_type(p.ty))
                 .collect::<Result<Vec<_>, _>>()?;
             let ret = self.rust_type(f.ret)?;
-            let doc = format!(" `{}` of the spec.", f.name);
+            let doc = self.doc("", f.span, &format!("function `{}`", f.name));
             methods.push(quote! {
-                #[doc = #doc]
+                #doc
                 fn #name(&self, #(#params: #types),*) -> #ret;
             });
         }
@@ -280,7 +307,7 @@ impl Gen<'_> {
             let mut args = Vec::new();
             for (slot, p) in slots.iter().zip(&f.params) {
                 let ty = self.rust_type(p.ty)?;
-                let value = quote!(support::arg::<#ty>(#slot)?);
+                let value = quote!(rt::spec::arg::<#ty>(#slot)?);
                 args.push(if self.by_value(p.ty) {
                     value
                 } else {
@@ -292,7 +319,7 @@ impl Gen<'_> {
                     let domain = ::std::sync::Arc::clone(domain);
                     move |args: &[rt::Value]| match args {
                         [#(#slots),*] => Ok(domain.#name(#(#args),*).to_value()),
-                        _ => Err(support::arity(#spec_name, #arity, args.len())),
+                        _ => Err(rt::spec::arity(#spec_name, #arity, args.len())),
                     }
                 })
             });
