@@ -40,7 +40,12 @@ fn point(x: f64, y: f64, z: f64) -> Point {
 #[tokio::test(start_paused = true)]
 async fn literals_build_the_values_recipes_send_and_actions_receive() {
     let hoist: &'static Hoist = Box::leak(Box::default());
-    let system = spec::agents(Euclid, hoist).spawn().expect("valid models");
+    let system = spec::agents(spec::Implementations {
+        domain: Euclid,
+        crane: hoist,
+    })
+    .spawn()
+    .expect("valid models");
     system
         .make(eq(var("dispatcher", "delivered"), val(true)))
         .await
@@ -71,7 +76,10 @@ async fn literals_build_the_values_recipes_send_and_actions_receive() {
 
 #[test]
 fn initial_values_may_be_literals_in_any_field_order() {
-    let agents = spec::agents(Euclid, Box::leak(Box::<Hoist>::default()) as &'static Hoist);
+    let agents = spec::agents(spec::Implementations {
+        domain: Euclid,
+        crane: Box::leak(Box::<Hoist>::default()) as &'static Hoist,
+    });
     let crane = &agents.models[0];
     let initial = |name: &str| {
         crane
