@@ -3699,3 +3699,271 @@ pub fn runtime_domain(domain: &::std::sync::Arc<impl Domain>) -> rt::Domain {
             },
         )
 }
+
+impl rt::goal::Equatable for Point {}
+
+/// The terms of the fields of a `point` term: `term.fields().x`.
+///
+/// From `specs/geometry.roar:3`, struct `point`.
+#[derive(Clone, Debug)]
+pub struct PointFields {
+    /// From `specs/geometry.roar:4`, field `x` of `point`.
+    pub x: rt::goal::Term<f64>,
+    /// From `specs/geometry.roar:4`, field `y` of `point`.
+    pub y: rt::goal::Term<f64>,
+    /// From `specs/geometry.roar:4`, field `z` of `point`.
+    pub z: rt::goal::Term<f64>,
+}
+
+impl rt::goal::HasFields for Point {
+    type Fields = PointFields;
+    fn fields(term: rt::goal::Term<Self>) -> PointFields {
+        PointFields {
+            x: term.clone().field("x"),
+            y: term.clone().field("y"),
+            z: term.clone().field("z"),
+        }
+    }
+}
+
+impl rt::goal::Equatable for Dist {}
+
+impl rt::goal::Numeric for Dist {}
+
+/// A number stands for the newtype in a goal, as a literal does in the
+/// spec.
+impl rt::goal::IntoTerm<Dist> for f64 {
+    fn into_term(self) -> rt::goal::Term<Dist> {
+        rt::goal::Term::from_value(self.to_value())
+    }
+}
+
+impl rt::goal::Equatable for Terrain {}
+
+impl rt::goal::Equatable for Orientation {}
+
+impl rt::goal::Equatable for Follower {}
+
+/// The domain's pure functions as terms, for typed goals:
+/// `functions::distance(pos::goal(), pos::current()).lt(1.0)`.
+pub mod functions {
+    /// `distance(..)` as a term of its arguments' terms.
+    ///
+    /// From `specs/geometry.roar:8`, function `distance`.
+    pub fn distance(
+        a: impl super::rt::goal::IntoTerm<super::Point>,
+        b: impl super::rt::goal::IntoTerm<super::Point>,
+    ) -> super::rt::goal::Term<super::Dist> {
+        super::rt::goal::Term::call(
+            "distance",
+            vec![
+                super::rt::goal::IntoTerm::into_term(a).expr().clone(),
+                super::rt::goal::IntoTerm::into_term(b).expr().clone()
+            ],
+        )
+    }
+}
+
+/// Typed handles on the variables of `2DMap`, for goals built outside the agents.
+///
+/// From `specs/2DMap.roar:3`, agent `2DMap`.
+pub mod _2dmap {
+    /// `2DMap::fresh` as a term.
+    ///
+    /// From `specs/2DMap.roar:4`, readable variable `fresh` of `2DMap`.
+    pub fn fresh() -> super::rt::goal::Term<bool> {
+        super::rt::goal::Term::var("2DMap", "fresh")
+    }
+}
+
+/// Typed handles on the variables of `2DPath`, for goals built outside the agents.
+///
+/// From `specs/2DPath.roar:2`, agent `2DPath`.
+pub mod _2dpath {
+    /// `2DPath::goal` as a term.
+    ///
+    /// From `specs/2DPath.roar:3`, controllable variable `goal` of `2DPath`.
+    pub fn goal() -> super::rt::goal::Term<super::Point> {
+        super::rt::goal::Term::var("2DPath", "goal")
+    }
+    /// `2DPath::planning` as a term.
+    ///
+    /// From `specs/2DPath.roar:4`, readable variable `planning` of `2DPath`.
+    pub fn planning() -> super::rt::goal::Term<bool> {
+        super::rt::goal::Term::var("2DPath", "planning")
+    }
+}
+
+/// Typed handles on the variables of `3DMap`, for goals built outside the agents.
+///
+/// From `specs/3DMap.roar:4`, agent `3DMap`.
+pub mod _3dmap {
+    /// `3DMap::isEmpty` as a term.
+    ///
+    /// From `specs/3DMap.roar:6`, readable variable `isEmpty` of `3DMap`.
+    pub fn is_empty() -> super::rt::goal::Term<bool> {
+        super::rt::goal::Term::var("3DMap", "isEmpty")
+    }
+    /// `3DMap::fresh` as a term.
+    ///
+    /// From `specs/3DMap.roar:7`, readable variable `fresh` of `3DMap`.
+    pub fn fresh() -> super::rt::goal::Term<bool> {
+        super::rt::goal::Term::var("3DMap", "fresh")
+    }
+    /// `3DMap::lastMerged` as a term.
+    ///
+    /// From `specs/3DMap.roar:8`, readable variable `lastMerged` of `3DMap`.
+    pub fn last_merged() -> super::rt::goal::Term<super::Point> {
+        super::rt::goal::Term::var("3DMap", "lastMerged")
+    }
+    /// `3DMap::threshold` as a term.
+    ///
+    /// From `specs/3DMap.roar:9`, readable variable `threshold` of `3DMap`.
+    pub fn threshold() -> super::rt::goal::Term<super::Dist> {
+        super::rt::goal::Term::var("3DMap", "threshold")
+    }
+}
+
+/// Typed handles on the variables of `3DPath`, for goals built outside the agents.
+///
+/// From `specs/3DPath.roar:2`, agent `3DPath`.
+pub mod _3dpath {
+    /// `3DPath::goal` as a term.
+    ///
+    /// From `specs/3DPath.roar:3`, controllable variable `goal` of `3DPath`.
+    pub fn goal() -> super::rt::goal::Term<super::Point> {
+        super::rt::goal::Term::var("3DPath", "goal")
+    }
+    /// `3DPath::planning` as a term.
+    ///
+    /// From `specs/3DPath.roar:4`, readable variable `planning` of `3DPath`.
+    pub fn planning() -> super::rt::goal::Term<bool> {
+        super::rt::goal::Term::var("3DPath", "planning")
+    }
+}
+
+/// Typed handles on the variables of `control`, for goals built outside the agents.
+///
+/// From `specs/control.roar:5`, agent `control`.
+pub mod control {
+    /// `control::tracker` as a term.
+    ///
+    /// From `specs/control.roar:6`, readable variable `tracker` of `control`.
+    pub fn tracker() -> super::rt::goal::Term<super::Follower> {
+        super::rt::goal::Term::var("control", "tracker")
+    }
+}
+
+/// Typed handles on the variables of `laser2D`, for goals built outside the agents.
+///
+/// From `specs/laser2D.roar:3`, agent `laser2D`.
+pub mod laser2d {
+    /// `laser2D::scanning` as a term.
+    ///
+    /// From `specs/laser2D.roar:4`, readable variable `scanning` of `laser2D`.
+    pub fn scanning() -> super::rt::goal::Term<bool> {
+        super::rt::goal::Term::var("laser2D", "scanning")
+    }
+}
+
+/// Typed handles on the variables of `nav`, for goals built outside the agents.
+///
+/// From `specs/nav.roar:3`, agent `nav`.
+pub mod nav {
+    /// `nav::selecting` as a term.
+    ///
+    /// From `specs/nav.roar:4`, readable variable `selecting` of `nav`.
+    pub fn selecting() -> super::rt::goal::Term<bool> {
+        super::rt::goal::Term::var("nav", "selecting")
+    }
+    /// `nav::mode` as a term.
+    ///
+    /// From `specs/nav.roar:4`, readable variable `mode` of `nav`.
+    pub fn mode() -> super::rt::goal::Term<super::Terrain> {
+        super::rt::goal::Term::var("nav", "mode")
+    }
+}
+
+/// Typed handles on the variables of `pos`, for goals built outside the agents.
+///
+/// From `specs/pos.roar:11`, agent `pos`.
+pub mod pos {
+    /// `pos::goal` as a term.
+    ///
+    /// From `specs/pos.roar:12`, controllable variable `goal` of `pos`.
+    pub fn goal() -> super::rt::goal::Term<super::Point> {
+        super::rt::goal::Term::var("pos", "goal")
+    }
+    /// `pos::current` as a term.
+    ///
+    /// From `specs/pos.roar:14`, readable variable `current` of `pos`.
+    pub fn current() -> super::rt::goal::Term<super::Point> {
+        super::rt::goal::Term::var("pos", "current")
+    }
+    /// `pos::goalThreshold` as a term.
+    ///
+    /// From `specs/pos.roar:15`, readable variable `goalThreshold` of `pos`.
+    pub fn goal_threshold() -> super::rt::goal::Term<super::Dist> {
+        super::rt::goal::Term::var("pos", "goalThreshold")
+    }
+    /// `pos::mode` as a term.
+    ///
+    /// From `specs/pos.roar:16`, readable variable `mode` of `pos`.
+    pub fn mode() -> super::rt::goal::Term<super::Terrain> {
+        super::rt::goal::Term::var("pos", "mode")
+    }
+}
+
+/// Typed handles on the variables of `stereo`, for goals built outside the agents.
+///
+/// From `specs/stereo.roar:4`, agent `stereo`.
+pub mod stereo {
+    /// `stereo::heading` as a term.
+    ///
+    /// From `specs/stereo.roar:6`, readable variable `heading` of `stereo`.
+    pub fn heading() -> super::rt::goal::Term<super::Orientation> {
+        super::rt::goal::Term::var("stereo", "heading")
+    }
+    /// `stereo::streaming` as a term.
+    ///
+    /// From `specs/stereo.roar:7`, readable variable `streaming` of `stereo`.
+    pub fn streaming() -> super::rt::goal::Term<bool> {
+        super::rt::goal::Term::var("stereo", "streaming")
+    }
+    /// `stereo::exposure` as a term.
+    ///
+    /// From `specs/stereo.roar:8`, readable variable `exposure` of `stereo`.
+    pub fn exposure() -> super::rt::goal::Term<f64> {
+        super::rt::goal::Term::var("stereo", "exposure")
+    }
+}
+
+/// Typed handles on the variables of `targetPos`, for goals built outside the agents.
+///
+/// From `specs/targetPos.roar:3`, agent `targetPos`.
+pub mod target_pos {
+    /// `targetPos::estimate` as a term.
+    ///
+    /// From `specs/targetPos.roar:4`, readable variable `estimate` of `targetPos`.
+    pub fn estimate() -> super::rt::goal::Term<super::Point> {
+        super::rt::goal::Term::var("targetPos", "estimate")
+    }
+    /// `targetPos::tracked` as a term.
+    ///
+    /// From `specs/targetPos.roar:4`, readable variable `tracked` of `targetPos`.
+    pub fn tracked() -> super::rt::goal::Term<bool> {
+        super::rt::goal::Term::var("targetPos", "tracked")
+    }
+}
+
+/// Typed handles on the variables of `travmap`, for goals built outside the agents.
+///
+/// From `specs/travmap.roar:3`, agent `travmap`.
+pub mod travmap {
+    /// `travmap::fresh` as a term.
+    ///
+    /// From `specs/travmap.roar:4`, readable variable `fresh` of `travmap`.
+    pub fn fresh() -> super::rt::goal::Term<bool> {
+        super::rt::goal::Term::var("travmap", "fresh")
+    }
+}

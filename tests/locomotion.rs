@@ -4,8 +4,7 @@
 //! `pos == goal` with goal 5 must plan `init` then `move`, and end with pos 5.
 
 use roar_codegen_cases::codegen_locomotion as loco;
-use roar_runtime::expr::build::{eq, val, var};
-use roar_runtime::{Event, Value, VarRef};
+use roar_runtime::{Event, Goal, Value, VarRef};
 
 struct NoFunctions;
 
@@ -14,13 +13,13 @@ impl loco::Domain for NoFunctions {}
 /// Issue 5's goal, `pos == goal`. `goal` is controllable, but `move`'s post
 /// (`goal == pos`) mentions it, so the planner reaches it through the tasks rather than
 /// by assigning `goal := pos` (LANGUAGE.md §10, Runtime).
-fn pos_equals_goal() -> roar_runtime::Expr {
-    eq(var("loco", "pos"), var("loco", "goal"))
+fn pos_equals_goal() -> Goal {
+    loco::loco::pos().eq(loco::loco::goal())
 }
 
 /// The same goal written as `move`'s post.
-fn goal_equals_pos() -> roar_runtime::Expr {
-    eq(var("loco", "goal"), var("loco", "pos"))
+fn goal_equals_pos() -> Goal {
+    loco::loco::goal().eq(loco::loco::pos())
 }
 
 fn plans(system: &roar_runtime::System) -> Vec<Vec<String>> {
@@ -44,7 +43,7 @@ async fn pos_equals_goal_plans_init_then_move_and_ends_at_the_goal() {
     .expect("the generated model is valid");
 
     system
-        .make(eq(var("loco", "goal"), val(5i64)))
+        .make(loco::loco::goal().eq(5))
         .await
         .expect("goal is controllable");
     system
@@ -94,7 +93,7 @@ async fn the_private_flag_is_not_readable_from_outside_and_init_runs_once() {
     .expect("the generated model is valid");
     for goal in [5i64, -3] {
         system
-            .make(eq(var("loco", "goal"), val(goal)))
+            .make(loco::loco::goal().eq(goal))
             .await
             .expect("goal is controllable");
         system.make(pos_equals_goal()).await.expect("reachable");
@@ -121,7 +120,7 @@ async fn goal_equals_pos_written_as_the_post_plans_the_same() {
     .spawn()
     .expect("the generated model is valid");
     system
-        .make(eq(var("loco", "goal"), val(5i64)))
+        .make(loco::loco::goal().eq(5))
         .await
         .expect("goal is controllable");
     system

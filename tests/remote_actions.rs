@@ -12,7 +12,6 @@ use std::sync::{Arc, Mutex};
 
 use remote::{ArmActions, ArmError, Grip, Point};
 use roar_codegen_cases::codegen_remote as remote;
-use roar_runtime::expr::build::{eq, val, var};
 use roar_runtime::remote::{ActionCall, ActionFailure, ActionForwarder};
 use roar_runtime::spec::SpecValue;
 use roar_runtime::{Failure, FailureKind, System, Value, VarRef};
@@ -113,18 +112,16 @@ struct Outcome {
 }
 
 /// Sets the arm's target, asks for `at == target`, then for a closed hand.
-async fn mission(system: &System, target: Value) -> Outcome {
+async fn mission(system: &System, target: Point) -> Outcome {
     system
-        .make(eq(var("arm", "target"), val(target)))
+        .make(remote::arm::target().eq(target))
         .await
         .expect("target is controllable");
     let mut result = system
-        .make(eq(var("arm", "at"), var("arm", "target")))
+        .make(remote::arm::at().eq(remote::arm::target()))
         .await;
     if result.is_ok() {
-        result = system
-            .make(eq(var("arm", "hand"), val(Grip::Closed.to_value())))
-            .await;
+        result = system.make(remote::arm::hand().eq(Grip::Closed)).await;
     }
     Outcome {
         result,
@@ -141,7 +138,7 @@ async fn mission(system: &System, target: Value) -> Outcome {
 }
 
 /// The mission on the real actions, then on forwarded ones: outcomes and robot calls.
-async fn direct_and_forwarded(target: Value) -> [(Outcome, Vec<String>); 2] {
+async fn direct_and_forwarded(target: Point) -> [(Outcome, Vec<String>); 2] {
     let direct_arm = Arc::new(Arm::default());
     let direct = remote::agents(remote::Implementations {
         domain: NoFunctions,
@@ -149,7 +146,7 @@ async fn direct_and_forwarded(target: Value) -> [(Outcome, Vec<String>); 2] {
     })
     .spawn()
     .expect("the generated model is valid");
-    let direct = mission(&direct, target.clone()).await;
+    let direct = mission(&direct, target).await;
 
     let robot = Arc::new(Arm::default());
     let wire = Wire {
@@ -186,7 +183,7 @@ impl ArmActions for ArcArm {
 #[tokio::test(start_paused = true)]
 async fn forwarded_actions_recover_from_a_spec_error_as_direct_calls_do() {
     let [(direct, direct_calls), (forwarded, robot_calls)] =
-        direct_and_forwarded(point(7.0, 1.0)).await;
+        direct_and_forwarded(Point { x: 7.0, y: 1.0 }).await;
     assert_eq!(direct.result, Ok(()), "slow reaches where fast is blocked");
     assert_eq!(direct.at, Some(point(7.0, 1.0)));
     assert_eq!(direct.hand, Some(Grip::Closed.to_value()));
@@ -210,7 +207,7 @@ async fn forwarded_actions_recover_from_a_spec_error_as_direct_calls_do() {
 #[tokio::test(start_paused = true)]
 async fn a_spec_error_fails_a_forwarded_mission_with_the_same_failure_tree() {
     let [(direct, direct_calls), (forwarded, robot_calls)] =
-        direct_and_forwarded(point(200.0, 0.0)).await;
+        direct_and_forwarded(Point { x: 200.0, y: 0.0 }).await;
     let failure = direct.result.as_ref().expect_err("out of reach");
     assert!(failure.mentions_error("arm::Out_of_reach"), "{failure}");
     assert_eq!(
@@ -241,7 +238,7 @@ async fn mission_answered(answer: Result<Value, ActionFailure>) -> Failure {
     })
     .spawn()
     .expect("the generated model is valid");
-    let outcome = mission(&system, point(1.0, 1.0)).await;
+    let outcome = mission(&system, Point { x: 1.0, y: 1.0 }).await;
     assert_eq!(outcome.at, Some(Point::default().to_value()), "not moved");
     outcome.result.expect_err("no recipe can reach the target")
 }
@@ -298,7 +295,7 @@ async fn after_a_lost_call_the_agent_recovers_through_a_recipe_that_takes_any_fa
     })
     .spawn()
     .expect("the generated model is valid");
-    let outcome = mission(&system, point(1.0, 1.0)).await;
+    let outcome = mission(&system, Point { x: 1.0, y: 1.0 }).await;
     assert_eq!(outcome.result, Ok(()));
     assert_eq!(outcome.at, Some(point(1.0, 1.0)));
     assert_eq!(

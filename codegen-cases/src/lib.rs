@@ -14,5 +14,103 @@
 //!
 //! A case that roarc rejects makes its module a `compile_error!` with the rendered
 //! diagnostics, so the build of this crate fails and says why.
+//!
+//! # Typed goals rustc refuses
+//!
+//! A goal built from the generated handles is checked where it is written, as the
+//! compiler checks a spec (`tests/goals.rs` runs goals that compile). Each example
+//! below must fail to compile; each is one change away from a line of this first one,
+//! which compiles, so that it fails for the reason it shows and not for its setup
+//! (stable rustdoc does not check the error code a `compile_fail` example names).
+//!
+//! ```
+//! use roar_codegen_cases::codegen_domain_types::{_3dmap as map, functions, Terrain};
+//! use roar_codegen_cases::codegen_locomotion::loco;
+//! use roar_runtime::Goal;
+//! let _: Goal = loco::goal().eq(5);
+//! let _: Goal = loco::pos().eq(5);
+//! fn ask(system: &roar_runtime::System) {
+//!     let _ = system.make(loco::goal().eq(5));
+//! }
+//! let _: Goal = loco::goal().eq(5).and(loco::pos().eq(5));
+//! let _: Goal = map::ground().eq(Terrain::Flat);
+//! let _: Goal = map::note().eq(map::note());
+//! let _ = map::seg().fields().start;
+//! let _ = functions::distance(map::r#move(), map::r#move());
+//! let _: Goal = map::reach().lt(map::reach());
+//! ```
+//!
+//! A misspelt variable has no handle:
+//!
+//! ```compile_fail,E0425
+//! use roar_codegen_cases::codegen_locomotion::loco;
+//! let _ = loco::gaol().eq(5);
+//! ```
+//!
+//! Nor has a private one (`loco`'s `init`): nothing outside the agent may name it.
+//!
+//! ```compile_fail,E0425
+//! use roar_codegen_cases::codegen_locomotion::loco;
+//! let _ = loco::init().eq(true);
+//! ```
+//!
+//! An `int` is not compared with a `bool`:
+//!
+//! ```compile_fail,E0277
+//! use roar_codegen_cases::codegen_locomotion::loco;
+//! let _ = loco::goal().eq(true);
+//! ```
+//!
+//! Only a `bool` term is a goal the mission may ask for:
+//!
+//! ```compile_fail,E0277
+//! use roar_codegen_cases::codegen_locomotion::loco;
+//! fn ask(system: &roar_runtime::System) {
+//!     let _ = system.make(loco::goal());
+//! }
+//! ```
+//!
+//! `&&` takes goals:
+//!
+//! ```compile_fail,E0277
+//! use roar_codegen_cases::codegen_locomotion::loco;
+//! let _ = loco::goal().eq(5).and(loco::pos());
+//! ```
+//!
+//! An enum is not ordered:
+//!
+//! ```compile_fail,E0277
+//! use roar_codegen_cases::codegen_domain_types::{_3dmap as map, Terrain};
+//! let _ = map::ground().lt(Terrain::Flat);
+//! ```
+//!
+//! An opaque value is not compared:
+//!
+//! ```compile_fail,E0277
+//! use roar_codegen_cases::codegen_domain_types::_3dmap as map;
+//! let _ = map::last().eq(map::last());
+//! ```
+//!
+//! A struct has only its own fields:
+//!
+//! ```compile_fail,E0609
+//! use roar_codegen_cases::codegen_domain_types::_3dmap as map;
+//! let _ = map::seg().fields().stat;
+//! ```
+//!
+//! A domain function takes its parameters' types (`distance(point, point)`):
+//!
+//! ```compile_fail,E0277
+//! use roar_codegen_cases::codegen_domain_types::{_3dmap as map, functions};
+//! let _ = functions::distance(map::reach(), map::r#move());
+//! ```
+//!
+//! A newtype is not its base: `dist` is compared with a `dist` or a number, not with a
+//! `double` term.
+//!
+//! ```compile_fail,E0277
+//! use roar_codegen_cases::codegen_domain_types::_3dmap as map;
+//! let _ = map::reach().lt(map::ratio());
+//! ```
 
 include!(concat!(env!("OUT_DIR"), "/cases.rs"));

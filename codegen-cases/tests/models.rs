@@ -5,7 +5,6 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use roar_runtime::expr::build::{eq, val, var};
 use roar_runtime::{Value, VarKind, VarRef};
 
 use roar_codegen_cases::golden_stereo_bench as stereo;
@@ -126,10 +125,7 @@ async fn a_recipe_body_calls_the_users_action_and_sets_the_variable() {
     .spawn()
     .expect("valid model");
     system
-        .make(eq(
-            var("stereo", "heading"),
-            val(Value::enumeration("orientation", "target")),
-        ))
+        .make(stereo::stereo::heading().eq(stereo::Orientation::Target))
         .await
         .expect("point_target through rotate_to_target");
     let heading = system.value(&VarRef::new("stereo", "heading")).await;

@@ -455,7 +455,19 @@ fn roarc_build_list_prints_the_rust_name_of_each_spec_item() {
             && line("agent arm").contains("Implementations::arm"),
         "{list}"
     );
-    assert!(line("struct point").ends_with("Point"), "{list}");
+    assert!(
+        line("struct point").ends_with("Point, PointFields"),
+        "{list}"
+    );
+    assert!(line("variable target").ends_with("arm::target()"), "{list}");
+    let loco = roarc(&["build", "--list", "tests/codegen/cases/locomotion.roar"]);
+    let loco = String::from_utf8_lossy(&loco.stdout);
+    assert!(
+        loco.lines()
+            .any(|l| l.trim_start().starts_with("variable init")
+                && l.ends_with("(private: no handle)")),
+        "{loco}"
+    );
     assert!(
         line("action reach").ends_with("ArmActions::reach"),
         "{list}"

@@ -9,6 +9,8 @@
 //! - [`transport`]: the same agents over several processes (Zenoh, `zenoh` feature).
 //! - [`failure`], [`record`]: failure trees and error contexts; decision events, their
 //!   JSON-lines recording and the constraint graph rebuilt from them.
+//! - [`goal`]: typed goals, the terms a mission builds from the generated handles
+//!   (`pos::current().eq(..)`), checked by rustc.
 //! - [`spec`]: what generated code needs beside the model ([`spec::SpecValue`], the
 //!   conversions of a spec's types to [`Value`]s), and [`serde`], re-exported so that
 //!   the generated types derive it with no dependency of the user's crate but this one.
@@ -24,6 +26,7 @@ pub mod context;
 mod directory;
 pub mod expr;
 pub mod failure;
+pub mod goal;
 mod mailbox;
 pub mod model;
 pub mod reasoner;
@@ -37,6 +40,7 @@ pub use constraint::{ConstraintId, ConstraintKind, LifeState};
 pub use context::{AgentError, RecipeContext};
 pub use expr::{Domain, Expr, VarRef};
 pub use failure::{ErrorContext, Failure, FailureKind};
+pub use goal::{Goal, Term};
 pub use mailbox::{LiveConstraint, Update};
 pub use model::{AgentModel, Condition, RecipeDecl, RecipeId, TaskDecl, TaskId, VarKind, recipe};
 pub use record::{ConstraintGraph, Event, Record, Recorder};

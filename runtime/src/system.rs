@@ -88,8 +88,9 @@ impl System {
         &self.directory.recorder
     }
 
-    /// The mission asks for `goal` once and waits until it holds or fails.
-    pub async fn make(&self, goal: Expr) -> Result<(), Failure> {
+    /// The mission asks for `goal` once and waits until it holds or fails. The goal is
+    /// an [`Expr`] or a typed [`crate::Goal`] built from the generated handles.
+    pub async fn make(&self, goal: impl Into<Expr>) -> Result<(), Failure> {
         let mut request = self.constrain(ConstraintKind::Make, goal)?;
         loop {
             match request.next_update().await {
@@ -103,7 +104,7 @@ impl System {
 
     /// The mission asks for `goal` to hold until it releases the returned handle; this
     /// returns when the goal first holds.
-    pub async fn ensure(&self, goal: Expr) -> Result<MissionConstraint, Failure> {
+    pub async fn ensure(&self, goal: impl Into<Expr>) -> Result<MissionConstraint, Failure> {
         let mut request = self.constrain(ConstraintKind::Ensure, goal)?;
         loop {
             match request.next_update().await {
@@ -120,10 +121,10 @@ impl System {
     pub fn constrain(
         &self,
         kind: ConstraintKind,
-        goal: Expr,
+        goal: impl Into<Expr>,
     ) -> Result<MissionConstraint, Failure> {
         let id = self.directory.next_id();
-        let goal = Arc::new(goal);
+        let goal = Arc::new(goal.into());
         let goal_text = goal.clone();
         let unsatisfiable = |reason: String| {
             Failure::new(

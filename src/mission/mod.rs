@@ -27,20 +27,19 @@ pub mod scenario;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
 
-use roar_runtime::expr::build::{call, eq, lt, val, var};
 use roar_runtime::record::{Event, Record};
 use roar_runtime::{
-    ConstraintId, ConstraintKind, Expr, Failure, FailureKind, LiveConstraint, MissionConstraint,
+    ConstraintId, ConstraintKind, Failure, FailureKind, Goal, LiveConstraint, MissionConstraint,
     System, Update,
 };
 use serde::Serialize;
 use tokio::sync::watch;
 
+use crate::agents::spec::{functions, pos, target_pos};
 use crate::agents::{Rover, TICK, with_functional_layer};
 use crate::sim::{
     Fault, FaultKind, FaultSchedule, FaultTransition, Pose, SimEvent, Simulator, World, Zone,
 };
-use roar_runtime::spec::SpecValue;
 
 pub use scenario::{SCENARIO_NAMES, Scenario, scenario, scenarios};
 
@@ -315,13 +314,13 @@ pub async fn operate(
         options.clock(TICK),
     ));
 
-    let goal = crate::agents::point(world.goal.x, world.goal.y).to_value();
+    let goal = crate::agents::point(world.goal.x, world.goal.y);
     let mut legs = 0;
     let (done_tx, done_rx) = watch::channel(false);
     let reach = async {
         let result = async {
             system
-                .make(eq(var("pos", "goal"), val(goal)))
+                .make(pos::goal().eq(goal))
                 .await
                 .map_err(|f| f.to_string())?;
             reach_goal(system, rover, time_limit, options, &mut legs).await
@@ -404,7 +403,7 @@ async fn keep_tracking(
         let asked = tokio::select! {
             biased;
             _ = done.wait_for(|d| *d) => return Ok(None),
-            asked = system.ensure(tracked_expr()) => asked,
+            asked = system.ensure(tracked_goal()) => asked,
         };
         match asked {
             Ok(mut held) => loop {
@@ -458,16 +457,13 @@ async fn kill_agents(
 }
 
 /// What the operator asks of `targetPos`.
-pub fn tracked_expr() -> Expr {
-    eq(var("targetPos", "tracked"), val(true))
+pub fn tracked_goal() -> Goal {
+    target_pos::tracked().eq(true)
 }
 
 /// `pos`'s task: `distance(goal, current) < goalThreshold`, as the spec writes it.
-pub fn reach_goal_expr() -> Expr {
-    lt(
-        call("distance", vec![var("pos", "goal"), var("pos", "current")]),
-        var("pos", "goalThreshold"),
-    )
+pub fn goal_reached() -> Goal {
+    functions::distance(pos::goal(), pos::current()).lt(pos::goal_threshold())
 }
 
 /// Asks pos for the goal, leg after leg, until it holds, a real failure, or the limit.
@@ -485,7 +481,7 @@ async fn reach_goal(
             return Err(format!("time limit of {time_limit} s reached"));
         }
         let mut request = system
-            .constrain(ConstraintKind::Make, reach_goal_expr())
+            .constrain(ConstraintKind::Make, goal_reached())
             .map_err(|f| f.to_string())?;
         let answer = tokio::time::timeout(options.clock(remaining), async {
             loop {

@@ -40,7 +40,11 @@ pub fn entries(model: &Model) -> Vec<Entry> {
             TypeKind::Enum { .. } => "enum",
             TypeKind::Opaque => "opaque",
         };
-        out.push(top(format!("{kind} {}", def.name), vec![ty.clone()]));
+        let mut rust = vec![ty.clone()];
+        if let Some(terms) = &names.field_terms[i] {
+            rust.push(terms.to_string());
+        }
+        out.push(top(format!("{kind} {}", def.name), rust));
         if let TypeKind::Struct { fields } = &def.kind {
             for (field, rust) in fields.iter().zip(&names.fields[i]) {
                 out.push(inner(
@@ -61,11 +65,15 @@ pub fn entries(model: &Model) -> Vec<Entry> {
     for (f, rust) in model.functions.iter().zip(&names.functions) {
         out.push(top(
             format!("function {}", f.name),
-            vec![format!("Domain::{rust}")],
+            vec![format!("Domain::{rust}"), format!("functions::{rust}")],
         ));
     }
-    for (agent, n) in model.agents.iter().zip(&names.agents) {
+    let agents = model.agents.iter().zip(&names.agents).zip(&names.handles);
+    for ((agent, n), (module, handles)) in agents {
         let mut rust = vec![n.model_fn.to_string()];
+        if handles.iter().any(Option::is_some) {
+            rust.push(format!("{module} (goal handles)"));
+        }
         if !agent.actions.is_empty() {
             rust.push(n.actions_trait.to_string());
             rust.push(format!("Implementations::{}", n.param));
@@ -74,6 +82,13 @@ pub fn entries(model: &Model) -> Vec<Entry> {
             rust.push(n.error.to_string());
         }
         out.push(top(format!("agent {}", agent.name), rust));
+        for (v, handle) in agent.vars.iter().zip(handles) {
+            let rust = match handle {
+                Some(handle) => format!("{module}::{handle}()"),
+                None => "(private: no handle)".to_string(),
+            };
+            out.push(inner(format!("variable {}", v.name), vec![rust]));
+        }
         for (e, rust) in agent.errors.iter().zip(&n.error_variants) {
             out.push(inner(
                 format!("error {}", e.name),

@@ -27,6 +27,7 @@
 
 mod agent;
 mod expr;
+mod goals;
 pub mod list;
 pub mod names;
 mod remote;
@@ -39,7 +40,7 @@ use proc_macro2::{Ident, TokenStream};
 use quote::quote;
 
 use crate::diagnostics::Span;
-use crate::model::{LocalId, Model, Type, TypeKind};
+use crate::model::{LocalId, Model, Type, TypeKind, VarKind};
 use crate::source::SourceDb;
 use names::{Namespace, ident, snake_case, upper_camel};
 
@@ -213,6 +214,12 @@ struct Names {
     /// The type parameter of `Implementations` for the domain.
     domain_impl: Ident,
     agents: Vec<AgentNames>,
+    /// Per struct type, the struct of its fields' terms (`PointFields`); `None` for
+    /// other types.
+    field_terms: Vec<Option<Ident>>,
+    /// Per agent, the module of its typed handles, and per variable its handle (`None`
+    /// for a private variable: nothing outside the agent may name it).
+    handles: Vec<(Ident, Vec<Option<Ident>>)>,
 }
 
 struct AgentNames {
@@ -234,6 +241,10 @@ struct AgentNames {
 
 /// Type-namespace names the module uses itself or that would shadow the prelude.
 const RESERVED_TYPES: &[&str] = &[
+    // The module's own aliases and modules (agents' handle modules share the namespace).
+    "rt",
+    "t",
+    "functions",
     "Agents",
     "Implementations",
     "AllActions",
@@ -370,6 +381,33 @@ impl Names {
             })
             .collect();
         let domain_impl = ident(&types_ns.claim("DomainImpl"));
+        // Claimed last, so that the names above stay what they were before typed goals.
+        let field_terms = model
+            .types
+            .iter()
+            .map(|t| match t.kind {
+                TypeKind::Struct { .. } => Some(ident(
+                    &types_ns.claim(&format!("{}Fields", upper_camel(&t.name))),
+                )),
+                _ => None,
+            })
+            .collect();
+        let handles = model
+            .agents
+            .iter()
+            .map(|a| {
+                let module = ident(&types_ns.claim(&snake_case(&a.name)));
+                let mut ns = Namespace::default();
+                let vars = a
+                    .vars
+                    .iter()
+                    .map(|v| {
+                        (v.kind != VarKind::Private).then(|| ident(&ns.claim(&snake_case(&v.name))))
+                    })
+                    .collect();
+                (module, vars)
+            })
+            .collect();
         Names {
             types,
             fields,
@@ -378,6 +416,8 @@ impl Names {
             function_params,
             domain_impl,
             agents,
+            field_terms,
+            handles,
         }
     }
 }
@@ -514,6 +554,7 @@ impl<'m> Gen<'m> {
             .collect::<Result<Vec<_>, _>>()?;
         let constructor = self.constructor()?;
         let remote = self.remote()?;
+        let goals = self.goals()?;
         let runtime = self.runtime.tokens()?;
         Ok(quote! {
             use #runtime as rt;
@@ -528,6 +569,7 @@ impl<'m> Gen<'m> {
             #constructor
             #remote
             #runtime_domain
+            #goals
         })
     }
 }
