@@ -486,3 +486,18 @@ fn roarc_build_list_prints_the_rust_name_of_each_spec_item() {
     let usage = roarc(&["build", "tests/codegen/cases/remote.roar"]);
     assert_eq!(usage.status.code(), Some(2), "neither `-o` nor `--list`");
 }
+
+#[test]
+fn the_builder_names_files_relative_to_the_crate_so_the_bytes_are_the_same_on_every_machine() {
+    // Cargo runs this test (and build scripts) in the compiler's directory with
+    // `CARGO_MANIFEST_DIR` set: an absolute path under it is named relative to it.
+    let absolute = roarc::Builder::new()
+        .spec_file(root().join("tests/codegen/cases/locomotion.roar"))
+        .cargo_directives(false)
+        .generate()
+        .expect("generates")
+        .code;
+    assert_eq!(absolute, generate(&["tests/codegen/cases/locomotion.roar"]));
+    assert!(absolute.contains("/// From `tests/codegen/cases/locomotion.roar:3`, agent `loco`."));
+    assert!(!absolute.contains(&*root().to_string_lossy()));
+}
