@@ -455,7 +455,19 @@ fn roarc_build_list_prints_the_rust_name_of_each_spec_item() {
             && line("agent arm").contains("Implementations::arm"),
         "{list}"
     );
-    assert!(line("struct point").ends_with("Point"), "{list}");
+    assert!(
+        line("struct point").ends_with("Point, PointFields"),
+        "{list}"
+    );
+    assert!(line("variable target").ends_with("arm::target()"), "{list}");
+    let loco = roarc(&["build", "--list", "tests/codegen/cases/locomotion.roar"]);
+    let loco = String::from_utf8_lossy(&loco.stdout);
+    assert!(
+        loco.lines()
+            .any(|l| l.trim_start().starts_with("variable init")
+                && l.ends_with("(private: no handle)")),
+        "{loco}"
+    );
     assert!(
         line("action reach").ends_with("ArmActions::reach"),
         "{list}"
@@ -473,4 +485,19 @@ fn roarc_build_list_prints_the_rust_name_of_each_spec_item() {
     assert!(failed.stdout.is_empty());
     let usage = roarc(&["build", "tests/codegen/cases/remote.roar"]);
     assert_eq!(usage.status.code(), Some(2), "neither `-o` nor `--list`");
+}
+
+#[test]
+fn the_builder_names_files_relative_to_the_crate_so_the_bytes_are_the_same_on_every_machine() {
+    // Cargo runs this test (and build scripts) in the compiler's directory with
+    // `CARGO_MANIFEST_DIR` set: an absolute path under it is named relative to it.
+    let absolute = roarc::Builder::new()
+        .spec_file(root().join("tests/codegen/cases/locomotion.roar"))
+        .cargo_directives(false)
+        .generate()
+        .expect("generates")
+        .code;
+    assert_eq!(absolute, generate(&["tests/codegen/cases/locomotion.roar"]));
+    assert!(absolute.contains("/// From `tests/codegen/cases/locomotion.roar:3`, agent `loco`."));
+    assert!(!absolute.contains(&*root().to_string_lossy()));
 }
