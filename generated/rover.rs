@@ -1586,20 +1586,20 @@ pub trait PosActions: Send + Sync + 'static {
     fn localise_in(
         &self,
         goal: Point,
-        within: Dist,
+        radius: Dist,
         keep: Terrain,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
     /// `localise_to` of the spec.
     fn localise_to(
         &self,
         goal: Point,
-        within: Dist,
+        radius: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
     /// `localise_giving_way` of the spec.
     fn localise_giving_way(
         &self,
         goal: Point,
-        within: Dist,
+        radius: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
 }
 
@@ -3154,7 +3154,7 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
     fn localise_in(
         &self,
         goal: Point,
-        within: Dist,
+        radius: Dist,
         keep: Terrain,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
         support::forward(
@@ -3162,7 +3162,7 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
             rt::remote::ActionCall::new(
                 "pos",
                 "localise_in",
-                vec![goal.to_value(), within.to_value(), keep.to_value()],
+                vec![goal.to_value(), radius.to_value(), keep.to_value()],
             ),
             PosError::from_name,
         )
@@ -3170,14 +3170,14 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
     fn localise_to(
         &self,
         goal: Point,
-        within: Dist,
+        radius: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
         support::forward(
             self.0.clone(),
             rt::remote::ActionCall::new(
                 "pos",
                 "localise_to",
-                vec![goal.to_value(), within.to_value()],
+                vec![goal.to_value(), radius.to_value()],
             ),
             PosError::from_name,
         )
@@ -3185,14 +3185,14 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
     fn localise_giving_way(
         &self,
         goal: Point,
-        within: Dist,
+        radius: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
         support::forward(
             self.0.clone(),
             rt::remote::ActionCall::new(
                 "pos",
                 "localise_giving_way",
-                vec![goal.to_value(), within.to_value()],
+                vec![goal.to_value(), radius.to_value()],
             ),
             PosError::from_name,
         )

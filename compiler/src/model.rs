@@ -317,6 +317,9 @@ pub struct Local {
 pub struct Stmt {
     pub kind: StmtKind,
     pub span: Span,
+    /// `within b`: a `double` in seconds; only on a statement that waits (a `make`, an
+    /// `ensure`, a `wait`, an action call or a recipe call, bare or as a `let` value).
+    pub within: Option<Expr>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -420,6 +423,8 @@ pub enum ExprKind {
         agent: AgentId,
         error: ErrorId,
     },
+    /// `roar::timeout`: a failure kind of the runtime, of type `failure`.
+    RuntimeFailure(RuntimeFailure),
     Constraint(Box<Constraint>),
 }
 
@@ -535,6 +540,7 @@ impl Expr {
                 args.iter().for_each(|a| a.hash_meaning(h));
             }
             K::Failure | K::NoFailure => {}
+            K::RuntimeFailure(kind) => kind.hash(h),
             K::Error { agent, error } => (agent, error).hash(h),
             K::Constraint(c) => {
                 c.kind.hash(h);
@@ -544,6 +550,54 @@ impl Expr {
         }
     }
 }
+
+/// The failure kinds of the runtime that a recipe's `Pre` may test, under the reserved
+/// agent name `roar` (`failure == roar::timeout`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum RuntimeFailure {
+    /// A statement's `within` bound expired.
+    Timeout,
+    /// A constraint was refused for a conflict no negotiation could lift.
+    Conflict,
+    /// An agent a constraint depends on is down.
+    AgentDown,
+    /// No plan, no recipe left, or a planner's budget exhausted.
+    NoPlan,
+    /// A recipe ended without its task's post-conditions.
+    PostNotReached,
+    /// The recipe's code panicked.
+    Panic,
+}
+
+impl RuntimeFailure {
+    pub const ALL: [RuntimeFailure; 6] = [
+        RuntimeFailure::Timeout,
+        RuntimeFailure::Conflict,
+        RuntimeFailure::AgentDown,
+        RuntimeFailure::NoPlan,
+        RuntimeFailure::PostNotReached,
+        RuntimeFailure::Panic,
+    ];
+
+    /// The name after `roar::`.
+    pub fn name(self) -> &'static str {
+        match self {
+            RuntimeFailure::Timeout => "timeout",
+            RuntimeFailure::Conflict => "conflict",
+            RuntimeFailure::AgentDown => "agent_down",
+            RuntimeFailure::NoPlan => "no_plan",
+            RuntimeFailure::PostNotReached => "post_not_reached",
+            RuntimeFailure::Panic => "panic",
+        }
+    }
+
+    pub fn named(name: &str) -> Option<RuntimeFailure> {
+        RuntimeFailure::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
+/// The reserved agent name of the runtime's failure kinds.
+pub const RUNTIME_AGENT: &str = "roar";
 
 fn all_same(a: &[Expr], b: &[Expr]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.same_as(y))

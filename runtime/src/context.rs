@@ -44,6 +44,7 @@
 //! | `set v e`            | `ctx.set("v", e).await?`                          |
 //! | `let p = plan(a, b)` | `let p = ctx.action(actions.plan(a, b)).await?;`  |
 //! | `r()`                | `ctx.call_recipe("r").await?`                     |
+//! | `s within b`         | `let within = ctx.within(b)?;` then `s` on `within.context()`, its future awaited by `within.run(...)` (`within.call_recipe("r")` for a recipe call) |
 //! | `fail(E)`            | `return Err(ctx.fail("E"))`                       |
 
 use std::collections::BTreeMap;
@@ -168,7 +169,13 @@ struct Inner {
     gate: watch::Receiver<bool>,
     directory: Arc<Directory>,
     book: Arc<dyn RecipeBook>,
+    /// The `within` statements this context runs inside, innermost last: each records
+    /// the constraints and assertions made under it, to withdraw them if it fails.
+    scopes: Vec<WithinScope>,
 }
+
+/// What one `within` statement has asked for so far.
+type WithinScope = Arc<std::sync::Mutex<Vec<ConstraintId>>>;
 
 pub(crate) struct ContextParts {
     pub agent: Arc<str>,
@@ -199,25 +206,64 @@ impl RecipeContext {
                 gate: p.gate,
                 directory: p.directory,
                 book: p.book,
+                scopes: Vec::new(),
             }),
         }
     }
 
     /// The same run with another gate (the `end` block runs even when paused).
     pub(crate) fn with_gate(&self, gate: watch::Receiver<bool>) -> Self {
+        self.derived(gate, self.inner.scopes.clone())
+    }
+
+    fn derived(&self, gate: watch::Receiver<bool>, scopes: Vec<WithinScope>) -> Self {
         let i = &self.inner;
-        RecipeContext::new(ContextParts {
-            agent: i.agent.clone(),
-            task: i.task.clone(),
-            recipe: i.recipe.clone(),
-            run: i.run,
-            serving: i.serving,
-            avoid: i.avoid.clone(),
-            to_agent: i.to_agent.clone(),
-            view: i.view.clone(),
-            gate,
-            directory: i.directory.clone(),
-            book: i.book.clone(),
+        RecipeContext {
+            inner: Arc::new(Inner {
+                agent: i.agent.clone(),
+                task: i.task.clone(),
+                recipe: i.recipe.clone(),
+                run: i.run,
+                serving: i.serving,
+                avoid: i.avoid.clone(),
+                to_agent: i.to_agent.clone(),
+                view: i.view.clone(),
+                gate,
+                directory: i.directory.clone(),
+                book: i.book.clone(),
+                scopes,
+            }),
+        }
+    }
+
+    /// Notes a constraint or assertion in every `within` scope it is made under.
+    fn record(&self, id: ConstraintId) {
+        for scope in &self.inner.scopes {
+            scope.lock().unwrap_or_else(|e| e.into_inner()).push(id);
+        }
+    }
+
+    /// `s within b` (LANGUAGE.md §7.1): the bound `seconds` on the runtime's clock,
+    /// from now. Run the statement's future with [`Within::run`] on
+    /// [`Within::context`]. A bound that is no finite number of seconds at least 0 has
+    /// no value: the statement fails at once (`Unsatisfiable`, the bound as reason).
+    pub fn within(&self, seconds: f64) -> Result<Within, Failure> {
+        let limit = Duration::try_from_secs_f64(seconds).map_err(|_| {
+            self.failure(FailureKind::Unsatisfiable {
+                reasons: vec![format!(
+                    "`within {seconds}`: a bound is a finite number of seconds, at least 0"
+                )],
+            })
+        })?;
+        // A bound too far to be an instant of the clock never expires.
+        let deadline = tokio::time::Instant::now().checked_add(limit);
+        let scope = WithinScope::default();
+        let mut scopes = self.inner.scopes.clone();
+        scopes.push(scope.clone());
+        Ok(Within {
+            ctx: self.derived(self.inner.gate.clone(), scopes),
+            deadline,
+            scope,
         })
     }
 
@@ -313,6 +359,7 @@ impl RecipeContext {
             goal
         };
         let id = self.inner.directory.next_id();
+        self.record(id);
         let goal = Arc::new(goal);
         let target = target.unwrap_or_else(|| agent.clone());
         if kind == ConstraintKind::Make && self.answered_at_once(id, &target, &goal).await {
@@ -385,6 +432,7 @@ impl RecipeContext {
     pub async fn assert(&self, cond: Expr) -> Result<ConstraintId, Failure> {
         self.gated().await?;
         let id = self.inner.directory.next_id();
+        self.record(id);
         self.send(RecipeMsg::Assert {
             run: self.inner.run,
             id,
@@ -415,14 +463,6 @@ impl RecipeContext {
                 }
             }
             rx.changed().await.map_err(|_| self.down())?;
-        }
-    }
-
-    /// `wait (p)` bounded in time (tokio's clock): fails with a timeout.
-    pub async fn wait_within(&self, cond: Expr, limit: Duration) -> Result<(), Failure> {
-        match tokio::time::timeout(limit, self.wait(cond)).await {
-            Ok(r) => r,
-            Err(_) => Err(self.failure(FailureKind::Timeout)),
         }
     }
 
@@ -493,15 +533,81 @@ impl RecipeContext {
     /// the calling recipe.
     pub async fn call_recipe(&self, name: &str) -> Result<(), Failure> {
         self.gated().await?;
-        let Some((body, end)) = self.inner.book.recipe_named(name) else {
-            return Err(self.failure(FailureKind::Unsatisfiable {
-                reasons: vec![format!("`{}` has no recipe `{name}`", self.inner.agent)],
-            }));
-        };
+        let (body, end) = self.recipe_named(name)?;
         let result = Box::pin(body(self.clone())).await;
         if let Some(end) = end {
             Box::pin(end(self.clone())).await?;
         }
         result
+    }
+
+    fn recipe_named(&self, name: &str) -> Result<(RecipeFn, Option<RecipeFn>), Failure> {
+        self.inner.book.recipe_named(name).ok_or_else(|| {
+            self.failure(FailureKind::Unsatisfiable {
+                reasons: vec![format!("`{}` has no recipe `{name}`", self.inner.agent)],
+            })
+        })
+    }
+}
+
+/// One `within` statement under way (LANGUAGE.md §7.1): its deadline, and what the
+/// statement has asked for so far. A statement bounded this way that fails, by its
+/// deadline (`Timeout`) or otherwise, withdraws every constraint and assertion it made,
+/// those of a recipe it called included, before its failure goes on: a `let ok = make
+/// (p) within 2.0` that gave up leaves no constraint behind for the rest of the body.
+/// What it made and succeeded lives on as usual (an `ensure` held in time, the
+/// constraints of a called recipe that ended in time).
+pub struct Within {
+    ctx: RecipeContext,
+    /// `None`: beyond what the clock can represent, never reached.
+    deadline: Option<tokio::time::Instant>,
+    scope: WithinScope,
+}
+
+impl Within {
+    /// The context the bounded statement runs on: the recipe's, recording what it asks.
+    pub fn context(&self) -> RecipeContext {
+        self.ctx.clone()
+    }
+
+    /// Runs the statement's future until the deadline; at the deadline it is dropped
+    /// (an action is cancelled, a `wait` stops) and the statement fails with
+    /// `Timeout`.
+    pub async fn run<T>(
+        &self,
+        work: impl Future<Output = Result<T, Failure>>,
+    ) -> Result<T, Failure> {
+        let outcome = match self.deadline {
+            Some(deadline) => tokio::time::timeout_at(deadline, work)
+                .await
+                .unwrap_or_else(|_| Err(self.ctx.failure(FailureKind::Timeout))),
+            None => work.await,
+        };
+        if outcome.is_err() {
+            self.withdraw();
+        }
+        outcome
+    }
+
+    /// `r() within b`: the body of `r` is bounded; its `end` block runs however the
+    /// body ended, the deadline passed or not, as for any recipe.
+    pub async fn call_recipe(&self, name: &str) -> Result<(), Failure> {
+        self.ctx.gated().await?;
+        let (body, end) = self.ctx.recipe_named(name)?;
+        let result = self.run(Box::pin(body(self.ctx.clone()))).await;
+        if let Some(end) = end {
+            Box::pin(end(self.ctx.clone())).await?;
+        }
+        result
+    }
+
+    fn withdraw(&self) {
+        let made = std::mem::take(&mut *self.scope.lock().unwrap_or_else(|e| e.into_inner()));
+        for id in made {
+            let _ = self.ctx.send(RecipeMsg::Abort {
+                run: self.ctx.inner.run,
+                id,
+            });
+        }
     }
 }

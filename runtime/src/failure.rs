@@ -119,6 +119,25 @@ pub enum FailureKind {
     },
 }
 
+impl FailureKind {
+    /// The name a recipe's `Pre` tests this kind by, `roar::timeout` (LANGUAGE.md §7.2);
+    /// `None` for the kinds with names of their own (an action's error `A::E`) or none
+    /// (a constraint that failed is tested by its cause).
+    pub fn runtime_name(&self) -> Option<&'static str> {
+        Some(match self {
+            FailureKind::Timeout => "roar::timeout",
+            FailureKind::Conflict { .. } => "roar::conflict",
+            FailureKind::AgentDown { .. } => "roar::agent_down",
+            FailureKind::Unsatisfiable { .. } => "roar::no_plan",
+            FailureKind::PostConditionNotReached { .. } => "roar::post_not_reached",
+            FailureKind::Panic { .. } => "roar::panic",
+            FailureKind::ActionError { .. }
+            | FailureKind::AssertionViolated { .. }
+            | FailureKind::ConstraintFailed => return None,
+        })
+    }
+}
+
 impl fmt::Display for FailureKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -246,11 +265,12 @@ impl Failure {
             .collect()
     }
 
-    /// Whether `A::E` (or `E` raised by agent `A`) appears anywhere in the tree.
+    /// Whether `A::E` (or `E` raised by agent `A`), or a kind of the runtime named
+    /// `roar::timeout` and the like, appears anywhere in the tree.
     pub fn mentions_error(&self, error: &str) -> bool {
         self.nodes().iter().any(|n| match &n.kind {
             FailureKind::ActionError { error: e } => e == error,
-            _ => false,
+            kind => kind.runtime_name() == Some(error),
         })
     }
 
@@ -398,6 +418,11 @@ mod tests {
         ctx.push(top);
         assert!(ctx.failure_is(Some("stereo::Overexposed")));
         assert!(!ctx.failure_is(Some("3DPath::Path_not_found")));
+        // The tree's top is unsatisfiable: `roar::no_plan`, and nothing timed out.
+        assert!(ctx.failure_is(Some("roar::no_plan")));
+        assert!(!ctx.failure_is(Some("roar::timeout")));
         assert_eq!(ctx.failing_agents(), vec!["stereo".to_string()]);
+        ctx.push(Failure::new("pos", FailureKind::Timeout));
+        assert!(ctx.failure_is(Some("roar::timeout")));
     }
 }

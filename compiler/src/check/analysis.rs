@@ -50,6 +50,11 @@ pub(super) enum FailureTest {
         error: crate::model::ErrorId,
         holds: bool,
     },
+    /// `failure == roar::timeout` (`holds`) or its `!=`.
+    Kind {
+        kind: crate::model::RuntimeFailure,
+        holds: bool,
+    },
 }
 
 pub(super) fn failure_test(cond: &Expr) -> Option<FailureTest> {
@@ -72,6 +77,7 @@ pub(super) fn failure_test(cond: &Expr) -> Option<FailureTest> {
             error: *error,
             holds,
         }),
+        ExprKind::RuntimeFailure(kind) => Some(FailureTest::Kind { kind: *kind, holds }),
         _ => None,
     }
 }
@@ -86,7 +92,10 @@ pub(super) fn contradictory_failure_tests(
     let clash = |a: FailureTest, b: FailureTest| match (a, b) {
         (F::NoFailure { holds: x }, F::NoFailure { holds: y }) => x != y,
         (F::NoFailure { holds: true }, F::Error { holds: true, .. })
-        | (F::Error { holds: true, .. }, F::NoFailure { holds: true }) => true,
+        | (F::Error { holds: true, .. }, F::NoFailure { holds: true })
+        | (F::NoFailure { holds: true }, F::Kind { holds: true, .. })
+        | (F::Kind { holds: true, .. }, F::NoFailure { holds: true }) => true,
+        (F::Kind { kind: a, holds: x }, F::Kind { kind: b, holds: y }) => a == b && x != y,
         (
             F::Error {
                 agent: a,

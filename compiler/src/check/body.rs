@@ -62,7 +62,8 @@ pub(super) fn named_agents(e: &Expr, f: &mut impl FnMut(AgentId)) {
         | ExprKind::EnumValue { .. }
         | ExprKind::Failure
         | ExprKind::NoFailure
-        | ExprKind::Error { .. } => {}
+        | ExprKind::Error { .. }
+        | ExprKind::RuntimeFailure(_) => {}
     }
 }
 
@@ -220,14 +221,64 @@ impl<'a> Checker<'a> {
     ) -> Vec<model::Stmt> {
         let mut out = Vec::with_capacity(stmts.len());
         for stmt in stmts {
-            if let Some(kind) = self.stmt(cx, stmt, state) {
+            let kind = self.stmt(cx, stmt, state);
+            let within = match &stmt.within {
+                Some(w) => match self.within(cx, stmt, kind.as_ref(), w) {
+                    Some(bound) => Some(bound),
+                    None => continue,
+                },
+                None => None,
+            };
+            if let Some(kind) = kind {
                 out.push(model::Stmt {
                     kind,
                     span: stmt.span,
+                    within,
                 });
             }
         }
         out
+    }
+
+    /// `s within b`: E0511 unless `s` waits for something, E0410 unless `b` is a
+    /// `double`. `None` when either was reported.
+    fn within(
+        &mut self,
+        cx: &mut Cx,
+        stmt: &ast::Stmt,
+        kind: Option<&StmtKind>,
+        within: &ast::Within,
+    ) -> Option<Expr> {
+        let waits = |e: &Expr| match &e.kind {
+            ExprKind::Constraint(c) => c.kind != ConstraintKind::Assert,
+            ExprKind::ActionCall { .. } => true,
+            _ => false,
+        };
+        let allowed = match kind {
+            // Already reported: stay silent about the statement.
+            None => true,
+            Some(StmtKind::Constraint(c)) => c.kind != ConstraintKind::Assert,
+            Some(StmtKind::Wait(_) | StmtKind::RecipeCall(_)) => true,
+            Some(StmtKind::Call(e) | StmtKind::Let { value: e, .. }) => waits(e),
+            Some(StmtKind::Abort(_) | StmtKind::Set { .. } | StmtKind::Fail(_)) => false,
+        };
+        let bound = self.within_bound(cx, &within.bound);
+        if !allowed {
+            self.report(
+                Diagnostic::new(
+                    Code::WithinNotAllowed,
+                    "`within` bounds a statement that waits, and this one does not",
+                    within.span,
+                    "nothing to bound",
+                )
+                .with_secondary(stmt.span, "this statement ends at once")
+                .with_hint(
+                    "`within` follows a `make`, `ensure` or `wait`, an action call or a recipe call (bare or as the value of a `let`)",
+                ),
+            );
+            return None;
+        }
+        bound
     }
 
     fn stmt(&mut self, cx: &mut Cx, stmt: &ast::Stmt, state: &mut RecipeState) -> Option<StmtKind> {

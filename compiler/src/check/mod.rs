@@ -183,6 +183,23 @@ impl<'a> Checker<'a> {
             ));
             return false;
         }
+        if name.name == model::RUNTIME_AGENT {
+            // `roar::timeout` names the runtime's failure kinds: `roar` qualifies
+            // nothing of a spec.
+            self.report(
+                Diagnostic::new(
+                    Code::ReservedName,
+                    format!("`{}` is reserved for the runtime", name.name),
+                    name.span,
+                    "a reserved name",
+                )
+                .with_hint(format!(
+                    "`{}::timeout` and the like name the runtime's failure kinds: choose another name for this {what}",
+                    name.name
+                )),
+            );
+            return false;
+        }
         if let Some(&first) = self.globals.get(name.name.as_str()) {
             let span = self.global_span(first);
             self.duplicate(what, name, span);

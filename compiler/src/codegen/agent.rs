@@ -73,6 +73,16 @@ impl Gen<'_> {
                 }
             }
         };
+        // An agent with actions and no error has an uninhabited enum: matching on it is
+        // the whole body (`write_str(match *self {})` would be unreachable code).
+        let (formatter, display) = if spec.is_empty() {
+            (quote!(_f), quote!(match *self {}))
+        } else {
+            (
+                quote!(f),
+                quote!(f.write_str(match *self { #(#name::#variants => #full,)* })),
+            )
+        };
         let doc = format!(
             " The errors of `{}`, as its actions report them.",
             agent.name
@@ -99,8 +109,8 @@ impl Gen<'_> {
             }
 
             impl ::std::fmt::Display for #name {
-                fn fmt(&self, f: &mut ::std::fmt::Formatter<'_>) -> ::std::fmt::Result {
-                    f.write_str(match *self { #(#name::#variants => #full,)* })
+                fn fmt(&self, #formatter: &mut ::std::fmt::Formatter<'_>) -> ::std::fmt::Result {
+                    #display
                 }
             }
 
@@ -162,6 +172,7 @@ impl Gen<'_> {
     fn block_uses(&self, block: &[Stmt]) -> (bool, bool) {
         let (mut domain, mut actions) = (false, false);
         for stmt in block {
+            domain |= stmt.within.as_ref().is_some_and(calls_function);
             let exprs: Vec<&Expr> = match &stmt.kind {
                 StmtKind::Let { value, .. } | StmtKind::Set { value, .. } => vec![value],
                 StmtKind::Call(e) => vec![e],
@@ -433,18 +444,23 @@ impl Gen<'_> {
         recipe: &Recipe,
         used: &[crate::model::LocalId],
     ) -> Result<TokenStream, CodegenError> {
+        let bound = match &stmt.within {
+            Some(b) => Some(self.typed(b, Site::Body)?.tokens),
+            None => None,
+        };
+        let bound = bound.as_ref();
         Ok(match &stmt.kind {
             StmtKind::Constraint(c) => {
                 let term = self.term(&c.cond)?;
                 match c.kind {
-                    ConstraintKind::Make => quote!(ctx.make(#term).await?;),
-                    ConstraintKind::Ensure => quote!(ctx.ensure(#term).await?;),
+                    ConstraintKind::Make => awaited_stmt(quote!(ctx.make(#term)), bound),
+                    ConstraintKind::Ensure => awaited_stmt(quote!(ctx.ensure(#term)), bound),
                     ConstraintKind::Assert => quote!(ctx.assert(#term).await?;),
                 }
             }
             StmtKind::Wait(cond) => {
                 let term = self.term(cond)?;
-                quote!(ctx.wait(#term).await?;)
+                awaited_stmt(quote!(ctx.wait(#term)), bound)
             }
             StmtKind::Abort(x) => {
                 let x = self.typed(x, Site::Body)?.tokens;
@@ -457,7 +473,7 @@ impl Gen<'_> {
                 } else {
                     format_ident!("_{}", name.to_string().trim_start_matches("r#"))
                 };
-                let value = self.value(value)?;
+                let value = self.value(value, bound)?;
                 let ty = recipe
                     .locals
                     .get(local.index())
@@ -477,14 +493,20 @@ impl Gen<'_> {
                 };
                 quote!(ctx.set(#name, #value.to_value()).await?;)
             }
-            StmtKind::Call(e) => {
-                let value = self.value(e)?;
-                quote!(#value;)
-            }
+            StmtKind::Call(e) => match &e.kind {
+                ExprKind::ActionCall { .. } => awaited_stmt(self.action_call(e)?, bound),
+                _ => {
+                    let value = self.value(e, None)?;
+                    quote!(#value;)
+                }
+            },
             StmtKind::RecipeCall(r) => {
                 let agent = self.model.agent(id);
                 let name = &agent.recipe(*r).name;
-                quote!(ctx.call_recipe(#name).await?;)
+                match bound {
+                    None => quote!(ctx.call_recipe(#name).await?;),
+                    Some(b) => quote!(ctx.within(#b)?.call_recipe(#name).await?;),
+                }
             }
             StmtKind::Fail(_) => {
                 return Err(CodegenError::internal(
@@ -495,31 +517,40 @@ impl Gen<'_> {
     }
 
     /// The value of a `let` or a call statement: a constraint, an action call or a
-    /// pure expression.
-    fn value(&self, e: &Expr) -> Result<TokenStream, CodegenError> {
+    /// pure expression; `bound`: its `within`.
+    fn value(&self, e: &Expr, bound: Option<&TokenStream>) -> Result<TokenStream, CodegenError> {
         Ok(match &e.kind {
             ExprKind::Constraint(c) => {
                 let term = self.term(&c.cond)?;
                 match c.kind {
-                    ConstraintKind::Make => quote!(ctx.make(#term).await.is_ok()),
-                    ConstraintKind::Ensure => quote!(ctx.ensure(#term).await?),
+                    ConstraintKind::Make => {
+                        awaited(quote!(ctx.make(#term)), bound, quote!(.is_ok()))
+                    }
+                    ConstraintKind::Ensure => awaited(quote!(ctx.ensure(#term)), bound, quote!(?)),
                     ConstraintKind::Assert => quote!(ctx.assert(#term).await?),
                 }
             }
-            ExprKind::ActionCall {
-                agent,
-                action,
-                args,
-            } => {
-                let method = &self.names.agents[agent.index()].actions[action.index()];
-                let args = args
-                    .iter()
-                    .map(|a| self.typed(a, Site::Body).map(|x| x.tokens))
-                    .collect::<Result<Vec<_>, _>>()?;
-                quote!(ctx.action(actions.#method(#(#args),*)).await?)
-            }
+            ExprKind::ActionCall { .. } => awaited(self.action_call(e)?, bound, quote!(?)),
             _ => self.typed(e, Site::Body)?.tokens,
         })
+    }
+
+    /// `ctx.action(actions.f(args))`, the future of an action call.
+    fn action_call(&self, e: &Expr) -> Result<TokenStream, CodegenError> {
+        let ExprKind::ActionCall {
+            agent,
+            action,
+            args,
+        } = &e.kind
+        else {
+            return Err(CodegenError::internal("not an action call"));
+        };
+        let method = &self.names.agents[agent.index()].actions[action.index()];
+        let args = args
+            .iter()
+            .map(|a| self.typed(a, Site::Body).map(|x| x.tokens))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(quote!(ctx.action(actions.#method(#(#args),*))))
     }
 
     pub(super) fn constructor(&self) -> Result<TokenStream, CodegenError> {
@@ -587,6 +618,33 @@ impl Gen<'_> {
     }
 }
 
+/// A statement's future awaited, then `rest` (`?`, `.is_ok()`): as is, or under its
+/// `within` bound, in a block of its own where `ctx` is the bounded statement's context
+/// (the bound is read first, on the recipe's context).
+fn awaited(fut: TokenStream, bound: Option<&TokenStream>, rest: TokenStream) -> TokenStream {
+    match bound {
+        None => quote!(#fut.await #rest),
+        Some(b) => quote!({
+            let within = ctx.within(#b)?;
+            let ctx = within.context();
+            within.run(#fut).await #rest
+        }),
+    }
+}
+
+/// A statement's future awaited, its failure the body's: `fut.await?;`, or under its
+/// `within` bound as [`awaited`] does, its value dropped.
+fn awaited_stmt(fut: TokenStream, bound: Option<&TokenStream>) -> TokenStream {
+    match bound {
+        None => quote!(#fut.await?;),
+        Some(b) => quote!({
+            let within = ctx.within(#b)?;
+            let ctx = within.context();
+            within.run(#fut).await?;
+        }),
+    }
+}
+
 /// Whether a condition tests the special variable `failure`.
 fn uses_failure(e: &Expr) -> bool {
     match &e.kind {
@@ -617,6 +675,9 @@ fn used_locals(block: &[Stmt]) -> Vec<crate::model::LocalId> {
     }
     let mut out = Vec::new();
     for stmt in block {
+        if let Some(bound) = &stmt.within {
+            walk(bound, &mut out);
+        }
         match &stmt.kind {
             StmtKind::Constraint(c) => walk(&c.cond, &mut out),
             StmtKind::Wait(e) | StmtKind::Abort(e) | StmtKind::Call(e) => walk(e, &mut out),

@@ -293,7 +293,7 @@ impl Gen<'_> {
                     "an action call or a constraint inside an expression",
                 ));
             }
-            K::Failure | K::NoFailure | K::Error { .. } => match site {
+            K::Failure | K::NoFailure | K::Error { .. } | K::RuntimeFailure(_) => match site {
                 Site::Condition { .. } => {
                     return Err(CodegenError::internal("`failure` outside a comparison"));
                 }
@@ -566,6 +566,10 @@ impl Gen<'_> {
                 let name = self.error_path(*agent, *error);
                 quote!(Some(#name))
             }
+            ExprKind::RuntimeFailure(kind) => {
+                let name = runtime_failure_path(*kind);
+                quote!(Some(#name))
+            }
             _ => {
                 return Err(CodegenError::internal(
                     "`failure` compared with something else",
@@ -714,7 +718,7 @@ impl Gen<'_> {
                     "an action call or a constraint inside a term",
                 ));
             }
-            K::Failure | K::NoFailure | K::Error { .. } => {
+            K::Failure | K::NoFailure | K::Error { .. } | K::RuntimeFailure(_) => {
                 return Err(CodegenError::internal("`failure` outside a comparison"));
             }
         })
@@ -734,6 +738,10 @@ impl Gen<'_> {
             ExprKind::NoFailure => quote!(t::no_failure()),
             ExprKind::Error { agent, error } => {
                 let name = self.error_path(*agent, *error);
+                quote!(t::failure_is(#name))
+            }
+            ExprKind::RuntimeFailure(kind) => {
+                let name = runtime_failure_path(*kind);
                 quote!(t::failure_is(#name))
             }
             _ => {
@@ -761,6 +769,11 @@ impl Gen<'_> {
             _ => false,
         }
     }
+}
+
+/// `roar::timeout`: how error contexts name a failure kind of the runtime.
+fn runtime_failure_path(kind: crate::model::RuntimeFailure) -> String {
+    format!("{}::{}", crate::model::RUNTIME_AGENT, kind.name())
 }
 
 /// The precedence one step tighter, for right operands of left-associative operators.

@@ -65,6 +65,8 @@ codes! {
     UnknownTask = "E0308", "a task that the agent does not declare";
     PrivateVariable = "E0309", "another agent's private variable";
     UnknownVariable = "E0310", "a variable that the agent does not declare";
+    ReservedName = "E0311", "a name the language reserves";
+    UnknownFailureKind = "E0312", "a failure kind the runtime does not have";
     // Types (LANGUAGE.md §3, §8).
     TypeMismatch = "E0400", "a value of another type than the one expected";
     WrongArity = "E0401", "a call with the wrong number of arguments";
@@ -76,6 +78,7 @@ codes! {
     NonConstantInit = "E0407", "a variable's initial value that is not a constant";
     EmptyEnum = "E0408", "an enum without values";
     StructLiteral = "E0409", "a struct literal that does not give each field of a struct once";
+    WithinNotDouble = "E0410", "a `within` bound that is not a `double`";
     // Statements, constraints and recipes (LANGUAGE.md §5 to §8).
     SetForeignVariable = "E0500", "`set` on another agent's variable or on a local";
     ConstraintWithoutTarget = "E0501", "a constraint that names no agent variable";
@@ -88,6 +91,7 @@ codes! {
     PrimitiveInExpression = "E0508", "`make`, `ensure`, `wait`, `assert` used inside a condition";
     RecursiveRecipe = "E0509", "a recipe that calls itself, directly or not";
     SetReadOnly = "E0510", "`set` on a value that cannot be assigned";
+    WithinNotAllowed = "E0511", "`within` on a statement that does not wait";
     // Warnings (LANGUAGE.md §9).
     UnusedVariable = "W0001", "a variable or local that nothing reads";
     TaskWithoutRecipe = "W0002", "a task that no recipe implements";

@@ -246,6 +246,16 @@ pub struct Block {
 pub struct Stmt {
     pub kind: StmtKind,
     pub span: Span,
+    /// `within b`: the bound in seconds, and the span of `within b`. The parser takes
+    /// it after any statement; the checker says which statements can take one.
+    pub within: Option<Within>,
+}
+
+/// `within b` after a statement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Within {
+    pub bound: Expr,
+    pub span: Span,
 }
 
 #[derive(Clone, Debug, PartialEq)]

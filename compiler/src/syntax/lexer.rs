@@ -87,6 +87,18 @@ pub enum Token<'s> {
     None,
     #[token("failure")]
     Failure,
+    #[token("within")]
+    Within,
+    #[token("if")]
+    If,
+    #[token("else")]
+    Else,
+    #[token("while")]
+    While,
+    #[token("retry")]
+    Retry,
+    #[token("parallel")]
+    Parallel,
 
     // Contextual field names: names everywhere else.
     #[token("pre")]

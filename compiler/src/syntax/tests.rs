@@ -383,13 +383,15 @@ fn printed_listing_2_points_at_the_stray_brace_first() {
 #[test]
 fn every_keyword_and_punctuation_is_a_token() {
     let text = "agent task recipe struct newtype enum opaque action rules import make ensure wait \
-                assert abort let set fail true false none failure";
+                assert abort let set fail true false none failure within if else while retry \
+                parallel";
     use Token::*;
     assert_eq!(
         tokens(text),
         [
             Agent, Task, Recipe, Struct, Newtype, Enum, Opaque, Action, Rules, Import, Make,
-            Ensure, Wait, Assert, Abort, Let, Set, Fail, True, False, None, Failure
+            Ensure, Wait, Assert, Abort, Let, Set, Fail, True, False, None, Failure, Within, If,
+            Else, While, Retry, Parallel
         ]
     );
     assert_eq!(

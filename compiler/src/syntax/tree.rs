@@ -107,7 +107,18 @@ impl<'s> ParseState<'s> {
         Box::new(Stmt {
             kind,
             span: self.span(start, end),
+            within: None,
         })
+    }
+
+    /// `s within b`: the statement spans its bound too.
+    pub fn within(&self, mut stmt: Box<Stmt>, bound: Expr, start: usize, end: usize) -> Box<Stmt> {
+        stmt.span = self.span(stmt.span.start as usize, end);
+        stmt.within = Some(Within {
+            bound,
+            span: self.span(start, end),
+        });
+        stmt
     }
 
     pub fn block(&self, stmts: Vec<Stmt>, start: usize, end: usize) -> Box<Block> {

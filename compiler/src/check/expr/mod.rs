@@ -124,6 +124,27 @@ impl<'a> Checker<'a> {
         Some(value)
     }
 
+    /// The bound of `within b`: a `double` (an int literal converts), E0410 otherwise.
+    pub(super) fn within_bound(&mut self, cx: &mut Cx, e: &ast::Expr) -> Option<Expr> {
+        let mut value = self.expr(cx, e, Some(Type::Double))?;
+        if value.ty != Type::Double
+            && !operators::retype_literal(&self.types, &mut value, Type::Double)
+        {
+            let found = self.type_name(value.ty);
+            self.report(
+                Diagnostic::new(
+                    Code::WithinNotDouble,
+                    format!("a `within` bound is a `double` in seconds, found `{found}`"),
+                    e.span,
+                    format!("this is `{found}`"),
+                )
+                .with_hint("write the bound in seconds, e.g. `within 2.5`"),
+            );
+            return None;
+        }
+        Some(value)
+    }
+
     /// Resolves and types one expression. `expected` is a hint, not a check: callers
     /// that need a type use [`Checker::expect`].
     pub(super) fn expr(

@@ -8,7 +8,7 @@
 //! an operand of `==` and `!=` only, against `none` or an error, and only in a recipe's
 //! `Pre`: it is recognised here, before its operands are typed.
 
-use crate::diagnostics::{Code, Diagnostic, Span};
+use crate::diagnostics::{Code, Diagnostic, Span, closest};
 use crate::model::{self, BinaryOp, Expr, ExprKind, Type, UnaryOp};
 use crate::syntax::ast;
 
@@ -140,9 +140,22 @@ impl<'a> Checker<'a> {
         span: Span,
     ) -> Option<Expr> {
         let allowed = self.failure_allowed(cx, failure);
-        let value = self.expr(cx, other, Some(Type::Failure));
+        let value = match &other.kind {
+            ast::ExprKind::Path(path)
+                if path
+                    .qualifier
+                    .as_ref()
+                    .is_some_and(|q| q.name == model::RUNTIME_AGENT) =>
+            {
+                self.runtime_failure(path)
+            }
+            _ => self.expr(cx, other, Some(Type::Failure)),
+        };
         let value = value?;
-        if !matches!(value.kind, ExprKind::NoFailure | ExprKind::Error { .. }) {
+        if !matches!(
+            value.kind,
+            ExprKind::NoFailure | ExprKind::Error { .. } | ExprKind::RuntimeFailure(_)
+        ) {
             let found = self.type_name(value.ty);
             self.report(
                 Diagnostic::new(
@@ -172,6 +185,28 @@ impl<'a> Checker<'a> {
             Type::Bool,
             span,
         )
+    }
+
+    /// `roar::timeout`: one of the runtime's failure kinds (E0312 otherwise).
+    fn runtime_failure(&mut self, path: &ast::Path) -> Option<Expr> {
+        let name = path.name.name.as_str();
+        if let Some(kind) = model::RuntimeFailure::named(name) {
+            return typed(ExprKind::RuntimeFailure(kind), Type::Failure, path.span);
+        }
+        let kinds = model::RuntimeFailure::ALL.map(|k| k.name());
+        let listed: Vec<String> = kinds.iter().map(|k| format!("`roar::{k}`")).collect();
+        let mut d = Diagnostic::new(
+            Code::UnknownFailureKind,
+            format!("the runtime has no failure kind `roar::{name}`"),
+            path.name.span,
+            "unknown failure kind",
+        );
+        d = match closest(name, kinds.iter().copied()) {
+            Some(best) => d.with_hint(format!("did you mean `roar::{best}`?")),
+            None => d.with_hint(format!("the runtime's kinds are {}", listed.join(", "))),
+        };
+        self.report(d);
+        None
     }
 
     fn bool_operand(
