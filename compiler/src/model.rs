@@ -340,6 +340,48 @@ pub enum StmtKind {
     RecipeCall(RecipeId),
     /// `fail(E)`: end the recipe with the agent's error `E`.
     Fail(ErrorId),
+    /// `if (c) { then } else { otherwise }`: `c` read on the values at that point.
+    If {
+        cond: Expr,
+        then: Vec<Stmt>,
+        otherwise: Vec<Stmt>,
+    },
+}
+
+impl Stmt {
+    /// The blocks nested in this statement, in order.
+    pub fn blocks(&self) -> Vec<&[Stmt]> {
+        match &self.kind {
+            StmtKind::If {
+                then, otherwise, ..
+            } => vec![then, otherwise],
+            _ => Vec::new(),
+        }
+    }
+
+    /// The expressions this statement reads itself (its nested blocks aside), its
+    /// `within` bound included.
+    pub fn exprs(&self) -> Vec<&Expr> {
+        let mut out: Vec<&Expr> = self.within.iter().collect();
+        match &self.kind {
+            StmtKind::Constraint(c) => out.push(&c.cond),
+            StmtKind::Wait(e) | StmtKind::Abort(e) | StmtKind::Call(e) => out.push(e),
+            StmtKind::Let { value, .. } | StmtKind::Set { value, .. } => out.push(value),
+            StmtKind::If { cond, .. } => out.push(cond),
+            StmtKind::RecipeCall(_) | StmtKind::Fail(_) => {}
+        }
+        out
+    }
+}
+
+/// Calls `f` on every statement of `block` and of the blocks nested in it, outer first.
+pub fn each_stmt<'a>(block: &'a [Stmt], f: &mut impl FnMut(&'a Stmt)) {
+    for stmt in block {
+        f(stmt);
+        for inner in stmt.blocks() {
+            each_stmt(inner, f);
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

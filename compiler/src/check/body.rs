@@ -240,6 +240,19 @@ impl<'a> Checker<'a> {
         out
     }
 
+    /// A block inside a statement: its locals are visible to the end of it only.
+    fn nested_block(
+        &mut self,
+        cx: &mut Cx,
+        stmts: &[ast::Stmt],
+        state: &mut RecipeState,
+    ) -> Vec<model::Stmt> {
+        let outer = cx.locals.visible.clone();
+        let block = self.block(cx, stmts, state);
+        cx.locals.visible = outer;
+        block
+    }
+
     /// `s within b`: E0511 unless `s` waits for something, E0410 unless `b` is a
     /// `double`. `None` when either was reported.
     fn within(
@@ -260,7 +273,9 @@ impl<'a> Checker<'a> {
             Some(StmtKind::Constraint(c)) => c.kind != ConstraintKind::Assert,
             Some(StmtKind::Wait(_) | StmtKind::RecipeCall(_)) => true,
             Some(StmtKind::Call(e) | StmtKind::Let { value: e, .. }) => waits(e),
-            Some(StmtKind::Abort(_) | StmtKind::Set { .. } | StmtKind::Fail(_)) => false,
+            Some(
+                StmtKind::Abort(_) | StmtKind::Set { .. } | StmtKind::Fail(_) | StmtKind::If { .. },
+            ) => false,
         };
         let bound = self.within_bound(cx, &within.bound);
         if !allowed {
@@ -304,6 +319,20 @@ impl<'a> Checker<'a> {
             ast::StmtKind::Let { name, value } => self.let_stmt(cx, name, value, state),
             ast::StmtKind::Set { target, value } => self.set_stmt(cx, target, value),
             ast::StmtKind::Fail(path) => self.fail_stmt(cx, path).map(StmtKind::Fail),
+            ast::StmtKind::If {
+                cond,
+                then,
+                otherwise,
+            } => {
+                let cond = self.expect(cx, cond, Type::Bool);
+                let then = self.nested_block(cx, then, state);
+                let otherwise = self.nested_block(cx, otherwise, state);
+                Some(StmtKind::If {
+                    cond: cond?,
+                    then,
+                    otherwise,
+                })
+            }
             ast::StmtKind::Error => None,
         }
     }

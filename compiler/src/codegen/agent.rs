@@ -171,14 +171,13 @@ impl Gen<'_> {
     /// Whether a block calls pure functions (outside terms) and actions.
     fn block_uses(&self, block: &[Stmt]) -> (bool, bool) {
         let (mut domain, mut actions) = (false, false);
-        for stmt in block {
-            domain |= stmt.within.as_ref().is_some_and(calls_function);
-            let exprs: Vec<&Expr> = match &stmt.kind {
-                StmtKind::Let { value, .. } | StmtKind::Set { value, .. } => vec![value],
-                StmtKind::Call(e) => vec![e],
-                _ => vec![],
+        crate::model::each_stmt(block, &mut |stmt| {
+            // Conditions of constraints and waits are terms: they need no domain.
+            let values = match &stmt.kind {
+                StmtKind::Constraint(_) | StmtKind::Wait(_) => stmt.within.iter().collect(),
+                _ => stmt.exprs(),
             };
-            for e in exprs {
+            for e in values {
                 if let ExprKind::ActionCall { args, .. } = &e.kind {
                     actions = true;
                     domain |= args.iter().any(calls_function);
@@ -186,7 +185,7 @@ impl Gen<'_> {
                     domain |= calls_function(e);
                 }
             }
-        }
+        });
         (domain, actions)
     }
 
@@ -513,7 +512,59 @@ impl Gen<'_> {
                     "`fail` reached the statement emitter",
                 ));
             }
+            StmtKind::If {
+                cond,
+                then,
+                otherwise,
+            } => {
+                let test = self.typed(cond, Site::Body)?.tokens;
+                // Rust takes no struct literal bare in an `if` condition.
+                let test = if has_exterior_braces(&test) {
+                    quote!((#test))
+                } else {
+                    test
+                };
+                let then = self.nested(id, then, recipe, used)?;
+                match otherwise.as_slice() {
+                    [] => quote!(if #test { #then }),
+                    // `else if`, as written (clippy's `collapsible_else_if`).
+                    [
+                        inner @ Stmt {
+                            kind: StmtKind::If { .. },
+                            ..
+                        },
+                    ] => {
+                        let inner = self.stmt(id, inner, recipe, used)?;
+                        quote!(if #test { #then } else #inner)
+                    }
+                    _ => {
+                        let otherwise = self.nested(id, otherwise, recipe, used)?;
+                        quote!(if #test { #then } else { #otherwise })
+                    }
+                }
+            }
         })
+    }
+
+    /// The statements of a nested block; a `fail` returns the recipe's failure, and
+    /// what follows it in the block is not emitted (it would be dead code).
+    fn nested(
+        &self,
+        id: AgentId,
+        block: &[Stmt],
+        recipe: &Recipe,
+        used: &[crate::model::LocalId],
+    ) -> Result<TokenStream, CodegenError> {
+        let mut out = Vec::new();
+        for stmt in block {
+            if let StmtKind::Fail(error) = &stmt.kind {
+                let name = &self.model.agent(id).errors[error.index()].name;
+                out.push(quote!(return Err(ctx.fail(#name));));
+                break;
+            }
+            out.push(self.stmt(id, stmt, recipe, used)?);
+        }
+        Ok(quote!(#(#out)*))
     }
 
     /// The value of a `let` or a call statement: a constraint, an action call or a
@@ -645,6 +696,14 @@ fn awaited_stmt(fut: TokenStream, bound: Option<&TokenStream>) -> TokenStream {
     }
 }
 
+/// Whether Rust tokens hold a braced group outside any parentheses: a struct literal
+/// that an `if` condition must parenthesise (and only then: rustc's `unused_parens`).
+fn has_exterior_braces(tokens: &TokenStream) -> bool {
+    tokens.clone().into_iter().any(|tree| {
+        matches!(tree, proc_macro2::TokenTree::Group(g) if g.delimiter() == proc_macro2::Delimiter::Brace)
+    })
+}
+
 /// Whether a condition tests the special variable `failure`.
 fn uses_failure(e: &Expr) -> bool {
     match &e.kind {
@@ -674,16 +733,10 @@ fn used_locals(block: &[Stmt]) -> Vec<crate::model::LocalId> {
         }
     }
     let mut out = Vec::new();
-    for stmt in block {
-        if let Some(bound) = &stmt.within {
-            walk(bound, &mut out);
+    crate::model::each_stmt(block, &mut |stmt| {
+        for e in stmt.exprs() {
+            walk(e, &mut out);
         }
-        match &stmt.kind {
-            StmtKind::Constraint(c) => walk(&c.cond, &mut out),
-            StmtKind::Wait(e) | StmtKind::Abort(e) | StmtKind::Call(e) => walk(e, &mut out),
-            StmtKind::Let { value, .. } | StmtKind::Set { value, .. } => walk(value, &mut out),
-            StmtKind::RecipeCall(_) | StmtKind::Fail(_) => {}
-        }
-    }
+    });
     out
 }

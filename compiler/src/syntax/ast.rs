@@ -273,6 +273,13 @@ pub enum StmtKind {
     Set { target: Path, value: Expr },
     /// `fail(E)` or `fail(A::E)`.
     Fail(Path),
+    /// `if (c) { ... } else { ... }`; `else if` is an `If` alone in `otherwise`, and a
+    /// missing `else` an empty one.
+    If {
+        cond: Expr,
+        then: Vec<Stmt>,
+        otherwise: Vec<Stmt>,
+    },
     /// Input the parser could not make sense of (already reported).
     Error,
 }

@@ -81,14 +81,32 @@ fn sexpr(e: &Expr) -> String {
 }
 
 fn stmt_sexpr(s: &Stmt) -> String {
-    match &s.kind {
+    let kind = match &s.kind {
         StmtKind::Expr(e) => sexpr(e),
         StmtKind::Abort(e) => format!("(abort {})", sexpr(e)),
         StmtKind::Let { name, value } => format!("(let {} {})", name.name, sexpr(value)),
         StmtKind::Set { target, value } => format!("(set {} {})", target.to_text(), sexpr(value)),
         StmtKind::Fail(p) => format!("(fail {})", p.to_text()),
+        StmtKind::If {
+            cond,
+            then,
+            otherwise,
+        } => format!(
+            "(if {} ({}) ({}))",
+            sexpr(cond),
+            block_sexpr(then),
+            block_sexpr(otherwise)
+        ),
         StmtKind::Error => "<error>".into(),
+    };
+    match &s.within {
+        Some(w) => format!("(within {} {kind})", sexpr(&w.bound)),
+        None => kind,
     }
+}
+
+fn block_sexpr(stmts: &[Stmt]) -> String {
+    stmts.iter().map(stmt_sexpr).collect::<Vec<_>>().join(" ")
 }
 
 /// The expression of `rules { e |- ; }`.
@@ -975,5 +993,24 @@ fn struct_literals_are_primaries_with_fields_in_the_order_written() {
     assert_eq!(
         body_of("set p point { x = 1.0 } wait (p == q)"),
         ["(set p (struct point (x 1.0)))", "(wait (== p q))"]
+    );
+}
+
+#[test]
+fn if_else_chains_and_within_suffixes_parse_as_statements() {
+    assert_eq!(
+        body_of("if (a) { set x 1 } else if (b) { wait (c) } else { fail E } set y 2"),
+        [
+            "(if a ((set x 1)) ((if b ((wait c)) ((fail E)))))",
+            "(set y 2)"
+        ]
+    );
+    assert_eq!(
+        body_of("make (p) within 2.0 let ok = f(x) within t * 2.0; r() within 1"),
+        [
+            "(within 2.0 (make p))",
+            "(within (* t 2.0) (let ok (call f x)))",
+            "(within 1 (call r))"
+        ]
     );
 }
