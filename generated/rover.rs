@@ -270,6 +270,7 @@ pub trait _2DMapActions: Send + Sync + 'static {
 
 /// The static model of `2DMap`, its recipes running on your implementations.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -358,6 +359,7 @@ pub fn _2dmap_model(actions: &::std::sync::Arc<impl _2DMapActions>) -> rt::Agent
 
 /// The body of recipe `segments_from_stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -382,6 +384,7 @@ async fn _2dmap_segments_from_stereo(
 
 /// The `end` block of recipe `segments_from_stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -396,6 +399,7 @@ async fn _2dmap_segments_from_stereo_end(
 
 /// The body of recipe `segments_from_laser`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -413,6 +417,7 @@ async fn _2dmap_segments_from_laser(
 
 /// The `end` block of recipe `segments_from_laser`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -476,6 +481,7 @@ pub trait _2DPathActions: Send + Sync + 'static {
 
 /// The static model of `2DPath`, its recipes running on your implementations.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -534,6 +540,7 @@ pub fn _2dpath_model(actions: &::std::sync::Arc<impl _2DPathActions>) -> rt::Age
 
 /// The body of recipe `avoidance`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -550,6 +557,7 @@ async fn _2dpath_avoidance(
 
 /// The `end` block of recipe `avoidance`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -622,6 +630,7 @@ pub trait _3DMapActions: Send + Sync + 'static {
 
 /// The static model of `3DMap`, its recipes running on your implementations.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -817,6 +826,7 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
 
 /// The body of recipe `reset_map`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -834,6 +844,7 @@ async fn _3dmap_reset_map(
 
 /// The body of recipe `look_around`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -859,6 +870,7 @@ async fn _3dmap_look_around(
 
 /// The body of recipe `merge_stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -883,6 +895,7 @@ async fn _3dmap_merge_stereo(
 
 /// The `end` block of recipe `merge_stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -948,6 +961,7 @@ pub trait _3DPathActions: Send + Sync + 'static {
 
 /// The static model of `3DPath`, its recipes running on your implementations.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1008,6 +1022,7 @@ pub fn _3dpath_model(actions: &::std::sync::Arc<impl _3DPathActions>) -> rt::Age
 
 /// The body of recipe `arc_selection`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1025,6 +1040,7 @@ async fn _3dpath_arc_selection(
 
 /// The `end` block of recipe `arc_selection`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1093,6 +1109,7 @@ pub trait ControlActions: Send + Sync + 'static {
 
 /// The static model of `control`, its recipes running on your implementations.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1213,6 +1230,7 @@ pub fn control_model(actions: &::std::sync::Arc<impl ControlActions>) -> rt::Age
 
 /// The body of recipe `track_arcs`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1229,6 +1247,7 @@ async fn control_track_arcs(
 
 /// The `end` block of recipe `track_arcs`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1245,6 +1264,7 @@ async fn control_track_arcs_end(
 
 /// The body of recipe `track_avoidance`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1261,6 +1281,7 @@ async fn control_track_avoidance(
 
 /// The `end` block of recipe `track_avoidance`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1325,6 +1346,7 @@ pub trait Laser2DActions: Send + Sync + 'static {
 
 /// The static model of `laser2D`, its recipes running on your implementations.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1380,6 +1402,7 @@ pub fn laser2d_model(actions: &::std::sync::Arc<impl Laser2DActions>) -> rt::Age
 
 /// The body of recipe `sweep_scans`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1396,6 +1419,7 @@ async fn laser2d_sweep_scans(
 
 /// The `end` block of recipe `sweep_scans`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1456,6 +1480,7 @@ pub trait NavActions: Send + Sync + 'static {
 
 /// The static model of `nav`, its recipes running on your implementations.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1513,6 +1538,7 @@ pub fn nav_model(actions: &::std::sync::Arc<impl NavActions>) -> rt::AgentModel 
 
 /// The body of recipe `select_from_travmap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1530,6 +1556,7 @@ async fn nav_select_from_travmap(
 
 /// The `end` block of recipe `select_from_travmap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1605,6 +1632,7 @@ pub trait PosActions: Send + Sync + 'static {
 
 /// The static model of `pos`, its recipes running on your implementations.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1993,6 +2021,7 @@ pub fn pos_model(
 
 /// The body of recipe `3DPath_reach_goal`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2043,6 +2072,7 @@ async fn pos_3dpath_reach_goal(
 
 /// The body of recipe `3DPath_reach_goal_planning_failed`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2059,6 +2089,7 @@ async fn pos_3dpath_reach_goal_planning_failed(
 
 /// The body of recipe `2DPath_reach_goal`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2109,6 +2140,7 @@ async fn pos_2dpath_reach_goal(
 
 /// The body of recipe `2DPath_reach_goal_any_ground`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2155,6 +2187,7 @@ async fn pos_2dpath_reach_goal_any_ground(
 
 /// The body of recipe `2DPath_reach_goal_without_stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2198,6 +2231,7 @@ async fn pos_2dpath_reach_goal_without_stereo(
 
 /// The body of recipe `2DPath_reach_goal_without_3dpath`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2307,6 +2341,7 @@ pub trait StereoActions: Send + Sync + 'static {
 
 /// The static model of `stereo`, its recipes running on your implementations.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2489,6 +2524,7 @@ pub fn stereo_model(actions: &::std::sync::Arc<impl StereoActions>) -> rt::Agent
 
 /// The body of recipe `rotate_forward`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2505,6 +2541,7 @@ async fn stereo_rotate_forward(
 
 /// The body of recipe `rotate_to_target`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2521,6 +2558,7 @@ async fn stereo_rotate_to_target(
 
 /// The body of recipe `capture`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2537,6 +2575,7 @@ async fn stereo_capture(
 
 /// The `end` block of recipe `capture`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2549,6 +2588,7 @@ async fn stereo_capture_end(ctx: rt::RecipeContext) -> Result<(), rt::Failure> {
 
 /// The body of recipe `adjust_exposure`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2567,6 +2607,7 @@ async fn stereo_adjust_exposure(
 
 /// The `end` block of recipe `adjust_exposure`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2627,6 +2668,7 @@ pub trait TargetPosActions: Send + Sync + 'static {
 
 /// The static model of `targetPos`, its recipes running on your implementations.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2698,6 +2740,7 @@ pub fn target_pos_model(
 
 /// The body of recipe `track_with_stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2722,6 +2765,7 @@ async fn target_pos_track_with_stereo(
 
 /// The `end` block of recipe `track_with_stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2788,6 +2832,7 @@ pub trait TravmapActions: Send + Sync + 'static {
 
 /// The static model of `travmap`, its recipes running on your implementations.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2881,6 +2926,7 @@ pub fn travmap_model(actions: &::std::sync::Arc<impl TravmapActions>) -> rt::Age
 
 /// The body of recipe `from_stereo_depth`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2898,6 +2944,7 @@ async fn travmap_from_stereo_depth(
 
 /// The `end` block of recipe `from_stereo_depth`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2912,6 +2959,7 @@ async fn travmap_from_stereo_depth_end(
 
 /// The body of recipe `without_stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2928,6 +2976,7 @@ async fn travmap_without_stereo(
 
 /// The `end` block of recipe `without_stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,

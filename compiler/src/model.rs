@@ -346,6 +346,10 @@ pub enum StmtKind {
         then: Vec<Stmt>,
         otherwise: Vec<Stmt>,
     },
+    /// `while (c) { body }`: `c` read before each iteration.
+    While { cond: Expr, body: Vec<Stmt> },
+    /// `retry (n) { body }`: `n` an `int`, read once.
+    Retry { count: Expr, body: Vec<Stmt> },
 }
 
 impl Stmt {
@@ -355,6 +359,7 @@ impl Stmt {
             StmtKind::If {
                 then, otherwise, ..
             } => vec![then, otherwise],
+            StmtKind::While { body, .. } | StmtKind::Retry { body, .. } => vec![body],
             _ => Vec::new(),
         }
     }
@@ -367,7 +372,9 @@ impl Stmt {
             StmtKind::Constraint(c) => out.push(&c.cond),
             StmtKind::Wait(e) | StmtKind::Abort(e) | StmtKind::Call(e) => out.push(e),
             StmtKind::Let { value, .. } | StmtKind::Set { value, .. } => out.push(value),
-            StmtKind::If { cond, .. } => out.push(cond),
+            StmtKind::If { cond, .. }
+            | StmtKind::While { cond, .. }
+            | StmtKind::Retry { count: cond, .. } => out.push(cond),
             StmtKind::RecipeCall(_) | StmtKind::Fail(_) => {}
         }
         out

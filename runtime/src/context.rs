@@ -256,14 +256,44 @@ impl RecipeContext {
             })
         })?;
         // A bound too far to be an instant of the clock never expires.
-        let deadline = tokio::time::Instant::now().checked_add(limit);
+        Ok(self.scope(tokio::time::Instant::now().checked_add(limit)))
+    }
+
+    /// A scope of statements that withdraws what they asked for if they fail, until
+    /// `deadline` (`None`: no deadline).
+    fn scope(&self, deadline: Option<tokio::time::Instant>) -> Within {
         let scope = WithinScope::default();
         let mut scopes = self.inner.scopes.clone();
         scopes.push(scope.clone());
-        Ok(Within {
+        Within {
             ctx: self.derived(self.inner.gate.clone(), scopes),
             deadline,
             scope,
+        }
+    }
+
+    /// The pause and cancel point of a loop's iteration (LANGUAGE.md §7.4): waits while
+    /// the run is suspended, and lets the other tasks run, so that a loop that waits
+    /// for nothing else can still be paused, cancelled or outlived by a bound.
+    pub async fn iteration(&self) -> Result<(), Failure> {
+        self.gated().await?;
+        tokio::task::yield_now().await;
+        Ok(())
+    }
+
+    /// `retry (n) { … }` (LANGUAGE.md §7.4): at most `n` attempts of the block, each in
+    /// a scope of its own; a count below 1 fails at once (`Unsatisfiable`).
+    pub fn retry(&self, count: i64) -> Result<Retry, Failure> {
+        if count < 1 {
+            return Err(self.failure(FailureKind::Unsatisfiable {
+                reasons: vec![format!("`retry ({count})`: a block is tried at least once")],
+            }));
+        }
+        Ok(Retry {
+            ctx: self.clone(),
+            left: count as u64,
+            done: false,
+            started: false,
         })
     }
 
@@ -547,6 +577,45 @@ impl RecipeContext {
                 reasons: vec![format!("`{}` has no recipe `{name}`", self.inner.agent)],
             })
         })
+    }
+}
+
+/// A `retry (n)` under way: how many attempts are left, and whether one succeeded.
+/// Generated code drives it: `while let Some(attempt) = retry.next().await? { …
+/// retry.settle(attempt.run(block).await)?; }`.
+pub struct Retry {
+    ctx: RecipeContext,
+    left: u64,
+    done: bool,
+    started: bool,
+}
+
+impl Retry {
+    /// The scope of the next attempt, after the loop's pause and cancel point; `None`
+    /// once an attempt succeeded.
+    pub async fn next(&mut self) -> Result<Option<Within>, Failure> {
+        if self.done || self.left == 0 {
+            return Ok(None);
+        }
+        if self.started {
+            self.ctx.iteration().await?;
+        }
+        self.started = true;
+        self.left -= 1;
+        Ok(Some(self.ctx.scope(None)))
+    }
+
+    /// The outcome of an attempt (whose scope withdrew what it asked for if it
+    /// failed): the failure of the last one allowed is the statement's.
+    pub fn settle(&mut self, outcome: Result<(), Failure>) -> Result<(), Failure> {
+        match outcome {
+            Ok(()) => {
+                self.done = true;
+                Ok(())
+            }
+            Err(failure) if self.left == 0 => Err(failure),
+            Err(_) => Ok(()),
+        }
     }
 }
 

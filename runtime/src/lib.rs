@@ -30,7 +30,7 @@ pub mod system;
 pub mod transport;
 
 pub use constraint::{ConstraintId, ConstraintKind, LifeState};
-pub use context::{AgentError, RecipeContext, Within};
+pub use context::{AgentError, RecipeContext, Retry, Within};
 pub use expr::{Domain, Expr, VarRef};
 pub use failure::{ErrorContext, Failure, FailureKind};
 pub use mailbox::{LiveConstraint, Update};

@@ -240,6 +240,25 @@ impl<'a> Checker<'a> {
         out
     }
 
+    /// The `n` of `retry (n)`: an `int` (E0411 otherwise).
+    fn retry_count(&mut self, cx: &mut Cx, count: &ast::Expr) -> Option<Expr> {
+        let value = self.expr(cx, count, Some(Type::Int))?;
+        if value.ty != Type::Int {
+            let found = self.type_name(value.ty);
+            self.report(
+                Diagnostic::new(
+                    Code::RetryCountNotInt,
+                    format!("a `retry` count is an `int`, found `{found}`"),
+                    count.span,
+                    format!("this is `{found}`"),
+                )
+                .with_hint("`retry (n)` runs its block at most `n` times: write a whole number"),
+            );
+            return None;
+        }
+        Some(value)
+    }
+
     /// A block inside a statement: its locals are visible to the end of it only.
     fn nested_block(
         &mut self,
@@ -271,7 +290,12 @@ impl<'a> Checker<'a> {
             // Already reported: stay silent about the statement.
             None => true,
             Some(StmtKind::Constraint(c)) => c.kind != ConstraintKind::Assert,
-            Some(StmtKind::Wait(_) | StmtKind::RecipeCall(_)) => true,
+            Some(
+                StmtKind::Wait(_)
+                | StmtKind::RecipeCall(_)
+                | StmtKind::While { .. }
+                | StmtKind::Retry { .. },
+            ) => true,
             Some(StmtKind::Call(e) | StmtKind::Let { value: e, .. }) => waits(e),
             Some(
                 StmtKind::Abort(_) | StmtKind::Set { .. } | StmtKind::Fail(_) | StmtKind::If { .. },
@@ -331,6 +355,19 @@ impl<'a> Checker<'a> {
                     cond: cond?,
                     then,
                     otherwise,
+                })
+            }
+            ast::StmtKind::While { cond, body } => {
+                let cond = self.expect(cx, cond, Type::Bool);
+                let body = self.nested_block(cx, body, state);
+                Some(StmtKind::While { cond: cond?, body })
+            }
+            ast::StmtKind::Retry { count, body } => {
+                let count = self.retry_count(cx, count);
+                let body = self.nested_block(cx, body, state);
+                Some(StmtKind::Retry {
+                    count: count?,
+                    body,
                 })
             }
             ast::StmtKind::Error => None,

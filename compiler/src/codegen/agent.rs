@@ -17,9 +17,11 @@ use crate::model::{
 };
 
 /// Lints that generated expressions may trip because the spec wrote them so
-/// (`init == false`, `x + 0`, `goal == goal`): the code mirrors the spec on purpose.
+/// (`init == false`, `x + 0`, `goal == goal`, `while (true)`): the code mirrors the spec
+/// on purpose.
 fn spec_lints() -> TokenStream {
     quote!(#[allow(
+        while_true,
         clippy::bool_comparison,
         clippy::eq_op,
         clippy::identity_op,
@@ -543,6 +545,40 @@ impl Gen<'_> {
                     }
                 }
             }
+            StmtKind::While { cond, body } => {
+                let test = self.typed(cond, Site::Body)?.tokens;
+                let test = if has_exterior_braces(&test) {
+                    quote!((#test))
+                } else {
+                    test
+                };
+                let (stmts, failed) = self.nested_parts(id, body, recipe, used)?;
+                // Every iteration ends at the pause and cancel point (none after a
+                // `fail`: the loop never gets there).
+                let end = match failed {
+                    Some(name) => quote!(return Err(ctx.fail(#name));),
+                    None => quote!(ctx.iteration().await?;),
+                };
+                let lp = quote!(while #test { #(#stmts)* #end });
+                match bound {
+                    None => lp,
+                    Some(_) => bounded(lp, bound),
+                }
+            }
+            StmtKind::Retry { count, body } => {
+                let n = self.typed(count, Site::Body)?.tokens;
+                let attempt = self.block_future(id, body, recipe, used)?;
+                bounded(
+                    quote! {
+                        let mut retry = ctx.retry(#n)?;
+                        while let Some(attempt) = retry.next().await? {
+                            let ctx = attempt.context();
+                            retry.settle(attempt.run(#attempt).await)?;
+                        }
+                    },
+                    bound,
+                )
+            }
         })
     }
 
@@ -555,16 +591,45 @@ impl Gen<'_> {
         recipe: &Recipe,
         used: &[crate::model::LocalId],
     ) -> Result<TokenStream, CodegenError> {
+        let (stmts, failed) = self.nested_parts(id, block, recipe, used)?;
+        let fail = failed.map(|name| quote!(return Err(ctx.fail(#name));));
+        Ok(quote!(#(#stmts)* #fail))
+    }
+
+    /// A nested block as a future of its own, `async { ...; Ok(()) }`: what a loop
+    /// repeats and a bound or a retry runs in a scope; a `fail` ends it with its error.
+    fn block_future(
+        &self,
+        id: AgentId,
+        block: &[Stmt],
+        recipe: &Recipe,
+        used: &[crate::model::LocalId],
+    ) -> Result<TokenStream, CodegenError> {
+        let (stmts, failed) = self.nested_parts(id, block, recipe, used)?;
+        let tail = match failed {
+            Some(name) => quote!(Err::<(), rt::Failure>(ctx.fail(#name))),
+            None => quote!(Ok::<(), rt::Failure>(())),
+        };
+        Ok(quote!(async { #(#stmts)* #tail }))
+    }
+
+    /// The statements of a block up to a `fail`, and the error it fails with.
+    fn nested_parts(
+        &self,
+        id: AgentId,
+        block: &[Stmt],
+        recipe: &Recipe,
+        used: &[crate::model::LocalId],
+    ) -> Result<(Vec<TokenStream>, Option<String>), CodegenError> {
         let mut out = Vec::new();
         for stmt in block {
             if let StmtKind::Fail(error) = &stmt.kind {
-                let name = &self.model.agent(id).errors[error.index()].name;
-                out.push(quote!(return Err(ctx.fail(#name));));
-                break;
+                let name = self.model.agent(id).errors[error.index()].name.clone();
+                return Ok((out, Some(name)));
             }
             out.push(self.stmt(id, stmt, recipe, used)?);
         }
-        Ok(quote!(#(#out)*))
+        Ok((out, None))
     }
 
     /// The value of a `let` or a call statement: a constraint, an action call or a
@@ -692,6 +757,23 @@ fn awaited_stmt(fut: TokenStream, bound: Option<&TokenStream>) -> TokenStream {
             let within = ctx.within(#b)?;
             let ctx = within.context();
             within.run(#fut).await?;
+        }),
+    }
+}
+
+/// A loop as a statement: in a block of its own, or under its `within` bound, as a
+/// future in the bound's scope.
+fn bounded(stmt: TokenStream, bound: Option<&TokenStream>) -> TokenStream {
+    match bound {
+        None => quote!({ #stmt }),
+        Some(b) => quote!({
+            let within = ctx.within(#b)?;
+            let ctx = within.context();
+            within.run(async {
+                #stmt
+                Ok::<(), rt::Failure>(())
+            })
+            .await?;
         }),
     }
 }

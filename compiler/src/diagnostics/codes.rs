@@ -79,6 +79,7 @@ codes! {
     EmptyEnum = "E0408", "an enum without values";
     StructLiteral = "E0409", "a struct literal that does not give each field of a struct once";
     WithinNotDouble = "E0410", "a `within` bound that is not a `double`";
+    RetryCountNotInt = "E0411", "a `retry` count that is not an `int`";
     // Statements, constraints and recipes (LANGUAGE.md §5 to §8).
     SetForeignVariable = "E0500", "`set` on another agent's variable or on a local";
     ConstraintWithoutTarget = "E0501", "a constraint that names no agent variable";

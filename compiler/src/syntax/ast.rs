@@ -280,6 +280,10 @@ pub enum StmtKind {
         then: Vec<Stmt>,
         otherwise: Vec<Stmt>,
     },
+    /// `while (c) { ... }`.
+    While { cond: Expr, body: Vec<Stmt> },
+    /// `retry (n) { ... }`.
+    Retry { count: Expr, body: Vec<Stmt> },
     /// Input the parser could not make sense of (already reported).
     Error,
 }

@@ -97,6 +97,12 @@ fn stmt_sexpr(s: &Stmt) -> String {
             block_sexpr(then),
             block_sexpr(otherwise)
         ),
+        StmtKind::While { cond, body } => {
+            format!("(while {} ({}))", sexpr(cond), block_sexpr(body))
+        }
+        StmtKind::Retry { count, body } => {
+            format!("(retry {} ({}))", sexpr(count), block_sexpr(body))
+        }
         StmtKind::Error => "<error>".into(),
     };
     match &s.within {
@@ -1012,5 +1018,9 @@ fn if_else_chains_and_within_suffixes_parse_as_statements() {
             "(within (* t 2.0) (let ok (call f x)))",
             "(within 1 (call r))"
         ]
+    );
+    assert_eq!(
+        body_of("while (n < 3) { retry (2) { f() } } within 9.0"),
+        ["(within 9.0 (while (< n 3) ((retry 2 ((call f))))))"]
     );
 }
