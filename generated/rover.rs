@@ -292,6 +292,7 @@ pub trait _2DMapActions: Send + Sync + 'static {
 ///
 /// From `specs/2DMap.roar:3`, agent `2DMap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -382,6 +383,7 @@ pub fn _2dmap_model(actions: &::std::sync::Arc<impl _2DMapActions>) -> rt::Agent
 ///
 /// From `specs/2DMap.roar:16`, recipe `segments_from_stereo` of `2DMap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -408,6 +410,7 @@ async fn _2dmap_segments_from_stereo(
 ///
 /// From `specs/2DMap.roar:16`, recipe `segments_from_stereo` of `2DMap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -424,6 +427,7 @@ async fn _2dmap_segments_from_stereo_end(
 ///
 /// From `specs/2DMap.roar:28`, recipe `segments_from_laser` of `2DMap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -443,6 +447,7 @@ async fn _2dmap_segments_from_laser(
 ///
 /// From `specs/2DMap.roar:28`, recipe `segments_from_laser` of `2DMap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -513,6 +518,7 @@ pub trait _2DPathActions: Send + Sync + 'static {
 ///
 /// From `specs/2DPath.roar:2`, agent `2DPath`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -573,6 +579,7 @@ pub fn _2dpath_model(actions: &::std::sync::Arc<impl _2DPathActions>) -> rt::Age
 ///
 /// From `specs/2DPath.roar:15`, recipe `avoidance` of `2DPath`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -591,6 +598,7 @@ async fn _2dpath_avoidance(
 ///
 /// From `specs/2DPath.roar:15`, recipe `avoidance` of `2DPath`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -671,6 +679,7 @@ pub trait _3DMapActions: Send + Sync + 'static {
 ///
 /// From `specs/3DMap.roar:4`, agent `3DMap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -868,6 +877,7 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
 ///
 /// From `specs/3DMap.roar:35`, recipe `reset_map` of `3DMap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -887,6 +897,7 @@ async fn _3dmap_reset_map(
 ///
 /// From `specs/3DMap.roar:45`, recipe `look_around` of `3DMap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -914,6 +925,7 @@ async fn _3dmap_look_around(
 ///
 /// From `specs/3DMap.roar:57`, recipe `merge_stereo` of `3DMap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -940,6 +952,7 @@ async fn _3dmap_merge_stereo(
 ///
 /// From `specs/3DMap.roar:57`, recipe `merge_stereo` of `3DMap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1013,6 +1026,7 @@ pub trait _3DPathActions: Send + Sync + 'static {
 ///
 /// From `specs/3DPath.roar:2`, agent `3DPath`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1075,6 +1089,7 @@ pub fn _3dpath_model(actions: &::std::sync::Arc<impl _3DPathActions>) -> rt::Age
 ///
 /// From `specs/3DPath.roar:16`, recipe `arc_selection` of `3DPath`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1094,6 +1109,7 @@ async fn _3dpath_arc_selection(
 ///
 /// From `specs/3DPath.roar:16`, recipe `arc_selection` of `3DPath`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1169,6 +1185,7 @@ pub trait ControlActions: Send + Sync + 'static {
 ///
 /// From `specs/control.roar:5`, agent `control`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1291,6 +1308,7 @@ pub fn control_model(actions: &::std::sync::Arc<impl ControlActions>) -> rt::Age
 ///
 /// From `specs/control.roar:24`, recipe `track_arcs` of `control`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1309,6 +1327,7 @@ async fn control_track_arcs(
 ///
 /// From `specs/control.roar:24`, recipe `track_arcs` of `control`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1327,6 +1346,7 @@ async fn control_track_arcs_end(
 ///
 /// From `specs/control.roar:36`, recipe `track_avoidance` of `control`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1345,6 +1365,7 @@ async fn control_track_avoidance(
 ///
 /// From `specs/control.roar:36`, recipe `track_avoidance` of `control`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1416,6 +1437,7 @@ pub trait Laser2DActions: Send + Sync + 'static {
 ///
 /// From `specs/laser2D.roar:3`, agent `laser2D`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1473,6 +1495,7 @@ pub fn laser2d_model(actions: &::std::sync::Arc<impl Laser2DActions>) -> rt::Age
 ///
 /// From `specs/laser2D.roar:15`, recipe `sweep_scans` of `laser2D`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1491,6 +1514,7 @@ async fn laser2d_sweep_scans(
 ///
 /// From `specs/laser2D.roar:15`, recipe `sweep_scans` of `laser2D`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1558,6 +1582,7 @@ pub trait NavActions: Send + Sync + 'static {
 ///
 /// From `specs/nav.roar:3`, agent `nav`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1617,6 +1642,7 @@ pub fn nav_model(actions: &::std::sync::Arc<impl NavActions>) -> rt::AgentModel 
 ///
 /// From `specs/nav.roar:15`, recipe `select_from_travmap` of `nav`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1636,6 +1662,7 @@ async fn nav_select_from_travmap(
 ///
 /// From `specs/nav.roar:15`, recipe `select_from_travmap` of `nav`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -1697,20 +1724,20 @@ pub trait PosActions: Send + Sync + 'static {
     fn localise_in(
         &self,
         goal: Point,
-        within: Dist,
+        radius: Dist,
         keep: Terrain,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
     /// From `specs/pos.roar:27`, action `localise_to` of `pos`.
     fn localise_to(
         &self,
         goal: Point,
-        within: Dist,
+        radius: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
     /// From `specs/pos.roar:30`, action `localise_giving_way` of `pos`.
     fn localise_giving_way(
         &self,
         goal: Point,
-        within: Dist,
+        radius: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
 }
 
@@ -1718,6 +1745,7 @@ pub trait PosActions: Send + Sync + 'static {
 ///
 /// From `specs/pos.roar:11`, agent `pos`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2123,6 +2151,7 @@ pub fn pos_model(
 ///
 /// From `specs/pos.roar:41`, recipe `3DPath_reach_goal` of `pos`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2175,6 +2204,7 @@ async fn pos_3dpath_reach_goal(
 ///
 /// From `specs/pos.roar:59`, recipe `3DPath_reach_goal_planning_failed` of `pos`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2193,6 +2223,7 @@ async fn pos_3dpath_reach_goal_planning_failed(
 ///
 /// From `specs/pos.roar:74`, recipe `2DPath_reach_goal` of `pos`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2245,6 +2276,7 @@ async fn pos_2dpath_reach_goal(
 ///
 /// From `specs/pos.roar:95`, recipe `2DPath_reach_goal_any_ground` of `pos`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2293,6 +2325,7 @@ async fn pos_2dpath_reach_goal_any_ground(
 ///
 /// From `specs/pos.roar:112`, recipe `2DPath_reach_goal_without_stereo` of `pos`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2338,6 +2371,7 @@ async fn pos_2dpath_reach_goal_without_stereo(
 ///
 /// From `specs/pos.roar:130`, recipe `2DPath_reach_goal_without_3dpath` of `pos`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2456,6 +2490,7 @@ pub trait StereoActions: Send + Sync + 'static {
 ///
 /// From `specs/stereo.roar:4`, agent `stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2640,6 +2675,7 @@ pub fn stereo_model(actions: &::std::sync::Arc<impl StereoActions>) -> rt::Agent
 ///
 /// From `specs/stereo.roar:32`, recipe `rotate_forward` of `stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2658,6 +2694,7 @@ async fn stereo_rotate_forward(
 ///
 /// From `specs/stereo.roar:40`, recipe `rotate_to_target` of `stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2676,6 +2713,7 @@ async fn stereo_rotate_to_target(
 ///
 /// From `specs/stereo.roar:50`, recipe `capture` of `stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2694,6 +2732,7 @@ async fn stereo_capture(
 ///
 /// From `specs/stereo.roar:50`, recipe `capture` of `stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2708,6 +2747,7 @@ async fn stereo_capture_end(ctx: rt::RecipeContext) -> Result<(), rt::Failure> {
 ///
 /// From `specs/stereo.roar:62`, recipe `adjust_exposure` of `stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2728,6 +2768,7 @@ async fn stereo_adjust_exposure(
 ///
 /// From `specs/stereo.roar:62`, recipe `adjust_exposure` of `stereo`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2795,6 +2836,7 @@ pub trait TargetPosActions: Send + Sync + 'static {
 ///
 /// From `specs/targetPos.roar:3`, agent `targetPos`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2868,6 +2910,7 @@ pub fn target_pos_model(
 ///
 /// From `specs/targetPos.roar:15`, recipe `track_with_stereo` of `targetPos`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2894,6 +2937,7 @@ async fn target_pos_track_with_stereo(
 ///
 /// From `specs/targetPos.roar:15`, recipe `track_with_stereo` of `targetPos`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -2967,6 +3011,7 @@ pub trait TravmapActions: Send + Sync + 'static {
 ///
 /// From `specs/travmap.roar:3`, agent `travmap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -3062,6 +3107,7 @@ pub fn travmap_model(actions: &::std::sync::Arc<impl TravmapActions>) -> rt::Age
 ///
 /// From `specs/travmap.roar:18`, recipe `from_stereo_depth` of `travmap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -3081,6 +3127,7 @@ async fn travmap_from_stereo_depth(
 ///
 /// From `specs/travmap.roar:18`, recipe `from_stereo_depth` of `travmap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -3097,6 +3144,7 @@ async fn travmap_from_stereo_depth_end(
 ///
 /// From `specs/travmap.roar:28`, recipe `without_stereo` of `travmap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -3115,6 +3163,7 @@ async fn travmap_without_stereo(
 ///
 /// From `specs/travmap.roar:28`, recipe `without_stereo` of `travmap`.
 #[allow(
+    while_true,
     clippy::bool_comparison,
     clippy::eq_op,
     clippy::identity_op,
@@ -3434,7 +3483,7 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
     fn localise_in(
         &self,
         goal: Point,
-        within: Dist,
+        radius: Dist,
         keep: Terrain,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
         rt::spec::forward(
@@ -3442,7 +3491,7 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
             rt::remote::ActionCall::new(
                 "pos",
                 "localise_in",
-                vec![goal.to_value(), within.to_value(), keep.to_value()],
+                vec![goal.to_value(), radius.to_value(), keep.to_value()],
             ),
             PosError::from_name,
         )
@@ -3450,14 +3499,14 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
     fn localise_to(
         &self,
         goal: Point,
-        within: Dist,
+        radius: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
         rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new(
                 "pos",
                 "localise_to",
-                vec![goal.to_value(), within.to_value()],
+                vec![goal.to_value(), radius.to_value()],
             ),
             PosError::from_name,
         )
@@ -3465,14 +3514,14 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
     fn localise_giving_way(
         &self,
         goal: Point,
-        within: Dist,
+        radius: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
         rt::spec::forward(
             self.0.clone(),
             rt::remote::ActionCall::new(
                 "pos",
                 "localise_giving_way",
-                vec![goal.to_value(), within.to_value()],
+                vec![goal.to_value(), radius.to_value()],
             ),
             PosError::from_name,
         )

@@ -64,7 +64,8 @@ pub(super) fn named_agents(e: &Expr, f: &mut impl FnMut(AgentId)) {
         | ExprKind::EnumValue { .. }
         | ExprKind::Failure
         | ExprKind::NoFailure
-        | ExprKind::Error { .. } => {}
+        | ExprKind::Error { .. }
+        | ExprKind::RuntimeFailure(_) => {}
     }
 }
 
@@ -222,14 +223,103 @@ impl<'a> Checker<'a> {
     ) -> Vec<model::Stmt> {
         let mut out = Vec::with_capacity(stmts.len());
         for stmt in stmts {
-            if let Some(kind) = self.stmt(cx, stmt, state) {
+            let kind = self.stmt(cx, stmt, state);
+            let within = match &stmt.within {
+                Some(w) => match self.within(cx, stmt, kind.as_ref(), w) {
+                    Some(bound) => Some(bound),
+                    None => continue,
+                },
+                None => None,
+            };
+            if let Some(kind) = kind {
                 out.push(model::Stmt {
                     kind,
                     span: stmt.span,
+                    within,
                 });
             }
         }
         out
+    }
+
+    /// The `n` of `retry (n)`: an `int` (E0411 otherwise).
+    fn retry_count(&mut self, cx: &mut Cx, count: &ast::Expr) -> Option<Expr> {
+        let value = self.expr(cx, count, Some(Type::Int))?;
+        if value.ty != Type::Int {
+            let found = self.type_name(value.ty);
+            self.report(
+                Diagnostic::new(
+                    Code::RetryCountNotInt,
+                    format!("a `retry` count is an `int`, found `{found}`"),
+                    count.span,
+                    format!("this is `{found}`"),
+                )
+                .with_hint("`retry (n)` runs its block at most `n` times: write a whole number"),
+            );
+            return None;
+        }
+        Some(value)
+    }
+
+    /// A block inside a statement: its locals are visible to the end of it only.
+    fn nested_block(
+        &mut self,
+        cx: &mut Cx,
+        stmts: &[ast::Stmt],
+        state: &mut RecipeState,
+    ) -> Vec<model::Stmt> {
+        let outer = cx.locals.visible.clone();
+        let block = self.block(cx, stmts, state);
+        cx.locals.visible = outer;
+        block
+    }
+
+    /// `s within b`: E0511 unless `s` waits for something, E0410 unless `b` is a
+    /// `double`. `None` when either was reported.
+    fn within(
+        &mut self,
+        cx: &mut Cx,
+        stmt: &ast::Stmt,
+        kind: Option<&StmtKind>,
+        within: &ast::Within,
+    ) -> Option<Expr> {
+        let waits = |e: &Expr| match &e.kind {
+            ExprKind::Constraint(c) => c.kind != ConstraintKind::Assert,
+            ExprKind::ActionCall { .. } => true,
+            _ => false,
+        };
+        let allowed = match kind {
+            // Already reported: stay silent about the statement.
+            None => true,
+            Some(StmtKind::Constraint(c)) => c.kind != ConstraintKind::Assert,
+            Some(
+                StmtKind::Wait(_)
+                | StmtKind::RecipeCall(_)
+                | StmtKind::While { .. }
+                | StmtKind::Retry { .. },
+            ) => true,
+            Some(StmtKind::Call(e) | StmtKind::Let { value: e, .. }) => waits(e),
+            Some(
+                StmtKind::Abort(_) | StmtKind::Set { .. } | StmtKind::Fail(_) | StmtKind::If { .. },
+            ) => false,
+        };
+        let bound = self.within_bound(cx, &within.bound);
+        if !allowed {
+            self.report(
+                Diagnostic::new(
+                    Code::WithinNotAllowed,
+                    "`within` bounds a statement that waits, and this one does not",
+                    within.span,
+                    "nothing to bound",
+                )
+                .with_secondary(stmt.span, "this statement ends at once")
+                .with_hint(
+                    "`within` follows a `make`, `ensure` or `wait`, an action call or a recipe call (bare or as the value of a `let`)",
+                ),
+            );
+            return None;
+        }
+        bound
     }
 
     fn stmt(&mut self, cx: &mut Cx, stmt: &ast::Stmt, state: &mut RecipeState) -> Option<StmtKind> {
@@ -255,6 +345,33 @@ impl<'a> Checker<'a> {
             ast::StmtKind::Let { name, value } => self.let_stmt(cx, name, value, state),
             ast::StmtKind::Set { target, value } => self.set_stmt(cx, target, value),
             ast::StmtKind::Fail(path) => self.fail_stmt(cx, path).map(StmtKind::Fail),
+            ast::StmtKind::If {
+                cond,
+                then,
+                otherwise,
+            } => {
+                let cond = self.expect(cx, cond, Type::Bool);
+                let then = self.nested_block(cx, then, state);
+                let otherwise = self.nested_block(cx, otherwise, state);
+                Some(StmtKind::If {
+                    cond: cond?,
+                    then,
+                    otherwise,
+                })
+            }
+            ast::StmtKind::While { cond, body } => {
+                let cond = self.expect(cx, cond, Type::Bool);
+                let body = self.nested_block(cx, body, state);
+                Some(StmtKind::While { cond: cond?, body })
+            }
+            ast::StmtKind::Retry { count, body } => {
+                let count = self.retry_count(cx, count);
+                let body = self.nested_block(cx, body, state);
+                Some(StmtKind::Retry {
+                    count: count?,
+                    body,
+                })
+            }
             ast::StmtKind::Error => None,
         }
     }

@@ -246,6 +246,16 @@ pub struct Block {
 pub struct Stmt {
     pub kind: StmtKind,
     pub span: Span,
+    /// `within b`: the bound in seconds, and the span of `within b`. The parser takes
+    /// it after any statement; the checker says which statements can take one.
+    pub within: Option<Within>,
+}
+
+/// `within b` after a statement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Within {
+    pub bound: Expr,
+    pub span: Span,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -263,6 +273,17 @@ pub enum StmtKind {
     Set { target: Path, value: Expr },
     /// `fail(E)` or `fail(A::E)`.
     Fail(Path),
+    /// `if (c) { ... } else { ... }`; `else if` is an `If` alone in `otherwise`, and a
+    /// missing `else` an empty one.
+    If {
+        cond: Expr,
+        then: Vec<Stmt>,
+        otherwise: Vec<Stmt>,
+    },
+    /// `while (c) { ... }`.
+    While { cond: Expr, body: Vec<Stmt> },
+    /// `retry (n) { ... }`.
+    Retry { count: Expr, body: Vec<Stmt> },
     /// Input the parser could not make sense of (already reported).
     Error,
 }
