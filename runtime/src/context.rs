@@ -60,6 +60,7 @@ use crate::expr::{Expr, VarRef};
 use crate::failure::{Failure, FailureKind};
 use crate::mailbox::{Msg, Probe};
 use crate::record::SentRecord;
+use crate::schema;
 use crate::value::{EvalError, Value};
 
 /// The future a recipe body (or `end` block) returns.
@@ -299,8 +300,16 @@ impl RecipeContext {
         }
     }
 
+    /// A term that names what does not exist is refused where it is made, before
+    /// anything is sent or watched (docs/DESIGN.md, §3.1 step 0).
+    fn checked(&self, term: &Expr) -> Result<(), Failure> {
+        let directory = &*self.inner.directory;
+        schema::check(term, directory, &directory.domain).map_err(|kind| self.failure(kind))
+    }
+
     async fn post(&self, kind: ConstraintKind, goal: Expr) -> Result<ConstraintId, Failure> {
         self.gated().await?;
+        self.checked(&goal)?;
         // LANGUAGE.md §8: the sender's variables are snapshotted and the target's stay
         // symbolic. A sub-goal of the agent itself (no other agent named) has the sender
         // as its target, so its own variables are what it reasons about: no snapshot.
@@ -384,6 +393,7 @@ impl RecipeContext {
     /// `assert (p)`: from now on `p` must stay true, or the recipe fails.
     pub async fn assert(&self, cond: Expr) -> Result<ConstraintId, Failure> {
         self.gated().await?;
+        self.checked(&cond)?;
         let id = self.inner.directory.next_id();
         self.send(RecipeMsg::Assert {
             run: self.inner.run,
@@ -396,6 +406,7 @@ impl RecipeContext {
     /// `wait (p)`: until `p` is true; wakes on every change of a value it reads.
     pub async fn wait(&self, cond: Expr) -> Result<(), Failure> {
         self.gated().await?;
+        self.checked(&cond)?;
         let remote: Vec<VarRef> = cond
             .reads()
             .into_iter()

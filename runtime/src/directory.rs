@@ -5,8 +5,9 @@
 //! a [`RemoteAgents`]: a name not found among the local agents is looked up there and
 //! comes back as a proxy inbox, so an agent never knows whether a peer runs in this
 //! process. Beside the names, it holds what every agent, recipe context and the
-//! transport need of their system: the allocator of constraint ids, the recorder and
-//! the domain's functions.
+//! transport need of their system: the variables of the local agents (what a term may
+//! name, `crate::schema`), the allocator of constraint ids, the recorder and the
+//! domain's functions.
 //!
 //! Why it is a module of its own: the agents and the transport need this much of the
 //! system and nothing else (not its tasks, not the mission's API), so they depend on
@@ -21,6 +22,7 @@ use crate::constraint::ConstraintId;
 use crate::expr::Domain;
 use crate::mailbox::{AgentName, Inbox};
 use crate::record::Recorder;
+use crate::schema::{Known, Names, Schema};
 
 /// The remote half of the directory: agents of other processes by name, and the hooks
 /// by which the transport follows the local half.
@@ -38,6 +40,8 @@ pub(crate) trait RemoteAgents: Send + Sync {
 /// Who is where in one system, and what its agents share.
 pub(crate) struct Directory {
     local: Mutex<BTreeMap<AgentName, Inbox>>,
+    /// The variables of the local agents, what a term may name of them.
+    schemas: Mutex<BTreeMap<AgentName, Arc<Schema>>>,
     remote: Mutex<Option<Arc<dyn RemoteAgents>>>,
     next_id: AtomicU64,
     /// Added to every id: a range of its own per process once connected.
@@ -50,6 +54,7 @@ impl Directory {
     pub fn new(domain: Domain) -> Self {
         Directory {
             local: Mutex::default(),
+            schemas: Mutex::default(),
             remote: Mutex::default(),
             next_id: AtomicU64::new(0),
             id_base: AtomicU64::new(0),
@@ -84,15 +89,17 @@ impl Directory {
         self.remote().map(|r| r.inboxes()).unwrap_or_default()
     }
 
-    /// Adds a local agent; false if the name is taken. Once connected, the transport
-    /// is told, so that the agent becomes reachable from the other processes.
-    pub fn register(&self, inbox: Inbox) -> bool {
+    /// Adds a local agent and its variables; false if the name is taken. Once
+    /// connected, the transport is told, so that the agent becomes reachable from the
+    /// other processes.
+    pub fn register(&self, inbox: Inbox, schema: Schema) -> bool {
         {
             let mut local = self.locals();
             if local.contains_key(&inbox.name) {
                 return false;
             }
             local.insert(inbox.name.clone(), inbox.clone());
+            self.schemas().insert(inbox.name.clone(), Arc::new(schema));
         }
         // Outside the lock: the transport may look names up while it declares.
         if let Some(remote) = self.remote() {
@@ -103,6 +110,7 @@ impl Directory {
 
     /// Removes a local agent; its inbox if it was there.
     pub fn remove(&self, agent: &str) -> Option<Inbox> {
+        self.schemas().remove(agent);
         self.locals().remove(agent)
     }
 
@@ -145,10 +153,35 @@ impl Directory {
         self.local.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
+    fn schemas(&self) -> std::sync::MutexGuard<'_, BTreeMap<AgentName, Arc<Schema>>> {
+        self.schemas.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
     fn remote(&self) -> Option<Arc<dyn RemoteAgents>> {
         self.remote
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
             .clone()
+    }
+}
+
+/// A local agent's variables are known; a remote one only exists.
+impl Names for Directory {
+    fn agent(&self, name: &str) -> Known {
+        if let Some(schema) = self.schemas().get(name) {
+            return Known::Schema(schema.clone());
+        }
+        match self.remote().and_then(|r| r.inbox(name)) {
+            Some(_) => Known::Exists,
+            None => Known::Missing,
+        }
+    }
+
+    fn agents(&self) -> Vec<Arc<str>> {
+        let inboxes = self
+            .local_inboxes()
+            .into_iter()
+            .chain(self.remote_inboxes());
+        inboxes.map(|i| i.name.shared().clone()).collect()
     }
 }

@@ -83,6 +83,27 @@ impl ProvenanceStack {
     }
 }
 
+/// What kind of name a term got wrong.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NameKind {
+    Agent,
+    Variable,
+    Field,
+    Function,
+}
+
+impl fmt::Display for NameKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            NameKind::Agent => "agent",
+            NameKind::Variable => "variable",
+            NameKind::Field => "field",
+            NameKind::Function => "function",
+        })
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum FailureKind {
@@ -98,6 +119,20 @@ pub enum FailureKind {
     PlannerBudgetExhausted {
         budget: usize,
         explored: usize,
+    },
+    /// The term names what does not exist; `nearest` is the name it most likely meant
+    /// (the compiler's "did you mean"), written as `name` is.
+    UnknownName {
+        what: NameKind,
+        name: String,
+        nearest: Option<String>,
+    },
+    /// The term puts together values that cannot go together: `expected` where `found`
+    /// is (a double compared with a bool, a struct without one of its fields).
+    WrongType {
+        term: String,
+        expected: String,
+        found: String,
     },
     /// The constraint contradicts `with`, which the target holds for `provenance`.
     Conflict {
@@ -142,6 +177,25 @@ impl fmt::Display for FailureKind {
                  plan or proved there is none",
                 nodes(*budget),
                 nodes(*explored)
+            ),
+            FailureKind::UnknownName {
+                what,
+                name,
+                nearest,
+            } => {
+                write!(f, "unknown {what} `{name}`")?;
+                match nearest {
+                    Some(n) => write!(f, "; did you mean `{n}`?"),
+                    None => Ok(()),
+                }
+            }
+            FailureKind::WrongType {
+                term,
+                expected,
+                found,
+            } => write!(
+                f,
+                "wrong type in `{term}`: expected {expected}, found {found}"
             ),
             FailureKind::Conflict {
                 with,

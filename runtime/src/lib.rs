@@ -26,13 +26,14 @@ pub mod model;
 pub mod reasoner;
 pub mod record;
 pub mod remote;
+mod schema;
 pub mod system;
 pub mod transport;
 
 pub use constraint::{ConstraintId, ConstraintKind, LifeState};
 pub use context::{AgentError, RecipeContext};
 pub use expr::{Domain, Expr, VarRef};
-pub use failure::{ErrorContext, Failure, FailureKind};
+pub use failure::{ErrorContext, Failure, FailureKind, NameKind};
 pub use mailbox::{LiveConstraint, Update};
 pub use model::{AgentModel, Condition, RecipeDecl, RecipeId, TaskDecl, TaskId, VarKind, recipe};
 pub use record::{ConstraintGraph, Event, Record, Recorder};

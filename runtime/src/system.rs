@@ -30,6 +30,7 @@ pub use crate::mailbox::MISSION;
 use crate::mailbox::{AgentName, Inbox, LiveConstraint, Msg, Request, Update};
 use crate::model::{AgentModel, ModelError};
 use crate::record::{Recorder, SentRecord};
+use crate::schema::{self, Schema};
 use crate::transport::{self, Link, REMOTE_ANSWER_TIMEOUT, TransportError, ZenohConfig};
 use crate::value::Value;
 
@@ -60,9 +61,10 @@ impl System {
         let name = model.name.to_string();
         // Held throughout, so that a `stop` of the same name finds the task.
         let mut agents = self.agents();
+        let schema = Schema::new(model.variables.iter().map(|v| (&v.name, &v.initial)));
         let (inbox, actor) = agent::prepare(model, self.directory.clone());
         let key = inbox.name.clone();
-        if !self.directory.register(inbox) {
+        if !self.directory.register(inbox, schema) {
             return Err(ModelError::DuplicateAgent(name));
         }
         // Agents stopped earlier leave their finished tasks to collect.
@@ -137,6 +139,9 @@ impl System {
         let target = goal
             .target(MISSION)
             .ok_or_else(|| unsatisfiable("the goal names no agent".into()))?;
+        // A misspelt name is refused before anything is sent or recorded.
+        schema::check(&goal, &*self.directory, &self.directory.domain)
+            .map_err(|kind| Failure::new(MISSION, kind).on(id, &*goal_text))?;
         let inbox = self
             .directory
             .inbox(&target)

@@ -96,7 +96,7 @@ async fn unsatisfiable_goals_fail_with_reasons_and_unknown_agents_are_rejected()
         .make(eq(var("nobody", "x"), val(1)))
         .await
         .expect_err("no such agent");
-    assert!(err.to_string().contains("no agent `nobody`"), "{err}");
+    assert!(err.to_string().contains("unknown agent `nobody`"), "{err}");
     assert!(system.spawn(locomotion()).is_err(), "one agent per name");
     assert_no_leak(&system).await;
 }

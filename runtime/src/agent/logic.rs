@@ -23,6 +23,7 @@ use crate::mailbox::{LiveConstraint, Msg, Probe, Request, Update};
 use crate::model::TaskId;
 use crate::reasoner::Step;
 use crate::record::Event;
+use crate::schema;
 use crate::value::{EvalError, Value};
 
 /// An agent's view restricted to its own variables.
@@ -90,6 +91,9 @@ impl Agent {
             });
             return;
         }
+        if let Err(kind) = schema::check(&req.goal, &*self.directory, &self.directory.domain) {
+            return self.refuse(&req, kind);
+        }
         // Watch the requester too: if it disappears, what it asked for is released.
         self.peer(&req.from.name);
         let reads = req.goal.reads();
@@ -131,6 +135,18 @@ impl Agent {
             );
         }
         self.decide(id);
+    }
+
+    /// A constraint that names what does not exist fails as it comes in: nothing is
+    /// served, watched or subscribed to for it (docs/DESIGN.md, §3.1 step 0).
+    fn refuse(&self, req: &Request, kind: FailureKind) {
+        let id = req.id;
+        let failure = Failure::new(&self.name, kind).on(id, &req.goal);
+        self.record_end(id, LifeState::Failed, Some(failure.clone()));
+        req.from.send(Msg::Update {
+            id,
+            update: Update::Failed(failure),
+        });
     }
 
     fn decide(&mut self, id: ConstraintId) {
