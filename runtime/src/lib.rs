@@ -28,6 +28,7 @@ pub mod record;
 pub mod remote;
 mod schema;
 pub mod system;
+pub mod timeline;
 pub mod transport;
 
 pub use constraint::{ConstraintId, ConstraintKind, LifeState};

@@ -101,6 +101,16 @@ pub struct Reasoner {
     active_terms: BTreeMap<ConstraintId, Option<TermId>>,
     /// The planner's node budget per decision (`AgentModel::planner_budget`).
     budget: usize,
+    /// Each task's name, pre-conditions and the variables its post reads, by model
+    /// index: what "no plan" explains itself with.
+    conditions: Vec<TaskConditions>,
+}
+
+struct TaskConditions {
+    name: Arc<str>,
+    pre: Vec<Expr>,
+    post: Vec<Expr>,
+    post_reads: Vec<VarRef>,
 }
 
 impl Reasoner {
@@ -144,6 +154,16 @@ impl Reasoner {
             domain: domain.clone(),
             active_terms: BTreeMap::new(),
             budget: model.planner_budget,
+            conditions: model
+                .tasks
+                .iter()
+                .map(|t| TaskConditions {
+                    name: t.name.clone(),
+                    pre: t.pre.iter().map(|c| c.term.clone()).collect(),
+                    post: t.post.iter().map(|c| c.term.clone()).collect(),
+                    post_reads: t.post.iter().flat_map(|c| c.term.reads()).collect(),
+                })
+                .collect(),
         };
         for task in &model.tasks {
             let pre: Option<Vec<TermId>> =
@@ -328,6 +348,7 @@ impl Reasoner {
             if !failed.is_empty() {
                 reasons.push(format!("already failed: {}", failed.join(", ")));
             }
+            reasons.extend(self.unmet_pres(view, goal, excluded));
             NoPlan::None { reasons }
         })?;
         steps.extend(plan.steps.iter().filter_map(|step| {
@@ -347,6 +368,80 @@ impl Reasoner {
         Ok(steps)
     }
 }
+
+impl Reasoner {
+    /// Why the tasks that could lead to `goal` cannot run now: each pre of theirs that
+    /// does not hold on the known values, with the values it reads ("task `grasp`
+    /// needs `reachable(arm::target)`, which is false (arm::target = 12)"), unless a
+    /// leading task posts it. A task leads to the goal when its post reads a variable
+    /// the goal reads, or one that a pre of such a task reads, and so on; the excluded
+    /// tasks already failed and are left out. At most [`UNMET_PRES_SHOWN`] are listed, the rest counted.
+    fn unmet_pres(
+        &self,
+        view: &BTreeMap<VarRef, Value>,
+        goal: &Expr,
+        excluded: &BTreeSet<usize>,
+    ) -> Vec<String> {
+        let mut wanted: BTreeSet<VarRef> = goal.reads().into_iter().collect();
+        let mut leads = vec![false; self.conditions.len()];
+        loop {
+            let mut grown = false;
+            for (t, task) in self.conditions.iter().enumerate() {
+                if leads[t] || excluded.contains(&t) {
+                    continue;
+                }
+                if task.post_reads.iter().any(|v| wanted.contains(v)) {
+                    leads[t] = true;
+                    grown = true;
+                    wanted.extend(task.pre.iter().flat_map(Expr::reads));
+                }
+            }
+            if !grown {
+                break;
+            }
+        }
+        let leading = || (self.conditions.iter().enumerate()).filter(|(t, _)| leads[*t]);
+        // A pre that a leading task posts as it is written is a step of a longer plan,
+        // not why there is none.
+        let posted = |pre: &Expr| leading().any(|(_, task)| task.post.contains(pre));
+        let mut out = Vec::new();
+        for (_, task) in leading() {
+            for pre in task.pre.iter().filter(|pre| !posted(pre)) {
+                let truth = match pre.holds(view, &self.domain) {
+                    Ok(true) => continue,
+                    Ok(false) => "false".to_string(),
+                    Err(e) => format!("not known ({e})"),
+                };
+                let values: Vec<String> = pre
+                    .reads()
+                    .iter()
+                    .map(|v| match view.get(v) {
+                        Some(value) => format!("{v} = {value}"),
+                        None => format!("{v} not known"),
+                    })
+                    .collect();
+                let values = if values.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", values.join(", "))
+                };
+                out.push(format!(
+                    "task `{}` needs `{pre}`, which is {truth}{values}",
+                    task.name
+                ));
+            }
+        }
+        if out.len() > UNMET_PRES_SHOWN {
+            let more = out.len() - UNMET_PRES_SHOWN;
+            out.truncate(UNMET_PRES_SHOWN);
+            out.push(format!("and {more} more pre-conditions that do not hold"));
+        }
+        out
+    }
+}
+
+/// The most unmet pre-conditions a "no plan" lists.
+const UNMET_PRES_SHOWN: usize = 8;
 
 /// The value a post-condition gives one variable, if it is of that simple form.
 fn post_value(post: &Expr) -> Option<(&VarRef, Value)> {

@@ -90,7 +90,8 @@ async fn unsatisfiable_goals_fail_with_reasons_and_unknown_agents_are_rejected()
     assert_eq!(
         err.to_string(),
         "loco #1 `loco::pos == 7`: unsatisfiable: no plan (4 nodes explored); every reachable state \
-         explored, the tasks never apply"
+         explored, the tasks never apply; task `move` needs `loco::goal != loco::pos`, which is \
+         false (loco::goal = 0, loco::pos = 0)"
     );
     let err = system
         .make(eq(var("nobody", "x"), val(1)))

@@ -233,3 +233,36 @@ async fn a_client_reaches_agents_through_a_router_configured_by_files() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_misspelt_variable_of_a_remote_agent_is_refused_at_once_by_its_process() {
+    let (a, b) = pair("misspelt-across", Vec::new(), vec![camera()]).await;
+    // a knows that camera exists, not its variables: camera's process refuses it as it
+    // comes in, and serves, watches and subscribes to nothing for it.
+    let err = within(
+        "refused",
+        a.system.make(eq(var("camera", "onn"), val(true))),
+    )
+    .await
+    .expect_err("camera has no variable `onn`");
+    assert_eq!(
+        err.kind,
+        roar_runtime::FailureKind::UnknownName {
+            what: roar_runtime::NameKind::Variable,
+            name: "camera::onn".into(),
+            nearest: Some("camera::on".into()),
+        },
+        "{err}"
+    );
+    assert_eq!(err.agent, "camera", "refused where the agent is: {err}");
+    assert!(b.system.live_constraints().await.is_empty());
+    // A local agent's name is still checked on a's side: no such agent anywhere.
+    let err = within("refused", a.system.make(eq(var("camra", "on"), val(true))))
+        .await
+        .expect_err("no agent `camra`");
+    assert!(
+        err.to_string()
+            .ends_with("unknown agent `camra`; did you mean `camera`?"),
+        "{err}"
+    );
+}
