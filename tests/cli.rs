@@ -73,6 +73,7 @@ fn bad_options_are_usage_errors_and_help_is_not() {
 fn a_mission_writes_its_trace_and_its_report() {
     let dir = scratch("reach");
     let (trace, report) = (dir.join("reach.jsonl"), dir.join("out/reach.svg"));
+    let timeline = dir.join("reach.txt");
     let out = rover(&[
         "--scenario",
         "reach",
@@ -80,6 +81,8 @@ fn a_mission_writes_its_trace_and_its_report() {
         "3",
         "--trace",
         &trace.to_string_lossy(),
+        "--timeline",
+        &timeline.to_string_lossy(),
         "--report",
         &report.to_string_lossy(),
     ]);
@@ -110,6 +113,16 @@ fn a_mission_writes_its_trace_and_its_report() {
     assert!(
         agents.contains(&MISSION) && agents.contains(&"pos"),
         "{agents:?}"
+    );
+
+    // The timeline is the trace's records as text, the mission's request first.
+    let text = std::fs::read_to_string(&timeline).unwrap_or_default();
+    assert_eq!(text, roar_runtime::timeline::timeline(&records));
+    assert!(
+        text.lines()
+            .next()
+            .is_some_and(|l| l.contains("mission") && l.contains("make")),
+        "{text}"
     );
 
     let svg = std::fs::read_to_string(&report).unwrap_or_default();

@@ -27,6 +27,8 @@ use std::sync::Arc;
 use clap::builder::PossibleValuesParser;
 use clap::error::ErrorKind;
 use clap::{CommandFactory, Parser, ValueEnum};
+use roar_runtime::record::Record;
+use roar_runtime::timeline;
 
 use crate::mission::{self, MissionOptions, MissionOutcome, SCENARIO_NAMES, Scenario};
 use crate::report::{self, ReportInput, outcome::summary_lines};
@@ -55,6 +57,9 @@ pub struct Args {
     /// Write the runtime's decision events here, as JSON lines.
     #[arg(long, value_name = "FILE.jsonl")]
     pub trace: Option<PathBuf>,
+    /// Write the runtime's decisions here as a timeline people read.
+    #[arg(long, value_name = "FILE.txt")]
+    pub timeline: Option<PathBuf>,
     /// Write the SVG report here.
     #[arg(long, value_name = "FILE.svg", default_value = DEFAULT_REPORT)]
     pub report: PathBuf,
@@ -294,12 +299,8 @@ fn fly_distributed(args: &Args, scenario: &Scenario, stdout: &mut dyn Write, liv
             return EXIT_MISSION_FAILED;
         }
     };
-    if let Some(path) = &args.trace {
-        let trace = mission::trace_json_lines(&records);
-        if let Err(e) = write_file(path, &trace) {
-            return io_failure(path, &e);
-        }
-        eprintln!("trace written to {}", path.display());
+    if let Err(code) = write_records(args, &records) {
+        return code;
     }
     match until {
         ServedUntil::MissionEnded(ended) => {
@@ -386,11 +387,8 @@ pub(crate) fn conclude(
     outcome: &MissionOutcome,
     stdout: &mut dyn Write,
 ) -> u8 {
-    if let Some(path) = &args.trace {
-        if let Err(e) = write_file(path, &outcome.trace_json_lines()) {
-            return io_failure(path, &e);
-        }
-        eprintln!("trace written to {}", path.display());
+    if let Err(code) = write_records(args, &outcome.records) {
+        return code;
     }
     let svg = report::render_svg(&ReportInput::from_outcome(outcome, scenario.summary));
     if let Err(e) = write_file(&args.report, &svg) {
@@ -402,6 +400,22 @@ pub(crate) fn conclude(
         Ok(()) => EXIT_MISSION_FAILED,
         Err(e) => io_failure(Path::new("stdout"), &e),
     }
+}
+
+/// Writes the trace (`--trace`) and the timeline (`--timeline`) of `records`; the exit
+/// code when one cannot be written.
+fn write_records(args: &Args, records: &[Record]) -> Result<(), u8> {
+    let files = [
+        (&args.trace, "trace", mission::trace_json_lines(records)),
+        (&args.timeline, "timeline", timeline::timeline(records)),
+    ];
+    for (path, what, text) in files {
+        if let Some(path) = path {
+            write_file(path, &text).map_err(|e| io_failure(path, &e))?;
+            eprintln!("{what} written to {}", path.display());
+        }
+    }
+    Ok(())
 }
 
 /// Writes `text` to `path`, creating its directory if needed.
