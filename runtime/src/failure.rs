@@ -83,6 +83,27 @@ impl ProvenanceStack {
     }
 }
 
+/// What kind of name a term got wrong.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NameKind {
+    Agent,
+    Variable,
+    Field,
+    Function,
+}
+
+impl fmt::Display for NameKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            NameKind::Agent => "agent",
+            NameKind::Variable => "variable",
+            NameKind::Field => "field",
+            NameKind::Function => "function",
+        })
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum FailureKind {
@@ -98,6 +119,20 @@ pub enum FailureKind {
     PlannerBudgetExhausted {
         budget: usize,
         explored: usize,
+    },
+    /// The term names what does not exist; `nearest` is the name it most likely meant
+    /// (the compiler's "did you mean"), written as `name` is.
+    UnknownName {
+        what: NameKind,
+        name: String,
+        nearest: Option<String>,
+    },
+    /// The term puts together values that cannot go together: `expected` where `found`
+    /// is (a double compared with a bool, a struct without one of its fields).
+    WrongType {
+        term: String,
+        expected: String,
+        found: String,
     },
     /// The constraint contradicts `with`, which the target holds for `provenance`;
     /// `proof` is the logic engine's why, naming the rules it used and any other held
@@ -146,9 +181,14 @@ impl FailureKind {
             FailureKind::Unsatisfiable { .. } => "roar::no_plan",
             FailureKind::PostConditionNotReached { .. } => "roar::post_not_reached",
             FailureKind::Panic { .. } => "roar::panic",
+            // A budget that ran out proved nothing (it is not `no_plan`); a name or a
+            // type that is wrong is the goal's mistake, which no recipe recovers from.
             FailureKind::ActionError { .. }
             | FailureKind::AssertionViolated { .. }
-            | FailureKind::ConstraintFailed => return None,
+            | FailureKind::ConstraintFailed
+            | FailureKind::PlannerBudgetExhausted { .. }
+            | FailureKind::UnknownName { .. }
+            | FailureKind::WrongType { .. } => return None,
         })
     }
 }
@@ -169,6 +209,25 @@ impl fmt::Display for FailureKind {
                  plan or proved there is none",
                 nodes(*budget),
                 nodes(*explored)
+            ),
+            FailureKind::UnknownName {
+                what,
+                name,
+                nearest,
+            } => {
+                write!(f, "unknown {what} `{name}`")?;
+                match nearest {
+                    Some(n) => write!(f, "; did you mean `{n}`?"),
+                    None => Ok(()),
+                }
+            }
+            FailureKind::WrongType {
+                term,
+                expected,
+                found,
+            } => write!(
+                f,
+                "wrong type in `{term}`: expected {expected}, found {found}"
             ),
             FailureKind::Conflict {
                 with,

@@ -90,13 +90,14 @@ async fn unsatisfiable_goals_fail_with_reasons_and_unknown_agents_are_rejected()
     assert_eq!(
         err.to_string(),
         "loco #1 `loco::pos == 7`: unsatisfiable: no plan (4 nodes explored); every reachable state \
-         explored, the tasks never apply"
+         explored, the tasks never apply; task `move` needs `loco::goal != loco::pos`, which is \
+         false (loco::goal = 0, loco::pos = 0)"
     );
     let err = system
         .make(eq(var("nobody", "x"), val(1)))
         .await
         .expect_err("no such agent");
-    assert!(err.to_string().contains("no agent `nobody`"), "{err}");
+    assert!(err.to_string().contains("unknown agent `nobody`"), "{err}");
     assert!(system.spawn(locomotion()).is_err(), "one agent per name");
     assert_no_leak(&system).await;
 }

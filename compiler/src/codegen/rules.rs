@@ -51,6 +51,7 @@ fn names(e: &Expr, out: &mut BTreeSet<Name>) {
         | ExprKind::EnumValue { .. }
         | ExprKind::Failure
         | ExprKind::NoFailure
+        | ExprKind::RuntimeFailure(_)
         | ExprKind::Error { .. } => {}
     }
 }

@@ -8,9 +8,10 @@
 //! an operand of `==` and `!=` only, against `none` or an error, and only in a recipe's
 //! `Pre`: it is recognised here, before its operands are typed.
 
-use crate::diagnostics::{Code, Diagnostic, Span, closest};
+use crate::diagnostics::{Code, Diagnostic, Span};
 use crate::model::{self, BinaryOp, Expr, ExprKind, Type, UnaryOp};
 use crate::syntax::ast;
+use roar_logic::names::nearest;
 
 use super::super::{Checker, types};
 use super::{Cx, Place, typed};
@@ -201,7 +202,7 @@ impl<'a> Checker<'a> {
             path.name.span,
             "unknown failure kind",
         );
-        d = match closest(name, kinds.iter().copied()) {
+        d = match nearest(name, kinds.iter().copied()) {
             Some(best) => d.with_hint(format!("did you mean `roar::{best}`?")),
             None => d.with_hint(format!("the runtime's kinds are {}", listed.join(", "))),
         };
