@@ -75,6 +75,7 @@ pub mod term;
 pub mod value;
 
 mod closure;
+mod protected;
 mod query;
 mod regress;
 mod rules;

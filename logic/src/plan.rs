@@ -45,6 +45,18 @@
 //! that runs out is its own answer, [`NoPlanReason::BudgetExhausted`]: the search
 //! stopped before it knew, which is no proof that no plan exists.
 //!
+//! ## Protected atoms
+//! An agent that holds constraints for others plans with them protected
+//! ([`Logic::plan_protecting`]): a plan is then a sequence of applicable steps after
+//! which the goal holds and *in every state of which* each protected atom that holds
+//! now still holds (a protected atom false now protects nothing). So a plan whose
+//! steps would make a held constraint false, even for one step, is not a plan, and a
+//! longer one that keeps it is chosen. Regression keeps this exact by excluding the
+//! literal tasks that give a protected literal's variable another value (in the
+//! literal fragment those are exactly the steps that falsify it, whatever the state);
+//! a protected atom that is not a literal, or over a controllable that may be
+//! assigned, goes to the forward search, which checks every state it builds.
+//!
 //! # Search: regression first, forward for the rest
 //! Most agents' tasks give variables values (`isEmpty == false`, `heading ==
 //! orientation::forward`), and so do most goals. On that *literal fragment* the planner
@@ -320,6 +332,11 @@ impl fmt::Display for NoPlan {
     }
 }
 
+/// Whether every protected atom holds on a state.
+fn keeps(logic: &Logic, facts: &Facts, closure: &Closure<'_>, protected: &[TermId]) -> bool {
+    (protected.iter()).all(|&atom| holds_in(logic, facts, closure, atom).is_true())
+}
+
 /// Why a step does not apply.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum StepError {
@@ -370,7 +387,7 @@ impl Logic {
         if let Some(answer) = regress::plan(self, facts, goal, options) {
             return answer;
         }
-        self.plan_forward(facts, root, goal, options)
+        self.plan_forward(facts, root, goal, &[], options)
     }
 
     /// The forward search alone, whatever the query: what the fragment does not cover,
@@ -381,6 +398,17 @@ impl Logic {
         goal: &[TermId],
         options: &PlanOptions,
     ) -> Result<Plan, NoPlan> {
+        self.plan_forward_protecting(facts, goal, &[], options)
+    }
+
+    /// The forward search, every state of the plan keeping `protected` true.
+    pub fn plan_forward_protecting(
+        &self,
+        facts: &Facts,
+        goal: &[TermId],
+        protected: &[TermId],
+        options: &PlanOptions,
+    ) -> Result<Plan, NoPlan> {
         let root = Closure::build(
             self,
             &Inputs {
@@ -389,14 +417,17 @@ impl Logic {
                 extra: &[],
             },
         );
-        self.plan_forward(facts, &root, goal, options)
+        self.plan_forward(facts, &root, goal, protected, options)
     }
 
+    /// `protected`: atoms every state of the plan keeps true (none, but for
+    /// [`Logic::plan_protecting`]).
     fn plan_forward<'l>(
         &'l self,
         facts: &Facts,
         root: &Closure<'l>,
         goal: &[TermId],
+        protected: &[TermId],
         options: &PlanOptions,
     ) -> Result<Plan, NoPlan> {
         if root.conflict.is_some() {
@@ -421,7 +452,7 @@ impl Logic {
         // is built; the answer is the one the full search would give.
         let mut nodes = 0;
         if options.max_depth > 0 {
-            match self.one_step(facts, root, goal, &open, options) {
+            match self.one_step(facts, root, goal, &open, protected, options) {
                 Ok(plan) => return Ok(plan),
                 Err(tried) => nodes = tried,
             }
@@ -468,9 +499,13 @@ impl Logic {
             });
         }
         // Facts over variables nothing reached mentions cannot change nor matter:
-        // states carry only the others, so their cost follows what is reached.
-        if facts.all_within(self.terms(), &vars) {
-            return self.breadth_first(facts, root, goal, &open, &steps, nodes, options);
+        // states carry only the others, so their cost follows what is reached. A
+        // protected atom may read such variables: its states keep every fact.
+        let search = |facts: &Facts, root: &Closure<'l>| {
+            self.breadth_first(facts, root, goal, &open, &steps, nodes, protected, options)
+        };
+        if !protected.is_empty() || facts.all_within(self.terms(), &vars) {
+            return search(facts, root);
         }
         let relevant = facts.restricted_to(self.terms(), &vars);
         let root = Closure::build(
@@ -481,7 +516,7 @@ impl Logic {
                 extra: &[],
             },
         );
-        self.breadth_first(&relevant, &root, goal, &open, &steps, nodes, options)
+        search(&relevant, &root)
     }
 
     /// A plan of one task whose post contains a goal atom as written (by id), or the
@@ -492,6 +527,7 @@ impl Logic {
         root: &Closure<'l>,
         goal: &[TermId],
         open: &[TermId],
+        protected: &[TermId],
         options: &PlanOptions,
     ) -> Result<Plan, usize> {
         let mut producers: Vec<TaskId> = Vec::new();
@@ -526,7 +562,7 @@ impl Logic {
                 continue;
             }
             let posted = |atom: &TermId| self.task(id).is_some_and(|t| t.post.contains(atom));
-            if values_only && goal.iter().all(posted) {
+            if values_only && protected.is_empty() && goal.iter().all(posted) {
                 if !self.post_consistent(id) {
                     continue;
                 }
@@ -545,6 +581,7 @@ impl Logic {
             let after = Closure::build(self, &inputs);
             // An atom the task just asserted holds on a consistent state.
             let reached = after.conflict.is_none()
+                && keeps(self, &successor, &after, protected)
                 && goal.iter().all(|&atom| {
                     posted(&atom) || holds_in(self, &successor, &after, atom).is_true()
                 });
@@ -570,6 +607,7 @@ impl Logic {
         open: &[TermId],
         steps: &[Step],
         nodes: usize,
+        protected: &[TermId],
         options: &PlanOptions,
     ) -> Result<Plan, NoPlan> {
         // The root's facts are borrowed (node 0 holds none), and the states seen are
@@ -622,7 +660,7 @@ impl Logic {
                         extra: &[],
                     };
                     let after = Closure::build(self, &inputs);
-                    if after.conflict.is_some() {
+                    if after.conflict.is_some() || !keeps(self, &successor, &after, protected) {
                         continue;
                     }
                     if goal

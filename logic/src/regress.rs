@@ -145,6 +145,40 @@ fn literal_of(store: &TermStore, atom: TermId) -> Option<(Symbol, &Value)> {
     plain(value).then_some((var, value))
 }
 
+/// The tasks whose post would make a protected literal false, for
+/// [`Logic::plan_protecting`] to exclude: those whose posts are literals and give a
+/// protected literal's variable another value. `None` when protection is no exclusion
+/// of tasks: a protected atom that is not a literal, or over a controllable that may
+/// be assigned (an assignment is no task). A task with a post that is not a literal
+/// is not excluded: if it is relevant, the query is not in the fragment, and the
+/// forward search checks every state it reaches.
+pub(crate) fn breaking_tasks(logic: &Logic, protected: &[TermId]) -> Option<Vec<TaskId>> {
+    let store = logic.terms();
+    let mut out = Vec::new();
+    for &atom in protected {
+        let (var, value) = literal_of(store, atom)?;
+        let producers = logic.producers_of(var);
+        if producers.is_empty() && logic.is_controllable(var) {
+            return None;
+        }
+        for &id in producers {
+            let Some(task) = logic.task(id) else {
+                continue;
+            };
+            let post: Option<Vec<(Symbol, &Value)>> =
+                task.post.iter().map(|&p| literal_of(store, p)).collect();
+            let Some(post) = post else {
+                continue;
+            };
+            let keeps = post.iter().all(|(v, c)| *v != var || same_value(c, value));
+            if !keeps {
+                out.push(id);
+            }
+        }
+    }
+    Some(out)
+}
+
 /// Whether `==` is an equivalence on values like this one (see the module doc).
 fn plain(value: &Value) -> bool {
     match value {
