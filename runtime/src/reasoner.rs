@@ -58,8 +58,18 @@ impl Step {
 /// short by the agent's budget, which proves nothing about the goal.
 #[derive(Clone, Debug, PartialEq)]
 pub enum NoPlan {
-    None { reasons: Vec<String> },
-    BudgetExhausted { budget: usize, explored: usize },
+    None {
+        reasons: Vec<String>,
+    },
+    BudgetExhausted {
+        budget: usize,
+        explored: usize,
+    },
+    /// Plans exist, but every one makes false the held constraint `with` (a conflict
+    /// with it, docs/DESIGN.md, §3.1 step 3 and §5).
+    Breaks {
+        with: ConstraintId,
+    },
 }
 
 impl NoPlan {
@@ -70,6 +80,10 @@ impl NoPlan {
             NoPlan::BudgetExhausted { budget, explored } => {
                 FailureKind::PlannerBudgetExhausted { budget, explored }
             }
+            // The agent names the constraint and its provenance when it has them.
+            NoPlan::Breaks { with } => FailureKind::Unsatisfiable {
+                reasons: vec![format!("every plan makes {with} false")],
+            },
         }
     }
 }
@@ -293,14 +307,17 @@ impl Reasoner {
     }
 
     /// A shortest plan for `goal` from the known values, without the excluded tasks,
-    /// within the agent's planner budget (docs/DESIGN.md, §3.1 step 3). A budget that
-    /// runs out is [`NoPlan::BudgetExhausted`], apart from the reasons that prove no
-    /// plan exists.
+    /// within the agent's planner budget, that makes none of the `held` constraints
+    /// false (docs/DESIGN.md, §3.1 step 3). A budget that runs out is
+    /// [`NoPlan::BudgetExhausted`]; plans that all break a held constraint are
+    /// [`NoPlan::Breaks`], naming one they break; otherwise the reasons prove no plan
+    /// exists.
     pub fn plan(
         &mut self,
         view: &BTreeMap<VarRef, Value>,
         goal: &Expr,
         excluded: &BTreeSet<usize>,
+        held: &[(ConstraintId, &Expr)],
     ) -> Result<Vec<Step>, NoPlan> {
         let mut steps = Vec::new();
         let mut after = view.clone();
@@ -334,7 +351,23 @@ impl Reasoner {
             max_nodes: self.budget,
             ..PlanOptions::default()
         };
-        let plan = self.logic.plan(&facts, &atoms, &options).map_err(|no| {
+        let protected: Vec<(ConstraintId, TermId)> = (held.iter())
+            .filter_map(|(id, e)| Some((*id, self.constraint_term(*id, e)?)))
+            .collect();
+        let atoms_kept: Vec<TermId> = protected.iter().map(|(_, t)| *t).collect();
+        let planned = self
+            .logic
+            .plan_protecting(&facts, &atoms, &atoms_kept, &options);
+        let planned = match planned {
+            Err(no) if no.budget_exhausted().is_none() && !protected.is_empty() => {
+                match self.broken_by_every_plan(&facts, &atoms, &protected, &options) {
+                    Some(with) => return Err(NoPlan::Breaks { with }),
+                    None => Err(no),
+                }
+            }
+            planned => planned,
+        };
+        let plan = planned.map_err(|no| {
             if let Some(budget) = no.budget_exhausted() {
                 let explored = no.nodes;
                 return NoPlan::BudgetExhausted { budget, explored };
@@ -370,6 +403,27 @@ impl Reasoner {
 }
 
 impl Reasoner {
+    /// No plan keeps every held constraint: when a plan exists without them, the first
+    /// held constraint that alone leaves no plan (or the first, when only several
+    /// together do); `None` when there is no plan at all.
+    fn broken_by_every_plan(
+        &self,
+        facts: &Facts,
+        goal: &[TermId],
+        protected: &[(ConstraintId, TermId)],
+        options: &PlanOptions,
+    ) -> Option<ConstraintId> {
+        self.logic.plan(facts, goal, options).ok()?;
+        let alone_blocks = |atom: TermId| {
+            (self.logic.plan_protecting(facts, goal, &[atom], options))
+                .is_err_and(|no| no.budget_exhausted().is_none())
+        };
+        (protected.iter())
+            .find(|(_, atom)| alone_blocks(*atom))
+            .or(protected.first())
+            .map(|(id, _)| *id)
+    }
+
     /// Why the tasks that could lead to `goal` cannot run now: each pre of theirs that
     /// does not hold on the known values, with the values it reads ("task `grasp`
     /// needs `reachable(arm::target)`, which is false (arm::target = 12)"), unless a
@@ -507,18 +561,21 @@ mod tests {
     fn plans_listing_1_through_the_engine() {
         let mut r = Reasoner::new(&map_model(), &Domain::new());
         let none = BTreeSet::new();
-        assert_eq!(r.plan(&view(true), &near(), &none), Ok(vec![Step::Task(2)]));
         assert_eq!(
-            r.plan(&view(false), &near(), &none),
+            r.plan(&view(true), &near(), &none, &[]),
+            Ok(vec![Step::Task(2)])
+        );
+        assert_eq!(
+            r.plan(&view(false), &near(), &none, &[]),
             Ok(vec![Step::Task(1)])
         );
         assert_eq!(
-            r.plan(&view(false), &empty(true), &none),
+            r.plan(&view(false), &empty(true), &none, &[]),
             Ok(vec![Step::Task(0)])
         );
-        assert_eq!(r.plan(&view(true), &empty(true), &none), Ok(vec![]));
+        assert_eq!(r.plan(&view(true), &empty(true), &none, &[]), Ok(vec![]));
         let err = r
-            .plan(&view(true), &near(), &BTreeSet::from([1, 2]))
+            .plan(&view(true), &near(), &BTreeSet::from([1, 2]), &[])
             .expect_err("excluded");
         assert!(
             err.to_string()
@@ -533,12 +590,12 @@ mod tests {
         let mode = VarRef::new("3DMap", "mode");
         let goal = eq(var("3DMap", "mode"), val(3));
         assert_eq!(
-            r.plan(&view(true), &goal, &BTreeSet::new()),
+            r.plan(&view(true), &goal, &BTreeSet::new(), &[]),
             Ok(vec![Step::Assign(mode.clone(), Value::Int(3))])
         );
         let follow = eq(var("3DMap", "mode"), var("pos", "mode"));
         assert_eq!(
-            r.plan(&view(true), &follow, &BTreeSet::new()),
+            r.plan(&view(true), &follow, &BTreeSet::new(), &[]),
             Ok(vec![Step::Assign(mode, Value::Int(4))])
         );
     }

@@ -11,6 +11,7 @@
 //! reasoner's consistency check or planner for a served constraint.
 
 use std::collections::{BTreeSet, VecDeque};
+use std::sync::Arc;
 
 use tokio::sync::oneshot;
 
@@ -21,7 +22,7 @@ use crate::expr::{Expr, Scope, VarRef};
 use crate::failure::{Failure, FailureKind};
 use crate::mailbox::{LiveConstraint, Msg, Probe, Request, Update};
 use crate::model::TaskId;
-use crate::reasoner::Step;
+use crate::reasoner::{NoPlan, Step};
 use crate::record::Event;
 use crate::schema;
 use crate::value::{EvalError, Value};
@@ -208,8 +209,21 @@ impl Agent {
             .chain(self.model.unavoidable_tasks(&s.avoid))
             .map(|t| t.0)
             .collect();
-        let planned = self.reasoner.plan(&view, &s.req.goal, &excluded);
+        let goal = s.req.goal.clone();
+        let held = self.held(id);
+        let held: Vec<(ConstraintId, &Expr)> = held.iter().map(|(i, e)| (*i, &**e)).collect();
+        let planned = self.reasoner.plan(&view, &goal, &excluded, &held);
+        let Some(s) = self.served.get_mut(&id) else {
+            return;
+        };
         match planned {
+            Err(NoPlan::Breaks { with }) => {
+                let causes = s.failures.clone();
+                match self.conflict_with(with) {
+                    Some(conflict) => self.fail(id, conflict, causes),
+                    None => self.fail(id, NoPlan::Breaks { with }.into_kind(), causes),
+                }
+            }
             Err(no) => {
                 let causes = s.failures.clone();
                 self.fail(id, no.into_kind(), causes)
@@ -221,6 +235,29 @@ impl Agent {
                 self.advance(id);
             }
         }
+    }
+
+    /// The ensures this agent holds for others, but `except`: what a plan for another
+    /// constraint must not make false (docs/DESIGN.md, §3.1 step 3).
+    pub(super) fn held(&self, except: ConstraintId) -> Vec<(ConstraintId, Arc<Expr>)> {
+        (self.served.iter())
+            .filter(|(other, o)| {
+                **other != except
+                    && o.req.kind == ConstraintKind::Ensure
+                    && o.standing.life().is_holding()
+            })
+            .map(|(other, o)| (*other, o.req.goal.clone()))
+            .collect()
+    }
+
+    /// A conflict with the served constraint `with`, carrying its provenance (§5).
+    fn conflict_with(&self, with: ConstraintId) -> Option<FailureKind> {
+        let o = self.served.get(&with)?;
+        Some(FailureKind::Conflict {
+            with,
+            with_goal: o.req.goal.to_string(),
+            provenance: o.req.provenance.to_vec(),
+        })
     }
 
     /// Carries out the plan until a task step needs a recipe (or the plan is done).

@@ -20,7 +20,7 @@ use tokio::sync::oneshot;
 use super::{Agent, Cancel, Note};
 use crate::constraint::ConstraintId;
 use crate::context::RunId;
-use crate::expr::VarRef;
+use crate::expr::{Expr, VarRef};
 use crate::failure::{ErrorContext, Failure, FailureKind};
 use crate::mailbox::Msg;
 use crate::model::{AgentModel, RecipeId, TaskId};
@@ -209,7 +209,9 @@ impl Agent {
         let mut view = self.view.borrow().clone();
         view.retain(|var, _| !given_up.contains(var));
         let goal = s.req.goal.clone();
-        let steps = self.reasoner.plan(&view, &goal, &excluded).ok()?;
+        let held = self.held(serving);
+        let held: Vec<(ConstraintId, &Expr)> = held.iter().map(|(i, e)| (*i, &**e)).collect();
+        let steps = self.reasoner.plan(&view, &goal, &excluded, &held).ok()?;
         (!steps.is_empty()).then_some((run, steps))
     }
 
