@@ -350,6 +350,8 @@ pub enum StmtKind {
     While { cond: Expr, body: Vec<Stmt> },
     /// `retry (n) { body }`: `n` an `int`, read once.
     Retry { count: Expr, body: Vec<Stmt> },
+    /// `parallel { s1 s2 ... }`: each statement a branch, never empty.
+    Parallel(Vec<Stmt>),
 }
 
 impl Stmt {
@@ -359,7 +361,9 @@ impl Stmt {
             StmtKind::If {
                 then, otherwise, ..
             } => vec![then, otherwise],
-            StmtKind::While { body, .. } | StmtKind::Retry { body, .. } => vec![body],
+            StmtKind::While { body, .. }
+            | StmtKind::Retry { body, .. }
+            | StmtKind::Parallel(body) => vec![body],
             _ => Vec::new(),
         }
     }
@@ -375,7 +379,7 @@ impl Stmt {
             StmtKind::If { cond, .. }
             | StmtKind::While { cond, .. }
             | StmtKind::Retry { count: cond, .. } => out.push(cond),
-            StmtKind::RecipeCall(_) | StmtKind::Fail(_) => {}
+            StmtKind::RecipeCall(_) | StmtKind::Fail(_) | StmtKind::Parallel(_) => {}
         }
         out
     }

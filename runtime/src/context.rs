@@ -77,6 +77,9 @@ where
     Arc::new(move |ctx| Box::pin(f(ctx)))
 }
 
+/// One branch of a `parallel` block, as generated code builds it.
+pub type Branch<'a> = Pin<Box<dyn Future<Output = Result<(), Failure>> + Send + 'a>>;
+
 /// What a run looks up by name in its agent's model: a variable `set` assigns, a
 /// recipe it calls. The model implements it ([`crate::model`]); the context holds it
 /// as this trait so that the context, which every recipe of a model takes, never
@@ -270,6 +273,39 @@ impl RecipeContext {
             deadline,
             scope,
         }
+    }
+
+    /// `parallel { s1 s2 … }` (LANGUAGE.md §7.5): every branch starts at once, in the
+    /// order written, all on this task; the block ends when all have ended. The first
+    /// branch to fail (the first polled, on a tie) fails the block with its failure, and
+    /// the others are dropped there (cancelled, as an abort cancels a statement).
+    pub async fn parallel<'a>(
+        &self,
+        branches: impl IntoIterator<Item = Branch<'a>>,
+    ) -> Result<(), Failure> {
+        let mut branches: Vec<Branch<'a>> = branches.into_iter().collect();
+        self.gated().await?;
+        std::future::poll_fn(move |cx| {
+            let mut i = 0;
+            while i < branches.len() {
+                match branches[i].as_mut().poll(cx) {
+                    std::task::Poll::Ready(Ok(())) => {
+                        drop(branches.remove(i));
+                    }
+                    std::task::Poll::Ready(Err(failure)) => {
+                        branches.clear();
+                        return std::task::Poll::Ready(Err(failure));
+                    }
+                    std::task::Poll::Pending => i += 1,
+                }
+            }
+            if branches.is_empty() {
+                std::task::Poll::Ready(Ok(()))
+            } else {
+                std::task::Poll::Pending
+            }
+        })
+        .await
     }
 
     /// The pause and cancel point of a loop's iteration (LANGUAGE.md §7.4): waits while

@@ -294,7 +294,8 @@ impl<'a> Checker<'a> {
                 StmtKind::Wait(_)
                 | StmtKind::RecipeCall(_)
                 | StmtKind::While { .. }
-                | StmtKind::Retry { .. },
+                | StmtKind::Retry { .. }
+                | StmtKind::Parallel(_),
             ) => true,
             Some(StmtKind::Call(e) | StmtKind::Let { value: e, .. }) => waits(e),
             Some(
@@ -369,6 +370,28 @@ impl<'a> Checker<'a> {
                     count: count?,
                     body,
                 })
+            }
+            ast::StmtKind::Parallel { keyword, branches } => {
+                // Each branch a block of its own: a `let` in one is not seen by another.
+                let mut checked = Vec::with_capacity(branches.len());
+                for branch in branches {
+                    checked.extend(self.nested_block(cx, std::slice::from_ref(branch), state));
+                }
+                if branches.is_empty() {
+                    self.report(
+                        Diagnostic::new(
+                            Code::EmptyParallel,
+                            "a `parallel` block without branches",
+                            *keyword,
+                            "nothing to run",
+                        )
+                        .with_hint(
+                            "write one statement per branch: `parallel { make (p) wait (q) }`",
+                        ),
+                    );
+                    return None;
+                }
+                (checked.len() == branches.len()).then_some(StmtKind::Parallel(checked))
             }
             ast::StmtKind::Error => None,
         }

@@ -565,6 +565,15 @@ impl Gen<'_> {
                     Some(_) => bounded(lp, bound),
                 }
             }
+            StmtKind::Parallel(branches) => {
+                let mut futures = Vec::with_capacity(branches.len());
+                for branch in branches {
+                    let branch =
+                        self.block_future(id, std::slice::from_ref(branch), recipe, used)?;
+                    futures.push(quote!(Box::pin(#branch) as rt::context::Branch<'_>));
+                }
+                awaited_stmt(quote!(ctx.parallel([#(#futures),*])), bound)
+            }
             StmtKind::Retry { count, body } => {
                 let n = self.typed(count, Site::Body)?.tokens;
                 let attempt = self.block_future(id, body, recipe, used)?;

@@ -93,6 +93,7 @@ codes! {
     RecursiveRecipe = "E0509", "a recipe that calls itself, directly or not";
     SetReadOnly = "E0510", "`set` on a value that cannot be assigned";
     WithinNotAllowed = "E0511", "`within` on a statement that does not wait";
+    EmptyParallel = "E0512", "a `parallel` block without branches";
     // Warnings (LANGUAGE.md §9).
     UnusedVariable = "W0001", "a variable or local that nothing reads";
     TaskWithoutRecipe = "W0002", "a task that no recipe implements";

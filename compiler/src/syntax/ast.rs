@@ -284,6 +284,8 @@ pub enum StmtKind {
     While { cond: Expr, body: Vec<Stmt> },
     /// `retry (n) { ... }`.
     Retry { count: Expr, body: Vec<Stmt> },
+    /// `parallel { s1 s2 ... }`: one branch per statement; `span` is the keyword.
+    Parallel { keyword: Span, branches: Vec<Stmt> },
     /// Input the parser could not make sense of (already reported).
     Error,
 }

@@ -103,6 +103,7 @@ fn stmt_sexpr(s: &Stmt) -> String {
         StmtKind::Retry { count, body } => {
             format!("(retry {} ({}))", sexpr(count), block_sexpr(body))
         }
+        StmtKind::Parallel { branches, .. } => format!("(parallel {})", block_sexpr(branches)),
         StmtKind::Error => "<error>".into(),
     };
     match &s.within {
@@ -1022,5 +1023,9 @@ fn if_else_chains_and_within_suffixes_parse_as_statements() {
     assert_eq!(
         body_of("while (n < 3) { retry (2) { f() } } within 9.0"),
         ["(within 9.0 (while (< n 3) ((retry 2 ((call f))))))"]
+    );
+    assert_eq!(
+        body_of("parallel { make (p) wait (q) within 1.0 } within 2.0"),
+        ["(within 2.0 (parallel (make p) (within 1.0 (wait q))))"]
     );
 }
