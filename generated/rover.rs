@@ -1655,6 +1655,7 @@ pub fn pos_model(
         )
         .variable("goalThreshold", rt::VarKind::Readable, Dist(1f64).to_value())
         .variable("mode", rt::VarKind::Readable, Terrain::Flat.to_value())
+        .variable("legTimeout", rt::VarKind::Readable, 400f64.to_value())
         .task(
             rt::TaskDecl::new("reach_goal")
                 .post(
@@ -1968,6 +1969,57 @@ pub fn pos_model(
         )
         .recipe(
             rt::RecipeDecl::new(
+                    "2DPath_reach_goal_after_timeout",
+                    rt::recipe({
+                        let actions = ::std::sync::Arc::clone(actions);
+                        move |ctx: rt::RecipeContext| pos_2dpath_reach_goal_after_timeout(
+                            ctx,
+                            ::std::sync::Arc::clone(&actions),
+                        )
+                    }),
+                )
+                .implements("reach_goal")
+                .pre(
+                    rt::Condition::compiled(
+                        t::failure_is("roar::timeout"),
+                        move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
+                            scope.failure_is(Some("roar::timeout")),
+                        ),
+                    ),
+                )
+                .post(
+                    rt::Condition::compiled(
+                        t::lt(
+                            t::call(
+                                "distance",
+                                vec![t::var("pos", "goal"), t::var("pos", "current")],
+                            ),
+                            t::var("pos", "goalThreshold"),
+                        ),
+                        {
+                            let domain = ::std::sync::Arc::clone(domain);
+                            let v0 = rt::VarRef::new("pos", "goal");
+                            let v1 = rt::VarRef::new("pos", "current");
+                            let v2 = rt::VarRef::new("pos", "goalThreshold");
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
+                                domain
+                                    .distance(
+                                        support::read::<Point>(scope, &v0)?,
+                                        support::read::<Point>(scope, &v1)?,
+                                    )
+                                    .0,
+                                support::read::<Dist>(scope, &v2)?.0,
+                            )
+                        },
+                    ),
+                )
+                .constrains("2DMap")
+                .constrains("2DPath")
+                .constrains("control")
+                .constrains("nav"),
+        )
+        .recipe(
+            rt::RecipeDecl::new(
                     "2DPath_reach_goal_without_3dpath",
                     rt::recipe({
                         let actions = ::std::sync::Arc::clone(actions);
@@ -2042,15 +2094,23 @@ async fn pos_3dpath_reach_goal(
             ),
         )
         .await?;
-    ctx.action(
-            actions
-                .localise_in(
-                    support::get::<Point>(&ctx, "pos", "goal")?,
-                    support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
-                    Terrain::Rough,
-                ),
-        )
-        .await?;
+    {
+        let within = ctx.within(support::get::<f64>(&ctx, "pos", "legTimeout")?)?;
+        let ctx = within.context();
+        within
+            .run(
+                ctx
+                    .action(
+                        actions
+                            .localise_in(
+                                support::get::<Point>(&ctx, "pos", "goal")?,
+                                support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
+                                Terrain::Rough,
+                            ),
+                    ),
+            )
+            .await?;
+    }
     ctx.wait(
             t::or(
                 t::lt(
@@ -2194,6 +2254,50 @@ async fn pos_2dpath_reach_goal_any_ground(
     clippy::nonminimal_bool
 )]
 async fn pos_2dpath_reach_goal_without_stereo(
+    ctx: rt::RecipeContext,
+    actions: ::std::sync::Arc<impl PosActions>,
+) -> Result<(), rt::Failure> {
+    ctx.ensure(t::eq(t::var("nav", "selecting"), t::val(true))).await?;
+    ctx.ensure(t::eq(t::var("2DMap", "fresh"), t::val(true))).await?;
+    ctx.ensure(t::eq(t::var("2DPath", "goal"), t::var("pos", "goal"))).await?;
+    ctx.ensure(t::eq(t::var("2DPath", "planning"), t::val(true))).await?;
+    ctx.ensure(
+            t::eq(
+                t::var("control", "tracker"),
+                t::val(rt::Value::enumeration("follower", "avoidance")),
+            ),
+        )
+        .await?;
+    ctx.action(
+            actions
+                .localise_to(
+                    support::get::<Point>(&ctx, "pos", "goal")?,
+                    support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
+                ),
+        )
+        .await?;
+    ctx.wait(
+            t::lt(
+                t::call(
+                    "distance",
+                    vec![t::var("pos", "goal"), t::var("pos", "current")],
+                ),
+                t::var("pos", "goalThreshold"),
+            ),
+        )
+        .await?;
+    Ok(())
+}
+
+/// The body of recipe `2DPath_reach_goal_after_timeout`.
+#[allow(
+    while_true,
+    clippy::bool_comparison,
+    clippy::eq_op,
+    clippy::identity_op,
+    clippy::nonminimal_bool
+)]
+async fn pos_2dpath_reach_goal_after_timeout(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl PosActions>,
 ) -> Result<(), rt::Failure> {
