@@ -1678,7 +1678,7 @@ async fn nav_select_from_travmap_end(ctx: rt::RecipeContext) -> Result<(), rt::F
 /// From `specs/pos.roar:11`, agent `pos`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum PosError {
-    /// From `specs/pos.roar:18`, error `pos::Lost`.
+    /// From `specs/pos.roar:20`, error `pos::Lost`.
     Lost,
 }
 
@@ -1720,20 +1720,20 @@ impl ::std::error::Error for PosError {}
 ///
 /// From `specs/pos.roar:11`, agent `pos`.
 pub trait PosActions: Send + Sync + 'static {
-    /// From `specs/pos.roar:26`, action `localise_in` of `pos`.
+    /// From `specs/pos.roar:28`, action `localise_in` of `pos`.
     fn localise_in(
         &self,
         goal: Point,
         radius: Dist,
         keep: Terrain,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
-    /// From `specs/pos.roar:27`, action `localise_to` of `pos`.
+    /// From `specs/pos.roar:29`, action `localise_to` of `pos`.
     fn localise_to(
         &self,
         goal: Point,
         radius: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
-    /// From `specs/pos.roar:30`, action `localise_giving_way` of `pos`.
+    /// From `specs/pos.roar:32`, action `localise_giving_way` of `pos`.
     fn localise_giving_way(
         &self,
         goal: Point,
@@ -1768,6 +1768,7 @@ pub fn pos_model(
         )
         .variable("goalThreshold", rt::VarKind::Readable, Dist(1f64).to_value())
         .variable("mode", rt::VarKind::Readable, Terrain::Flat.to_value())
+        .variable("legTimeout", rt::VarKind::Readable, 400f64.to_value())
         .task(
             rt::TaskDecl::new("reach_goal")
                 .post(
@@ -2081,6 +2082,57 @@ pub fn pos_model(
         )
         .recipe(
             rt::RecipeDecl::new(
+                    "2DPath_reach_goal_after_timeout",
+                    rt::recipe({
+                        let actions = ::std::sync::Arc::clone(actions);
+                        move |ctx: rt::RecipeContext| pos_2dpath_reach_goal_after_timeout(
+                            ctx,
+                            ::std::sync::Arc::clone(&actions),
+                        )
+                    }),
+                )
+                .implements("reach_goal")
+                .pre(
+                    rt::Condition::compiled(
+                        t::failure_is("roar::timeout"),
+                        move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
+                            scope.failure_is(Some("roar::timeout")),
+                        ),
+                    ),
+                )
+                .post(
+                    rt::Condition::compiled(
+                        t::lt(
+                            t::call(
+                                "distance",
+                                vec![t::var("pos", "goal"), t::var("pos", "current")],
+                            ),
+                            t::var("pos", "goalThreshold"),
+                        ),
+                        {
+                            let domain = ::std::sync::Arc::clone(domain);
+                            let v0 = rt::VarRef::new("pos", "goal");
+                            let v1 = rt::VarRef::new("pos", "current");
+                            let v2 = rt::VarRef::new("pos", "goalThreshold");
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| rt::ops::double_lt(
+                                domain
+                                    .distance(
+                                        rt::spec::read::<Point>(scope, &v0)?,
+                                        rt::spec::read::<Point>(scope, &v1)?,
+                                    )
+                                    .0,
+                                rt::spec::read::<Dist>(scope, &v2)?.0,
+                            )
+                        },
+                    ),
+                )
+                .constrains("2DMap")
+                .constrains("2DPath")
+                .constrains("control")
+                .constrains("nav"),
+        )
+        .recipe(
+            rt::RecipeDecl::new(
                     "2DPath_reach_goal_without_3dpath",
                     rt::recipe({
                         let actions = ::std::sync::Arc::clone(actions);
@@ -2149,7 +2201,7 @@ pub fn pos_model(
 
 /// The body of the recipe.
 ///
-/// From `specs/pos.roar:41`, recipe `3DPath_reach_goal` of `pos`.
+/// From `specs/pos.roar:43`, recipe `3DPath_reach_goal` of `pos`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -2172,15 +2224,23 @@ async fn pos_3dpath_reach_goal(
             ),
         )
         .await?;
-    ctx.action(
-            actions
-                .localise_in(
-                    rt::spec::get::<Point>(&ctx, "pos", "goal")?,
-                    rt::spec::get::<Dist>(&ctx, "pos", "goalThreshold")?,
-                    Terrain::Rough,
-                ),
-        )
-        .await?;
+    {
+        let within = ctx.within(rt::spec::get::<f64>(&ctx, "pos", "legTimeout")?)?;
+        let ctx = within.context();
+        within
+            .run(
+                ctx
+                    .action(
+                        actions
+                            .localise_in(
+                                rt::spec::get::<Point>(&ctx, "pos", "goal")?,
+                                rt::spec::get::<Dist>(&ctx, "pos", "goalThreshold")?,
+                                Terrain::Rough,
+                            ),
+                    ),
+            )
+            .await?;
+    }
     ctx.wait(
             t::or(
                 t::lt(
@@ -2202,7 +2262,7 @@ async fn pos_3dpath_reach_goal(
 
 /// The body of the recipe.
 ///
-/// From `specs/pos.roar:59`, recipe `3DPath_reach_goal_planning_failed` of `pos`.
+/// From `specs/pos.roar:63`, recipe `3DPath_reach_goal_planning_failed` of `pos`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -2221,7 +2281,7 @@ async fn pos_3dpath_reach_goal_planning_failed(
 
 /// The body of the recipe.
 ///
-/// From `specs/pos.roar:74`, recipe `2DPath_reach_goal` of `pos`.
+/// From `specs/pos.roar:78`, recipe `2DPath_reach_goal` of `pos`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -2274,7 +2334,7 @@ async fn pos_2dpath_reach_goal(
 
 /// The body of the recipe.
 ///
-/// From `specs/pos.roar:95`, recipe `2DPath_reach_goal_any_ground` of `pos`.
+/// From `specs/pos.roar:99`, recipe `2DPath_reach_goal_any_ground` of `pos`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -2323,7 +2383,7 @@ async fn pos_2dpath_reach_goal_any_ground(
 
 /// The body of the recipe.
 ///
-/// From `specs/pos.roar:112`, recipe `2DPath_reach_goal_without_stereo` of `pos`.
+/// From `specs/pos.roar:116`, recipe `2DPath_reach_goal_without_stereo` of `pos`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -2369,7 +2429,53 @@ async fn pos_2dpath_reach_goal_without_stereo(
 
 /// The body of the recipe.
 ///
-/// From `specs/pos.roar:130`, recipe `2DPath_reach_goal_without_3dpath` of `pos`.
+/// From `specs/pos.roar:133`, recipe `2DPath_reach_goal_after_timeout` of `pos`.
+#[allow(
+    while_true,
+    clippy::bool_comparison,
+    clippy::eq_op,
+    clippy::identity_op,
+    clippy::nonminimal_bool
+)]
+async fn pos_2dpath_reach_goal_after_timeout(
+    ctx: rt::RecipeContext,
+    actions: ::std::sync::Arc<impl PosActions>,
+) -> Result<(), rt::Failure> {
+    ctx.ensure(t::eq(t::var("nav", "selecting"), t::val(true))).await?;
+    ctx.ensure(t::eq(t::var("2DMap", "fresh"), t::val(true))).await?;
+    ctx.ensure(t::eq(t::var("2DPath", "goal"), t::var("pos", "goal"))).await?;
+    ctx.ensure(t::eq(t::var("2DPath", "planning"), t::val(true))).await?;
+    ctx.ensure(
+            t::eq(
+                t::var("control", "tracker"),
+                t::val(rt::Value::enumeration("follower", "avoidance")),
+            ),
+        )
+        .await?;
+    ctx.action(
+            actions
+                .localise_to(
+                    rt::spec::get::<Point>(&ctx, "pos", "goal")?,
+                    rt::spec::get::<Dist>(&ctx, "pos", "goalThreshold")?,
+                ),
+        )
+        .await?;
+    ctx.wait(
+            t::lt(
+                t::call(
+                    "distance",
+                    vec![t::var("pos", "goal"), t::var("pos", "current")],
+                ),
+                t::var("pos", "goalThreshold"),
+            ),
+        )
+        .await?;
+    Ok(())
+}
+
+/// The body of the recipe.
+///
+/// From `specs/pos.roar:151`, recipe `2DPath_reach_goal_without_3dpath` of `pos`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -3975,6 +4081,12 @@ pub mod pos {
     /// From `specs/pos.roar:16`, readable variable `mode` of `pos`.
     pub fn mode() -> super::rt::goal::Term<super::Terrain> {
         super::rt::goal::Term::var("pos", "mode")
+    }
+    /// `pos::legTimeout` as a term.
+    ///
+    /// From `specs/pos.roar:18`, readable variable `legTimeout` of `pos`.
+    pub fn leg_timeout() -> super::rt::goal::Term<f64> {
+        super::rt::goal::Term::var("pos", "legTimeout")
     }
 }
 
