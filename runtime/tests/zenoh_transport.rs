@@ -233,3 +233,32 @@ async fn a_client_reaches_agents_through_a_router_configured_by_files() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// An arm whose `grab` applies when `objectPos::placed`, a variable of an agent in the
+/// other process, is true.
+fn arm() -> AgentModel {
+    use roar_runtime::{RecipeContext, RecipeDecl, TaskDecl, recipe};
+    AgentModel::new("arm")
+        .readable("holding", false)
+        .task(
+            TaskDecl::new("grab")
+                .pre(eq(var("objectPos", "placed"), val(true)))
+                .post(eq(var("arm", "holding"), val(true))),
+        )
+        .recipe(
+            RecipeDecl::new(
+                "close_fingers",
+                recipe(|ctx: RecipeContext| async move { ctx.set("holding", true).await }),
+            )
+            .implements("grab"),
+        )
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_task_pre_on_a_variable_of_the_other_process_is_planned_on_its_value() {
+    let object = AgentModel::new("objectPos").readable("placed", true);
+    let (a, _b) = pair("remote-pre", vec![arm()], vec![object]).await;
+    within("make", a.system.make(eq(var("arm", "holding"), val(true))))
+        .await
+        .unwrap_or_else(|err| panic!("grab applies once the arm knows the object: {err}"));
+}
