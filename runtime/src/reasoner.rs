@@ -380,12 +380,12 @@ impl Reasoner {
 }
 
 /// The engine's proof of a clash with `with`, in one line: the contradiction (an
-/// inconsistency rule names itself), the atoms the rules derived on the way and the
-/// rule of each, and the other held constraints that take part.
+/// inconsistency rule names itself), the atoms the rules derived on the way, each
+/// with its rule, and the other held constraints that take part.
 fn proof(conflict: &logic::Conflict, with: ConstraintId) -> String {
     let mut out = conflict.reason.clone();
     if !conflict.derivations.is_empty() {
-        out.push_str(&format!(", from {}", conflict.derivations.join(", ")));
+        out.push_str(&format!("; derived: {}", conflict.derivations.join(", ")));
     }
     let others: Vec<String> = conflict
         .clashing
@@ -398,7 +398,7 @@ fn proof(conflict: &logic::Conflict, with: ConstraintId) -> String {
         })
         .collect();
     if !others.is_empty() {
-        out.push_str(&format!(", together with {}", others.join(", ")));
+        out.push_str(&format!("; also held: {}", others.join(", ")));
     }
     out
 }

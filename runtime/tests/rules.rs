@@ -2,7 +2,9 @@
 //! that name its vocabulary, and its decisions reason with them. A symmetry rule makes
 //! a task's pre hold after a task whose post is written the other way round; an
 //! inconsistency rule refuses a constraint that contradicts a held one, the rule named
-//! in the failure.
+//! in the failure. A conflict with the held constraints through the rules is a proof
+//! that names the rules it used and every held constraint that takes part
+//! (docs/DESIGN.md, §3.1 step 2).
 
 mod support;
 
@@ -176,4 +178,93 @@ fn a_rule_whose_conclusion_binds_nothing_is_refused_at_spawn() {
             reason: "the logic variable `X` of a conclusion appears in no premise".into(),
         }
     );
+}
+
+/// A boiler whose heater, on, keeps the water above 60 (`hot`; it is 70 now), and
+/// whose valve may not be open while the pump is off and the heater on (`scald`).
+fn boiler() -> AgentModel {
+    AgentModel::new("boiler")
+        .controllable("heater", false)
+        .controllable("pump", true)
+        .controllable("valve", false)
+        .readable("water", 70i64)
+        .rule(
+            RuleDecl::new("hot")
+                .premise(is_true("boiler", "heater"))
+                .conclusion(gt(var("boiler", "water"), val(60i64))),
+        )
+        .rule(
+            RuleDecl::new("scald")
+                .premise(is_true("boiler", "heater"))
+                .premise(eq(var("boiler", "pump"), val(false)))
+                .premise(is_true("boiler", "valve")),
+        )
+}
+
+#[tokio::test(start_paused = true)]
+async fn a_conflict_derived_through_a_rule_names_the_rule_and_the_held_constraint() {
+    let system = System::new(Domain::new());
+    system.spawn(boiler()).expect("valid model");
+    let heater = system
+        .ensure(is_true("boiler", "heater"))
+        .await
+        .expect("the heater turns on");
+    let err = system
+        .make(lt(var("boiler", "water"), val(30i64)))
+        .await
+        .expect_err("with the heater held on, the water stays above 60");
+    let FailureKind::Conflict {
+        with,
+        with_goal,
+        proof,
+        ..
+    } = &err.kind
+    else {
+        panic!("expected a conflict, got {err}");
+    };
+    assert_eq!(
+        (*with, with_goal.as_str()),
+        (heater.id(), "boiler::heater == true")
+    );
+    assert_eq!(
+        proof,
+        "`boiler::water` would be above 60 and below 30; derived: boiler::water > 60  (rule \
+         `hot`)"
+    );
+    heater.release().await;
+    assert_no_leak(&system).await;
+}
+
+#[tokio::test(start_paused = true)]
+async fn an_inconsistency_over_several_held_constraints_names_each_of_them() {
+    let system = System::new(Domain::new());
+    system.spawn(boiler()).expect("valid model");
+    let heater = system
+        .ensure(is_true("boiler", "heater"))
+        .await
+        .expect("the heater turns on");
+    let pump = system
+        .ensure(eq(var("boiler", "pump"), val(false)))
+        .await
+        .expect("the pump stops");
+    let err = system
+        .make(is_true("boiler", "valve"))
+        .await
+        .expect_err("heater on, pump off: the valve may not open");
+    let FailureKind::Conflict { with, proof, .. } = &err.kind else {
+        panic!("expected a conflict, got {err}");
+    };
+    assert_eq!(*with, heater.id());
+    assert_eq!(
+        *proof,
+        format!(
+            "rule `scald` forbids boiler::heater == true, boiler::pump == false, boiler::valve \
+             == true together; derived: boiler::water > 60  (rule `hot`); also held: {} \
+             `boiler::pump == false`",
+            pump.id()
+        )
+    );
+    heater.release().await;
+    pump.release().await;
+    assert_no_leak(&system).await;
 }
