@@ -130,17 +130,8 @@ async fn an_inconsistency_rule_refuses_a_constraint_and_is_named() {
         .make(is_true("hatch", "locked"))
         .await
         .expect_err("the rule forbids locking an open hatch");
-    let FailureKind::Conflict {
-        with,
-        with_goal,
-        proof,
-        ..
-    } = &err.kind
-    else {
-        panic!("expected a conflict, got {err}");
-    };
-    assert_eq!(*with, open.id());
-    assert_eq!(with_goal, "hatch::open == true");
+    let (with, with_goal, proof) = conflict(&err);
+    assert_eq!((with, with_goal), (open.id(), "hatch::open == true"));
     assert_eq!(
         proof,
         "rule `never_both` forbids hatch::open == true, hatch::locked == true together"
@@ -201,31 +192,40 @@ fn boiler() -> AgentModel {
         )
 }
 
-#[tokio::test(start_paused = true)]
-async fn a_conflict_derived_through_a_rule_names_the_rule_and_the_held_constraint() {
+/// The boiler running, the mission holding its heater on.
+async fn heated_boiler() -> (System, roar_runtime::MissionConstraint) {
     let system = System::new(Domain::new());
     system.spawn(boiler()).expect("valid model");
     let heater = system
         .ensure(is_true("boiler", "heater"))
         .await
         .expect("the heater turns on");
+    (system, heater)
+}
+
+/// The conflict a refused constraint failed with: the constraint it clashed with, and
+/// the proof.
+fn conflict(err: &roar_runtime::Failure) -> (roar_runtime::ConstraintId, &str, &str) {
+    match &err.kind {
+        FailureKind::Conflict {
+            with,
+            with_goal,
+            proof,
+            ..
+        } => (*with, with_goal, proof),
+        _ => panic!("expected a conflict, got {err}"),
+    }
+}
+
+#[tokio::test(start_paused = true)]
+async fn a_conflict_derived_through_a_rule_names_the_rule_and_the_held_constraint() {
+    let (system, heater) = heated_boiler().await;
     let err = system
         .make(lt(var("boiler", "water"), val(30i64)))
         .await
         .expect_err("with the heater held on, the water stays above 60");
-    let FailureKind::Conflict {
-        with,
-        with_goal,
-        proof,
-        ..
-    } = &err.kind
-    else {
-        panic!("expected a conflict, got {err}");
-    };
-    assert_eq!(
-        (*with, with_goal.as_str()),
-        (heater.id(), "boiler::heater == true")
-    );
+    let (with, with_goal, proof) = conflict(&err);
+    assert_eq!((with, with_goal), (heater.id(), "boiler::heater == true"));
     assert_eq!(
         proof,
         "`boiler::water` would be above 60 and below 30; derived: boiler::water > 60  (rule \
@@ -237,12 +237,7 @@ async fn a_conflict_derived_through_a_rule_names_the_rule_and_the_held_constrain
 
 #[tokio::test(start_paused = true)]
 async fn an_inconsistency_over_several_held_constraints_names_each_of_them() {
-    let system = System::new(Domain::new());
-    system.spawn(boiler()).expect("valid model");
-    let heater = system
-        .ensure(is_true("boiler", "heater"))
-        .await
-        .expect("the heater turns on");
+    let (system, heater) = heated_boiler().await;
     let pump = system
         .ensure(eq(var("boiler", "pump"), val(false)))
         .await
@@ -251,12 +246,10 @@ async fn an_inconsistency_over_several_held_constraints_names_each_of_them() {
         .make(is_true("boiler", "valve"))
         .await
         .expect_err("heater on, pump off: the valve may not open");
-    let FailureKind::Conflict { with, proof, .. } = &err.kind else {
-        panic!("expected a conflict, got {err}");
-    };
-    assert_eq!(*with, heater.id());
+    let (with, _, proof) = conflict(&err);
+    assert_eq!(with, heater.id());
     assert_eq!(
-        *proof,
+        proof,
         format!(
             "rule `scald` forbids boiler::heater == true, boiler::pump == false, boiler::valve \
              == true together; derived: boiler::water > 60  (rule `hot`); also held: {} \
