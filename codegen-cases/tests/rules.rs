@@ -17,7 +17,7 @@ impl spec::Domain for Line {
 
 #[test]
 fn each_model_carries_the_rules_that_name_its_vocabulary() {
-    let agents = spec::agents(Line);
+    let agents = spec::agents(spec::Implementations { domain: Line });
     let rules: Vec<(&str, Vec<&str>)> = agents
         .models
         .iter()
@@ -34,7 +34,9 @@ fn each_model_carries_the_rules_that_name_its_vocabulary() {
 
 #[tokio::test(start_paused = true)]
 async fn the_symmetry_rule_plans_grab_after_approach() {
-    let system = spec::agents(Line).spawn().expect("valid models");
+    let system = spec::agents(spec::Implementations { domain: Line })
+        .spawn()
+        .expect("valid models");
     system
         .make(eq(var("arm", "holding"), val(true)))
         .await
@@ -47,7 +49,9 @@ async fn the_symmetry_rule_plans_grab_after_approach() {
 
 #[tokio::test(start_paused = true)]
 async fn the_inconsistency_rule_refuses_locking_an_open_arm() {
-    let system = spec::agents(Line).spawn().expect("valid models");
+    let system = spec::agents(spec::Implementations { domain: Line })
+        .spawn()
+        .expect("valid models");
     let open = system
         .ensure(eq(var("arm", "open"), val(true)))
         .await

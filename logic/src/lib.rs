@@ -68,12 +68,14 @@
 //! post; the result must be consistent.
 
 pub mod facts;
+pub mod names;
 pub mod ops;
 pub mod plan;
 pub mod term;
 pub mod value;
 
 mod closure;
+mod protected;
 mod query;
 mod regress;
 mod rules;

@@ -83,14 +83,56 @@ impl ProvenanceStack {
     }
 }
 
+/// What kind of name a term got wrong.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NameKind {
+    Agent,
+    Variable,
+    Field,
+    Function,
+}
+
+impl fmt::Display for NameKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            NameKind::Agent => "agent",
+            NameKind::Variable => "variable",
+            NameKind::Field => "field",
+            NameKind::Function => "function",
+        })
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum FailureKind {
-    /// No plan reaches the goal, the planner's budget ran out before it could decide
-    /// (its reason then reads "the planner's budget of N nodes was exhausted ...",
-    /// which proves nothing about the goal), or no recipe is left for a task.
+    /// No plan reaches the goal, or no recipe is left for a task.
     Unsatisfiable {
         reasons: Vec<String>,
+    },
+    /// The planner tried `budget` steps (nodes) and stopped after `explored` of them,
+    /// before it found a plan or proved there is none (docs/DESIGN.md, §3.1 step 3).
+    /// It proves nothing about the goal: a larger budget
+    /// ([`AgentModel::planner_budget`](crate::model::AgentModel::planner_budget)) may
+    /// find a plan.
+    PlannerBudgetExhausted {
+        budget: usize,
+        explored: usize,
+    },
+    /// The term names what does not exist; `nearest` is the name it most likely meant
+    /// (the compiler's "did you mean"), written as `name` is.
+    UnknownName {
+        what: NameKind,
+        name: String,
+        nearest: Option<String>,
+    },
+    /// The term puts together values that cannot go together: `expected` where `found`
+    /// is (a double compared with a bool, a struct without one of its fields).
+    WrongType {
+        term: String,
+        expected: String,
+        found: String,
     },
     /// The constraint contradicts `with`, which the target holds for `provenance`;
     /// `proof` is the logic engine's why, naming the rules it used and any other held
@@ -127,6 +169,30 @@ pub enum FailureKind {
     },
 }
 
+impl FailureKind {
+    /// The name a recipe's `Pre` tests this kind by, `roar::timeout` (LANGUAGE.md §7.2);
+    /// `None` for the kinds with names of their own (an action's error `A::E`) or none
+    /// (a constraint that failed is tested by its cause).
+    pub fn runtime_name(&self) -> Option<&'static str> {
+        Some(match self {
+            FailureKind::Timeout => "roar::timeout",
+            FailureKind::Conflict { .. } => "roar::conflict",
+            FailureKind::AgentDown { .. } => "roar::agent_down",
+            FailureKind::Unsatisfiable { .. } => "roar::no_plan",
+            FailureKind::PostConditionNotReached { .. } => "roar::post_not_reached",
+            FailureKind::Panic { .. } => "roar::panic",
+            // A budget that ran out proved nothing (it is not `no_plan`); a name or a
+            // type that is wrong is the goal's mistake, which no recipe recovers from.
+            FailureKind::ActionError { .. }
+            | FailureKind::AssertionViolated { .. }
+            | FailureKind::ConstraintFailed
+            | FailureKind::PlannerBudgetExhausted { .. }
+            | FailureKind::UnknownName { .. }
+            | FailureKind::WrongType { .. } => return None,
+        })
+    }
+}
+
 impl fmt::Display for FailureKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -137,6 +203,32 @@ impl fmt::Display for FailureKind {
                 }
                 Ok(())
             }
+            FailureKind::PlannerBudgetExhausted { budget, explored } => write!(
+                f,
+                "the planner's budget of {} was exhausted ({} explored) before it found a \
+                 plan or proved there is none",
+                nodes(*budget),
+                nodes(*explored)
+            ),
+            FailureKind::UnknownName {
+                what,
+                name,
+                nearest,
+            } => {
+                write!(f, "unknown {what} `{name}`")?;
+                match nearest {
+                    Some(n) => write!(f, "; did you mean `{n}`?"),
+                    None => Ok(()),
+                }
+            }
+            FailureKind::WrongType {
+                term,
+                expected,
+                found,
+            } => write!(
+                f,
+                "wrong type in `{term}`: expected {expected}, found {found}"
+            ),
             FailureKind::Conflict {
                 with,
                 with_goal,
@@ -171,6 +263,11 @@ impl fmt::Display for FailureKind {
             FailureKind::Panic { message } => write!(f, "panic: {message}"),
         }
     }
+}
+
+/// `n node(s)`.
+fn nodes(n: usize) -> String {
+    format!("{n} node{}", if n == 1 { "" } else { "s" })
 }
 
 /// Where a failure happened on the constraint it concerns.
@@ -266,11 +363,12 @@ impl Failure {
             .collect()
     }
 
-    /// Whether `A::E` (or `E` raised by agent `A`) appears anywhere in the tree.
+    /// Whether `A::E` (or `E` raised by agent `A`), or a kind of the runtime named
+    /// `roar::timeout` and the like, appears anywhere in the tree.
     pub fn mentions_error(&self, error: &str) -> bool {
         self.nodes().iter().any(|n| match &n.kind {
             FailureKind::ActionError { error: e } => e == error,
-            _ => false,
+            kind => kind.runtime_name() == Some(error),
         })
     }
 
@@ -418,6 +516,11 @@ mod tests {
         ctx.push(top);
         assert!(ctx.failure_is(Some("stereo::Overexposed")));
         assert!(!ctx.failure_is(Some("3DPath::Path_not_found")));
+        // The tree's top is unsatisfiable: `roar::no_plan`, and nothing timed out.
+        assert!(ctx.failure_is(Some("roar::no_plan")));
+        assert!(!ctx.failure_is(Some("roar::timeout")));
         assert_eq!(ctx.failing_agents(), vec!["stereo".to_string()]);
+        ctx.push(Failure::new("pos", FailureKind::Timeout));
+        assert!(ctx.failure_is(Some("roar::timeout")));
     }
 }

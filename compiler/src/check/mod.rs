@@ -31,9 +31,10 @@ mod types;
 #[cfg(test)]
 mod tests;
 
+use roar_logic::names::nearest;
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
-use crate::diagnostics::{Code, Diagnostic, Diagnostics, Span, closest};
+use crate::diagnostics::{Code, Diagnostic, Diagnostics, Span};
 use crate::model::{
     self, ActionId, AgentId, ErrorId, FunctionId, RecipeId, TaskId, Type, TypeDef, TypeId,
     TypeKind, VarId, VarKind,
@@ -183,6 +184,23 @@ impl<'a> Checker<'a> {
             ));
             return false;
         }
+        if name.name == model::RUNTIME_AGENT {
+            // `roar::timeout` names the runtime's failure kinds: `roar` qualifies
+            // nothing of a spec.
+            self.report(
+                Diagnostic::new(
+                    Code::ReservedName,
+                    format!("`{}` is reserved for the runtime", name.name),
+                    name.span,
+                    "a reserved name",
+                )
+                .with_hint(format!(
+                    "`{}::timeout` and the like name the runtime's failure kinds: choose another name for this {what}",
+                    name.name
+                )),
+            );
+            return false;
+        }
         if let Some(&first) = self.globals.get(name.name.as_str()) {
             let span = self.global_span(first);
             self.duplicate(what, name, span);
@@ -276,7 +294,7 @@ impl<'a> Checker<'a> {
             name.span,
             "not a type of this spec set",
         );
-        if let Some(best) = closest(&name.name, candidates) {
+        if let Some(best) = nearest(&name.name, candidates) {
             d = d.with_hint(format!("did you mean `{best}`?"));
         }
         self.report(d);

@@ -68,7 +68,7 @@ pub enum Site<'a> {
     /// A recipe body: `ctx` is in hand, errors are `Failure`s.
     Body,
     /// A variable's initial value: no variable can be read; errors are `EvalError`s,
-    /// and an initial value that has none is its type's default (`support::constant`).
+    /// and an initial value that has none is its type's default (`rt::spec::constant`).
     Constant,
 }
 
@@ -77,7 +77,7 @@ impl Site<'_> {
     fn unwrap(&self, fallible: TokenStream) -> Rust {
         match self {
             Site::Condition { .. } | Site::Constant => Rust::atom(quote!(#fallible?)),
-            Site::Body => Rust::atom(quote!(support::lift(&ctx, #fallible)?)),
+            Site::Body => Rust::atom(quote!(rt::spec::lift(&ctx, #fallible)?)),
         }
     }
 
@@ -234,12 +234,12 @@ impl Gen<'_> {
                                     )
                                 })?;
                         let v = quote::format_ident!("v{i}");
-                        Rust::atom(quote!(support::read::<#ty>(scope, &#v)?))
+                        Rust::atom(quote!(rt::spec::read::<#ty>(scope, &#v)?))
                     }
                     Site::Body => {
                         let a = &self.model.agent(*agent).name;
                         let v = &self.model.agent(*agent).var(*var).name;
-                        Rust::atom(quote!(support::get::<#ty>(&ctx, #a, #v)?))
+                        Rust::atom(quote!(rt::spec::get::<#ty>(&ctx, #a, #v)?))
                     }
                     Site::Constant => {
                         return Err(CodegenError::unsupported(
@@ -278,12 +278,22 @@ impl Gen<'_> {
                 }
                 Rust::atom(quote!(domain.#f(#(#out),*)))
             }
+            K::StructLit { ty, fields } => {
+                let name = &self.names.types[ty.index()];
+                let mut out = Vec::with_capacity(fields.len());
+                for (i, value) in fields.iter().enumerate() {
+                    let f = self.field_name(e.ty, crate::model::FieldId::from_index(i))?;
+                    let value = self.typed(value, site)?.tokens;
+                    out.push(quote!(#f: #value));
+                }
+                Rust::atom(quote!(#name { #(#out),* }))
+            }
             K::ActionCall { .. } | K::Constraint(_) => {
                 return Err(CodegenError::internal(
                     "an action call or a constraint inside an expression",
                 ));
             }
-            K::Failure | K::NoFailure | K::Error { .. } => match site {
+            K::Failure | K::NoFailure | K::Error { .. } | K::RuntimeFailure(_) => match site {
                 Site::Condition { .. } => {
                     return Err(CodegenError::internal("`failure` outside a comparison"));
                 }
@@ -556,6 +566,10 @@ impl Gen<'_> {
                 let name = self.error_path(*agent, *error);
                 quote!(Some(#name))
             }
+            ExprKind::RuntimeFailure(kind) => {
+                let name = runtime_failure_path(*kind);
+                quote!(Some(#name))
+            }
             _ => {
                 return Err(CodegenError::internal(
                     "`failure` compared with something else",
@@ -685,12 +699,27 @@ impl Gen<'_> {
                     .collect::<Result<Vec<_>, _>>()?;
                 quote!(t::call(#name, vec![#(#args),*]))
             }
+            K::StructLit { ty, fields } => {
+                let def = self.model.ty(*ty);
+                let TypeKind::Struct { fields: decls } = &def.kind else {
+                    return Err(CodegenError::internal(
+                        "a literal of a type that is no struct",
+                    ));
+                };
+                let ty_name = &def.name;
+                let names = decls.iter().map(|f| &f.name);
+                let values = fields
+                    .iter()
+                    .map(|a| self.term(a))
+                    .collect::<Result<Vec<_>, _>>()?;
+                quote!(t::structure(#ty_name, vec![#((#names, #values)),*]))
+            }
             K::ActionCall { .. } | K::Constraint(_) => {
                 return Err(CodegenError::internal(
                     "an action call or a constraint inside a term",
                 ));
             }
-            K::Failure | K::NoFailure | K::Error { .. } => {
+            K::Failure | K::NoFailure | K::Error { .. } | K::RuntimeFailure(_) => {
                 return Err(CodegenError::internal("`failure` outside a comparison"));
             }
         })
@@ -710,6 +739,10 @@ impl Gen<'_> {
             ExprKind::NoFailure => quote!(t::no_failure()),
             ExprKind::Error { agent, error } => {
                 let name = self.error_path(*agent, *error);
+                quote!(t::failure_is(#name))
+            }
+            ExprKind::RuntimeFailure(kind) => {
+                let name = runtime_failure_path(*kind);
                 quote!(t::failure_is(#name))
             }
             _ => {
@@ -740,6 +773,11 @@ impl Gen<'_> {
     }
 }
 
+/// `roar::timeout`: how error contexts name a failure kind of the runtime.
+fn runtime_failure_path(kind: crate::model::RuntimeFailure) -> String {
+    format!("{}::{}", crate::model::RUNTIME_AGENT, kind.name())
+}
+
 /// The precedence one step tighter, for right operands of left-associative operators.
 fn next(p: Prec) -> Prec {
     match p {
@@ -766,6 +804,7 @@ pub fn reads(e: &Expr, out: &mut Vec<(crate::model::AgentId, crate::model::VarId
         K::Call { args, .. } | K::ActionCall { args, .. } => {
             args.iter().for_each(|a| reads(a, out))
         }
+        K::StructLit { fields, .. } => fields.iter().for_each(|a| reads(a, out)),
         K::Constraint(c) => reads(&c.cond, out),
         _ => {}
     }
@@ -780,6 +819,7 @@ pub fn calls_function(e: &Expr) -> bool {
         K::Unary { operand, .. } => calls_function(operand),
         K::Binary { lhs, rhs, .. } => calls_function(lhs) || calls_function(rhs),
         K::ActionCall { args, .. } => args.iter().any(calls_function),
+        K::StructLit { fields, .. } => fields.iter().any(calls_function),
         _ => false,
     }
 }

@@ -68,19 +68,51 @@ fn sexpr(e: &Expr) -> String {
         ExprKind::Primitive { primitive, arg, .. } => {
             format!("({} {})", primitive.as_str(), sexpr(arg))
         }
+        ExprKind::StructLit { ty, names, values } => {
+            let fields: Vec<_> = names
+                .iter()
+                .zip(values)
+                .map(|(n, v)| format!(" ({} {})", n.name, sexpr(v)))
+                .collect();
+            format!("(struct {}{})", ty.name, fields.concat())
+        }
         ExprKind::Error => "<error>".into(),
     }
 }
 
 fn stmt_sexpr(s: &Stmt) -> String {
-    match &s.kind {
+    let kind = match &s.kind {
         StmtKind::Expr(e) => sexpr(e),
         StmtKind::Abort(e) => format!("(abort {})", sexpr(e)),
         StmtKind::Let { name, value } => format!("(let {} {})", name.name, sexpr(value)),
         StmtKind::Set { target, value } => format!("(set {} {})", target.to_text(), sexpr(value)),
         StmtKind::Fail(p) => format!("(fail {})", p.to_text()),
+        StmtKind::If {
+            cond,
+            then,
+            otherwise,
+        } => format!(
+            "(if {} ({}) ({}))",
+            sexpr(cond),
+            block_sexpr(then),
+            block_sexpr(otherwise)
+        ),
+        StmtKind::While { cond, body } => {
+            format!("(while {} ({}))", sexpr(cond), block_sexpr(body))
+        }
+        StmtKind::Retry { count, body } => {
+            format!("(retry {} ({}))", sexpr(count), block_sexpr(body))
+        }
         StmtKind::Error => "<error>".into(),
+    };
+    match &s.within {
+        Some(w) => format!("(within {} {kind})", sexpr(&w.bound)),
+        None => kind,
     }
+}
+
+fn block_sexpr(stmts: &[Stmt]) -> String {
+    stmts.iter().map(stmt_sexpr).collect::<Vec<_>>().join(" ")
 }
 
 /// The expression of `rules { e |- ; }`.
@@ -375,13 +407,15 @@ fn printed_listing_2_points_at_the_stray_brace_first() {
 #[test]
 fn every_keyword_and_punctuation_is_a_token() {
     let text = "agent task recipe struct newtype enum opaque action rules import make ensure wait \
-                assert abort let set fail true false none failure";
+                assert abort let set fail true false none failure within if else while retry \
+                parallel";
     use Token::*;
     assert_eq!(
         tokens(text),
         [
             Agent, Task, Recipe, Struct, Newtype, Enum, Opaque, Action, Rules, Import, Make,
-            Ensure, Wait, Assert, Abort, Let, Set, Fail, True, False, None, Failure
+            Ensure, Wait, Assert, Abort, Let, Set, Fail, True, False, None, Failure, Within, If,
+            Else, While, Retry, Parallel
         ]
     );
     assert_eq!(
@@ -949,4 +983,44 @@ mod never_panics {
             }
         }
     }
+}
+
+#[test]
+fn struct_literals_are_primaries_with_fields_in_the_order_written() {
+    assert_eq!(
+        expr_of("point { y = 2.0, x = a + 1, } == p"),
+        "(== (struct point (y 2.0) (x (+ a 1))) p)"
+    );
+    assert_eq!(expr_of("point {}.x"), "(. (struct point) x)");
+    assert_eq!(
+        expr_of("leg { from = point { x = 0.0 }, to = q }"),
+        "(struct leg (from (struct point (x 0.0))) (to q))"
+    );
+    assert_eq!(
+        body_of("set p point { x = 1.0 } wait (p == q)"),
+        ["(set p (struct point (x 1.0)))", "(wait (== p q))"]
+    );
+}
+
+#[test]
+fn if_else_chains_and_within_suffixes_parse_as_statements() {
+    assert_eq!(
+        body_of("if (a) { set x 1 } else if (b) { wait (c) } else { fail E } set y 2"),
+        [
+            "(if a ((set x 1)) ((if b ((wait c)) ((fail E)))))",
+            "(set y 2)"
+        ]
+    );
+    assert_eq!(
+        body_of("make (p) within 2.0 let ok = f(x) within t * 2.0; r() within 1"),
+        [
+            "(within 2.0 (make p))",
+            "(within (* t 2.0) (let ok (call f x)))",
+            "(within 1 (call r))"
+        ]
+    );
+    assert_eq!(
+        body_of("while (n < 3) { retry (2) { f() } } within 9.0"),
+        ["(within 9.0 (while (< n 3) ((retry 2 ((call f))))))"]
+    );
 }

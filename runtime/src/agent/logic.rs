@@ -11,6 +11,7 @@
 //! reasoner's consistency check or planner for a served constraint.
 
 use std::collections::{BTreeSet, VecDeque};
+use std::sync::Arc;
 
 use tokio::sync::oneshot;
 
@@ -21,8 +22,9 @@ use crate::expr::{Expr, Scope, VarRef};
 use crate::failure::{Failure, FailureKind};
 use crate::mailbox::{LiveConstraint, Msg, Probe, Request, Update};
 use crate::model::TaskId;
-use crate::reasoner::Step;
+use crate::reasoner::{NoPlan, Step};
 use crate::record::Event;
+use crate::schema;
 use crate::value::{EvalError, Value};
 
 /// An agent's view restricted to its own variables.
@@ -90,6 +92,9 @@ impl Agent {
             });
             return;
         }
+        if let Err(kind) = schema::check(&req.goal, &*self.directory, &self.directory.domain) {
+            return self.refuse(&req, kind);
+        }
         // Watch the requester too: if it disappears, what it asked for is released.
         self.peer(&req.from.name);
         let reads = req.goal.reads();
@@ -131,6 +136,18 @@ impl Agent {
             );
         }
         self.decide(id);
+    }
+
+    /// A constraint that names what does not exist fails as it comes in: nothing is
+    /// served, watched or subscribed to for it (docs/DESIGN.md, §3.1 step 0).
+    fn refuse(&self, req: &Request, kind: FailureKind) {
+        let id = req.id;
+        let failure = Failure::new(&self.name, kind).on(id, &req.goal);
+        self.record_end(id, LifeState::Failed, Some(failure.clone()));
+        req.from.send(Msg::Update {
+            id,
+            update: Update::Failed(failure),
+        });
     }
 
     fn decide(&mut self, id: ConstraintId) {
@@ -221,17 +238,24 @@ impl Agent {
             .chain(self.model.unavoidable_tasks(&s.avoid))
             .map(|t| t.0)
             .collect();
-        let planned = self.reasoner.plan(&view, &s.req.goal, &excluded);
+        let goal = s.req.goal.clone();
+        let held = self.held(id);
+        let held: Vec<(ConstraintId, &Expr)> = held.iter().map(|(i, e)| (*i, &**e)).collect();
+        let planned = self.reasoner.plan(&view, &goal, &excluded, &held);
+        let Some(s) = self.served.get_mut(&id) else {
+            return;
+        };
         match planned {
+            Err(NoPlan::Breaks { with }) => {
+                let causes = s.failures.clone();
+                match self.conflict_with(with) {
+                    Some(conflict) => self.fail(id, conflict, causes),
+                    None => self.fail(id, NoPlan::Breaks { with }.into_kind(), causes),
+                }
+            }
             Err(no) => {
                 let causes = s.failures.clone();
-                self.fail(
-                    id,
-                    FailureKind::Unsatisfiable {
-                        reasons: no.reasons,
-                    },
-                    causes,
-                )
+                self.fail(id, no.into_kind(), causes)
             }
             Ok(steps) => {
                 let names = steps.iter().map(|st| st.describe(&self.model)).collect();
@@ -240,6 +264,32 @@ impl Agent {
                 self.advance(id);
             }
         }
+    }
+
+    /// The ensures this agent holds for others, but `except`: what a plan for another
+    /// constraint must not make false (docs/DESIGN.md, §3.1 step 3).
+    pub(super) fn held(&self, except: ConstraintId) -> Vec<(ConstraintId, Arc<Expr>)> {
+        (self.served.iter())
+            .filter(|(other, o)| {
+                **other != except
+                    && o.req.kind == ConstraintKind::Ensure
+                    && o.standing.life().is_holding()
+            })
+            .map(|(other, o)| (*other, o.req.goal.clone()))
+            .collect()
+    }
+
+    /// A conflict with the served constraint `with`, carrying its provenance (§5):
+    /// every plan would make it false.
+    fn conflict_with(&self, with: ConstraintId) -> Option<FailureKind> {
+        let o = self.served.get(&with)?;
+        let with_goal = o.req.goal.to_string();
+        Some(FailureKind::Conflict {
+            with,
+            proof: format!("every plan makes the held `{with_goal}` false on the way"),
+            with_goal,
+            provenance: o.req.provenance.to_vec(),
+        })
     }
 
     /// Carries out the plan until a task step needs a recipe (or the plan is done).

@@ -4,12 +4,14 @@
 //! A bare name is looked up nearest first: a local of the recipe, a member of the
 //! current agent, an enum value (named by its enum when the context expects one), and in
 //! a rule a logic variable; a qualified one `Q::x` by its qualifier, an agent or an enum.
-//! Every unknown name gets its "did you mean" from [`closest`], over the candidates of
+//! Every unknown name gets its "did you mean" from [`nearest`], over the candidates of
 //! the scope it was looked up in; the unknown agent is reported here alone
 //! ([`Checker::unknown_agent`]), for calls and `set` too. Struct fields (`e.x`) are
 //! names too, resolved against the struct's type.
 
-use crate::diagnostics::{Code, Diagnostic, Span, closest};
+use roar_logic::names::nearest;
+
+use crate::diagnostics::{Code, Diagnostic, Span};
 use crate::model::{self, AgentId, Expr, ExprKind, LocalId, Type, VarKind};
 use crate::syntax::ast;
 
@@ -48,7 +50,7 @@ impl<'a> Checker<'a> {
         let Some(index) = fields.iter().position(|f| f.name == field.name) else {
             let struct_name = self.type_name(base.ty);
             let best =
-                closest(&field.name, fields.iter().map(|f| f.name.as_str())).map(|b| b.to_string());
+                nearest(&field.name, fields.iter().map(|f| f.name.as_str())).map(|b| b.to_string());
             let mut d = Diagnostic::new(
                 Code::UnknownStructField,
                 format!("the struct `{struct_name}` has no field `{}`", field.name),
@@ -74,6 +76,142 @@ impl<'a> Checker<'a> {
                 field,
             },
             ty,
+            span,
+        )
+    }
+
+    /// `point { x = 1.0, y = 2.0, z = 0.0 }`: every field of the struct, each once, in
+    /// any order (E0409 at the missing or repeated field, E0306 at an unknown one); the
+    /// model holds the values in the struct's declaration order.
+    pub(super) fn struct_literal(
+        &mut self,
+        cx: &mut Cx,
+        ty: &ast::Ident,
+        names: &[ast::Ident],
+        values: &[ast::Expr],
+        span: Span,
+    ) -> Option<Expr> {
+        let resolved = match self.globals.get(ty.name.as_str()).copied() {
+            Some(Global::Type(id)) => Some(id),
+            _ => {
+                self.resolve_type(ty)?;
+                None
+            }
+        };
+        let fields = resolved.and_then(|id| match &self.types[id.index()].kind {
+            model::TypeKind::Struct { fields } => Some((id, fields.clone())),
+            _ => None,
+        });
+        let Some((id, fields)) = fields else {
+            self.report(
+                Diagnostic::new(
+                    Code::StructLiteral,
+                    format!(
+                        "`{}` is not a struct: it has no literal with fields",
+                        ty.name
+                    ),
+                    ty.span,
+                    "not a struct",
+                )
+                .with_hint("a literal `T { f = e, ... }` builds a value of a struct `T`"),
+            );
+            for value in values {
+                self.expr(cx, value, None);
+            }
+            return None;
+        };
+        let mut given: Vec<Option<(Span, Expr)>> = vec![None; fields.len()];
+        let mut complete = true;
+        // An unknown field is most often a misspelt one: it is the one report.
+        let mut misspelt = false;
+        for (name, value) in names.iter().zip(values) {
+            let Some(index) = fields.iter().position(|f| f.name == name.name) else {
+                let best =
+                    nearest(&name.name, fields.iter().map(|f| f.name.as_str())).map(str::to_string);
+                let mut d = Diagnostic::new(
+                    Code::UnknownStructField,
+                    format!("the struct `{}` has no field `{}`", ty.name, name.name),
+                    name.span,
+                    "unknown field",
+                );
+                if let Some(best) = best {
+                    d = d.with_hint(format!("did you mean `{best}`?"));
+                }
+                self.report(d);
+                self.expr(cx, value, None);
+                complete = false;
+                misspelt = true;
+                continue;
+            };
+            if let Some((first, _)) = &given[index] {
+                let first = *first;
+                self.report(
+                    Diagnostic::new(
+                        Code::StructLiteral,
+                        format!("the field `{}` is given twice", name.name),
+                        name.span,
+                        "given again here",
+                    )
+                    .with_secondary(first, "first given here")
+                    .with_hint("give each field once"),
+                );
+                self.expr(cx, value, None);
+                complete = false;
+                continue;
+            }
+            let field = model::FieldId::from_index(index);
+            if self.broken.fields.contains(&(id, field)) {
+                self.expr(cx, value, None);
+                complete = false;
+                continue;
+            }
+            match self.expect(cx, value, fields[index].ty) {
+                Some(v) => given[index] = Some((name.span, v)),
+                None => complete = false,
+            }
+        }
+        let missing: Vec<&model::Field> = fields
+            .iter()
+            .zip(&given)
+            .filter(|(f, g)| g.is_none() && !names.iter().any(|n| n.name == f.name))
+            .map(|(f, _)| f)
+            .collect();
+        if let Some(first) = missing.first().filter(|_| !misspelt) {
+            let list: Vec<String> = missing.iter().map(|f| format!("`{}`", f.name)).collect();
+            let (noun, verb) = if missing.len() == 1 {
+                ("field", "is")
+            } else {
+                ("fields", "are")
+            };
+            self.report(
+                Diagnostic::new(
+                    Code::StructLiteral,
+                    format!(
+                        "the {noun} {} of `{}` {verb} missing",
+                        list.join(", "),
+                        ty.name
+                    ),
+                    span,
+                    format!("no {}", list.join(", ")),
+                )
+                .with_secondary(first.span, "declared here")
+                .with_hint("a struct literal gives every field of its struct"),
+            );
+            return None;
+        }
+        if !complete {
+            return None;
+        }
+        let values = given
+            .into_iter()
+            .map(|g| g.map(|(_, v)| v))
+            .collect::<Option<Vec<_>>>()?;
+        typed(
+            ExprKind::StructLit {
+                ty: id,
+                fields: values,
+            },
+            Type::Named(id),
             span,
         )
     }
@@ -104,7 +242,7 @@ impl<'a> Checker<'a> {
                 let def = &self.types[ty.index()];
                 let d = match &def.kind {
                     model::TypeKind::Enum { values } => {
-                        let best = closest(name, values.iter().map(|v| v.name.as_str()));
+                        let best = nearest(name, values.iter().map(|v| v.name.as_str()));
                         let d = Diagnostic::new(
                             Code::UnknownEnumValue,
                             format!("the enum `{}` has no value `{name}`", def.name),
@@ -150,7 +288,7 @@ impl<'a> Checker<'a> {
                 typed(ExprKind::Error { agent, error }, Type::Failure, path.span)
             }
             None => {
-                let best = closest(name, info.members.keys().copied()).map(str::to_string);
+                let best = nearest(name, info.members.keys().copied()).map(str::to_string);
                 let agent_name = info.model.name.clone();
                 let (code, what) = if expected == Some(Type::Failure) {
                     (Code::UnknownError, "error")
@@ -323,7 +461,7 @@ impl<'a> Checker<'a> {
             path.span,
             "not an error of this agent",
         );
-        d = match closest(name, errors) {
+        d = match nearest(name, errors) {
             Some(best) => d.with_hint(format!("did you mean `{best}`?")),
             None => d.with_hint("another agent's error is written `A::E`"),
         };
@@ -338,7 +476,7 @@ impl<'a> Checker<'a> {
         }
         candidates.extend(self.enum_values.keys().copied());
         candidates.sort_unstable();
-        let mut hint = closest(name, candidates).map(|b| format!("did you mean `{b}`?"));
+        let mut hint = nearest(name, candidates).map(|b| format!("did you mean `{b}`?"));
         if hint.is_none() {
             // Another agent's variable must be qualified.
             let owner = self.agents.iter().find(|a| {
@@ -376,7 +514,7 @@ impl<'a> Checker<'a> {
                 may_name == Qualifier::AgentOrEnum && matches!(t.kind, model::TypeKind::Enum { .. })
             })
             .map(|t| t.name.as_str());
-        let best = closest(&qualifier.name, agents.chain(enums)).map(str::to_string);
+        let best = nearest(&qualifier.name, agents.chain(enums)).map(str::to_string);
         let label = match may_name {
             Qualifier::Agent => "not an agent of this spec set",
             Qualifier::AgentOrEnum => "neither an agent nor an enum of this spec set",
