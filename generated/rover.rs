@@ -256,15 +256,39 @@ impl ::std::fmt::Display for _2DMapError {
 
 impl ::std::error::Error for _2DMapError {}
 
-/// The functional layer of `2DMap`: its actions, written by you.
+/// What an action of `2DMap` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+#[derive(Clone)]
+pub struct _2DMapContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for _2DMapContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl _2DMapContext {
+    /// The current value of `fresh`.
+    pub fn fresh(&self) -> Result<bool, rt::value::EvalError> {
+        support::current(&self.0, "fresh")
+    }
+    /// `set fresh value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_fresh(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("fresh", value.to_value()).await
+    }
+}
+
+/// The functional layer of `2DMap`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 pub trait _2DMapActions: Send + Sync + 'static {
     /// `merge_depth_segments` of the spec.
     fn merge_depth_segments(
         &self,
+        ctx: _2DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DMapError>> + Send;
     /// `merge_scan_segments` of the spec.
     fn merge_scan_segments(
         &self,
+        ctx: _2DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DMapError>> + Send;
 }
 
@@ -376,7 +400,7 @@ async fn _2dmap_segments_from_stereo(
         )
         .await?;
     ctx.set("fresh", true.to_value()).await?;
-    ctx.action(actions.merge_depth_segments()).await?;
+    ctx.action(|acting| Ok(actions.merge_depth_segments(_2DMapContext(acting)))).await?;
     Ok(())
 }
 
@@ -407,7 +431,7 @@ async fn _2dmap_segments_from_laser(
 ) -> Result<(), rt::Failure> {
     ctx.ensure(t::eq(t::var("laser2D", "scanning"), t::val(true))).await?;
     ctx.set("fresh", true.to_value()).await?;
-    ctx.action(actions.merge_scan_segments()).await?;
+    ctx.action(|acting| Ok(actions.merge_scan_segments(_2DMapContext(acting)))).await?;
     Ok(())
 }
 
@@ -465,11 +489,42 @@ impl ::std::fmt::Display for _2DPathError {
 
 impl ::std::error::Error for _2DPathError {}
 
-/// The functional layer of `2DPath`: its actions, written by you.
+/// What an action of `2DPath` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+#[derive(Clone)]
+pub struct _2DPathContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for _2DPathContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl _2DPathContext {
+    /// The current value of `goal`.
+    pub fn goal(&self) -> Result<Point, rt::value::EvalError> {
+        support::current(&self.0, "goal")
+    }
+    /// `set goal value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_goal(&self, value: Point) -> Result<(), rt::Failure> {
+        self.0.set("goal", value.to_value()).await
+    }
+    /// The current value of `planning`.
+    pub fn planning(&self) -> Result<bool, rt::value::EvalError> {
+        support::current(&self.0, "planning")
+    }
+    /// `set planning value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_planning(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("planning", value.to_value()).await
+    }
+}
+
+/// The functional layer of `2DPath`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 pub trait _2DPathActions: Send + Sync + 'static {
     /// `avoid` of the spec.
     fn avoid(
         &self,
+        ctx: _2DPathContext,
         towards: Point,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DPathError>> + Send;
 }
@@ -544,7 +599,14 @@ async fn _2dpath_avoidance(
     actions: ::std::sync::Arc<impl _2DPathActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("planning", true.to_value()).await?;
-    ctx.action(actions.avoid(support::get::<Point>(&ctx, "2DPath", "goal")?)).await?;
+    ctx.action(|acting| Ok(
+            actions
+                .avoid(
+                    _2DPathContext(acting),
+                    support::get::<Point>(&ctx, "2DPath", "goal")?,
+                ),
+        ))
+        .await?;
     Ok(())
 }
 
@@ -604,19 +666,68 @@ impl ::std::fmt::Display for _3DMapError {
 
 impl ::std::error::Error for _3DMapError {}
 
-/// The functional layer of `3DMap`: its actions, written by you.
+/// What an action of `3DMap` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+#[derive(Clone)]
+pub struct _3DMapContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for _3DMapContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl _3DMapContext {
+    /// The current value of `isEmpty`.
+    pub fn is_empty(&self) -> Result<bool, rt::value::EvalError> {
+        support::current(&self.0, "isEmpty")
+    }
+    /// `set isEmpty value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_is_empty(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("isEmpty", value.to_value()).await
+    }
+    /// The current value of `fresh`.
+    pub fn fresh(&self) -> Result<bool, rt::value::EvalError> {
+        support::current(&self.0, "fresh")
+    }
+    /// `set fresh value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_fresh(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("fresh", value.to_value()).await
+    }
+    /// The current value of `lastMerged`.
+    pub fn last_merged(&self) -> Result<Point, rt::value::EvalError> {
+        support::current(&self.0, "lastMerged")
+    }
+    /// `set lastMerged value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_last_merged(&self, value: Point) -> Result<(), rt::Failure> {
+        self.0.set("lastMerged", value.to_value()).await
+    }
+    /// The current value of `threshold`.
+    pub fn threshold(&self) -> Result<Dist, rt::value::EvalError> {
+        support::current(&self.0, "threshold")
+    }
+    /// `set threshold value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_threshold(&self, value: Dist) -> Result<(), rt::Failure> {
+        self.0.set("threshold", value.to_value()).await
+    }
+}
+
+/// The functional layer of `3DMap`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 pub trait _3DMapActions: Send + Sync + 'static {
     /// `clear_dtm` of the spec.
     fn clear_dtm(
         &self,
+        ctx: _3DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DMapError>> + Send;
     /// `panorama` of the spec.
     fn panorama(
         &self,
+        ctx: _3DMapContext,
     ) -> impl ::std::future::Future<Output = Result<Point, _3DMapError>> + Send;
     /// `merge_dtm` of the spec.
     fn merge_dtm(
         &self,
+        ctx: _3DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DMapError>> + Send;
 }
 
@@ -826,7 +937,7 @@ async fn _3dmap_reset_map(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl _3DMapActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.action(actions.clear_dtm()).await?;
+    ctx.action(|acting| Ok(actions.clear_dtm(_3DMapContext(acting)))).await?;
     ctx.set("fresh", false.to_value()).await?;
     ctx.set("isEmpty", true.to_value()).await?;
     Ok(())
@@ -851,7 +962,9 @@ async fn _3dmap_look_around(
             ),
         )
         .await?;
-    let seen: Point = ctx.action(actions.panorama()).await?;
+    let seen: Point = ctx
+        .action(|acting| Ok(actions.panorama(_3DMapContext(acting))))
+        .await?;
     ctx.set("lastMerged", seen.to_value()).await?;
     ctx.set("isEmpty", false.to_value()).await?;
     Ok(())
@@ -877,7 +990,7 @@ async fn _3dmap_merge_stereo(
         )
         .await?;
     ctx.set("fresh", true.to_value()).await?;
-    ctx.action(actions.merge_dtm()).await?;
+    ctx.action(|acting| Ok(actions.merge_dtm(_3DMapContext(acting)))).await?;
     Ok(())
 }
 
@@ -937,11 +1050,42 @@ impl ::std::fmt::Display for _3DPathError {
 
 impl ::std::error::Error for _3DPathError {}
 
-/// The functional layer of `3DPath`: its actions, written by you.
+/// What an action of `3DPath` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+#[derive(Clone)]
+pub struct _3DPathContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for _3DPathContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl _3DPathContext {
+    /// The current value of `goal`.
+    pub fn goal(&self) -> Result<Point, rt::value::EvalError> {
+        support::current(&self.0, "goal")
+    }
+    /// `set goal value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_goal(&self, value: Point) -> Result<(), rt::Failure> {
+        self.0.set("goal", value.to_value()).await
+    }
+    /// The current value of `planning`.
+    pub fn planning(&self) -> Result<bool, rt::value::EvalError> {
+        support::current(&self.0, "planning")
+    }
+    /// `set planning value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_planning(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("planning", value.to_value()).await
+    }
+}
+
+/// The functional layer of `3DPath`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 pub trait _3DPathActions: Send + Sync + 'static {
     /// `select_arcs` of the spec.
     fn select_arcs(
         &self,
+        ctx: _3DPathContext,
         towards: Point,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DPathError>> + Send;
 }
@@ -1018,7 +1162,13 @@ async fn _3dpath_arc_selection(
     actions: ::std::sync::Arc<impl _3DPathActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("planning", true.to_value()).await?;
-    ctx.action(actions.select_arcs(support::get::<Point>(&ctx, "3DPath", "goal")?))
+    ctx.action(|acting| Ok(
+            actions
+                .select_arcs(
+                    _3DPathContext(acting),
+                    support::get::<Point>(&ctx, "3DPath", "goal")?,
+                ),
+        ))
         .await?;
     Ok(())
 }
@@ -1075,19 +1225,44 @@ impl ::std::fmt::Display for ControlError {
 
 impl ::std::error::Error for ControlError {}
 
-/// The functional layer of `control`: its actions, written by you.
+/// What an action of `control` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+#[derive(Clone)]
+pub struct ControlContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for ControlContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl ControlContext {
+    /// The current value of `tracker`.
+    pub fn tracker(&self) -> Result<Follower, rt::value::EvalError> {
+        support::current(&self.0, "tracker")
+    }
+    /// `set tracker value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_tracker(&self, value: Follower) -> Result<(), rt::Failure> {
+        self.0.set("tracker", value.to_value()).await
+    }
+}
+
+/// The functional layer of `control`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 pub trait ControlActions: Send + Sync + 'static {
     /// `follow_arcs` of the spec.
     fn follow_arcs(
         &self,
+        ctx: ControlContext,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send;
     /// `follow_avoidance` of the spec.
     fn follow_avoidance(
         &self,
+        ctx: ControlContext,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send;
     /// `halt` of the spec.
     fn halt(
         &self,
+        ctx: ControlContext,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send;
 }
 
@@ -1223,7 +1398,7 @@ async fn control_track_arcs(
     actions: ::std::sync::Arc<impl ControlActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("tracker", Follower::Arcs.to_value()).await?;
-    ctx.action(actions.follow_arcs()).await?;
+    ctx.action(|acting| Ok(actions.follow_arcs(ControlContext(acting)))).await?;
     Ok(())
 }
 
@@ -1238,7 +1413,7 @@ async fn control_track_arcs_end(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl ControlActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.action(actions.halt()).await?;
+    ctx.action(|acting| Ok(actions.halt(ControlContext(acting)))).await?;
     ctx.set("tracker", Follower::Idle.to_value()).await?;
     Ok(())
 }
@@ -1255,7 +1430,7 @@ async fn control_track_avoidance(
     actions: ::std::sync::Arc<impl ControlActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("tracker", Follower::Avoidance.to_value()).await?;
-    ctx.action(actions.follow_avoidance()).await?;
+    ctx.action(|acting| Ok(actions.follow_avoidance(ControlContext(acting)))).await?;
     Ok(())
 }
 
@@ -1270,7 +1445,7 @@ async fn control_track_avoidance_end(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl ControlActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.action(actions.halt()).await?;
+    ctx.action(|acting| Ok(actions.halt(ControlContext(acting)))).await?;
     ctx.set("tracker", Follower::Idle.to_value()).await?;
     Ok(())
 }
@@ -1315,11 +1490,34 @@ impl ::std::fmt::Display for Laser2DError {
 
 impl ::std::error::Error for Laser2DError {}
 
-/// The functional layer of `laser2D`: its actions, written by you.
+/// What an action of `laser2D` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+#[derive(Clone)]
+pub struct Laser2DContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for Laser2DContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl Laser2DContext {
+    /// The current value of `scanning`.
+    pub fn scanning(&self) -> Result<bool, rt::value::EvalError> {
+        support::current(&self.0, "scanning")
+    }
+    /// `set scanning value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_scanning(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("scanning", value.to_value()).await
+    }
+}
+
+/// The functional layer of `laser2D`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 pub trait Laser2DActions: Send + Sync + 'static {
     /// `sweep` of the spec.
     fn sweep(
         &self,
+        ctx: Laser2DContext,
     ) -> impl ::std::future::Future<Output = Result<bool, Laser2DError>> + Send;
 }
 
@@ -1390,7 +1588,7 @@ async fn laser2d_sweep_scans(
     actions: ::std::sync::Arc<impl Laser2DActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("scanning", true.to_value()).await?;
-    ctx.action(actions.sweep()).await?;
+    ctx.action(|acting| Ok(actions.sweep(Laser2DContext(acting)))).await?;
     Ok(())
 }
 
@@ -1446,11 +1644,42 @@ impl ::std::fmt::Display for NavError {
 
 impl ::std::error::Error for NavError {}
 
-/// The functional layer of `nav`: its actions, written by you.
+/// What an action of `nav` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+#[derive(Clone)]
+pub struct NavContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for NavContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl NavContext {
+    /// The current value of `selecting`.
+    pub fn selecting(&self) -> Result<bool, rt::value::EvalError> {
+        support::current(&self.0, "selecting")
+    }
+    /// `set selecting value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_selecting(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("selecting", value.to_value()).await
+    }
+    /// The current value of `mode`.
+    pub fn mode(&self) -> Result<Terrain, rt::value::EvalError> {
+        support::current(&self.0, "mode")
+    }
+    /// `set mode value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_mode(&self, value: Terrain) -> Result<(), rt::Failure> {
+        self.0.set("mode", value.to_value()).await
+    }
+}
+
+/// The functional layer of `nav`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 pub trait NavActions: Send + Sync + 'static {
     /// `select_mode` of the spec.
     fn select_mode(
         &self,
+        ctx: NavContext,
     ) -> impl ::std::future::Future<Output = Result<bool, NavError>> + Send;
 }
 
@@ -1524,7 +1753,7 @@ async fn nav_select_from_travmap(
 ) -> Result<(), rt::Failure> {
     ctx.ensure(t::eq(t::var("travmap", "fresh"), t::val(true))).await?;
     ctx.set("selecting", true.to_value()).await?;
-    ctx.action(actions.select_mode()).await?;
+    ctx.action(|acting| Ok(actions.select_mode(NavContext(acting)))).await?;
     Ok(())
 }
 
@@ -1580,11 +1809,58 @@ impl ::std::fmt::Display for PosError {
 
 impl ::std::error::Error for PosError {}
 
-/// The functional layer of `pos`: its actions, written by you.
+/// What an action of `pos` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+#[derive(Clone)]
+pub struct PosContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for PosContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl PosContext {
+    /// The current value of `goal`.
+    pub fn goal(&self) -> Result<Point, rt::value::EvalError> {
+        support::current(&self.0, "goal")
+    }
+    /// `set goal value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_goal(&self, value: Point) -> Result<(), rt::Failure> {
+        self.0.set("goal", value.to_value()).await
+    }
+    /// The current value of `current`.
+    pub fn current(&self) -> Result<Point, rt::value::EvalError> {
+        support::current(&self.0, "current")
+    }
+    /// `set current value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_current(&self, value: Point) -> Result<(), rt::Failure> {
+        self.0.set("current", value.to_value()).await
+    }
+    /// The current value of `goalThreshold`.
+    pub fn goal_threshold(&self) -> Result<Dist, rt::value::EvalError> {
+        support::current(&self.0, "goalThreshold")
+    }
+    /// `set goalThreshold value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_goal_threshold(&self, value: Dist) -> Result<(), rt::Failure> {
+        self.0.set("goalThreshold", value.to_value()).await
+    }
+    /// The current value of `mode`.
+    pub fn mode(&self) -> Result<Terrain, rt::value::EvalError> {
+        support::current(&self.0, "mode")
+    }
+    /// `set mode value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_mode(&self, value: Terrain) -> Result<(), rt::Failure> {
+        self.0.set("mode", value.to_value()).await
+    }
+}
+
+/// The functional layer of `pos`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 pub trait PosActions: Send + Sync + 'static {
     /// `localise_in` of the spec.
     fn localise_in(
         &self,
+        ctx: PosContext,
         goal: Point,
         within: Dist,
         keep: Terrain,
@@ -1592,12 +1868,14 @@ pub trait PosActions: Send + Sync + 'static {
     /// `localise_to` of the spec.
     fn localise_to(
         &self,
+        ctx: PosContext,
         goal: Point,
         within: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
     /// `localise_giving_way` of the spec.
     fn localise_giving_way(
         &self,
+        ctx: PosContext,
         goal: Point,
         within: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
@@ -2013,14 +2291,15 @@ async fn pos_3dpath_reach_goal(
             ),
         )
         .await?;
-    ctx.action(
+    ctx.action(|acting| Ok(
             actions
                 .localise_in(
+                    PosContext(acting),
                     support::get::<Point>(&ctx, "pos", "goal")?,
                     support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                     Terrain::Rough,
                 ),
-        )
+        ))
         .await?;
     ctx.wait(
             t::or(
@@ -2079,14 +2358,15 @@ async fn pos_2dpath_reach_goal(
             ),
         )
         .await?;
-    ctx.action(
+    ctx.action(|acting| Ok(
             actions
                 .localise_in(
+                    PosContext(acting),
                     support::get::<Point>(&ctx, "pos", "goal")?,
                     support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                     Terrain::Flat,
                 ),
-        )
+        ))
         .await?;
     ctx.wait(
             t::or(
@@ -2129,13 +2409,14 @@ async fn pos_2dpath_reach_goal_any_ground(
             ),
         )
         .await?;
-    ctx.action(
+    ctx.action(|acting| Ok(
             actions
                 .localise_giving_way(
+                    PosContext(acting),
                     support::get::<Point>(&ctx, "pos", "goal")?,
                     support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                 ),
-        )
+        ))
         .await?;
     ctx.wait(
             t::or(
@@ -2175,13 +2456,14 @@ async fn pos_2dpath_reach_goal_without_stereo(
             ),
         )
         .await?;
-    ctx.action(
+    ctx.action(|acting| Ok(
             actions
                 .localise_to(
+                    PosContext(acting),
                     support::get::<Point>(&ctx, "pos", "goal")?,
                     support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                 ),
-        )
+        ))
         .await?;
     ctx.wait(
             t::lt(
@@ -2218,13 +2500,14 @@ async fn pos_2dpath_reach_goal_without_3dpath(
             ),
         )
         .await?;
-    ctx.action(
+    ctx.action(|acting| Ok(
             actions
                 .localise_to(
+                    PosContext(acting),
                     support::get::<Point>(&ctx, "pos", "goal")?,
                     support::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                 ),
-        )
+        ))
         .await?;
     ctx.wait(
             t::lt(
@@ -2287,21 +2570,62 @@ impl ::std::fmt::Display for StereoError {
 
 impl ::std::error::Error for StereoError {}
 
-/// The functional layer of `stereo`: its actions, written by you.
+/// What an action of `stereo` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+#[derive(Clone)]
+pub struct StereoContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for StereoContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl StereoContext {
+    /// The current value of `heading`.
+    pub fn heading(&self) -> Result<Orientation, rt::value::EvalError> {
+        support::current(&self.0, "heading")
+    }
+    /// `set heading value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_heading(&self, value: Orientation) -> Result<(), rt::Failure> {
+        self.0.set("heading", value.to_value()).await
+    }
+    /// The current value of `streaming`.
+    pub fn streaming(&self) -> Result<bool, rt::value::EvalError> {
+        support::current(&self.0, "streaming")
+    }
+    /// `set streaming value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_streaming(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("streaming", value.to_value()).await
+    }
+    /// The current value of `exposure`.
+    pub fn exposure(&self) -> Result<f64, rt::value::EvalError> {
+        support::current(&self.0, "exposure")
+    }
+    /// `set exposure value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_exposure(&self, value: f64) -> Result<(), rt::Failure> {
+        self.0.set("exposure", value.to_value()).await
+    }
+}
+
+/// The functional layer of `stereo`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 pub trait StereoActions: Send + Sync + 'static {
     /// `rotate` of the spec.
     fn rotate(
         &self,
+        ctx: StereoContext,
         towards: Orientation,
     ) -> impl ::std::future::Future<Output = Result<bool, StereoError>> + Send;
     /// `acquire` of the spec.
     fn acquire(
         &self,
+        ctx: StereoContext,
         adaptive: bool,
     ) -> impl ::std::future::Future<Output = Result<bool, StereoError>> + Send;
     /// `expose` of the spec.
     fn expose(
         &self,
+        ctx: StereoContext,
     ) -> impl ::std::future::Future<Output = Result<f64, StereoError>> + Send;
 }
 
@@ -2498,7 +2822,8 @@ async fn stereo_rotate_forward(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl StereoActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.action(actions.rotate(Orientation::Forward)).await?;
+    ctx.action(|acting| Ok(actions.rotate(StereoContext(acting), Orientation::Forward)))
+        .await?;
     ctx.set("heading", Orientation::Forward.to_value()).await?;
     Ok(())
 }
@@ -2514,7 +2839,8 @@ async fn stereo_rotate_to_target(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl StereoActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.action(actions.rotate(Orientation::Target)).await?;
+    ctx.action(|acting| Ok(actions.rotate(StereoContext(acting), Orientation::Target)))
+        .await?;
     ctx.set("heading", Orientation::Target.to_value()).await?;
     Ok(())
 }
@@ -2531,7 +2857,7 @@ async fn stereo_capture(
     actions: ::std::sync::Arc<impl StereoActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("streaming", true.to_value()).await?;
-    ctx.action(actions.acquire(false)).await?;
+    ctx.action(|acting| Ok(actions.acquire(StereoContext(acting), false))).await?;
     Ok(())
 }
 
@@ -2558,10 +2884,12 @@ async fn stereo_adjust_exposure(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl StereoActions>,
 ) -> Result<(), rt::Failure> {
-    let level: f64 = ctx.action(actions.expose()).await?;
+    let level: f64 = ctx
+        .action(|acting| Ok(actions.expose(StereoContext(acting))))
+        .await?;
     ctx.set("exposure", level.to_value()).await?;
     ctx.set("streaming", true.to_value()).await?;
-    ctx.action(actions.acquire(true)).await?;
+    ctx.action(|acting| Ok(actions.acquire(StereoContext(acting), true))).await?;
     Ok(())
 }
 
@@ -2617,11 +2945,42 @@ impl ::std::fmt::Display for TargetPosError {
 
 impl ::std::error::Error for TargetPosError {}
 
-/// The functional layer of `targetPos`: its actions, written by you.
+/// What an action of `targetPos` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+#[derive(Clone)]
+pub struct TargetPosContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for TargetPosContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl TargetPosContext {
+    /// The current value of `estimate`.
+    pub fn estimate(&self) -> Result<Point, rt::value::EvalError> {
+        support::current(&self.0, "estimate")
+    }
+    /// `set estimate value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_estimate(&self, value: Point) -> Result<(), rt::Failure> {
+        self.0.set("estimate", value.to_value()).await
+    }
+    /// The current value of `tracked`.
+    pub fn tracked(&self) -> Result<bool, rt::value::EvalError> {
+        support::current(&self.0, "tracked")
+    }
+    /// `set tracked value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_tracked(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("tracked", value.to_value()).await
+    }
+}
+
+/// The functional layer of `targetPos`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 pub trait TargetPosActions: Send + Sync + 'static {
     /// `track_target` of the spec.
     fn track_target(
         &self,
+        ctx: TargetPosContext,
     ) -> impl ::std::future::Future<Output = Result<bool, TargetPosError>> + Send;
 }
 
@@ -2716,7 +3075,7 @@ async fn target_pos_track_with_stereo(
         .await?;
     ctx.ensure(t::eq(t::var("stereo", "streaming"), t::val(true))).await?;
     ctx.set("tracked", true.to_value()).await?;
-    ctx.action(actions.track_target()).await?;
+    ctx.action(|acting| Ok(actions.track_target(TargetPosContext(acting)))).await?;
     Ok(())
 }
 
@@ -2774,15 +3133,39 @@ impl ::std::fmt::Display for TravmapError {
 
 impl ::std::error::Error for TravmapError {}
 
-/// The functional layer of `travmap`: its actions, written by you.
+/// What an action of `travmap` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+#[derive(Clone)]
+pub struct TravmapContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for TravmapContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl TravmapContext {
+    /// The current value of `fresh`.
+    pub fn fresh(&self) -> Result<bool, rt::value::EvalError> {
+        support::current(&self.0, "fresh")
+    }
+    /// `set fresh value`, as the calling recipe's body would: through its gate, with the same events.
+    pub async fn set_fresh(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("fresh", value.to_value()).await
+    }
+}
+
+/// The functional layer of `travmap`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 pub trait TravmapActions: Send + Sync + 'static {
     /// `merge_travmap` of the spec.
     fn merge_travmap(
         &self,
+        ctx: TravmapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, TravmapError>> + Send;
     /// `keep_travmap` of the spec.
     fn keep_travmap(
         &self,
+        ctx: TravmapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, TravmapError>> + Send;
 }
 
@@ -2892,7 +3275,7 @@ async fn travmap_from_stereo_depth(
 ) -> Result<(), rt::Failure> {
     ctx.ensure(t::eq(t::var("stereo", "streaming"), t::val(true))).await?;
     ctx.set("fresh", true.to_value()).await?;
-    ctx.action(actions.merge_travmap()).await?;
+    ctx.action(|acting| Ok(actions.merge_travmap(TravmapContext(acting)))).await?;
     Ok(())
 }
 
@@ -2922,7 +3305,7 @@ async fn travmap_without_stereo(
     actions: ::std::sync::Arc<impl TravmapActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("fresh", true.to_value()).await?;
-    ctx.action(actions.keep_travmap()).await?;
+    ctx.action(|acting| Ok(actions.keep_travmap(TravmapContext(acting)))).await?;
     Ok(())
 }
 
@@ -3018,18 +3401,22 @@ pub struct Forwarded<F>(pub F);
 impl<F: rt::remote::ActionForwarder> _2DMapActions for Forwarded<F> {
     fn merge_depth_segments(
         &self,
+        ctx: _2DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DMapError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("2DMap", "merge_depth_segments", Vec::new()),
             _2DMapError::from_name,
         )
     }
     fn merge_scan_segments(
         &self,
+        ctx: _2DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DMapError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("2DMap", "merge_scan_segments", Vec::new()),
             _2DMapError::from_name,
         )
@@ -3039,10 +3426,12 @@ impl<F: rt::remote::ActionForwarder> _2DMapActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> _2DPathActions for Forwarded<F> {
     fn avoid(
         &self,
+        ctx: _2DPathContext,
         towards: Point,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DPathError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("2DPath", "avoid", vec![towards.to_value()]),
             _2DPathError::from_name,
         )
@@ -3052,27 +3441,33 @@ impl<F: rt::remote::ActionForwarder> _2DPathActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> _3DMapActions for Forwarded<F> {
     fn clear_dtm(
         &self,
+        ctx: _3DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DMapError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("3DMap", "clear_dtm", Vec::new()),
             _3DMapError::from_name,
         )
     }
     fn panorama(
         &self,
+        ctx: _3DMapContext,
     ) -> impl ::std::future::Future<Output = Result<Point, _3DMapError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("3DMap", "panorama", Vec::new()),
             _3DMapError::from_name,
         )
     }
     fn merge_dtm(
         &self,
+        ctx: _3DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DMapError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("3DMap", "merge_dtm", Vec::new()),
             _3DMapError::from_name,
         )
@@ -3082,10 +3477,12 @@ impl<F: rt::remote::ActionForwarder> _3DMapActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> _3DPathActions for Forwarded<F> {
     fn select_arcs(
         &self,
+        ctx: _3DPathContext,
         towards: Point,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DPathError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new(
                 "3DPath",
                 "select_arcs",
@@ -3099,27 +3496,33 @@ impl<F: rt::remote::ActionForwarder> _3DPathActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> ControlActions for Forwarded<F> {
     fn follow_arcs(
         &self,
+        ctx: ControlContext,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("control", "follow_arcs", Vec::new()),
             ControlError::from_name,
         )
     }
     fn follow_avoidance(
         &self,
+        ctx: ControlContext,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("control", "follow_avoidance", Vec::new()),
             ControlError::from_name,
         )
     }
     fn halt(
         &self,
+        ctx: ControlContext,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("control", "halt", Vec::new()),
             ControlError::from_name,
         )
@@ -3129,9 +3532,11 @@ impl<F: rt::remote::ActionForwarder> ControlActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> Laser2DActions for Forwarded<F> {
     fn sweep(
         &self,
+        ctx: Laser2DContext,
     ) -> impl ::std::future::Future<Output = Result<bool, Laser2DError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("laser2D", "sweep", Vec::new()),
             Laser2DError::from_name,
         )
@@ -3141,9 +3546,11 @@ impl<F: rt::remote::ActionForwarder> Laser2DActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> NavActions for Forwarded<F> {
     fn select_mode(
         &self,
+        ctx: NavContext,
     ) -> impl ::std::future::Future<Output = Result<bool, NavError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("nav", "select_mode", Vec::new()),
             NavError::from_name,
         )
@@ -3153,12 +3560,14 @@ impl<F: rt::remote::ActionForwarder> NavActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
     fn localise_in(
         &self,
+        ctx: PosContext,
         goal: Point,
         within: Dist,
         keep: Terrain,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new(
                 "pos",
                 "localise_in",
@@ -3169,11 +3578,13 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
     }
     fn localise_to(
         &self,
+        ctx: PosContext,
         goal: Point,
         within: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new(
                 "pos",
                 "localise_to",
@@ -3184,11 +3595,13 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
     }
     fn localise_giving_way(
         &self,
+        ctx: PosContext,
         goal: Point,
         within: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new(
                 "pos",
                 "localise_giving_way",
@@ -3202,29 +3615,35 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> StereoActions for Forwarded<F> {
     fn rotate(
         &self,
+        ctx: StereoContext,
         towards: Orientation,
     ) -> impl ::std::future::Future<Output = Result<bool, StereoError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("stereo", "rotate", vec![towards.to_value()]),
             StereoError::from_name,
         )
     }
     fn acquire(
         &self,
+        ctx: StereoContext,
         adaptive: bool,
     ) -> impl ::std::future::Future<Output = Result<bool, StereoError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("stereo", "acquire", vec![adaptive.to_value()]),
             StereoError::from_name,
         )
     }
     fn expose(
         &self,
+        ctx: StereoContext,
     ) -> impl ::std::future::Future<Output = Result<f64, StereoError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("stereo", "expose", Vec::new()),
             StereoError::from_name,
         )
@@ -3234,9 +3653,11 @@ impl<F: rt::remote::ActionForwarder> StereoActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> TargetPosActions for Forwarded<F> {
     fn track_target(
         &self,
+        ctx: TargetPosContext,
     ) -> impl ::std::future::Future<Output = Result<bool, TargetPosError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("targetPos", "track_target", Vec::new()),
             TargetPosError::from_name,
         )
@@ -3246,18 +3667,22 @@ impl<F: rt::remote::ActionForwarder> TargetPosActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> TravmapActions for Forwarded<F> {
     fn merge_travmap(
         &self,
+        ctx: TravmapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, TravmapError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("travmap", "merge_travmap", Vec::new()),
             TravmapError::from_name,
         )
     }
     fn keep_travmap(
         &self,
+        ctx: TravmapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, TravmapError>> + Send {
         support::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("travmap", "keep_travmap", Vec::new()),
             TravmapError::from_name,
         )
@@ -3265,72 +3690,104 @@ impl<F: rt::remote::ActionForwarder> TravmapActions for Forwarded<F> {
 }
 
 /// Runs a forwarded call on your implementations, in the process that owns
-/// the functional layer. An unknown agent or action, a wrong number of
-/// arguments or an argument of the wrong type is a `BadCall`; a spec error
-/// travels by its name.
+/// the functional layer, with `ctx` as the action's context (relayed to the
+/// caller: see `rt::ActionContext::relayed`). An unknown agent or action, a
+/// wrong number of arguments or an argument of the wrong type is a
+/// `BadCall`; a spec error travels by its name.
 pub async fn dispatch<A: AllActions>(
     actions: &A,
+    ctx: rt::ActionContext,
     call: rt::remote::ActionCall,
 ) -> Result<rt::Value, rt::remote::ActionFailure> {
     match (call.agent.as_str(), call.action.as_str()) {
         ("2DMap", "merge_depth_segments") => {
             support::remote_arity(&call, 0)?;
-            support::remote_answer(_2DMapActions::merge_depth_segments(actions).await)
+            support::remote_answer(
+                _2DMapActions::merge_depth_segments(actions, _2DMapContext(ctx)).await,
+            )
         }
         ("2DMap", "merge_scan_segments") => {
             support::remote_arity(&call, 0)?;
-            support::remote_answer(_2DMapActions::merge_scan_segments(actions).await)
+            support::remote_answer(
+                _2DMapActions::merge_scan_segments(actions, _2DMapContext(ctx)).await,
+            )
         }
         ("2DPath", "avoid") => {
             support::remote_arity(&call, 1)?;
             support::remote_answer(
-                _2DPathActions::avoid(actions, support::remote_arg(&call, 0)?).await,
+                _2DPathActions::avoid(
+                        actions,
+                        _2DPathContext(ctx),
+                        support::remote_arg(&call, 0)?,
+                    )
+                    .await,
             )
         }
         ("3DMap", "clear_dtm") => {
             support::remote_arity(&call, 0)?;
-            support::remote_answer(_3DMapActions::clear_dtm(actions).await)
+            support::remote_answer(
+                _3DMapActions::clear_dtm(actions, _3DMapContext(ctx)).await,
+            )
         }
         ("3DMap", "panorama") => {
             support::remote_arity(&call, 0)?;
-            support::remote_answer(_3DMapActions::panorama(actions).await)
+            support::remote_answer(
+                _3DMapActions::panorama(actions, _3DMapContext(ctx)).await,
+            )
         }
         ("3DMap", "merge_dtm") => {
             support::remote_arity(&call, 0)?;
-            support::remote_answer(_3DMapActions::merge_dtm(actions).await)
+            support::remote_answer(
+                _3DMapActions::merge_dtm(actions, _3DMapContext(ctx)).await,
+            )
         }
         ("3DPath", "select_arcs") => {
             support::remote_arity(&call, 1)?;
             support::remote_answer(
-                _3DPathActions::select_arcs(actions, support::remote_arg(&call, 0)?)
+                _3DPathActions::select_arcs(
+                        actions,
+                        _3DPathContext(ctx),
+                        support::remote_arg(&call, 0)?,
+                    )
                     .await,
             )
         }
         ("control", "follow_arcs") => {
             support::remote_arity(&call, 0)?;
-            support::remote_answer(ControlActions::follow_arcs(actions).await)
+            support::remote_answer(
+                ControlActions::follow_arcs(actions, ControlContext(ctx)).await,
+            )
         }
         ("control", "follow_avoidance") => {
             support::remote_arity(&call, 0)?;
-            support::remote_answer(ControlActions::follow_avoidance(actions).await)
+            support::remote_answer(
+                ControlActions::follow_avoidance(actions, ControlContext(ctx)).await,
+            )
         }
         ("control", "halt") => {
             support::remote_arity(&call, 0)?;
-            support::remote_answer(ControlActions::halt(actions).await)
+            support::remote_answer(
+                ControlActions::halt(actions, ControlContext(ctx)).await,
+            )
         }
         ("laser2D", "sweep") => {
             support::remote_arity(&call, 0)?;
-            support::remote_answer(Laser2DActions::sweep(actions).await)
+            support::remote_answer(
+                Laser2DActions::sweep(actions, Laser2DContext(ctx)).await,
+            )
         }
         ("nav", "select_mode") => {
             support::remote_arity(&call, 0)?;
-            support::remote_answer(NavActions::select_mode(actions).await)
+            support::remote_answer(
+                NavActions::select_mode(actions, NavContext(ctx)).await,
+            )
         }
         ("pos", "localise_in") => {
             support::remote_arity(&call, 3)?;
             support::remote_answer(
                 PosActions::localise_in(
                         actions,
+                        PosContext(ctx),
                         support::remote_arg(&call, 0)?,
                         support::remote_arg(&call, 1)?,
                         support::remote_arg(&call, 2)?,
@@ -3343,6 +3800,7 @@ pub async fn dispatch<A: AllActions>(
             support::remote_answer(
                 PosActions::localise_to(
                         actions,
+                        PosContext(ctx),
                         support::remote_arg(&call, 0)?,
                         support::remote_arg(&call, 1)?,
                     )
@@ -3354,6 +3812,7 @@ pub async fn dispatch<A: AllActions>(
             support::remote_answer(
                 PosActions::localise_giving_way(
                         actions,
+                        PosContext(ctx),
                         support::remote_arg(&call, 0)?,
                         support::remote_arg(&call, 1)?,
                     )
@@ -3363,30 +3822,48 @@ pub async fn dispatch<A: AllActions>(
         ("stereo", "rotate") => {
             support::remote_arity(&call, 1)?;
             support::remote_answer(
-                StereoActions::rotate(actions, support::remote_arg(&call, 0)?).await,
+                StereoActions::rotate(
+                        actions,
+                        StereoContext(ctx),
+                        support::remote_arg(&call, 0)?,
+                    )
+                    .await,
             )
         }
         ("stereo", "acquire") => {
             support::remote_arity(&call, 1)?;
             support::remote_answer(
-                StereoActions::acquire(actions, support::remote_arg(&call, 0)?).await,
+                StereoActions::acquire(
+                        actions,
+                        StereoContext(ctx),
+                        support::remote_arg(&call, 0)?,
+                    )
+                    .await,
             )
         }
         ("stereo", "expose") => {
             support::remote_arity(&call, 0)?;
-            support::remote_answer(StereoActions::expose(actions).await)
+            support::remote_answer(
+                StereoActions::expose(actions, StereoContext(ctx)).await,
+            )
         }
         ("targetPos", "track_target") => {
             support::remote_arity(&call, 0)?;
-            support::remote_answer(TargetPosActions::track_target(actions).await)
+            support::remote_answer(
+                TargetPosActions::track_target(actions, TargetPosContext(ctx)).await,
+            )
         }
         ("travmap", "merge_travmap") => {
             support::remote_arity(&call, 0)?;
-            support::remote_answer(TravmapActions::merge_travmap(actions).await)
+            support::remote_answer(
+                TravmapActions::merge_travmap(actions, TravmapContext(ctx)).await,
+            )
         }
         ("travmap", "keep_travmap") => {
             support::remote_arity(&call, 0)?;
-            support::remote_answer(TravmapActions::keep_travmap(actions).await)
+            support::remote_answer(
+                TravmapActions::keep_travmap(actions, TravmapContext(ctx)).await,
+            )
         }
         _ => {
             Err(
@@ -3554,11 +4031,23 @@ pub mod support {
     pub fn arity(function: &str, expected: usize, found: usize) -> String {
         format!("`{function}` takes {expected} argument(s), {found} given")
     }
+    /// A variable an action reads through its context: unknown is an error.
+    pub fn current<T: SpecValue>(
+        ctx: &rt::ActionContext,
+        var: &str,
+    ) -> Result<T, EvalError> {
+        let value = ctx
+            .get(var)
+            .ok_or_else(|| EvalError::NotKnown(format!("{}::{var}", ctx.agent())))?;
+        T::from_value(&value)
+    }
     /// Runs an action where the functional layer lives and reads the answer as
-    /// the action's result. What the spec's errors cannot express ends the
-    /// action (`rt::remote::unexpressible`).
+    /// the action's result; what it sets there is set here through `ctx`. What
+    /// the spec's errors cannot express ends the action
+    /// (`rt::remote::unexpressible`).
     pub async fn forward<F, T, E>(
         forwarder: F,
+        ctx: rt::ActionContext,
         call: rt::remote::ActionCall,
         error: fn(&str) -> Option<E>,
     ) -> Result<T, E>
@@ -3569,7 +4058,7 @@ pub mod support {
         use rt::remote::ActionFailure;
         let name = format!("{}.{}", call.agent, call.action);
         let agent = call.agent.clone();
-        let failure = match forwarder.call(call).await {
+        let failure = match forwarder.call(call, ctx).await {
             Ok(value) => {
                 match T::from_value(&value) {
                     Ok(result) => return Ok(result),

@@ -200,19 +200,12 @@ fn options_of_several_processes_need_zenoh_and_bad_values_are_refused() {
             "--time-scale needs --transport zenoh",
         ),
         (
-            &["--transport", "zenoh", "--robot"][..],
-            "needs --robot-endpoint",
+            &["--transport", "zenoh", "--time-scale", "0"][..],
+            "--time-scale must be a positive number",
         ),
         (
-            &[
-                "--transport",
-                "zenoh",
-                "--robot-endpoint",
-                "tcp/127.0.0.1:1",
-                "--time-scale",
-                "0",
-            ][..],
-            "--time-scale must be a positive number",
+            &["--robot-endpoint", "tcp/127.0.0.1:1"][..],
+            "--robot-endpoint",
         ),
         (&["--transport", "zenoh", "--agents", "pos,arm"][..], "arm"),
         (&["--transport", "carrier-pigeon"][..], "carrier-pigeon"),
@@ -228,12 +221,7 @@ fn options_of_several_processes_need_zenoh_and_bad_values_are_refused() {
 #[cfg(not(feature = "zenoh"))]
 #[test]
 fn without_the_zenoh_feature_the_transport_is_a_usage_error_that_says_how_to_build_it() {
-    let out = rover(&[
-        "--transport",
-        "zenoh",
-        "--robot-endpoint",
-        "tcp/127.0.0.1:1",
-    ]);
+    let out = rover(&["--transport", "zenoh"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(
         text(&out.stderr).contains("--features zenoh"),
@@ -258,7 +246,7 @@ fn an_agent_process_that_never_sees_the_robot_gives_up_in_bounded_time() {
         &system,
         "--agents",
         "3DPath",
-        "--robot-endpoint",
+        "--listen",
         &format!("tcp/127.0.0.1:{port}"),
         "--wait-agents",
         "1",

@@ -162,7 +162,6 @@ impl Mission {
     ) -> Mission {
         let dir = scratch(test);
         let system = format!("{test}-{}", std::process::id());
-        let robot_endpoint = endpoint(free_port());
         let mut listening: Vec<String> = Vec::new();
         let mut start = |name: &'static str, agents: &str, robot: bool| {
             let listen = endpoint(free_port());
@@ -177,8 +176,6 @@ impl Mission {
                 agents,
                 "--listen",
                 &listen,
-                "--robot-endpoint",
-                &robot_endpoint,
                 "--time-scale",
                 "10",
                 "--wait-agents",

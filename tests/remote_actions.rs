@@ -11,11 +11,11 @@ use std::future::Future;
 use std::sync::{Arc, Mutex};
 
 use remote::support::SpecValue;
-use remote::{ArmActions, ArmError, Grip, Point};
+use remote::{ArmActions, ArmContext, ArmError, Grip, Point};
 use roar_codegen_cases::codegen_remote as remote;
 use roar_runtime::expr::build::{eq, val, var};
 use roar_runtime::remote::{ActionCall, ActionFailure, ActionForwarder};
-use roar_runtime::{Failure, FailureKind, System, Value, VarRef};
+use roar_runtime::{ActionContext, Failure, FailureKind, System, Value, VarRef};
 
 struct NoFunctions;
 
@@ -41,7 +41,7 @@ impl Arm {
 }
 
 impl ArmActions for Arm {
-    async fn reach(&self, p: Point, speed: f64) -> Result<Point, ArmError> {
+    async fn reach(&self, _ctx: ArmContext, p: Point, speed: f64) -> Result<Point, ArmError> {
         self.logged(format!("reach({}, {}, {speed})", p.x, p.y));
         if p.x.abs() > 100.0 {
             Err(ArmError::OutOfReach)
@@ -52,7 +52,7 @@ impl ArmActions for Arm {
         }
     }
 
-    async fn close(&self, force: i64) -> Result<Grip, ArmError> {
+    async fn close(&self, _ctx: ArmContext, force: i64) -> Result<Grip, ArmError> {
         self.logged(format!("close({force})"));
         if force > 0 {
             Ok(Grip::Closed)
@@ -61,13 +61,14 @@ impl ArmActions for Arm {
         }
     }
 
-    async fn home(&self) -> Result<bool, ArmError> {
+    async fn home(&self, _ctx: ArmContext) -> Result<bool, ArmError> {
         self.logged("home()".to_string());
         Ok(true)
     }
 }
 
-/// Carries each call to `dispatch` on the robot's arm through JSON, as a network would.
+/// Carries each call to `dispatch` on the robot's arm through JSON, as a network would:
+/// the action runs on a relayed context, whose sets come back to the caller's.
 #[derive(Clone)]
 struct Wire {
     robot: Arc<Arm>,
@@ -79,10 +80,26 @@ fn over_json<T: serde::Serialize + serde::de::DeserializeOwned>(x: &T) -> T {
 }
 
 impl ActionForwarder for Wire {
-    fn call(&self, call: ActionCall) -> impl Future<Output = Result<Value, ActionFailure>> + Send {
+    fn call(
+        &self,
+        call: ActionCall,
+        ctx: ActionContext,
+    ) -> impl Future<Output = Result<Value, ActionFailure>> + Send {
         let robot = Arc::clone(&self.robot);
         async move {
-            let answer = remote::dispatch(&*robot, over_json(&call)).await;
+            let (tx, mut sets) = tokio::sync::mpsc::unbounded_channel();
+            let relay = move |var: &str, value: &Value| {
+                let _ = tx.send((var.to_string(), over_json(value)));
+            };
+            let (far, handle) =
+                ActionContext::relayed(&call.agent, None, over_json(&ctx.values()), relay);
+            let answer = remote::dispatch(&*robot, far, over_json(&call)).await;
+            handle.returned();
+            while let Ok((var, value)) = sets.try_recv() {
+                if let Err(f) = ctx.set(&var, value).await {
+                    return Err(ActionFailure::Transport(f.to_string()));
+                }
+            }
             over_json(&answer)
         }
     }
@@ -93,7 +110,11 @@ impl ActionForwarder for Wire {
 struct Answers(Result<Value, ActionFailure>);
 
 impl ActionForwarder for Answers {
-    fn call(&self, _: ActionCall) -> impl Future<Output = Result<Value, ActionFailure>> + Send {
+    fn call(
+        &self,
+        _: ActionCall,
+        _: ActionContext,
+    ) -> impl Future<Output = Result<Value, ActionFailure>> + Send {
         std::future::ready(self.0.clone())
     }
 }
@@ -163,17 +184,26 @@ async fn direct_and_forwarded(target: Value) -> [(Outcome, Vec<String>); 2] {
 struct ArcArm(Arc<Arm>);
 
 impl ArmActions for ArcArm {
-    fn reach(&self, p: Point, speed: f64) -> impl Future<Output = Result<Point, ArmError>> + Send {
+    fn reach(
+        &self,
+        ctx: ArmContext,
+        p: Point,
+        speed: f64,
+    ) -> impl Future<Output = Result<Point, ArmError>> + Send {
         let arm = Arc::clone(&self.0);
-        async move { arm.reach(p, speed).await }
+        async move { arm.reach(ctx, p, speed).await }
     }
-    fn close(&self, force: i64) -> impl Future<Output = Result<Grip, ArmError>> + Send {
+    fn close(
+        &self,
+        ctx: ArmContext,
+        force: i64,
+    ) -> impl Future<Output = Result<Grip, ArmError>> + Send {
         let arm = Arc::clone(&self.0);
-        async move { arm.close(force).await }
+        async move { arm.close(ctx, force).await }
     }
-    fn home(&self) -> impl Future<Output = Result<bool, ArmError>> + Send {
+    fn home(&self, ctx: ArmContext) -> impl Future<Output = Result<bool, ArmError>> + Send {
         let arm = Arc::clone(&self.0);
-        async move { arm.home().await }
+        async move { arm.home(ctx).await }
     }
 }
 
@@ -257,7 +287,11 @@ struct FlakyOnce {
 }
 
 impl ActionForwarder for FlakyOnce {
-    fn call(&self, call: ActionCall) -> impl Future<Output = Result<Value, ActionFailure>> + Send {
+    fn call(
+        &self,
+        call: ActionCall,
+        ctx: ActionContext,
+    ) -> impl Future<Output = Result<Value, ActionFailure>> + Send {
         let first = self
             .lost
             .lock()
@@ -268,7 +302,7 @@ impl ActionForwarder for FlakyOnce {
             if first {
                 Err(ActionFailure::Transport("link lost".into()))
             } else {
-                wire.call(call).await
+                wire.call(call, ctx).await
             }
         }
     }
@@ -342,7 +376,8 @@ fn dispatched(agent: &str, action: &str, args: Vec<Value>) -> Result<Value, Acti
     let runtime = tokio::runtime::Builder::new_current_thread()
         .build()
         .expect("a runtime");
-    runtime.block_on(remote::dispatch(&arm, call))
+    let (ctx, _call) = ActionContext::relayed(agent, None, [], |_, _| {});
+    runtime.block_on(remote::dispatch(&arm, ctx, call))
 }
 
 #[test]

@@ -24,12 +24,20 @@ struct PanTilt {
 }
 
 impl stereo::StereoActions for PanTilt {
-    async fn rotate(&self, _towards: stereo::Orientation) -> Result<bool, stereo::StereoError> {
+    async fn rotate(
+        &self,
+        _ctx: stereo::StereoContext,
+        _towards: stereo::Orientation,
+    ) -> Result<bool, stereo::StereoError> {
         self.rotations.fetch_add(1, Ordering::SeqCst);
         Ok(true)
     }
 
-    async fn capture(&self, gain: f64) -> Result<stereo::Image, stereo::StereoError> {
+    async fn capture(
+        &self,
+        _ctx: stereo::StereoContext,
+        gain: f64,
+    ) -> Result<stereo::Image, stereo::StereoError> {
         Ok(stereo::Image::new(gain))
     }
 }

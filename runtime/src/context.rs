@@ -42,7 +42,7 @@
 //! | `assert (p)`         | `ctx.assert(p).await?`                            |
 //! | `abort x`            | `ctx.abort(x).await`                              |
 //! | `set v e`            | `ctx.set("v", e).await?`                          |
-//! | `let p = plan(a, b)` | `let p = ctx.action(actions.plan(a, b)).await?;`  |
+//! | `let p = plan(a, b)` | `let p = ctx.action(\|c\| Ok(actions.plan(AContext(c), a, b))).await?;` |
 //! | `r()`                | `ctx.call_recipe("r").await?`                     |
 //! | `fail(E)`            | `return Err(ctx.fail("E"))`                       |
 
@@ -54,6 +54,7 @@ use std::time::Duration;
 
 use tokio::sync::{mpsc, oneshot, watch};
 
+use crate::action::{ActionContext, AgentVariables, SetFuture};
 use crate::constraint::{ConstraintId, ConstraintKind};
 use crate::directory::Directory;
 use crate::expr::{Expr, VarRef};
@@ -447,16 +448,29 @@ impl RecipeContext {
 
     /// Calls one of the agent's actions; its error `E` becomes the failure `A::E`.
     ///
-    /// The action is polled only while the gate is open: a pause reaches an action
-    /// already running, which resumes where it was when the gate opens again.
-    pub async fn action<T, E: AgentError>(
+    /// `start` receives the action's context ([`ActionContext`]: the agent's
+    /// variables, the call's pause and cancellation) and returns the action's future,
+    /// or the failure of evaluating its arguments. The action is polled only while the
+    /// gate is open: a pause reaches an action already running, which resumes where it
+    /// was when the gate opens again. Dropping this future cancels the call.
+    pub async fn action<T, E, F>(
         &self,
-        action: impl Future<Output = Result<T, E>>,
-    ) -> Result<T, Failure> {
+        start: impl FnOnce(ActionContext) -> Result<F, Failure>,
+    ) -> Result<T, Failure>
+    where
+        E: AgentError,
+        F: Future<Output = Result<T, E>>,
+    {
         self.gated().await?;
-        self.while_open(action)
-            .await?
-            .map_err(|e| self.fail(e.name()))
+        let (acting, call) = ActionContext::new(
+            self.inner.agent.clone(),
+            Some(self.inner.recipe.clone()),
+            Arc::new(self.clone()),
+            self.inner.gate.clone(),
+        );
+        let out = self.while_open(start(acting)?).await;
+        call.returned();
+        out?.map_err(|e| self.fail(e.name()))
     }
 
     /// Drives `work` only while the gate is open; waits at the gate, without polling
@@ -503,5 +517,25 @@ impl RecipeContext {
             Box::pin(end(self.clone())).await?;
         }
         result
+    }
+}
+
+/// An action called by a recipe sets and reads the recipe's agent (crate::action).
+impl AgentVariables for RecipeContext {
+    fn set<'a>(&'a self, var: &'a str, value: Value) -> SetFuture<'a> {
+        Box::pin(RecipeContext::set(self, var, value))
+    }
+
+    fn get(&self, var: &str) -> Option<Value> {
+        RecipeContext::get(self, var)
+    }
+
+    fn values(&self) -> Vec<(String, Value)> {
+        let agent = &self.inner.agent;
+        let view = self.inner.view.borrow();
+        (view.iter())
+            .filter(|(var, _)| var.agent == *agent)
+            .map(|(var, value)| (var.var.to_string(), value.clone()))
+            .collect()
     }
 }

@@ -4,7 +4,8 @@
 //!   over tasks). It knows nothing of agents, messages or tokio. Its [`ops`] are the
 //!   language's operators for the interpreter, the engine and generated code alike.
 //! - [`model`]: an agent's static model, the shape generated code emits.
-//! - [`context`]: the recipe context, one method per body statement.
+//! - [`context`]: the recipe context, one method per body statement; [`action`]: what
+//!   an action works with (its agent's variables, its pause and cancellation).
 //! - [`System`]: agents running in one process, and the mission's requests.
 //! - [`transport`]: the same agents over several processes (Zenoh, `zenoh` feature).
 //! - [`failure`], [`record`]: failure trees and error contexts; decision events, their
@@ -15,6 +16,7 @@
 //! contexts and the system. The module map, and the rule that no module imports one
 //! that imports it back, are in ARCHITECTURE.md (`tests/layers.rs` checks the rule).
 
+pub mod action;
 mod agent;
 pub mod constraint;
 pub mod context;
@@ -29,6 +31,7 @@ pub mod remote;
 pub mod system;
 pub mod transport;
 
+pub use action::ActionContext;
 pub use constraint::{ConstraintId, ConstraintKind, LifeState};
 pub use context::{AgentError, RecipeContext};
 pub use expr::{Domain, Expr, VarRef};

@@ -320,6 +320,23 @@ impl Recorder {
     }
 
     /// How many records so far.
+    /// The records numbered `seq` and after, in order: what a reader that follows the
+    /// log (a live display) has not seen yet, without copying what it has.
+    pub fn records_since(&self, seq: u64) -> Vec<Record> {
+        let log = self.inner.lock().unwrap_or_else(PoisonError::into_inner);
+        // Chunks are in order: skip those that end before `seq`.
+        let first = log
+            .chunks
+            .partition_point(|c| c.last().is_some_and(|s| s.seq + s.entry.len() <= seq));
+        log.chunks[first..]
+            .iter()
+            .flatten()
+            .filter(|s| s.seq + s.entry.len() > seq)
+            .flat_map(Stored::records)
+            .filter(|r| r.seq >= seq)
+            .collect()
+    }
+
     pub fn len(&self) -> u64 {
         self.inner
             .lock()

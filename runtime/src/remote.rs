@@ -8,8 +8,11 @@
 //! on the real implementation in the owning process.
 //!
 //! This module is transport-agnostic on purpose: it fixes only what crosses the wire
-//! (both types are serde) and the one method a transport implements. A Zenoh query, a
-//! channel in a test, or a plain function call are all forwarders.
+//! (both types are serde), the one method a forwarder implements and the one a server
+//! runs calls with ([`ActionHandler`]). The Zenoh action link of [`crate::transport`],
+//! a channel in a test, or a plain function call are all forwarders. An action's
+//! context ([`ActionContext`]) travels with the call: the far side runs the action on a
+//! relayed context, and its `set`s come back to be applied on the caller's.
 //!
 //! A spec's error enum can express only the spec's errors. The two other outcomes of a
 //! remote call, a transport that could not deliver it and a call the robot refused as
@@ -24,6 +27,7 @@ use std::future::Future;
 
 use serde::{Deserialize, Serialize};
 
+use crate::action::ActionContext;
 use crate::value::Value;
 
 /// One call of an action of agent `agent`, its arguments in declaration order.
@@ -80,9 +84,41 @@ pub enum ActionFailure {
 ///
 /// The answer is the action's result as a [`Value`], or why there is none. An
 /// implementation must answer every call, in bounded time when it crosses a network
-/// (a lost reply is a [`ActionFailure::Transport`], not a hang).
+/// (a lost reply is a [`ActionFailure::Transport`], not a hang). `ctx` is the calling
+/// agent's side of the call: what the action sets over there is applied here with
+/// [`ActionContext::set`], in order, before the answer.
 pub trait ActionForwarder: Clone + Send + Sync + 'static {
-    fn call(&self, call: ActionCall) -> impl Future<Output = Result<Value, ActionFailure>> + Send;
+    fn call(
+        &self,
+        call: ActionCall,
+        ctx: ActionContext,
+    ) -> impl Future<Output = Result<Value, ActionFailure>> + Send;
+}
+
+/// What runs forwarded calls where the functional layer lives: the generated
+/// `dispatch` over the user's implementations, behind a transport's server.
+pub trait ActionHandler: Send + Sync + 'static {
+    /// Runs `call` with `ctx`, the action's context on this side (relayed to the caller).
+    fn run(
+        &self,
+        call: ActionCall,
+        ctx: ActionContext,
+    ) -> impl Future<Output = Result<Value, ActionFailure>> + Send;
+}
+
+/// A function or closure of a call and its context is a handler.
+impl<F, Fut> ActionHandler for F
+where
+    F: Fn(ActionCall, ActionContext) -> Fut + Send + Sync + 'static,
+    Fut: Future<Output = Result<Value, ActionFailure>> + Send,
+{
+    fn run(
+        &self,
+        call: ActionCall,
+        ctx: ActionContext,
+    ) -> impl Future<Output = Result<Value, ActionFailure>> + Send {
+        self(call, ctx)
+    }
 }
 
 /// Ends an action whose remote outcome its spec cannot express (a transport failure,

@@ -43,7 +43,7 @@ async fn abort_cancels_the_recipe_and_its_action_and_runs_the_end_block() {
                     async move {
                         ctx.set("busy", true).await?;
                         ctx.ensure(is_true("gripper", "closed")).await?;
-                        ctx.action(slow_move(cancelled)).await?;
+                        ctx.action(|_| Ok(slow_move(cancelled))).await?;
                         ctx.set("holding", true).await
                     }
                 }),
@@ -52,7 +52,7 @@ async fn abort_cancels_the_recipe_and_its_action_and_runs_the_end_block() {
             .constrains("gripper")
             .end(recipe(|ctx: RecipeContext| async move {
                 // An action in the `end` block runs to its end, never gated.
-                ctx.action(park()).await?;
+                ctx.action(|_| Ok(park())).await?;
                 ctx.set("busy", false).await
             })),
         );
@@ -221,7 +221,7 @@ async fn a_panicking_recipe_or_action_fails_its_constraint_and_everything_else_k
             RecipeDecl::new(
                 "bad_action",
                 recipe(|ctx: RecipeContext| async move {
-                    let reading = ctx.action(exploding_reading()).await?;
+                    let reading = ctx.action(|_| Ok(exploding_reading())).await?;
                     ctx.set("sure", reading > 0).await
                 }),
             )

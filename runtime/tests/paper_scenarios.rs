@@ -117,7 +117,8 @@ fn figure4_with_action(log: StepLog, dropped: Arc<AtomicBool>) -> Vec<AgentModel
                     async move {
                         ctx.ensure(is_true("camera", "on")).await?;
                         ctx.set("following", true).await?;
-                        ctx.action(counting_action(log, start, dropped)).await?;
+                        ctx.action(|_| Ok(counting_action(log, start, dropped)))
+                            .await?;
                         ctx.set("steps", 10).await?;
                         // Keep following until released.
                         ctx.wait(val(false)).await

@@ -156,3 +156,42 @@ async fn events_recorded_through_the_public_api_read_back_unchanged() {
     assert_eq!(recorder.states_of(id), vec![LifeState::Holding]);
     assert_eq!(recorder.sent_with_goal("b::x == 2"), vec![id]);
 }
+
+#[tokio::test(start_paused = true)]
+async fn a_reader_that_follows_the_log_reads_each_record_once() {
+    let system = two_makes().await;
+    let recorder = system.recorder();
+    // More than one chunk of the log, after answered-at-once entries (three records).
+    for i in 0..5000 {
+        recorder.record(
+            "mission",
+            Event::AgentDown {
+                agent: format!("x{i}"),
+            },
+        );
+    }
+    let all = recorder.records();
+    assert!(all.len() > 5000);
+    let mut followed = Vec::new();
+    let mut next = 0;
+    for step in [
+        0,
+        1,
+        2,
+        4095,
+        4097,
+        5002,
+        5003,
+        all.len() as u64,
+        all.len() as u64 + 9,
+    ] {
+        let since = recorder.records_since(step.max(next));
+        assert!(since.iter().all(|r| r.seq >= step.max(next)));
+        if let Some(last) = since.last() {
+            next = last.seq + 1;
+        }
+        followed.extend(since);
+    }
+    assert_eq!(followed, all);
+    assert_eq!(recorder.records_since(3), all[3..]);
+}

@@ -167,3 +167,88 @@ async fn random_and_mutated_bytes_never_panic_and_are_all_accounted_for() {
         .await
         .expect("camera still answers");
 }
+
+const ACTIONS_KEY: &str = "roar/wire/actions/serve/camera";
+
+/// A system serving camera's actions (each answers `true`), a raw session with a route
+/// to it.
+async fn action_side() -> (Side, roar_runtime::transport::ServedActions, zenoh::Session) {
+    let port = free_port();
+    let side = side(
+        Vec::new(),
+        ZenohConfig::loopback(SYSTEM, Some(endpoint(port)), Vec::new()),
+    )
+    .await;
+    let handler = |_call, _ctx| async { Ok(roar_runtime::Value::Bool(true)) };
+    let served = within("serving", side.link.serve_actions(&["camera"], handler))
+        .await
+        .expect("serving camera's actions");
+    let raw = raw_session(port).await;
+    let token = raw
+        .liveliness()
+        .get("roar/wire/actions/alive/serve/camera")
+        .await
+        .expect("liveliness query");
+    within("the server's token", token.recv_async())
+        .await
+        .expect("a token");
+    // A cancel of no call is valid and harmless: probe with it until one arrives.
+    eventually("a route to the server", async || {
+        raw.put(ACTIONS_KEY, CANCEL.to_vec()).await.expect("put");
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+        side.link.stats().received > 0
+    })
+    .await;
+    tokio::time::sleep(std::time::Duration::from_millis(300)).await;
+    (side, served, raw)
+}
+
+const CANCEL: &[u8] = br#"{"v":1,"from":"raw","msg":{"cancel":{"id":9}}}"#;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_action_messages_are_refused_and_counted_and_a_good_call_is_answered() {
+    let (side, served, raw) = action_side().await;
+    let before = side.link.stats();
+    let put = async |bytes: Vec<u8>| raw.put(ACTIONS_KEY, bytes).await.expect("put");
+    put(b"{not an action".to_vec()).await;
+    put(vec![b' '; roar_runtime::transport::MAX_MESSAGE_BYTES + 1]).await;
+    put(br#"{"v":7,"from":"raw","msg":{"cancel":{"id":1}}}"#.to_vec()).await;
+    // A call whose action would make a bad key, one for another agent on camera's key,
+    // an answer sent to a server, and an agents' message on the action link.
+    put(br#"{"v":1,"from":"raw","msg":{"call":{"id":1,"call":{"agent":"camera","action":"a/**","args":[]},"recipe":null,"values":[]}}}"#.to_vec()).await;
+    put(br#"{"v":1,"from":"raw","msg":{"call":{"id":1,"call":{"agent":"arm","action":"x","args":[]},"recipe":null,"values":[]}}}"#.to_vec()).await;
+    put(br#"{"v":1,"from":"raw","msg":{"done":{"id":1,"result":{"Ok":{"Bool":true}}}}}"#.to_vec())
+        .await;
+    put(br#"{"v":1,"from":"raw","msg":{"live":{"reply":1}}}"#.to_vec()).await;
+    eventually("seven refusals", async || {
+        refused(side.link.stats()) == refused(before) + 7
+    })
+    .await;
+    let stats = side.link.stats();
+    assert_eq!(
+        (
+            stats.refused_malformed - before.refused_malformed,
+            stats.refused_oversized - before.refused_oversized,
+            stats.refused_version - before.refused_version,
+        ),
+        (5, 1, 1)
+    );
+    assert!(served.calls_in_flight().is_empty(), "none of them ran");
+    // A well-formed call from a plain session is run and answered on its caller key.
+    let answers = raw
+        .declare_subscriber("roar/wire/actions/caller/raw")
+        .await
+        .expect("subscriber");
+    put(br#"{"v":1,"from":"raw","msg":{"call":{"id":5,"call":{"agent":"camera","action":"snap","args":[]},"recipe":"look","values":[["on",{"Bool":true}]]}}}"#.to_vec()).await;
+    let answer = within("an answer", answers.recv_async())
+        .await
+        .expect("an answer");
+    let text = String::from_utf8(answer.payload().to_bytes().to_vec()).expect("utf-8");
+    let answer: serde_json::Value = serde_json::from_str(&text).expect("json");
+    assert_eq!(answer["v"], 1);
+    assert_eq!(
+        answer["msg"],
+        serde_json::json!({"done": {"id": 5, "result": {"Ok": {"Bool": true}}}}),
+        "{text}"
+    );
+}

@@ -10,14 +10,15 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use roar_runtime::Failure;
 
-use super::spec::support::SpecValue;
 use super::spec::{
-    _2DMapActions, _2DMapError, _2DPathActions, _2DPathError, _3DMapActions, _3DMapError,
-    _3DPathActions, _3DPathError, ControlActions, ControlError, Dist, Domain, Laser2DActions,
-    Laser2DError, NavActions, NavError, Orientation, Point, PosActions, PosError, StereoActions,
-    StereoError, TargetPosActions, TargetPosError, Terrain, TravmapActions, TravmapError,
+    _2DMapActions, _2DMapContext, _2DMapError, _2DPathActions, _2DPathContext, _2DPathError,
+    _3DMapActions, _3DMapContext, _3DMapError, _3DPathActions, _3DPathContext, _3DPathError,
+    ControlActions, ControlContext, ControlError, Dist, Domain, Laser2DActions, Laser2DContext,
+    Laser2DError, NavActions, NavContext, NavError, Orientation, Point, PosActions, PosContext,
+    PosError, StereoActions, StereoContext, StereoError, TargetPosActions, TargetPosContext,
+    TargetPosError, Terrain, TravmapActions, TravmapContext, TravmapError,
 };
-use super::{Rover, RoverState, Stamped, publish};
+use super::{Rover, RoverState, Stamped};
 use crate::sim::{BenchOrientation, LaserError, PathError, Pose, StereoError as BenchError, Zone};
 
 /// Ticks without an arc before 3DPath reports `Path_not_found` (1 s).
@@ -114,6 +115,7 @@ impl FunctionalLayer {
     /// `within` of `goal`, or the mode is no longer `keep`.
     async fn localise(
         &self,
+        ctx: &PosContext,
         goal: Point,
         within: Dist,
         keep: Option<Terrain>,
@@ -128,10 +130,10 @@ impl FunctionalLayer {
                 (s.estimate, terrain(s.mode))
             };
             let current = pose_point(&estimate);
-            published(publish("current", current.to_value()).await, PosError::Lost)?;
+            published(ctx.set_current(current).await, PosError::Lost)?;
             if mode != Some(zone) {
                 mode = Some(zone);
-                published(publish("mode", zone.to_value()).await, PosError::Lost)?;
+                published(ctx.set_mode(zone).await, PosError::Lost)?;
             }
             if self.distance(goal, current) < within || keep.is_some_and(|k| k != zone) {
                 return Ok(true);
@@ -150,25 +152,36 @@ impl FunctionalLayer {
 impl PosActions for FunctionalLayer {
     async fn localise_in(
         &self,
+        ctx: PosContext,
         goal: Point,
         within: Dist,
         keep: Terrain,
     ) -> Result<bool, PosError> {
-        self.localise(goal, within, Some(keep), false).await
+        self.localise(&ctx, goal, within, Some(keep), false).await
     }
 
-    async fn localise_to(&self, goal: Point, within: Dist) -> Result<bool, PosError> {
-        self.localise(goal, within, None, false).await
+    async fn localise_to(
+        &self,
+        ctx: PosContext,
+        goal: Point,
+        within: Dist,
+    ) -> Result<bool, PosError> {
+        self.localise(&ctx, goal, within, None, false).await
     }
 
-    async fn localise_giving_way(&self, goal: Point, within: Dist) -> Result<bool, PosError> {
-        self.localise(goal, within, None, true).await
+    async fn localise_giving_way(
+        &self,
+        ctx: PosContext,
+        goal: Point,
+        within: Dist,
+    ) -> Result<bool, PosError> {
+        self.localise(&ctx, goal, within, None, true).await
     }
 }
 
 impl NavActions for FunctionalLayer {
     /// `Nav`: the mode of the corridor towards the goal, from the traversability map.
-    async fn select_mode(&self) -> Result<bool, NavError> {
+    async fn select_mode(&self, ctx: NavContext) -> Result<bool, NavError> {
         let mut mode = None;
         loop {
             self.rover.next_tick().await;
@@ -183,10 +196,7 @@ impl NavActions for FunctionalLayer {
             };
             if mode != Some(zone) {
                 mode = Some(zone);
-                published(
-                    publish("mode", terrain(zone).to_value()).await,
-                    NavError::NoMap,
-                )?;
+                published(ctx.set_mode(terrain(zone)).await, NavError::NoMap)?;
             }
         }
     }
@@ -200,7 +210,7 @@ fn new_depth(s: &RoverState, seen: &mut u64) -> Option<crate::sim::DepthPatch> {
 }
 
 impl TravmapActions for FunctionalLayer {
-    async fn merge_travmap(&self) -> Result<bool, TravmapError> {
+    async fn merge_travmap(&self, _ctx: TravmapContext) -> Result<bool, TravmapError> {
         let mut seen = 0;
         self.every_tick(|s| {
             if let Some(patch) = new_depth(s, &mut seen) {
@@ -211,18 +221,18 @@ impl TravmapActions for FunctionalLayer {
         .await
     }
 
-    async fn keep_travmap(&self) -> Result<bool, TravmapError> {
+    async fn keep_travmap(&self, _ctx: TravmapContext) -> Result<bool, TravmapError> {
         std::future::pending().await
     }
 }
 
 impl _3DMapActions for FunctionalLayer {
-    async fn clear_dtm(&self) -> Result<bool, _3DMapError> {
+    async fn clear_dtm(&self, _ctx: _3DMapContext) -> Result<bool, _3DMapError> {
         self.rover.lock().dtm.clear();
         Ok(true)
     }
 
-    async fn panorama(&self) -> Result<Point, _3DMapError> {
+    async fn panorama(&self, _ctx: _3DMapContext) -> Result<Point, _3DMapError> {
         let mut s = self.rover.lock();
         let patches = s.sim.stereo_panorama().map_err(|_| _3DMapError::NoData)?;
         for patch in &patches {
@@ -232,7 +242,7 @@ impl _3DMapActions for FunctionalLayer {
         Ok(pose_point(&s.estimate))
     }
 
-    async fn merge_dtm(&self) -> Result<bool, _3DMapError> {
+    async fn merge_dtm(&self, _ctx: _3DMapContext) -> Result<bool, _3DMapError> {
         let mut seen = 0;
         self.every_tick(|s| {
             if let Some(patch) = new_depth(s, &mut seen)
@@ -249,7 +259,11 @@ impl _3DMapActions for FunctionalLayer {
 impl _3DPathActions for FunctionalLayer {
     /// `3DPath`: an arc towards the goal at every tick; `Path_not_found` after a second
     /// without one.
-    async fn select_arcs(&self, towards: Point) -> Result<bool, _3DPathError> {
+    async fn select_arcs(
+        &self,
+        _ctx: _3DPathContext,
+        towards: Point,
+    ) -> Result<bool, _3DPathError> {
         let goal = ground(&towards);
         let mut misses = 0;
         self.every_tick(|s| {
@@ -293,7 +307,7 @@ impl FunctionalLayer {
 }
 
 impl _2DMapActions for FunctionalLayer {
-    async fn merge_depth_segments(&self) -> Result<bool, _2DMapError> {
+    async fn merge_depth_segments(&self, _ctx: _2DMapContext) -> Result<bool, _2DMapError> {
         let mut seen = 0;
         let mut felt = self.contacts_so_far();
         self.every_tick(|s| {
@@ -308,7 +322,7 @@ impl _2DMapActions for FunctionalLayer {
         .await
     }
 
-    async fn merge_scan_segments(&self) -> Result<bool, _2DMapError> {
+    async fn merge_scan_segments(&self, _ctx: _2DMapContext) -> Result<bool, _2DMapError> {
         let mut seen = 0;
         let mut felt = self.contacts_so_far();
         self.every_tick(|s| {
@@ -326,7 +340,7 @@ impl _2DMapActions for FunctionalLayer {
 
 impl _2DPathActions for FunctionalLayer {
     /// `Avoid`: a velocity command towards the goal over the segment map, every tick.
-    async fn avoid(&self, towards: Point) -> Result<bool, _2DPathError> {
+    async fn avoid(&self, _ctx: _2DPathContext, towards: Point) -> Result<bool, _2DPathError> {
         let goal = ground(&towards);
         self.every_tick(|s| {
             let command = s.avoid.command(&s.segments, &s.estimate, &goal);
@@ -341,7 +355,7 @@ impl _2DPathActions for FunctionalLayer {
 }
 
 impl ControlActions for FunctionalLayer {
-    async fn follow_arcs(&self) -> Result<bool, ControlError> {
+    async fn follow_arcs(&self, _ctx: ControlContext) -> Result<bool, ControlError> {
         let mut applied = 0;
         self.every_tick(|s| {
             match s.arc.clone() {
@@ -359,7 +373,7 @@ impl ControlActions for FunctionalLayer {
         .await
     }
 
-    async fn follow_avoidance(&self) -> Result<bool, ControlError> {
+    async fn follow_avoidance(&self, _ctx: ControlContext) -> Result<bool, ControlError> {
         self.every_tick(|s| {
             match s.command {
                 Some(Stamped { tick, value }) if s.tick <= tick + COMMAND_LIFETIME => {
@@ -374,7 +388,7 @@ impl ControlActions for FunctionalLayer {
         .await
     }
 
-    async fn halt(&self) -> Result<bool, ControlError> {
+    async fn halt(&self, _ctx: ControlContext) -> Result<bool, ControlError> {
         self.rover.lock().sim.stop();
         Ok(true)
     }
@@ -391,7 +405,7 @@ fn target_pan(s: &RoverState) -> Option<f64> {
 }
 
 impl StereoActions for FunctionalLayer {
-    async fn rotate(&self, towards: Orientation) -> Result<bool, StereoError> {
+    async fn rotate(&self, _ctx: StereoContext, towards: Orientation) -> Result<bool, StereoError> {
         let mut s = self.rover.lock();
         let orientation = match towards {
             Orientation::Forward => BenchOrientation::ForwardDown,
@@ -408,7 +422,7 @@ impl StereoActions for FunctionalLayer {
 
     /// Depth at every tick. Fixed exposure fails on the first unusable frame;
     /// `adaptive` exposure re-aims at every frame and fails only when it cannot keep up.
-    async fn acquire(&self, adaptive: bool) -> Result<bool, StereoError> {
+    async fn acquire(&self, _ctx: StereoContext, adaptive: bool) -> Result<bool, StereoError> {
         if !adaptive {
             let mut s = self.rover.lock();
             s.sim
@@ -446,7 +460,7 @@ impl StereoActions for FunctionalLayer {
     }
 
     /// Aims the exposure at the light of the moment over a few frames.
-    async fn expose(&self) -> Result<f64, StereoError> {
+    async fn expose(&self, _ctx: StereoContext) -> Result<f64, StereoError> {
         let mut attempts = 0;
         self.every_tick(|s| match s.sim.stereo_acquire() {
             Ok(_) => Some(Ok(s.sim.stereo().exposure())),
@@ -484,7 +498,7 @@ fn re_aim_exposure(s: &mut RoverState, e: &BenchError) {
 impl Laser2DActions for FunctionalLayer {
     /// Scans at every tick. While the device is down it reports `scanning == false`
     /// (a temporary failure for whoever ensured it) and waits for it to come back.
-    async fn sweep(&self) -> Result<bool, Laser2DError> {
+    async fn sweep(&self, ctx: Laser2DContext) -> Result<bool, Laser2DError> {
         let (mut down_for, mut scanning) = (0, true);
         loop {
             self.rover.next_tick().await;
@@ -507,7 +521,7 @@ impl Laser2DActions for FunctionalLayer {
             }
             if up != scanning {
                 scanning = up;
-                published(publish("scanning", up).await, Laser2DError::Down)?;
+                published(ctx.set_scanning(up).await, Laser2DError::Down)?;
             }
         }
     }
@@ -516,7 +530,7 @@ impl Laser2DActions for FunctionalLayer {
 impl TargetPosActions for FunctionalLayer {
     /// `detectTarget` and `trackTarget`: folds every detection into the tracker and
     /// publishes the estimate.
-    async fn track_target(&self) -> Result<bool, TargetPosError> {
+    async fn track_target(&self, ctx: TargetPosContext) -> Result<bool, TargetPosError> {
         let _tracking = Tracking::start(&self.tracking);
         loop {
             self.rover.next_tick().await;
@@ -533,7 +547,7 @@ impl TargetPosActions for FunctionalLayer {
             };
             if let Some(p) = estimate {
                 published(
-                    publish("estimate", point(p.x, p.y).to_value()).await,
+                    ctx.set_estimate(point(p.x, p.y)).await,
                     TargetPosError::TargetLost,
                 )?;
             }

@@ -10,28 +10,17 @@
 //! step of its work per tick. Nothing sleeps on the wall clock, so a mission on a
 //! paused clock takes the time of its computations only.
 //!
-//! Publishing. A generated action is an `async fn` of the spec's arguments; it cannot
-//! reach its agent's variables. But a sensor's action runs for as long as the recipe
-//! that called it, and its agent must publish what it measures meanwhile (`pos::current`
-//! while the rover drives). So every recipe body runs inside a task-local scope holding
-//! its [`RecipeContext`] (see [`with_functional_layer`]), and [`publish`] sets one of the
-//! calling agent's variables through it, exactly as a `set` in the body would (same
-//! gate, same events). The same scope records which recipe each agent is running, for
-//! the mission's "active strategy".
-//!
-//! Several processes. When the action runs in the robot process on behalf of an agent
-//! elsewhere (`crate::distributed`), there is no recipe context here: the call is run
-//! in a [`PublishScope::Relay`] that sends each publication back to the caller, whose
-//! forwarder publishes it in the caller's own recipe scope. Likewise the recipes run
-//! elsewhere are noted as active through a [`RecipeLog`] that reaches the robot. In one
-//! process neither indirection is taken: publishing is the `set` it always was.
+//! Publishing. A sensor's action runs for as long as the recipe that called it, and
+//! its agent must publish what it measures meanwhile (`pos::current` while the rover
+//! drives): every action receives its agent's typed context (`PosContext`), whose
+//! setters assign the agent's variables exactly as a `set` in the recipe body would
+//! (same gate, same events), here or, when the action runs in the robot process on
+//! behalf of an agent elsewhere, relayed back to it by the runtime's action link.
 
 mod actions;
 
-use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
-use roar_runtime::{AgentModel, Failure, RecipeContext, Value, model::RecipeFn};
 use tokio::sync::Notify;
 
 use crate::sim::{
@@ -79,9 +68,6 @@ pub struct RoverState {
     pub command: Option<Stamped<VelocityCommand>>,
     /// The mode `Nav` selected last.
     pub mode: Zone,
-    /// The recipes each agent is running, by agent, with the run's number.
-    pub active: BTreeMap<String, Vec<(u64, String)>>,
-    next_active: u64,
     pub tick: u64,
 }
 
@@ -106,19 +92,9 @@ impl RoverState {
             arc: None,
             command: None,
             mode: Zone::Flat,
-            active: BTreeMap::new(),
-            next_active: 0,
             tick: 0,
             sim,
         }
-    }
-
-    /// The recipes `agent` runs now, oldest first.
-    pub fn active_recipes(&self, agent: &str) -> Vec<&str> {
-        self.active
-            .get(agent)
-            .map(|runs| runs.iter().map(|(_, r)| r.as_str()).collect())
-            .unwrap_or_default()
     }
 }
 
@@ -166,81 +142,10 @@ impl Rover {
     }
 }
 
-/// Where the publications of the actions running in a task go.
-#[derive(Clone)]
-pub enum PublishScope {
-    /// The calling recipe's own agent: a publication is a `set`.
-    Recipe(RecipeContext),
-    /// A caller in another process: a publication is handed to the relay, which sends
-    /// it there (it cannot fail here; a caller gone cancels the call anyway).
-    Relay(PublishRelay),
-}
-
-/// Sends one publication (variable, value) to where the calling agent runs.
-pub type PublishRelay = Arc<dyn Fn(&str, Value) + Send + Sync>;
-
-tokio::task_local! {
-    static PUBLISH: PublishScope;
-}
-
-/// Sets one of the calling agent's variables from inside one of its actions.
-///
-/// Outside a recipe (an action called by hand) there is no agent to publish to and
-/// this does nothing.
-pub async fn publish(var: &str, value: impl Into<Value>) -> Result<(), Failure> {
-    match PUBLISH.try_with(PublishScope::clone) {
-        Ok(PublishScope::Recipe(ctx)) => ctx.set(var, value).await,
-        Ok(PublishScope::Relay(relay)) => {
-            relay(var, value.into());
-            Ok(())
-        }
-        Err(_) => Ok(()),
-    }
-}
-
-/// Runs `work` (an action called from another process) with its publications handed
-/// to `relay`.
-pub async fn with_publish_relay<T>(relay: PublishRelay, work: impl Future<Output = T>) -> T {
-    PUBLISH.scope(PublishScope::Relay(relay), work).await
-}
-
-/// Notes which recipes each agent is running, for the mission's "active strategy".
-pub trait RecipeLog: Send + Sync + 'static {
-    /// `agent` started `recipe`: the number of this run.
-    fn started(&self, agent: &str, recipe: &str) -> u64;
-    /// Run `run` of `agent` ended (or was cancelled).
-    fn ended(&self, agent: &str, run: u64);
-}
-
-impl RecipeLog for Rover {
-    fn started(&self, agent: &str, recipe: &str) -> u64 {
-        let mut state = self.lock();
-        state.next_active += 1;
-        let run = state.next_active;
-        state
-            .active
-            .entry(agent.to_string())
-            .or_default()
-            .push((run, recipe.to_string()));
-        run
-    }
-
-    fn ended(&self, agent: &str, run: u64) {
-        let mut state = self.lock();
-        if let Some(runs) = state.active.get_mut(agent) {
-            runs.retain(|(id, _)| *id != run);
-            if runs.is_empty() {
-                state.active.remove(agent);
-            }
-        }
-    }
-}
-
-/// The agents of `specs/` over this functional layer, ready to be spawned: every
-/// recipe body and `end` block runs in the publishing scope (module docs).
+/// The agents of `specs/` over this functional layer, ready to be spawned.
 pub fn with_functional_layer(rover: &Rover) -> spec::Agents {
     let layer = FunctionalLayer::new(rover.clone());
-    let agents = spec::agents(
+    spec::agents(
         layer.clone(),
         layer.clone(),
         layer.clone(),
@@ -253,61 +158,5 @@ pub fn with_functional_layer(rover: &Rover) -> spec::Agents {
         layer.clone(),
         layer.clone(),
         layer,
-    );
-    in_publishing_scope(agents, Arc::new(rover.clone()))
-}
-
-/// `agents` with every recipe body and `end` block run in the publishing scope, and
-/// every body noted in `log` while it runs.
-pub fn in_publishing_scope(mut agents: spec::Agents, log: Arc<dyn RecipeLog>) -> spec::Agents {
-    for model in &mut agents.models {
-        scope_recipes(model, &log);
-    }
-    agents
-}
-
-fn scope_recipes(model: &mut AgentModel, log: &Arc<dyn RecipeLog>) {
-    for recipe in &mut model.recipes {
-        recipe.body = scoped(recipe.body.clone(), Some(log.clone()));
-        recipe.end = recipe.end.clone().map(|end| scoped(end, None));
-    }
-}
-
-/// `f` run in the publishing scope; with `log`, also noted as its agent's active
-/// recipe while it runs.
-fn scoped(f: RecipeFn, log: Option<Arc<dyn RecipeLog>>) -> RecipeFn {
-    Arc::new(move |ctx: RecipeContext| {
-        let body = f(ctx.clone());
-        let active = log
-            .clone()
-            .map(|log| ActiveRecipe::start(log, ctx.agent(), ctx.recipe()));
-        Box::pin(PUBLISH.scope(PublishScope::Recipe(ctx), async move {
-            let _active = active;
-            body.await
-        }))
-    })
-}
-
-/// Notes a recipe as running from its start until it is dropped (ended or cancelled).
-struct ActiveRecipe {
-    log: Arc<dyn RecipeLog>,
-    agent: String,
-    run: u64,
-}
-
-impl ActiveRecipe {
-    fn start(log: Arc<dyn RecipeLog>, agent: &str, recipe: &str) -> Self {
-        let run = log.started(agent, recipe);
-        ActiveRecipe {
-            log,
-            agent: agent.to_string(),
-            run,
-        }
-    }
-}
-
-impl Drop for ActiveRecipe {
-    fn drop(&mut self) {
-        self.log.ended(&self.agent, self.run);
-    }
+    )
 }

@@ -83,14 +83,10 @@ pub struct Args {
     #[arg(long, value_name = "ENDPOINT")]
     pub listen: Option<String>,
     /// A Zenoh configuration file (router or client mode, TLS, access control) for the
-    /// agents' transport; it replaces the loopback defaults of --listen and --connect
-    /// (the action link stays on --robot-endpoint).
+    /// agents' transport and their actions; it replaces the loopback defaults of
+    /// --listen and --connect.
     #[arg(long, value_name = "FILE.json5", conflicts_with_all = ["listen", "connect"])]
     pub zenoh_config: Option<PathBuf>,
-    /// Where the robot process serves the agents' actions: it listens there, the other
-    /// processes connect (e.g. tcp/127.0.0.1:7450).
-    #[arg(long, value_name = "ENDPOINT")]
-    pub robot_endpoint: Option<String>,
     /// The name the processes of one mission share (the Zenoh keys' prefix).
     #[arg(long, default_value = "rover", value_name = "NAME")]
     pub system: String,
@@ -149,7 +145,6 @@ impl Args {
                 ("--connect", !self.connect.is_empty()),
                 ("--listen", self.listen.is_some()),
                 ("--zenoh-config", self.zenoh_config.is_some()),
-                ("--robot-endpoint", self.robot_endpoint.is_some()),
                 ("--time-scale", self.time_scale.is_some()),
             ];
             if let Some((flag, _)) = zenoh_only.iter().find(|(_, given)| *given) {
@@ -177,14 +172,6 @@ impl Args {
                     "--wait-agents must be a positive number of seconds, not {}",
                     self.wait_agents
                 ),
-            );
-        }
-        if self.transport == TransportKind::Zenoh && self.robot_endpoint.is_none() {
-            return refuse(
-                ErrorKind::MissingRequiredArgument,
-                "--transport zenoh needs --robot-endpoint (where the robot process serves \
-                 the actions)"
-                    .into(),
             );
         }
         if self.transport == TransportKind::Zenoh && self.list_scenarios {
@@ -240,8 +227,8 @@ pub fn run(args: impl IntoIterator<Item = OsString>, stdout: &mut dyn Write, liv
 /// [`fly`] does; the others serve their agents until it ends.
 #[cfg(feature = "zenoh")]
 fn fly_distributed(args: &Args, scenario: &Scenario, stdout: &mut dyn Write, live: bool) -> u8 {
-    use crate::distributed::{self, ProcessPlan, ServedUntil};
-    let plan = match ProcessPlan::from_args(args) {
+    use crate::distributed::{self, ServedUntil};
+    let plan = match process_plan(args) {
         Ok(plan) => plan,
         Err(e) => {
             eprintln!("error: {e}");
@@ -269,7 +256,7 @@ fn fly_distributed(args: &Args, scenario: &Scenario, stdout: &mut dyn Write, liv
             time_limit: args.time_limit,
             progress: Some(Arc::new(move |p| shown.show(p))),
             time_scale: Some(scale),
-            recorder_started: None,
+            ..MissionOptions::default()
         };
         eprintln!(
             "scenario {} (seed {}, {scale}x real time): {}",
@@ -317,6 +304,27 @@ fn fly_distributed(args: &Args, scenario: &Scenario, stdout: &mut dyn Write, liv
     }
 }
 
+/// How this process takes part in a distributed mission, from `args`.
+#[cfg(feature = "zenoh")]
+fn process_plan(args: &Args) -> Result<crate::distributed::ProcessPlan, String> {
+    use roar_runtime::ZenohConfig;
+    let transport = match &args.zenoh_config {
+        Some(path) => ZenohConfig::from_file(&args.system, path).map_err(|e| e.to_string())?,
+        None => ZenohConfig::loopback(&args.system, args.listen.clone(), args.connect.clone()),
+    };
+    let agents = args.local_agents();
+    let others = AGENT_NAMES.iter().filter(|a| !agents.contains(a));
+    Ok(crate::distributed::ProcessPlan {
+        system: args.system.clone(),
+        agents: agents.iter().map(|a| a.to_string()).collect(),
+        others: others.map(|a| a.to_string()).collect(),
+        robot: args.robot,
+        transport,
+        wait_agents: std::time::Duration::from_secs_f64(args.wait_agents),
+        time_scale: args.time_scale.unwrap_or(DEFAULT_TIME_SCALE),
+    })
+}
+
 #[cfg(not(feature = "zenoh"))]
 fn fly_distributed(_: &Args, _: &Scenario, _: &mut dyn Write, _: bool) -> u8 {
     eprintln!(
@@ -360,8 +368,7 @@ fn fly(args: &Args, scenario: &Scenario, stdout: &mut dyn Write, live: bool) -> 
     let options = MissionOptions {
         time_limit: args.time_limit,
         progress: Some(Arc::new(move |p| shown.show(p))),
-        time_scale: None,
-        recorder_started: None,
+        ..MissionOptions::default()
     };
     eprintln!(
         "scenario {} (seed {}): {}",

@@ -1,98 +1,107 @@
 //! The rover's agents in several processes over Zenoh (`--transport zenoh`).
 //!
 //! Shape. The agents reach each other through the runtime's transport
-//! ([`System::connect`]); what the runtime cannot know is that every action of every
-//! agent acts on ONE robot. So exactly one process, the robot process (`--robot`), owns
-//! the simulated robot ([`Rover`](crate::agents::Rover)): the world task, the simulator, the functional
-//! modules, and the mission's operator, which needs the world's clock and the path. The
-//! agents of the other processes run on the generated `Forwarded` actions over a
-//! [`ZenohForwarder`], whose calls the robot's [`ActionServer`] runs on the real
-//! [`FunctionalLayer`](crate::agents::FunctionalLayer); the publications of a call
-//! come back to the caller and are applied in its recipe's scope, the recipes the
-//! callers run are noted on the robot for the mission's strategy.
-//!
-//! The action link is a Zenoh session of its own, in a star around the robot process:
-//! it listens on `--robot-endpoint`, the others connect to it (multicast off). It is
-//! separate from the transport's session because the runtime's `Link` does not lend
-//! its session; sharing it would save one connection per process.
+//! ([`System::connect`]), and their actions through the runtime's action link
+//! ([`Link::serve_actions`], [`Link::forward_actions`]); what the runtime cannot know
+//! is that every action of every agent acts on ONE robot. So exactly one process, the
+//! robot process (`--robot`), owns the simulated robot ([`Rover`](crate::agents::Rover)):
+//! the world task, the simulator, the functional modules, and the mission's operator,
+//! which needs the world's clock and the path. It serves the actions of the agents
+//! that run elsewhere on the real [`FunctionalLayer`]; the agents of the other
+//! processes run on the generated `Forwarded` actions, whose sets come back to them.
+//! This module is the rover's choice of what runs where, and the end of the mission.
 //!
 //! Time. Zenoh needs a multi-thread runtime, so the mission runs on the real clock at
-//! `--time-scale` simulated seconds per second (see [`crate::mission`]).
+//! a time scale of simulated seconds per second (see [`crate::mission`]).
 //!
-//! Ending. The robot process tells the others when the mission is over
-//! ([`wire::MissionEnded`]); a process that sees the robot's token go away without it
-//! ends too, with a failure, so no process outlives the mission.
+//! Ending. The runtime knows no end of a mission, so the robot serves one more action,
+//! [`MISSION_ENDED`] of the pseudo-agent [`MISSION_AGENT`]: every other process calls
+//! it once it runs, and the call answers when the mission is over, with its outcome
+//! ([`MissionEnded`]). A process whose call fails instead (the robot's token went away:
+//! it crashed or quit) ends too, with a failure, so no process outlives the mission.
 
-pub mod forwarder;
-pub mod server;
-pub mod wire;
-
+use std::sync::Arc;
 use std::time::Duration;
 
-use roar_runtime::System;
-use roar_runtime::transport::{Link, ZenohConfig};
+use roar_runtime::remote::{ActionCall, ActionFailure, ActionForwarder};
+use roar_runtime::transport::{Link, LinkForwarder, ServedActions, ZenohConfig};
+use roar_runtime::value::EvalError;
+use roar_runtime::{ActionContext, Record, System, Value};
 use tokio::sync::watch;
 use tokio::time::Instant;
-use zenoh::Session;
 
 use crate::agents::spec::{self, Forwarded};
-use crate::agents::{FunctionalLayer, in_publishing_scope, with_functional_layer};
-use crate::cli::{AGENT_NAMES, Args};
+use crate::agents::{FunctionalLayer, with_functional_layer};
 use crate::mission::{self, MissionOptions, MissionOutcome, Scenario};
 
-pub use forwarder::ZenohForwarder;
-pub use server::ActionServer;
-
 /// How long the other processes linger after the mission ended, for the last releases
-/// to reach them, real time.
+/// to reach them, real time; the robot lingers as long, for its last answers.
 const LINGER: Duration = Duration::from_millis(300);
 
-/// How this process takes part, from the CLI.
+/// The pseudo-agent whose one action says the mission ended (module docs).
+pub const MISSION_AGENT: &str = "mission";
+/// Its action: answers once the mission is over.
+pub const MISSION_ENDED: &str = "ended";
+
+/// How this process takes part.
 #[derive(Clone, Debug)]
 pub struct ProcessPlan {
     /// The system's name (the keys' prefix), shared by every process of the mission.
     pub system: String,
     /// The agents this process runs.
     pub agents: Vec<String>,
+    /// The agents the other processes run.
+    pub others: Vec<String>,
     pub robot: bool,
     /// The runtime transport's configuration.
     pub transport: ZenohConfig,
-    /// Where the robot serves the actions.
-    pub robot_endpoint: String,
     /// How long to wait for the other agents, real time.
     pub wait_agents: Duration,
     /// Simulated seconds per real second.
     pub time_scale: f64,
 }
 
-impl ProcessPlan {
-    /// The plan the CLI's `args` describe.
-    pub fn from_args(args: &Args) -> Result<Self, String> {
-        let transport = match &args.zenoh_config {
-            Some(path) => ZenohConfig::from_file(&args.system, path).map_err(|e| e.to_string())?,
-            None => ZenohConfig::loopback(&args.system, args.listen.clone(), args.connect.clone()),
-        };
-        let robot_endpoint = args
-            .robot_endpoint
-            .clone()
-            .ok_or("--transport zenoh needs --robot-endpoint (where the robot serves actions)")?;
-        Ok(ProcessPlan {
-            system: args.system.clone(),
-            agents: args.local_agents().into_iter().map(String::from).collect(),
-            robot: args.robot,
-            transport,
-            robot_endpoint,
-            wait_agents: Duration::from_secs_f64(args.wait_agents),
-            time_scale: args.time_scale.unwrap_or(crate::cli::DEFAULT_TIME_SCALE),
-        })
+/// The robot process's last word: the mission is over.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MissionEnded {
+    pub succeeded: bool,
+    /// The summary's first line.
+    pub summary: String,
+    /// How long the mission ran, real µs (the others stamp their records from its start).
+    pub real_us: u64,
+}
+
+impl MissionEnded {
+    const TYPE: &str = "mission_ended";
+
+    fn to_value(&self) -> Value {
+        Value::structure(
+            Self::TYPE,
+            &[
+                ("succeeded", Value::Bool(self.succeeded)),
+                ("summary", Value::str(&self.summary)),
+                (
+                    "real_us",
+                    Value::Int(i64::try_from(self.real_us).unwrap_or(i64::MAX)),
+                ),
+            ],
+        )
     }
 
-    /// The agents the other processes run.
-    fn remote_agents(&self) -> Vec<&'static str> {
-        AGENT_NAMES
-            .into_iter()
-            .filter(|a| !self.agents.iter().any(|x| x == a))
-            .collect()
+    fn from_value(value: &Value) -> Result<Self, EvalError> {
+        let summary = match value.field("summary")? {
+            Value::Str(s) => s.to_string(),
+            other => return Err(EvalError::TypeMismatch(format!("a summary, not {other}"))),
+        };
+        let real_us = match value.field("real_us")? {
+            Value::Int(us) => u64::try_from(*us).unwrap_or(0),
+            other => return Err(EvalError::TypeMismatch(format!("µs, not {other}"))),
+        };
+        Ok(MissionEnded {
+            succeeded: value.field("succeeded")?.as_bool()?,
+            summary,
+            real_us,
+        })
     }
 }
 
@@ -100,7 +109,7 @@ impl ProcessPlan {
 #[derive(Clone, Debug, PartialEq)]
 pub enum ServedUntil {
     /// The robot said the mission ended (and how).
-    MissionEnded(wire::MissionEnded),
+    MissionEnded(MissionEnded),
     /// The robot process went away without saying so.
     RobotGone,
 }
@@ -113,36 +122,8 @@ pub fn runtime() -> std::io::Result<tokio::runtime::Runtime> {
         .build()
 }
 
-/// The action link's session: the robot listens on `endpoint`, the others connect.
-async fn open_action_session(endpoint: &str, robot: bool) -> Result<Session, String> {
-    let mut config = zenoh::Config::default();
-    let endpoints = serde_json::to_string(&[endpoint]).map_err(|e| e.to_string())?;
-    let (listen, connect) = if robot {
-        (endpoints.as_str(), "[]")
-    } else {
-        ("[]", endpoints.as_str())
-    };
-    for (key, value) in [
-        ("mode", "\"peer\""),
-        ("scouting/multicast/enabled", "false"),
-        ("scouting/gossip/enabled", "false"),
-        ("listen/endpoints", listen),
-        ("connect/endpoints", connect),
-        // A crashed robot is noticed within the lease (Zenoh's default is 10 s).
-        ("transport/link/tx/lease", "3000"),
-    ] {
-        config
-            .insert_json5(key, value)
-            .map_err(|e| format!("action link configuration {key}: {e}"))?;
-    }
-    zenoh::open(config)
-        .await
-        .map_err(|e| format!("cannot open the action link on {endpoint}: {e}"))
-}
-
-/// The local agents of `agents`, spawned on a new system.
-fn spawn_local(agents: spec::Agents, plan: &ProcessPlan) -> Result<System, String> {
-    let system = System::new(agents.domain);
+/// The models of `agents` that this process runs, spawned on `system`.
+fn spawn_local(system: &System, agents: spec::Agents, plan: &ProcessPlan) -> Result<(), String> {
     for model in agents.models {
         if plan.agents.iter().any(|a| **a == *model.name) {
             system
@@ -150,19 +131,15 @@ fn spawn_local(agents: spec::Agents, plan: &ProcessPlan) -> Result<System, Strin
                 .map_err(|e| format!("the generated agents do not run: {e}"))?;
         }
     }
-    Ok(system)
+    Ok(())
 }
 
-/// Connects `system` and waits for the agents of the other processes.
-async fn join(system: &System, plan: &ProcessPlan, wait_for: &[&str]) -> Result<Link, String> {
-    let link = system
+/// Connects `system` to the others of the mission.
+async fn connect(system: &System, plan: &ProcessPlan) -> Result<Link, String> {
+    system
         .connect(plan.transport.clone())
         .await
-        .map_err(|e| format!("cannot join system {:?}: {e}", plan.system))?;
-    link.wait_for(wait_for, plan.wait_agents)
-        .await
-        .map_err(|e| e.to_string())?;
-    Ok(link)
+        .map_err(|e| format!("cannot join system {:?}: {e}", plan.system))
 }
 
 /// The robot process: serves the actions, runs its agents and the mission.
@@ -173,43 +150,78 @@ pub async fn run_robot(
     options: &MissionOptions,
 ) -> Result<MissionOutcome, String> {
     let rover = mission::new_rover(scenario, seed)?;
-    let session = open_action_session(&plan.robot_endpoint, true).await?;
-    let server = ActionServer::start(&session, &plan.system, &rover)
+    let agents = with_functional_layer(&rover);
+    let system = System::new(agents.domain.clone());
+    spawn_local(&system, agents, plan)?;
+    let link = connect(&system, plan).await?;
+    let (ended_tx, ended) = watch::channel(None::<MissionEnded>);
+    let layer = FunctionalLayer::new(rover.clone());
+    let handler = move |call: ActionCall, ctx: ActionContext| {
+        let (layer, ended) = (layer.clone(), ended.clone());
+        async move {
+            if call.agent == MISSION_AGENT {
+                return answer_when_ended(&call, ended).await;
+            }
+            spec::dispatch(&layer, ctx, call).await
+        }
+    };
+    let mut served: Vec<&str> = plan.others.iter().map(String::as_str).collect();
+    served.push(MISSION_AGENT);
+    let served = Arc::new(
+        link.serve_actions(&served, handler)
+            .await
+            .map_err(|e| format!("cannot serve the actions: {e}"))?,
+    );
+    let others: Vec<&str> = plan.others.iter().map(String::as_str).collect();
+    link.wait_for(&others, plan.wait_agents)
         .await
-        .map_err(|e| format!("cannot serve the actions: {e}"))?;
+        .map_err(|e| e.to_string())?;
     let options = MissionOptions {
         recorder_started: Some(Instant::now()),
         time_scale: Some(plan.time_scale),
+        recipes_elsewhere: Some(recipes_elsewhere(&served)),
         ..options.clone()
     };
-    let system = spawn_local(with_functional_layer(&rover), plan)?;
-    let link = join(&system, plan, &plan.remote_agents()).await?;
     let began = Instant::now();
     let outcome = mission::operate(scenario, seed, &options, &rover, &system).await;
-    let ended = wire::MissionEnded {
+    ended_tx.send_replace(Some(MissionEnded {
         real_us: u64::try_from(began.elapsed().as_micros()).unwrap_or(u64::MAX),
         succeeded: outcome.succeeded(),
         summary: crate::report::outcome::summary_lines(&outcome)
             .into_iter()
             .next()
             .unwrap_or_default(),
-    };
-    match wire::encode(&ended) {
-        Ok(bytes) => {
-            if let Err(e) = session
-                .put(wire::Keys::new(&plan.system).mission(), bytes)
-                .await
-            {
-                server.counters().unsent("mission", &e);
-            }
-        }
-        Err(e) => server.counters().unsent("mission", &e),
-    }
+    }));
     tokio::time::sleep(LINGER).await;
-    drop(server);
+    drop(options);
+    drop(served);
     link.close().await;
-    let _ = session.close().await;
     Ok(outcome)
+}
+
+/// The recipes of the other processes' agents whose actions run here now.
+fn recipes_elsewhere(served: &Arc<ServedActions>) -> mission::RecipesElsewhere {
+    let served = served.clone();
+    Arc::new(move || {
+        (served.calls_in_flight().into_iter())
+            .filter_map(|(agent, recipe)| Some((agent, recipe?)))
+            .collect()
+    })
+}
+
+/// The answer of [`MISSION_ENDED`]: the outcome, once there is one.
+async fn answer_when_ended(
+    call: &ActionCall,
+    mut ended: watch::Receiver<Option<MissionEnded>>,
+) -> Result<Value, ActionFailure> {
+    if call.action != MISSION_ENDED || !call.args.is_empty() {
+        return Err(ActionFailure::BadCall(format!(
+            "`{MISSION_AGENT}` has one action, `{MISSION_ENDED}()`, not {call}"
+        )));
+    }
+    let gone = || ActionFailure::Transport("the mission was dropped".into());
+    let ended = ended.wait_for(Option::is_some).await.map_err(|_| gone())?;
+    ended.as_ref().map(MissionEnded::to_value).ok_or_else(gone)
 }
 
 /// A process without the robot: runs its agents on forwarded actions until the
@@ -218,27 +230,20 @@ pub async fn serve_agents(
     plan: &ProcessPlan,
     scenario: &Scenario,
     seed: u64,
-) -> Result<(ServedUntil, Vec<roar_runtime::Record>), String> {
+) -> Result<(ServedUntil, Vec<Record>), String> {
     // The domain's pure functions are the functional layer's; this rover is never
     // stepped: the robot process owns the real one.
-    let domain = FunctionalLayer::new(mission::new_rover(scenario, seed)?);
-    let session = open_action_session(&plan.robot_endpoint, false).await?;
-    let forwarder = ZenohForwarder::open(&session, &plan.system)
+    let rover = mission::new_rover(scenario, seed)?;
+    let system = System::new(with_functional_layer(&rover).domain);
+    let recorder_started = Instant::now();
+    let link = connect(&system, plan).await?;
+    let forwarder = link
+        .forward_actions()
         .await
-        .map_err(|e| format!("cannot reach the robot's actions: {e}"))?;
-    let (ended_tx, mut ended_rx) = watch::channel(None);
-    let _ended = session
-        .declare_subscriber(wire::Keys::new(&plan.system).mission())
-        .callback(move |sample| {
-            if let Ok(ended) = wire::decode::<wire::MissionEnded>(&sample.payload().to_bytes()) {
-                ended_tx.send_replace(Some(ended));
-            }
-        })
-        .await
-        .map_err(|e| format!("cannot follow the mission: {e}"))?;
+        .map_err(|e| format!("cannot forward the actions: {e}"))?;
     let f = Forwarded(forwarder.clone());
     let agents = spec::agents(
-        domain,
+        FunctionalLayer::new(rover),
         f.clone(),
         f.clone(),
         f.clone(),
@@ -251,34 +256,22 @@ pub async fn serve_agents(
         f.clone(),
         f,
     );
-    let agents = in_publishing_scope(agents, forwarder.recipe_log());
-    let recorder_started = Instant::now();
-    let system = spawn_local(agents, plan)?;
-    // The robot's agents are enough to start: the mission waits for everyone else.
-    let link = join(&system, plan, &[]).await?;
-    let mut robot = forwarder.robot_up();
-    let seen = tokio::time::timeout(plan.wait_agents, robot.wait_for(|up| *up))
-        .await
-        .is_ok_and(|r| r.is_ok());
+    spawn_local(&system, agents, plan)?;
+    let mut served = forwarder.served();
+    let seen = tokio::time::timeout(
+        plan.wait_agents,
+        served.wait_for(|s| s.contains(MISSION_AGENT)),
+    )
+    .await
+    .is_ok_and(|r| r.is_ok());
     if !seen {
         link.close().await;
         return Err(format!(
-            "no robot process seen on {} within {:?}",
-            plan.robot_endpoint, plan.wait_agents
+            "no robot process seen in system {:?} within {:?}",
+            plan.system, plan.wait_agents
         ));
     }
-    let until = tokio::select! {
-        ended = ended_rx.wait_for(Option::is_some) => match ended.ok().and_then(|e| e.clone()) {
-            Some(ended) => ServedUntil::MissionEnded(ended),
-            None => ServedUntil::RobotGone,
-        },
-        _ = robot.wait_for(|up| !*up) => ServedUntil::RobotGone,
-    };
-    // The robot may say the mission ended just before its token goes.
-    let until = match (until, ended_rx.borrow().clone()) {
-        (ServedUntil::RobotGone, Some(ended)) => ServedUntil::MissionEnded(ended),
-        (until, _) => until,
-    };
+    let until = until_ended(&forwarder).await;
     let ended_at = Instant::now();
     tokio::time::sleep(LINGER).await;
     let mut records = system.recorder().records();
@@ -289,6 +282,22 @@ pub async fn serve_agents(
     }
     link.close().await;
     drop(system);
-    let _ = session.close().await;
     Ok((until, records))
+}
+
+/// Waits for the robot to say the mission ended, or to go away.
+async fn until_ended(forwarder: &LinkForwarder) -> ServedUntil {
+    // Nothing of the mission's agent is read or set: a context that keeps nothing.
+    let (ctx, _call) = ActionContext::relayed(MISSION_AGENT, None, [], |_, _| {});
+    let call = ActionCall::new(MISSION_AGENT, MISSION_ENDED, Vec::new());
+    match forwarder.call(call, ctx).await {
+        Ok(value) => match MissionEnded::from_value(&value) {
+            Ok(ended) => ServedUntil::MissionEnded(ended),
+            Err(e) => {
+                tracing::warn!(target: "roar::rover", error = %e, "the robot's last word is unreadable");
+                ServedUntil::RobotGone
+            }
+        },
+        Err(_) => ServedUntil::RobotGone,
+    }
 }

@@ -22,6 +22,7 @@
 //! `TICK / time_scale` and every action works per tick, so the agents see simulated
 //! time; the recorder's stamps are scaled back to simulated time at the end.
 
+pub mod active;
 pub mod scenario;
 
 use std::sync::{Arc, Mutex, PoisonError};
@@ -42,6 +43,7 @@ use crate::sim::{
     Fault, FaultKind, FaultSchedule, FaultTransition, Pose, SimEvent, Simulator, World, Zone,
 };
 
+pub use active::{ActiveRecipes, RecipesElsewhere};
 pub use scenario::{SCENARIO_NAMES, Scenario, scenario, scenarios};
 
 /// How many times the operator asks again after a change of navigation mode.
@@ -80,6 +82,9 @@ pub struct MissionOptions {
     /// mission: the stamps are then moved to the mission's start, as on a paused
     /// clock where the mission starts with the system.
     pub recorder_started: Option<tokio::time::Instant>,
+    /// The recipes of the agents of other processes, for the active strategy (see
+    /// [`active`]).
+    pub recipes_elsewhere: Option<RecipesElsewhere>,
 }
 
 impl MissionOptions {
@@ -308,8 +313,10 @@ pub async fn operate(
     let time_limit = options.time_limit.unwrap_or(scenario.time_limit);
     let mut outcome = MissionOutcome::start(scenario, seed, world.clone());
     let log = Arc::new(Mutex::new(Log::default()));
+    let active = ActiveRecipes::new(system.recorder().clone(), options.recipes_elsewhere.clone());
     let world_task = tokio::spawn(drive_world(
         rover.clone(),
+        active,
         log.clone(),
         options.progress.clone(),
         options.clock(TICK),
@@ -522,6 +529,7 @@ fn is_mode_handover(f: &Failure) -> bool {
 /// `period`: one [`TICK`] on tokio's clock.
 async fn drive_world(
     rover: Rover,
+    mut active: ActiveRecipes,
     log: Arc<Mutex<Log>>,
     progress: Option<ProgressFn>,
     period: Duration,
@@ -533,14 +541,12 @@ async fn drive_world(
         let Ok(report) = rover.step() else {
             return;
         };
-        let sample = {
-            let s = rover.lock();
-            PathSample {
-                time: report.time,
-                pose: report.pose,
-                mode: zone_name(s.mode).to_string(),
-                strategy: strategy(&s),
-            }
+        active.update();
+        let sample = PathSample {
+            time: report.time,
+            pose: report.pose,
+            mode: zone_name(rover.lock().mode).to_string(),
+            strategy: active.strategy(),
         };
         {
             let mut log = log.lock().unwrap_or_else(PoisonError::into_inner);
@@ -577,23 +583,6 @@ fn zone_name(zone: Zone) -> &'static str {
         Zone::Flat => "flat",
         Zone::Rough => "rough",
     }
-}
-
-/// pos's navigation recipe and the map it runs on, from the recipes running now.
-fn strategy(s: &crate::agents::RoverState) -> String {
-    let Some(navigation) = s.active_recipes("pos").into_iter().next_back() else {
-        return String::new();
-    };
-    let map = if s.active_recipes("3DMap").contains(&"merge_stereo") {
-        "3DMap<-stereo"
-    } else if s.active_recipes("2DMap").contains(&"segments_from_laser") {
-        "2DMap<-laser2D"
-    } else if s.active_recipes("2DMap").contains(&"segments_from_stereo") {
-        "2DMap<-stereo"
-    } else {
-        "no map yet"
-    };
-    format!("{navigation} via {map}")
 }
 
 /// Every recipe that failed and the one chosen after it for the same constraint.

@@ -125,19 +125,74 @@ impl Gen<'_> {
                 .collect::<Result<Vec<_>, _>>()?;
             let ret = self.rust_type(action.ret)?;
             let doc = format!(" `{}` of the spec.", action.name);
+            let context = &names.context;
             methods.push(quote! {
                 #[doc = #doc]
-                fn #method(&self, #(#params: #types),*)
+                fn #method(&self, ctx: #context, #(#params: #types),*)
                     -> impl ::std::future::Future<Output = Result<#ret, #error>> + Send;
             });
         }
         let doc = format!(
-            " The functional layer of `{}`: its actions, written by you.",
+            " The functional layer of `{}`: its actions, written by you. Each receives \
+             the agent's typed context (its variables, the call's pause and cancellation).",
+            agent.name
+        );
+        let context = self.action_context(id, agent)?;
+        Ok(quote! {
+            #context
+
+            #[doc = #doc]
+            pub trait #name: Send + Sync + 'static {
+                #(#methods)*
+            }
+        })
+    }
+
+    /// The typed context of an agent's actions: a getter and a setter per variable
+    /// over `rt::ActionContext`, which it derefs to (pause, cancellation).
+    fn action_context(&self, id: AgentId, agent: &Agent) -> Result<TokenStream, CodegenError> {
+        let names = &self.names.agents[id.index()];
+        let context = &names.context;
+        let mut methods = Vec::new();
+        for (v, (getter, setter)) in agent.vars.iter().zip(&names.context_methods) {
+            let ty = self.rust_type(v.ty)?;
+            let name = &v.name;
+            let get_doc = format!(" The current value of `{name}`.");
+            let set_doc = format!(
+                " `set {name} value`, as the calling recipe's body would: through its gate, \
+                 with the same events."
+            );
+            methods.push(quote! {
+                #[doc = #get_doc]
+                pub fn #getter(&self) -> Result<#ty, rt::value::EvalError> {
+                    support::current(&self.0, #name)
+                }
+
+                #[doc = #set_doc]
+                pub async fn #setter(&self, value: #ty) -> Result<(), rt::Failure> {
+                    self.0.set(#name, value.to_value()).await
+                }
+            });
+        }
+        let doc = format!(
+            " What an action of `{}` works with: its agent's variables, typed, and the \
+             call's pause and cancellation (`rt::ActionContext`, which it derefs to).",
             agent.name
         );
         Ok(quote! {
             #[doc = #doc]
-            pub trait #name: Send + Sync + 'static {
+            #[derive(Clone)]
+            pub struct #context(pub rt::ActionContext);
+
+            impl ::std::ops::Deref for #context {
+                type Target = rt::ActionContext;
+
+                fn deref(&self) -> &rt::ActionContext {
+                    &self.0
+                }
+            }
+
+            impl #context {
                 #(#methods)*
             }
         })
@@ -511,12 +566,15 @@ impl Gen<'_> {
                 action,
                 args,
             } => {
-                let method = &self.names.agents[agent.index()].actions[action.index()];
+                let names = &self.names.agents[agent.index()];
+                let (method, context) = (&names.actions[action.index()], &names.context);
                 let args = args
                     .iter()
                     .map(|a| self.typed(a, Site::Body).map(|x| x.tokens))
                     .collect::<Result<Vec<_>, _>>()?;
-                quote!(ctx.action(actions.#method(#(#args),*)).await?)
+                // The arguments are evaluated once the gate lets the call start, and
+                // may fail (a read, an operator): the closure returns a `Result`.
+                quote!(ctx.action(|acting| Ok(actions.#method(#context(acting), #(#args),*))).await?)
             }
             _ => self.typed(e, Site::Body)?.tokens,
         })

@@ -150,6 +150,9 @@ struct AgentNames {
     error: Ident,
     error_variants: Vec<Ident>,
     actions_trait: Ident,
+    /// The typed context its actions receive, and per variable its getter and setter.
+    context: Ident,
+    context_methods: Vec<(Ident, Ident)>,
     actions: Vec<Ident>,
     action_params: Vec<Vec<Ident>>,
     model_fn: Ident,
@@ -205,7 +208,9 @@ const RESERVED_TYPES: &[&str] = &[
 const RESERVED_VALUES: &[&str] = &["agents", "dispatch", "runtime_domain"];
 
 /// Names a recipe body uses itself.
-const RESERVED_LOCALS: &[&str] = &["ctx", "domain", "actions", "scope", "t", "rt", "support"];
+const RESERVED_LOCALS: &[&str] = &[
+    "ctx", "acting", "domain", "actions", "scope", "t", "rt", "support",
+];
 
 impl Names {
     fn new(model: &Model) -> Names {
@@ -260,12 +265,18 @@ impl Names {
                         .map(|e| ident(&error_ns.claim(&upper_camel(&e.name))))
                         .collect(),
                     actions_trait: ident(&types_ns.claim(&format!("{camel}Actions"))),
+                    context: ident(&types_ns.claim(&format!("{camel}Context"))),
+                    context_methods: context_methods(&a.vars),
                     actions: a
                         .actions
                         .iter()
                         .map(|x| ident(&action_ns.claim(&snake_case(&x.name))))
                         .collect(),
-                    action_params: a.actions.iter().map(|x| params(&x.params)).collect(),
+                    action_params: a
+                        .actions
+                        .iter()
+                        .map(|x| params_after(&x.params, &["self", "ctx"]))
+                        .collect(),
                     model_fn: ident(&values_ns.claim(&format!("{snake}_model"))),
                     param: ident(&params_ns.claim(&snake)),
                     recipes: a
@@ -307,12 +318,48 @@ impl Names {
     }
 }
 
-/// Parameter names of a function or an action (`self` is taken by the method).
+/// Parameter names of a function (`self` is taken by the method).
 fn params(params: &[crate::model::Param]) -> Vec<Ident> {
-    let mut ns = Namespace::with_reserved(&["self"]);
+    params_after(params, &["self"])
+}
+
+/// Parameter names after the `reserved` ones (an action's `self` and `ctx`).
+fn params_after(params: &[crate::model::Param], reserved: &[&str]) -> Vec<Ident> {
+    let mut ns = Namespace::with_reserved(reserved);
     params
         .iter()
         .map(|p| ident(&ns.claim(&snake_case(&p.name))))
+        .collect()
+}
+
+/// Methods of `rt::ActionContext`, which the typed context derefs to: a variable's
+/// getter or setter never hides one.
+const ACTION_CONTEXT_METHODS: &[&str] = &[
+    "agent",
+    "set",
+    "get",
+    "values",
+    "is_paused",
+    "paused",
+    "resumed",
+    "state",
+    "is_cancelled",
+    "ended",
+    "clone",
+    "deref",
+];
+
+/// Per variable of an agent, in declaration order, its getter (`at`) and setter
+/// (`set_at`) on the agent's typed action context.
+fn context_methods(vars: &[crate::model::Variable]) -> Vec<(Ident, Ident)> {
+    let mut ns = Namespace::with_reserved(ACTION_CONTEXT_METHODS);
+    vars.iter()
+        .map(|v| {
+            let snake = snake_case(&v.name);
+            let getter = ident(&ns.claim(&snake));
+            let setter = ident(&ns.claim(&format!("set_{}", snake.trim_start_matches("r#"))));
+            (getter, setter)
+        })
         .collect()
 }
 

@@ -71,7 +71,7 @@ impl Gen<'_> {
     fn forwarded_impl(&self, id: AgentId) -> Result<TokenStream, CodegenError> {
         let agent = self.model.agent(id);
         let names = &self.names.agents[id.index()];
-        let (tr, error) = (&names.actions_trait, &names.error);
+        let (tr, error, context) = (&names.actions_trait, &names.error, &names.context);
         let mut methods = Vec::new();
         for (i, action) in agent.actions.iter().enumerate() {
             let method = &names.actions[i];
@@ -89,10 +89,11 @@ impl Gen<'_> {
                 quote!(vec![#(#params.to_value()),*])
             };
             methods.push(quote! {
-                fn #method(&self, #(#params: #types),*)
+                fn #method(&self, ctx: #context, #(#params: #types),*)
                     -> impl ::std::future::Future<Output = Result<#ret, #error>> + Send {
                     support::forward(
                         self.0.clone(),
+                        ctx.0,
                         rt::remote::ActionCall::new(#agent_name, #action_name, #args),
                         #error::from_name,
                     )
@@ -112,7 +113,7 @@ impl Gen<'_> {
         for id in with_actions {
             let agent = self.model.agent(*id);
             let names = &self.names.agents[id.index()];
-            let tr = &names.actions_trait;
+            let (tr, context) = (&names.actions_trait, &names.context);
             agents.push(&agent.name);
             for (i, action) in agent.actions.iter().enumerate() {
                 let method = &names.actions[i];
@@ -125,20 +126,22 @@ impl Gen<'_> {
                 arms.push(quote! {
                     (#agent_name, #action_name) => {
                         support::remote_arity(&call, #arity)?;
-                        support::remote_answer(#tr::#method(actions, #(#args),*).await)
+                        support::remote_answer(#tr::#method(actions, #context(ctx), #(#args),*).await)
                     }
                 });
             }
         }
         // Without actions there is nothing to match (a lone `_` arm is a lint).
-        let (actions, body) = if arms.is_empty() {
+        let (actions, ctx, body) = if arms.is_empty() {
             (
                 quote!(_actions),
+                quote!(_ctx),
                 quote!(Err(support::no_such_action(&call, &[]))),
             )
         } else {
             (
                 quote!(actions),
+                quote!(ctx),
                 quote! {
                     match (call.agent.as_str(), call.action.as_str()) {
                         #(#arms)*
@@ -149,11 +152,13 @@ impl Gen<'_> {
         };
         quote! {
             /// Runs a forwarded call on your implementations, in the process that owns
-            /// the functional layer. An unknown agent or action, a wrong number of
-            /// arguments or an argument of the wrong type is a `BadCall`; a spec error
-            /// travels by its name.
+            /// the functional layer, with `ctx` as the action's context (relayed to the
+            /// caller: see `rt::ActionContext::relayed`). An unknown agent or action, a
+            /// wrong number of arguments or an argument of the wrong type is a
+            /// `BadCall`; a spec error travels by its name.
             pub async fn dispatch<A: AllActions>(
                 #actions: &A,
+                #ctx: rt::ActionContext,
                 call: rt::remote::ActionCall,
             ) -> Result<rt::Value, rt::remote::ActionFailure> {
                 #body

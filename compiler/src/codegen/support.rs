@@ -140,11 +140,21 @@ pub fn module() -> TokenStream {
                 format!("`{function}` takes {expected} argument(s), {found} given")
             }
 
+            /// A variable an action reads through its context: unknown is an error.
+            pub fn current<T: SpecValue>(ctx: &rt::ActionContext, var: &str) -> Result<T, EvalError> {
+                let value = ctx
+                    .get(var)
+                    .ok_or_else(|| EvalError::NotKnown(format!("{}::{var}", ctx.agent())))?;
+                T::from_value(&value)
+            }
+
             /// Runs an action where the functional layer lives and reads the answer as
-            /// the action's result. What the spec's errors cannot express ends the
-            /// action (`rt::remote::unexpressible`).
+            /// the action's result; what it sets there is set here through `ctx`. What
+            /// the spec's errors cannot express ends the action
+            /// (`rt::remote::unexpressible`).
             pub async fn forward<F, T, E>(
                 forwarder: F,
+                ctx: rt::ActionContext,
                 call: rt::remote::ActionCall,
                 error: fn(&str) -> Option<E>,
             ) -> Result<T, E>
@@ -155,7 +165,7 @@ pub fn module() -> TokenStream {
                 use rt::remote::ActionFailure;
                 let name = format!("{}.{}", call.agent, call.action);
                 let agent = call.agent.clone();
-                let failure = match forwarder.call(call).await {
+                let failure = match forwarder.call(call, ctx).await {
                     Ok(value) => match T::from_value(&value) {
                         Ok(result) => return Ok(result),
                         Err(e) => ActionFailure::BadCall(format!("the answer {value}: {e}")),

@@ -37,8 +37,17 @@
 //!   refused is logged (`tracing::warn!`) and counted in [`WireStats`], never a panic.
 //! - **Constraint ids stay unique across processes**: on connect, a system's ids move
 //!   to a range of their own (`node tag << 40`), the tag derived from the Zenoh id.
+//! - **The action link shares it.** An agent whose functional layer lives in another
+//!   process calls its actions over the same session: [`Link::forward_actions`] on the
+//!   caller's side (the generated `Forwarded` actions' forwarder),
+//!   [`Link::serve_actions`] where the actions run. Its messages are a payload of
+//!   their own in the same envelope (`wire::ActionMsg`), under
+//!   `roar/<system>/actions/` (`serve/<agent>`, `caller/<node>`, and the liveliness
+//!   tokens `alive/serve/<agent>`, `alive/caller/<node>`); its tasks are the link's.
+//!   `zenoh_link/actions.rs` says how calls, sets, pauses and cancels cross.
 //! - **The API exists without the `zenoh` feature** so that callers need no `cfg`:
-//!   [`crate::System::connect`] then answers [`TransportError::NotBuilt`].
+//!   [`crate::System::connect`] then answers [`TransportError::NotBuilt`]. The action
+//!   link's types exist only with the feature (a `Link` cannot exist without it).
 
 // Without the feature only the codec's own tests use it.
 mod config;
@@ -54,6 +63,8 @@ use crate::directory::Directory;
 
 pub use config::{Mode, TransportError, ZenohConfig};
 pub use wire::{MAX_MESSAGE_BYTES, WireStats};
+#[cfg(feature = "zenoh")]
+pub use zenoh_link::actions::{LinkForwarder, SERVER_PATIENCE, ServedActions};
 
 /// How long the system waits for a remote agent's answer to `live_constraints` or
 /// `value` before leaving it out (the agent is alive, its answer lost).
@@ -88,6 +99,26 @@ impl Link {
             let _ = (agents, timeout);
             match self.never {}
         }
+    }
+
+    /// Serves the actions of `agents` to the other processes of the system, each call
+    /// run by `handler` (the generated `dispatch` over your implementations) with a
+    /// relayed action context; until the result is dropped. See the action link in
+    /// the module docs.
+    #[cfg(feature = "zenoh")]
+    pub async fn serve_actions<H: crate::remote::ActionHandler>(
+        &self,
+        agents: &[&str],
+        handler: H,
+    ) -> Result<ServedActions, TransportError> {
+        self.inner.serve_actions(agents, handler).await
+    }
+
+    /// The forwarder of this process's action calls to the processes that serve them
+    /// (give it to the generated `Forwarded` actions).
+    #[cfg(feature = "zenoh")]
+    pub async fn forward_actions(&self) -> Result<LinkForwarder, TransportError> {
+        self.inner.forward_actions().await
     }
 
     /// Leaves the distributed system and closes the Zenoh session.

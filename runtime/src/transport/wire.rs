@@ -10,10 +10,9 @@
 //! constraint too deep to be read fails at once on its side instead of vanishing.
 //!
 //! The envelope, its version, the size limit and the name check are the transport's;
-//! what is inside is a [`Payload`]: the agents' messages ([`WireMsg`]) today, and any
-//! other kind of traffic between the processes of a system (the action link's calls,
-//! for one) as a payload of its own beside them, with the same checks, the same
-//! counters and no second format.
+//! what is inside is a [`Payload`]: the agents' messages ([`WireMsg`]) and the action
+//! link's calls ([`ActionMsg`]), each with the checks of its own beside the shared
+//! ones, the same counters and no second format.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -24,6 +23,7 @@ use crate::constraint::{ConstraintId, ConstraintKind};
 use crate::expr::{Expr, VarRef};
 use crate::failure::{ErrorContext, ProvenanceLink};
 use crate::mailbox::{LiveConstraint, Update};
+use crate::remote::{ActionCall, ActionFailure};
 use crate::value::Value;
 
 /// What crossed the wire, and what was refused.
@@ -129,6 +129,55 @@ pub(crate) enum Answer {
     },
     /// The agent dropped the reply channel without answering.
     Dropped,
+}
+
+/// The action link's messages (`transport::zenoh_link::actions`): a caller's calls and
+/// cancels to the process that serves the agent's actions, and that process's
+/// relayed `set`s and answers back, each with the caller's id for the call.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum ActionMsg {
+    /// Run `call` for the calling recipe `recipe` of its agent, whose variables are
+    /// `values`; what it sets and its answer go to the caller's node key.
+    Call {
+        id: u64,
+        call: ActionCall,
+        recipe: Option<String>,
+        values: Vec<(String, Value)>,
+    },
+    /// The caller dropped call `id` (its recipe ended or was cancelled): stop it.
+    Cancel { id: u64 },
+    /// The calling recipe was paused (`running: false`) or resumed.
+    Running { id: u64, running: bool },
+    /// The action of call `id` set one of its agent's variables.
+    Set { id: u64, var: String, value: Value },
+    /// Call `id` ended.
+    Done {
+        id: u64,
+        result: Result<Value, ActionFailure>,
+    },
+}
+
+impl Payload for ActionMsg {
+    fn check_names(&self) -> Result<(), String> {
+        match self {
+            ActionMsg::Call {
+                call,
+                recipe,
+                values,
+                ..
+            } => {
+                check_chunk(&call.agent)?;
+                check_chunk(&call.action)?;
+                if let Some(recipe) = recipe {
+                    check_chunk(recipe)?;
+                }
+                values.iter().try_for_each(|(var, _)| check_chunk(var))
+            }
+            ActionMsg::Set { var, .. } => check_chunk(var),
+            ActionMsg::Cancel { .. } | ActionMsg::Running { .. } | ActionMsg::Done { .. } => Ok(()),
+        }
+    }
 }
 
 /// What an envelope carries: one kind of traffic, with the checks of its own.
@@ -498,6 +547,71 @@ mod tests {
         assert!(matches!(
             encode(&envelope, MAX_MESSAGE_BYTES),
             Err(EncodeError::Unencodable(_))
+        ));
+    }
+
+    fn action_samples() -> Vec<Envelope<ActionMsg>> {
+        let call = ActionCall::new("arm", "reach", vec![Value::Double(0.5)]);
+        [
+            ActionMsg::Call {
+                id: 1,
+                call,
+                recipe: Some("go".into()),
+                values: vec![("at".into(), Value::Int(3))],
+            },
+            ActionMsg::Cancel { id: 1 },
+            ActionMsg::Running {
+                id: 1,
+                running: false,
+            },
+            ActionMsg::Set {
+                id: 1,
+                var: "at".into(),
+                value: Value::str("é"),
+            },
+            ActionMsg::Done {
+                id: 1,
+                result: Err(ActionFailure::Spec("Blocked".into())),
+            },
+        ]
+        .into_iter()
+        .map(|msg| Envelope {
+            v: WIRE_VERSION,
+            from: node(),
+            msg,
+        })
+        .collect()
+    }
+
+    #[test]
+    fn the_action_links_messages_travel_in_the_same_envelope_with_the_same_checks() {
+        for envelope in action_samples() {
+            let bytes = encode(&envelope, MAX_MESSAGE_BYTES).expect("encodable");
+            assert_eq!(
+                super::decode::<ActionMsg>(&bytes, MAX_MESSAGE_BYTES),
+                Ok(envelope)
+            );
+        }
+        let v2 = br#"{"v":2,"from":"n","msg":{"cancel":{"id":1}}}"#;
+        assert_eq!(
+            super::decode::<ActionMsg>(v2, MAX_MESSAGE_BYTES),
+            Err(Refusal::Version(2))
+        );
+        let bad_agent = br#"{"v":1,"from":"n","msg":{"call":{"id":1,"call":{"agent":"a/*","action":"x","args":[]},"recipe":null,"values":[]}}}"#;
+        assert!(matches!(
+            super::decode::<ActionMsg>(bad_agent, MAX_MESSAGE_BYTES),
+            Err(Refusal::Malformed(m)) if m.contains("'/'")
+        ));
+        // An agents' message is not an action message, nor the other way round.
+        let agents = br#"{"v":1,"from":"n","msg":{"live":{"reply":1}}}"#;
+        assert!(matches!(
+            super::decode::<ActionMsg>(agents, MAX_MESSAGE_BYTES),
+            Err(Refusal::Malformed(_))
+        ));
+        let bytes = encode(&action_samples()[1], MAX_MESSAGE_BYTES).expect("encodable");
+        assert!(matches!(
+            decode(&bytes, MAX_MESSAGE_BYTES),
+            Err(Refusal::Malformed(_))
         ));
     }
 

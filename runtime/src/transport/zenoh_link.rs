@@ -18,12 +18,15 @@ use std::time::Duration;
 
 use tokio::runtime::{Handle, RuntimeFlavor};
 use tokio::sync::{oneshot, watch};
-use tokio::task::JoinSet;
+use tokio::task::{AbortHandle, JoinSet};
 use zenoh::Session;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
 use zenoh::sample::{Sample, SampleKind};
+
+/// The action link, on this link's session (it reads the node's private state).
+pub(super) mod actions;
 
 use super::config::{TransportError, ZenohConfig};
 use super::wire::{
@@ -155,6 +158,9 @@ struct Node {
     /// Set once the link has closed its session, or started to.
     session_closed: AtomicBool,
     state: Mutex<State>,
+    /// The action link's caller side, made once: the answers to this node's calls
+    /// share one key (`actions` owns its type; the node only keeps it).
+    action_caller: tokio::sync::Mutex<Option<Arc<dyn std::any::Any + Send + Sync>>>,
     /// Itself, for the tasks it spawns.
     this: Weak<Node>,
 }
@@ -207,6 +213,7 @@ impl LinkInner {
             closing: watch::Sender::new(false),
             session_closed: AtomicBool::new(false),
             state: Mutex::default(),
+            action_caller: tokio::sync::Mutex::default(),
             this: this.clone(),
         });
         if !directory.set_remote(Some(node.clone())) {
@@ -331,14 +338,14 @@ impl Node {
     }
 
     /// Starts `task` on the link's runtime, in the link's set (none once closed).
-    fn spawn(&self, task: impl Future<Output = ()> + Send + 'static) {
+    fn spawn(&self, task: impl Future<Output = ()> + Send + 'static) -> Option<AbortHandle> {
         let mut tasks = self.tasks();
         if !tasks.open {
-            return;
+            return None;
         }
         // Tasks that ended (replies sent, proxies stopped) are collected as others start.
         while tasks.set.try_join_next().is_some() {}
-        tasks.set.spawn_on(task, &self.runtime);
+        Some(tasks.set.spawn_on(task, &self.runtime))
     }
 
     fn agent_key(&self, agent: &str) -> String {
