@@ -274,17 +274,47 @@ impl ::std::fmt::Display for _2DMapError {
 
 impl ::std::error::Error for _2DMapError {}
 
-/// The functional layer of `2DMap`: its actions, written by you.
+/// What an action of `2DMap` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+///
+/// From `specs/2DMap.roar:3`, agent `2DMap`.
+#[derive(Clone)]
+pub struct _2DMapContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for _2DMapContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl _2DMapContext {
+    /// The current value of `fresh`.
+    ///
+    /// From `specs/2DMap.roar:4`, variable `fresh` of `2DMap`.
+    pub fn fresh(&self) -> Result<bool, rt::value::EvalError> {
+        rt::spec::current(&self.0, "fresh")
+    }
+    /// `set fresh value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/2DMap.roar:4`, variable `fresh` of `2DMap`.
+    pub async fn set_fresh(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("fresh", value.to_value()).await
+    }
+}
+
+/// The functional layer of `2DMap`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 ///
 /// From `specs/2DMap.roar:3`, agent `2DMap`.
 pub trait _2DMapActions: Send + Sync + 'static {
     /// From `specs/2DMap.roar:9`, action `merge_depth_segments` of `2DMap`.
     fn merge_depth_segments(
         &self,
+        ctx: _2DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DMapError>> + Send;
     /// From `specs/2DMap.roar:10`, action `merge_scan_segments` of `2DMap`.
     fn merge_scan_segments(
         &self,
+        ctx: _2DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DMapError>> + Send;
 }
 
@@ -402,7 +432,7 @@ async fn _2dmap_segments_from_stereo(
         )
         .await?;
     ctx.set("fresh", true.to_value()).await?;
-    ctx.action(actions.merge_depth_segments()).await?;
+    ctx.action(|acting| Ok(actions.merge_depth_segments(_2DMapContext(acting)))).await?;
     Ok(())
 }
 
@@ -439,7 +469,7 @@ async fn _2dmap_segments_from_laser(
 ) -> Result<(), rt::Failure> {
     ctx.ensure(t::eq(t::var("laser2D", "scanning"), t::val(true))).await?;
     ctx.set("fresh", true.to_value()).await?;
-    ctx.action(actions.merge_scan_segments()).await?;
+    ctx.action(|acting| Ok(actions.merge_scan_segments(_2DMapContext(acting)))).await?;
     Ok(())
 }
 
@@ -503,13 +533,54 @@ impl ::std::fmt::Display for _2DPathError {
 
 impl ::std::error::Error for _2DPathError {}
 
-/// The functional layer of `2DPath`: its actions, written by you.
+/// What an action of `2DPath` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+///
+/// From `specs/2DPath.roar:2`, agent `2DPath`.
+#[derive(Clone)]
+pub struct _2DPathContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for _2DPathContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl _2DPathContext {
+    /// The current value of `goal`.
+    ///
+    /// From `specs/2DPath.roar:3`, variable `goal` of `2DPath`.
+    pub fn goal(&self) -> Result<Point, rt::value::EvalError> {
+        rt::spec::current(&self.0, "goal")
+    }
+    /// `set goal value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/2DPath.roar:3`, variable `goal` of `2DPath`.
+    pub async fn set_goal(&self, value: Point) -> Result<(), rt::Failure> {
+        self.0.set("goal", value.to_value()).await
+    }
+    /// The current value of `planning`.
+    ///
+    /// From `specs/2DPath.roar:4`, variable `planning` of `2DPath`.
+    pub fn planning(&self) -> Result<bool, rt::value::EvalError> {
+        rt::spec::current(&self.0, "planning")
+    }
+    /// `set planning value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/2DPath.roar:4`, variable `planning` of `2DPath`.
+    pub async fn set_planning(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("planning", value.to_value()).await
+    }
+}
+
+/// The functional layer of `2DPath`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 ///
 /// From `specs/2DPath.roar:2`, agent `2DPath`.
 pub trait _2DPathActions: Send + Sync + 'static {
     /// From `specs/2DPath.roar:9`, action `avoid` of `2DPath`.
     fn avoid(
         &self,
+        ctx: _2DPathContext,
         towards: Point,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DPathError>> + Send;
 }
@@ -590,7 +661,14 @@ async fn _2dpath_avoidance(
     actions: ::std::sync::Arc<impl _2DPathActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("planning", true.to_value()).await?;
-    ctx.action(actions.avoid(rt::spec::get::<Point>(&ctx, "2DPath", "goal")?)).await?;
+    ctx.action(|acting| Ok(
+            actions
+                .avoid(
+                    _2DPathContext(acting),
+                    rt::spec::get::<Point>(&ctx, "2DPath", "goal")?,
+                ),
+        ))
+        .await?;
     Ok(())
 }
 
@@ -657,21 +735,88 @@ impl ::std::fmt::Display for _3DMapError {
 
 impl ::std::error::Error for _3DMapError {}
 
-/// The functional layer of `3DMap`: its actions, written by you.
+/// What an action of `3DMap` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+///
+/// From `specs/3DMap.roar:4`, agent `3DMap`.
+#[derive(Clone)]
+pub struct _3DMapContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for _3DMapContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl _3DMapContext {
+    /// The current value of `isEmpty`.
+    ///
+    /// From `specs/3DMap.roar:6`, variable `isEmpty` of `3DMap`.
+    pub fn is_empty(&self) -> Result<bool, rt::value::EvalError> {
+        rt::spec::current(&self.0, "isEmpty")
+    }
+    /// `set isEmpty value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/3DMap.roar:6`, variable `isEmpty` of `3DMap`.
+    pub async fn set_is_empty(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("isEmpty", value.to_value()).await
+    }
+    /// The current value of `fresh`.
+    ///
+    /// From `specs/3DMap.roar:7`, variable `fresh` of `3DMap`.
+    pub fn fresh(&self) -> Result<bool, rt::value::EvalError> {
+        rt::spec::current(&self.0, "fresh")
+    }
+    /// `set fresh value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/3DMap.roar:7`, variable `fresh` of `3DMap`.
+    pub async fn set_fresh(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("fresh", value.to_value()).await
+    }
+    /// The current value of `lastMerged`.
+    ///
+    /// From `specs/3DMap.roar:8`, variable `lastMerged` of `3DMap`.
+    pub fn last_merged(&self) -> Result<Point, rt::value::EvalError> {
+        rt::spec::current(&self.0, "lastMerged")
+    }
+    /// `set lastMerged value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/3DMap.roar:8`, variable `lastMerged` of `3DMap`.
+    pub async fn set_last_merged(&self, value: Point) -> Result<(), rt::Failure> {
+        self.0.set("lastMerged", value.to_value()).await
+    }
+    /// The current value of `threshold`.
+    ///
+    /// From `specs/3DMap.roar:9`, variable `threshold` of `3DMap`.
+    pub fn threshold(&self) -> Result<Dist, rt::value::EvalError> {
+        rt::spec::current(&self.0, "threshold")
+    }
+    /// `set threshold value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/3DMap.roar:9`, variable `threshold` of `3DMap`.
+    pub async fn set_threshold(&self, value: Dist) -> Result<(), rt::Failure> {
+        self.0.set("threshold", value.to_value()).await
+    }
+}
+
+/// The functional layer of `3DMap`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 ///
 /// From `specs/3DMap.roar:4`, agent `3DMap`.
 pub trait _3DMapActions: Send + Sync + 'static {
     /// From `specs/3DMap.roar:14`, action `clear_dtm` of `3DMap`.
     fn clear_dtm(
         &self,
+        ctx: _3DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DMapError>> + Send;
     /// From `specs/3DMap.roar:16`, action `panorama` of `3DMap`.
     fn panorama(
         &self,
+        ctx: _3DMapContext,
     ) -> impl ::std::future::Future<Output = Result<Point, _3DMapError>> + Send;
     /// From `specs/3DMap.roar:18`, action `merge_dtm` of `3DMap`.
     fn merge_dtm(
         &self,
+        ctx: _3DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DMapError>> + Send;
 }
 
@@ -887,7 +1032,7 @@ async fn _3dmap_reset_map(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl _3DMapActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.action(actions.clear_dtm()).await?;
+    ctx.action(|acting| Ok(actions.clear_dtm(_3DMapContext(acting)))).await?;
     ctx.set("fresh", false.to_value()).await?;
     ctx.set("isEmpty", true.to_value()).await?;
     Ok(())
@@ -915,7 +1060,9 @@ async fn _3dmap_look_around(
             ),
         )
         .await?;
-    let seen: Point = ctx.action(actions.panorama()).await?;
+    let seen: Point = ctx
+        .action(|acting| Ok(actions.panorama(_3DMapContext(acting))))
+        .await?;
     ctx.set("lastMerged", seen.to_value()).await?;
     ctx.set("isEmpty", false.to_value()).await?;
     Ok(())
@@ -944,7 +1091,7 @@ async fn _3dmap_merge_stereo(
         )
         .await?;
     ctx.set("fresh", true.to_value()).await?;
-    ctx.action(actions.merge_dtm()).await?;
+    ctx.action(|acting| Ok(actions.merge_dtm(_3DMapContext(acting)))).await?;
     Ok(())
 }
 
@@ -1011,13 +1158,54 @@ impl ::std::fmt::Display for _3DPathError {
 
 impl ::std::error::Error for _3DPathError {}
 
-/// The functional layer of `3DPath`: its actions, written by you.
+/// What an action of `3DPath` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+///
+/// From `specs/3DPath.roar:2`, agent `3DPath`.
+#[derive(Clone)]
+pub struct _3DPathContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for _3DPathContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl _3DPathContext {
+    /// The current value of `goal`.
+    ///
+    /// From `specs/3DPath.roar:3`, variable `goal` of `3DPath`.
+    pub fn goal(&self) -> Result<Point, rt::value::EvalError> {
+        rt::spec::current(&self.0, "goal")
+    }
+    /// `set goal value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/3DPath.roar:3`, variable `goal` of `3DPath`.
+    pub async fn set_goal(&self, value: Point) -> Result<(), rt::Failure> {
+        self.0.set("goal", value.to_value()).await
+    }
+    /// The current value of `planning`.
+    ///
+    /// From `specs/3DPath.roar:4`, variable `planning` of `3DPath`.
+    pub fn planning(&self) -> Result<bool, rt::value::EvalError> {
+        rt::spec::current(&self.0, "planning")
+    }
+    /// `set planning value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/3DPath.roar:4`, variable `planning` of `3DPath`.
+    pub async fn set_planning(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("planning", value.to_value()).await
+    }
+}
+
+/// The functional layer of `3DPath`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 ///
 /// From `specs/3DPath.roar:2`, agent `3DPath`.
 pub trait _3DPathActions: Send + Sync + 'static {
     /// From `specs/3DPath.roar:10`, action `select_arcs` of `3DPath`.
     fn select_arcs(
         &self,
+        ctx: _3DPathContext,
         towards: Point,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DPathError>> + Send;
 }
@@ -1100,7 +1288,13 @@ async fn _3dpath_arc_selection(
     actions: ::std::sync::Arc<impl _3DPathActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("planning", true.to_value()).await?;
-    ctx.action(actions.select_arcs(rt::spec::get::<Point>(&ctx, "3DPath", "goal")?))
+    ctx.action(|acting| Ok(
+            actions
+                .select_arcs(
+                    _3DPathContext(acting),
+                    rt::spec::get::<Point>(&ctx, "3DPath", "goal")?,
+                ),
+        ))
         .await?;
     Ok(())
 }
@@ -1163,21 +1357,52 @@ impl ::std::fmt::Display for ControlError {
 
 impl ::std::error::Error for ControlError {}
 
-/// The functional layer of `control`: its actions, written by you.
+/// What an action of `control` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+///
+/// From `specs/control.roar:5`, agent `control`.
+#[derive(Clone)]
+pub struct ControlContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for ControlContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl ControlContext {
+    /// The current value of `tracker`.
+    ///
+    /// From `specs/control.roar:6`, variable `tracker` of `control`.
+    pub fn tracker(&self) -> Result<Follower, rt::value::EvalError> {
+        rt::spec::current(&self.0, "tracker")
+    }
+    /// `set tracker value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/control.roar:6`, variable `tracker` of `control`.
+    pub async fn set_tracker(&self, value: Follower) -> Result<(), rt::Failure> {
+        self.0.set("tracker", value.to_value()).await
+    }
+}
+
+/// The functional layer of `control`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 ///
 /// From `specs/control.roar:5`, agent `control`.
 pub trait ControlActions: Send + Sync + 'static {
     /// From `specs/control.roar:11`, action `follow_arcs` of `control`.
     fn follow_arcs(
         &self,
+        ctx: ControlContext,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send;
     /// From `specs/control.roar:12`, action `follow_avoidance` of `control`.
     fn follow_avoidance(
         &self,
+        ctx: ControlContext,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send;
     /// From `specs/control.roar:14`, action `halt` of `control`.
     fn halt(
         &self,
+        ctx: ControlContext,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send;
 }
 
@@ -1319,7 +1544,7 @@ async fn control_track_arcs(
     actions: ::std::sync::Arc<impl ControlActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("tracker", Follower::Arcs.to_value()).await?;
-    ctx.action(actions.follow_arcs()).await?;
+    ctx.action(|acting| Ok(actions.follow_arcs(ControlContext(acting)))).await?;
     Ok(())
 }
 
@@ -1337,7 +1562,7 @@ async fn control_track_arcs_end(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl ControlActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.action(actions.halt()).await?;
+    ctx.action(|acting| Ok(actions.halt(ControlContext(acting)))).await?;
     ctx.set("tracker", Follower::Idle.to_value()).await?;
     Ok(())
 }
@@ -1357,7 +1582,7 @@ async fn control_track_avoidance(
     actions: ::std::sync::Arc<impl ControlActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("tracker", Follower::Avoidance.to_value()).await?;
-    ctx.action(actions.follow_avoidance()).await?;
+    ctx.action(|acting| Ok(actions.follow_avoidance(ControlContext(acting)))).await?;
     Ok(())
 }
 
@@ -1375,7 +1600,7 @@ async fn control_track_avoidance_end(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl ControlActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.action(actions.halt()).await?;
+    ctx.action(|acting| Ok(actions.halt(ControlContext(acting)))).await?;
     ctx.set("tracker", Follower::Idle.to_value()).await?;
     Ok(())
 }
@@ -1423,13 +1648,42 @@ impl ::std::fmt::Display for Laser2DError {
 
 impl ::std::error::Error for Laser2DError {}
 
-/// The functional layer of `laser2D`: its actions, written by you.
+/// What an action of `laser2D` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+///
+/// From `specs/laser2D.roar:3`, agent `laser2D`.
+#[derive(Clone)]
+pub struct Laser2DContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for Laser2DContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl Laser2DContext {
+    /// The current value of `scanning`.
+    ///
+    /// From `specs/laser2D.roar:4`, variable `scanning` of `laser2D`.
+    pub fn scanning(&self) -> Result<bool, rt::value::EvalError> {
+        rt::spec::current(&self.0, "scanning")
+    }
+    /// `set scanning value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/laser2D.roar:4`, variable `scanning` of `laser2D`.
+    pub async fn set_scanning(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("scanning", value.to_value()).await
+    }
+}
+
+/// The functional layer of `laser2D`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 ///
 /// From `specs/laser2D.roar:3`, agent `laser2D`.
 pub trait Laser2DActions: Send + Sync + 'static {
     /// From `specs/laser2D.roar:9`, action `sweep` of `laser2D`.
     fn sweep(
         &self,
+        ctx: Laser2DContext,
     ) -> impl ::std::future::Future<Output = Result<bool, Laser2DError>> + Send;
 }
 
@@ -1506,7 +1760,7 @@ async fn laser2d_sweep_scans(
     actions: ::std::sync::Arc<impl Laser2DActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("scanning", true.to_value()).await?;
-    ctx.action(actions.sweep()).await?;
+    ctx.action(|acting| Ok(actions.sweep(Laser2DContext(acting)))).await?;
     Ok(())
 }
 
@@ -1568,13 +1822,54 @@ impl ::std::fmt::Display for NavError {
 
 impl ::std::error::Error for NavError {}
 
-/// The functional layer of `nav`: its actions, written by you.
+/// What an action of `nav` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+///
+/// From `specs/nav.roar:3`, agent `nav`.
+#[derive(Clone)]
+pub struct NavContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for NavContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl NavContext {
+    /// The current value of `selecting`.
+    ///
+    /// From `specs/nav.roar:4`, variable `selecting` of `nav`.
+    pub fn selecting(&self) -> Result<bool, rt::value::EvalError> {
+        rt::spec::current(&self.0, "selecting")
+    }
+    /// `set selecting value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/nav.roar:4`, variable `selecting` of `nav`.
+    pub async fn set_selecting(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("selecting", value.to_value()).await
+    }
+    /// The current value of `mode`.
+    ///
+    /// From `specs/nav.roar:4`, variable `mode` of `nav`.
+    pub fn mode(&self) -> Result<Terrain, rt::value::EvalError> {
+        rt::spec::current(&self.0, "mode")
+    }
+    /// `set mode value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/nav.roar:4`, variable `mode` of `nav`.
+    pub async fn set_mode(&self, value: Terrain) -> Result<(), rt::Failure> {
+        self.0.set("mode", value.to_value()).await
+    }
+}
+
+/// The functional layer of `nav`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 ///
 /// From `specs/nav.roar:3`, agent `nav`.
 pub trait NavActions: Send + Sync + 'static {
     /// From `specs/nav.roar:9`, action `select_mode` of `nav`.
     fn select_mode(
         &self,
+        ctx: NavContext,
     ) -> impl ::std::future::Future<Output = Result<bool, NavError>> + Send;
 }
 
@@ -1654,7 +1949,7 @@ async fn nav_select_from_travmap(
 ) -> Result<(), rt::Failure> {
     ctx.ensure(t::eq(t::var("travmap", "fresh"), t::val(true))).await?;
     ctx.set("selecting", true.to_value()).await?;
-    ctx.action(actions.select_mode()).await?;
+    ctx.action(|acting| Ok(actions.select_mode(NavContext(acting)))).await?;
     Ok(())
 }
 
@@ -1716,13 +2011,90 @@ impl ::std::fmt::Display for PosError {
 
 impl ::std::error::Error for PosError {}
 
-/// The functional layer of `pos`: its actions, written by you.
+/// What an action of `pos` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+///
+/// From `specs/pos.roar:11`, agent `pos`.
+#[derive(Clone)]
+pub struct PosContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for PosContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl PosContext {
+    /// The current value of `goal`.
+    ///
+    /// From `specs/pos.roar:12`, variable `goal` of `pos`.
+    pub fn goal(&self) -> Result<Point, rt::value::EvalError> {
+        rt::spec::current(&self.0, "goal")
+    }
+    /// `set goal value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/pos.roar:12`, variable `goal` of `pos`.
+    pub async fn set_goal(&self, value: Point) -> Result<(), rt::Failure> {
+        self.0.set("goal", value.to_value()).await
+    }
+    /// The current value of `current`.
+    ///
+    /// From `specs/pos.roar:14`, variable `current` of `pos`.
+    pub fn current(&self) -> Result<Point, rt::value::EvalError> {
+        rt::spec::current(&self.0, "current")
+    }
+    /// `set current value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/pos.roar:14`, variable `current` of `pos`.
+    pub async fn set_current(&self, value: Point) -> Result<(), rt::Failure> {
+        self.0.set("current", value.to_value()).await
+    }
+    /// The current value of `goalThreshold`.
+    ///
+    /// From `specs/pos.roar:15`, variable `goalThreshold` of `pos`.
+    pub fn goal_threshold(&self) -> Result<Dist, rt::value::EvalError> {
+        rt::spec::current(&self.0, "goalThreshold")
+    }
+    /// `set goalThreshold value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/pos.roar:15`, variable `goalThreshold` of `pos`.
+    pub async fn set_goal_threshold(&self, value: Dist) -> Result<(), rt::Failure> {
+        self.0.set("goalThreshold", value.to_value()).await
+    }
+    /// The current value of `mode`.
+    ///
+    /// From `specs/pos.roar:16`, variable `mode` of `pos`.
+    pub fn mode(&self) -> Result<Terrain, rt::value::EvalError> {
+        rt::spec::current(&self.0, "mode")
+    }
+    /// `set mode value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/pos.roar:16`, variable `mode` of `pos`.
+    pub async fn set_mode(&self, value: Terrain) -> Result<(), rt::Failure> {
+        self.0.set("mode", value.to_value()).await
+    }
+    /// The current value of `legTimeout`.
+    ///
+    /// From `specs/pos.roar:18`, variable `legTimeout` of `pos`.
+    pub fn leg_timeout(&self) -> Result<f64, rt::value::EvalError> {
+        rt::spec::current(&self.0, "legTimeout")
+    }
+    /// `set legTimeout value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/pos.roar:18`, variable `legTimeout` of `pos`.
+    pub async fn set_leg_timeout(&self, value: f64) -> Result<(), rt::Failure> {
+        self.0.set("legTimeout", value.to_value()).await
+    }
+}
+
+/// The functional layer of `pos`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 ///
 /// From `specs/pos.roar:11`, agent `pos`.
 pub trait PosActions: Send + Sync + 'static {
     /// From `specs/pos.roar:28`, action `localise_in` of `pos`.
     fn localise_in(
         &self,
+        ctx: PosContext,
         goal: Point,
         radius: Dist,
         keep: Terrain,
@@ -1730,12 +2102,14 @@ pub trait PosActions: Send + Sync + 'static {
     /// From `specs/pos.roar:29`, action `localise_to` of `pos`.
     fn localise_to(
         &self,
+        ctx: PosContext,
         goal: Point,
         radius: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
     /// From `specs/pos.roar:32`, action `localise_giving_way` of `pos`.
     fn localise_giving_way(
         &self,
+        ctx: PosContext,
         goal: Point,
         radius: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
@@ -2230,14 +2604,15 @@ async fn pos_3dpath_reach_goal(
         within
             .run(
                 ctx
-                    .action(
+                    .action(|acting| Ok(
                         actions
                             .localise_in(
+                                PosContext(acting),
                                 rt::spec::get::<Point>(&ctx, "pos", "goal")?,
                                 rt::spec::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                                 Terrain::Rough,
                             ),
-                    ),
+                    )),
             )
             .await?;
     }
@@ -2304,14 +2679,15 @@ async fn pos_2dpath_reach_goal(
             ),
         )
         .await?;
-    ctx.action(
+    ctx.action(|acting| Ok(
             actions
                 .localise_in(
+                    PosContext(acting),
                     rt::spec::get::<Point>(&ctx, "pos", "goal")?,
                     rt::spec::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                     Terrain::Flat,
                 ),
-        )
+        ))
         .await?;
     ctx.wait(
             t::or(
@@ -2357,13 +2733,14 @@ async fn pos_2dpath_reach_goal_any_ground(
             ),
         )
         .await?;
-    ctx.action(
+    ctx.action(|acting| Ok(
             actions
                 .localise_giving_way(
+                    PosContext(acting),
                     rt::spec::get::<Point>(&ctx, "pos", "goal")?,
                     rt::spec::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                 ),
-        )
+        ))
         .await?;
     ctx.wait(
             t::or(
@@ -2406,13 +2783,14 @@ async fn pos_2dpath_reach_goal_without_stereo(
             ),
         )
         .await?;
-    ctx.action(
+    ctx.action(|acting| Ok(
             actions
                 .localise_to(
+                    PosContext(acting),
                     rt::spec::get::<Point>(&ctx, "pos", "goal")?,
                     rt::spec::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                 ),
-        )
+        ))
         .await?;
     ctx.wait(
             t::lt(
@@ -2452,13 +2830,14 @@ async fn pos_2dpath_reach_goal_after_timeout(
             ),
         )
         .await?;
-    ctx.action(
+    ctx.action(|acting| Ok(
             actions
                 .localise_to(
+                    PosContext(acting),
                     rt::spec::get::<Point>(&ctx, "pos", "goal")?,
                     rt::spec::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                 ),
-        )
+        ))
         .await?;
     ctx.wait(
             t::lt(
@@ -2498,13 +2877,14 @@ async fn pos_2dpath_reach_goal_without_3dpath(
             ),
         )
         .await?;
-    ctx.action(
+    ctx.action(|acting| Ok(
             actions
                 .localise_to(
+                    PosContext(acting),
                     rt::spec::get::<Point>(&ctx, "pos", "goal")?,
                     rt::spec::get::<Dist>(&ctx, "pos", "goalThreshold")?,
                 ),
-        )
+        ))
         .await?;
     ctx.wait(
             t::lt(
@@ -2572,23 +2952,78 @@ impl ::std::fmt::Display for StereoError {
 
 impl ::std::error::Error for StereoError {}
 
-/// The functional layer of `stereo`: its actions, written by you.
+/// What an action of `stereo` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+///
+/// From `specs/stereo.roar:4`, agent `stereo`.
+#[derive(Clone)]
+pub struct StereoContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for StereoContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl StereoContext {
+    /// The current value of `heading`.
+    ///
+    /// From `specs/stereo.roar:6`, variable `heading` of `stereo`.
+    pub fn heading(&self) -> Result<Orientation, rt::value::EvalError> {
+        rt::spec::current(&self.0, "heading")
+    }
+    /// `set heading value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/stereo.roar:6`, variable `heading` of `stereo`.
+    pub async fn set_heading(&self, value: Orientation) -> Result<(), rt::Failure> {
+        self.0.set("heading", value.to_value()).await
+    }
+    /// The current value of `streaming`.
+    ///
+    /// From `specs/stereo.roar:7`, variable `streaming` of `stereo`.
+    pub fn streaming(&self) -> Result<bool, rt::value::EvalError> {
+        rt::spec::current(&self.0, "streaming")
+    }
+    /// `set streaming value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/stereo.roar:7`, variable `streaming` of `stereo`.
+    pub async fn set_streaming(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("streaming", value.to_value()).await
+    }
+    /// The current value of `exposure`.
+    ///
+    /// From `specs/stereo.roar:8`, variable `exposure` of `stereo`.
+    pub fn exposure(&self) -> Result<f64, rt::value::EvalError> {
+        rt::spec::current(&self.0, "exposure")
+    }
+    /// `set exposure value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/stereo.roar:8`, variable `exposure` of `stereo`.
+    pub async fn set_exposure(&self, value: f64) -> Result<(), rt::Failure> {
+        self.0.set("exposure", value.to_value()).await
+    }
+}
+
+/// The functional layer of `stereo`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 ///
 /// From `specs/stereo.roar:4`, agent `stereo`.
 pub trait StereoActions: Send + Sync + 'static {
     /// From `specs/stereo.roar:13`, action `rotate` of `stereo`.
     fn rotate(
         &self,
+        ctx: StereoContext,
         towards: Orientation,
     ) -> impl ::std::future::Future<Output = Result<bool, StereoError>> + Send;
     /// From `specs/stereo.roar:16`, action `acquire` of `stereo`.
     fn acquire(
         &self,
+        ctx: StereoContext,
         adaptive: bool,
     ) -> impl ::std::future::Future<Output = Result<bool, StereoError>> + Send;
     /// From `specs/stereo.roar:18`, action `expose` of `stereo`.
     fn expose(
         &self,
+        ctx: StereoContext,
     ) -> impl ::std::future::Future<Output = Result<f64, StereoError>> + Send;
 }
 
@@ -2791,7 +3226,8 @@ async fn stereo_rotate_forward(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl StereoActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.action(actions.rotate(Orientation::Forward)).await?;
+    ctx.action(|acting| Ok(actions.rotate(StereoContext(acting), Orientation::Forward)))
+        .await?;
     ctx.set("heading", Orientation::Forward.to_value()).await?;
     Ok(())
 }
@@ -2810,7 +3246,8 @@ async fn stereo_rotate_to_target(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl StereoActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.action(actions.rotate(Orientation::Target)).await?;
+    ctx.action(|acting| Ok(actions.rotate(StereoContext(acting), Orientation::Target)))
+        .await?;
     ctx.set("heading", Orientation::Target.to_value()).await?;
     Ok(())
 }
@@ -2830,7 +3267,7 @@ async fn stereo_capture(
     actions: ::std::sync::Arc<impl StereoActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("streaming", true.to_value()).await?;
-    ctx.action(actions.acquire(false)).await?;
+    ctx.action(|acting| Ok(actions.acquire(StereoContext(acting), false))).await?;
     Ok(())
 }
 
@@ -2863,10 +3300,12 @@ async fn stereo_adjust_exposure(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl StereoActions>,
 ) -> Result<(), rt::Failure> {
-    let level: f64 = ctx.action(actions.expose()).await?;
+    let level: f64 = ctx
+        .action(|acting| Ok(actions.expose(StereoContext(acting))))
+        .await?;
     ctx.set("exposure", level.to_value()).await?;
     ctx.set("streaming", true.to_value()).await?;
-    ctx.action(actions.acquire(true)).await?;
+    ctx.action(|acting| Ok(actions.acquire(StereoContext(acting), true))).await?;
     Ok(())
 }
 
@@ -2928,13 +3367,54 @@ impl ::std::fmt::Display for TargetPosError {
 
 impl ::std::error::Error for TargetPosError {}
 
-/// The functional layer of `targetPos`: its actions, written by you.
+/// What an action of `targetPos` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+///
+/// From `specs/targetPos.roar:3`, agent `targetPos`.
+#[derive(Clone)]
+pub struct TargetPosContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for TargetPosContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl TargetPosContext {
+    /// The current value of `estimate`.
+    ///
+    /// From `specs/targetPos.roar:4`, variable `estimate` of `targetPos`.
+    pub fn estimate(&self) -> Result<Point, rt::value::EvalError> {
+        rt::spec::current(&self.0, "estimate")
+    }
+    /// `set estimate value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/targetPos.roar:4`, variable `estimate` of `targetPos`.
+    pub async fn set_estimate(&self, value: Point) -> Result<(), rt::Failure> {
+        self.0.set("estimate", value.to_value()).await
+    }
+    /// The current value of `tracked`.
+    ///
+    /// From `specs/targetPos.roar:4`, variable `tracked` of `targetPos`.
+    pub fn tracked(&self) -> Result<bool, rt::value::EvalError> {
+        rt::spec::current(&self.0, "tracked")
+    }
+    /// `set tracked value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/targetPos.roar:4`, variable `tracked` of `targetPos`.
+    pub async fn set_tracked(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("tracked", value.to_value()).await
+    }
+}
+
+/// The functional layer of `targetPos`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 ///
 /// From `specs/targetPos.roar:3`, agent `targetPos`.
 pub trait TargetPosActions: Send + Sync + 'static {
     /// From `specs/targetPos.roar:9`, action `track_target` of `targetPos`.
     fn track_target(
         &self,
+        ctx: TargetPosContext,
     ) -> impl ::std::future::Future<Output = Result<bool, TargetPosError>> + Send;
 }
 
@@ -3035,7 +3515,7 @@ async fn target_pos_track_with_stereo(
         .await?;
     ctx.ensure(t::eq(t::var("stereo", "streaming"), t::val(true))).await?;
     ctx.set("tracked", true.to_value()).await?;
-    ctx.action(actions.track_target()).await?;
+    ctx.action(|acting| Ok(actions.track_target(TargetPosContext(acting)))).await?;
     Ok(())
 }
 
@@ -3099,17 +3579,47 @@ impl ::std::fmt::Display for TravmapError {
 
 impl ::std::error::Error for TravmapError {}
 
-/// The functional layer of `travmap`: its actions, written by you.
+/// What an action of `travmap` works with: its agent's variables, typed, and the call's pause and cancellation (`rt::ActionContext`, which it derefs to).
+///
+/// From `specs/travmap.roar:3`, agent `travmap`.
+#[derive(Clone)]
+pub struct TravmapContext(pub rt::ActionContext);
+
+impl ::std::ops::Deref for TravmapContext {
+    type Target = rt::ActionContext;
+    fn deref(&self) -> &rt::ActionContext {
+        &self.0
+    }
+}
+
+impl TravmapContext {
+    /// The current value of `fresh`.
+    ///
+    /// From `specs/travmap.roar:4`, variable `fresh` of `travmap`.
+    pub fn fresh(&self) -> Result<bool, rt::value::EvalError> {
+        rt::spec::current(&self.0, "fresh")
+    }
+    /// `set fresh value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/travmap.roar:4`, variable `fresh` of `travmap`.
+    pub async fn set_fresh(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("fresh", value.to_value()).await
+    }
+}
+
+/// The functional layer of `travmap`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 ///
 /// From `specs/travmap.roar:3`, agent `travmap`.
 pub trait TravmapActions: Send + Sync + 'static {
     /// From `specs/travmap.roar:9`, action `merge_travmap` of `travmap`.
     fn merge_travmap(
         &self,
+        ctx: TravmapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, TravmapError>> + Send;
     /// From `specs/travmap.roar:11`, action `keep_travmap` of `travmap`.
     fn keep_travmap(
         &self,
+        ctx: TravmapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, TravmapError>> + Send;
 }
 
@@ -3225,7 +3735,7 @@ async fn travmap_from_stereo_depth(
 ) -> Result<(), rt::Failure> {
     ctx.ensure(t::eq(t::var("stereo", "streaming"), t::val(true))).await?;
     ctx.set("fresh", true.to_value()).await?;
-    ctx.action(actions.merge_travmap()).await?;
+    ctx.action(|acting| Ok(actions.merge_travmap(TravmapContext(acting)))).await?;
     Ok(())
 }
 
@@ -3261,7 +3771,7 @@ async fn travmap_without_stereo(
     actions: ::std::sync::Arc<impl TravmapActions>,
 ) -> Result<(), rt::Failure> {
     ctx.set("fresh", true.to_value()).await?;
-    ctx.action(actions.keep_travmap()).await?;
+    ctx.action(|acting| Ok(actions.keep_travmap(TravmapContext(acting)))).await?;
     Ok(())
 }
 
@@ -3453,18 +3963,22 @@ pub struct Forwarded<F>(pub F);
 impl<F: rt::remote::ActionForwarder> _2DMapActions for Forwarded<F> {
     fn merge_depth_segments(
         &self,
+        ctx: _2DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DMapError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("2DMap", "merge_depth_segments", Vec::new()),
             _2DMapError::from_name,
         )
     }
     fn merge_scan_segments(
         &self,
+        ctx: _2DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DMapError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("2DMap", "merge_scan_segments", Vec::new()),
             _2DMapError::from_name,
         )
@@ -3474,10 +3988,12 @@ impl<F: rt::remote::ActionForwarder> _2DMapActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> _2DPathActions for Forwarded<F> {
     fn avoid(
         &self,
+        ctx: _2DPathContext,
         towards: Point,
     ) -> impl ::std::future::Future<Output = Result<bool, _2DPathError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("2DPath", "avoid", vec![towards.to_value()]),
             _2DPathError::from_name,
         )
@@ -3487,27 +4003,33 @@ impl<F: rt::remote::ActionForwarder> _2DPathActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> _3DMapActions for Forwarded<F> {
     fn clear_dtm(
         &self,
+        ctx: _3DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DMapError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("3DMap", "clear_dtm", Vec::new()),
             _3DMapError::from_name,
         )
     }
     fn panorama(
         &self,
+        ctx: _3DMapContext,
     ) -> impl ::std::future::Future<Output = Result<Point, _3DMapError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("3DMap", "panorama", Vec::new()),
             _3DMapError::from_name,
         )
     }
     fn merge_dtm(
         &self,
+        ctx: _3DMapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DMapError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("3DMap", "merge_dtm", Vec::new()),
             _3DMapError::from_name,
         )
@@ -3517,10 +4039,12 @@ impl<F: rt::remote::ActionForwarder> _3DMapActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> _3DPathActions for Forwarded<F> {
     fn select_arcs(
         &self,
+        ctx: _3DPathContext,
         towards: Point,
     ) -> impl ::std::future::Future<Output = Result<bool, _3DPathError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new(
                 "3DPath",
                 "select_arcs",
@@ -3534,27 +4058,33 @@ impl<F: rt::remote::ActionForwarder> _3DPathActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> ControlActions for Forwarded<F> {
     fn follow_arcs(
         &self,
+        ctx: ControlContext,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("control", "follow_arcs", Vec::new()),
             ControlError::from_name,
         )
     }
     fn follow_avoidance(
         &self,
+        ctx: ControlContext,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("control", "follow_avoidance", Vec::new()),
             ControlError::from_name,
         )
     }
     fn halt(
         &self,
+        ctx: ControlContext,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("control", "halt", Vec::new()),
             ControlError::from_name,
         )
@@ -3564,9 +4094,11 @@ impl<F: rt::remote::ActionForwarder> ControlActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> Laser2DActions for Forwarded<F> {
     fn sweep(
         &self,
+        ctx: Laser2DContext,
     ) -> impl ::std::future::Future<Output = Result<bool, Laser2DError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("laser2D", "sweep", Vec::new()),
             Laser2DError::from_name,
         )
@@ -3576,9 +4108,11 @@ impl<F: rt::remote::ActionForwarder> Laser2DActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> NavActions for Forwarded<F> {
     fn select_mode(
         &self,
+        ctx: NavContext,
     ) -> impl ::std::future::Future<Output = Result<bool, NavError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("nav", "select_mode", Vec::new()),
             NavError::from_name,
         )
@@ -3588,12 +4122,14 @@ impl<F: rt::remote::ActionForwarder> NavActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
     fn localise_in(
         &self,
+        ctx: PosContext,
         goal: Point,
         radius: Dist,
         keep: Terrain,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new(
                 "pos",
                 "localise_in",
@@ -3604,11 +4140,13 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
     }
     fn localise_to(
         &self,
+        ctx: PosContext,
         goal: Point,
         radius: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new(
                 "pos",
                 "localise_to",
@@ -3619,11 +4157,13 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
     }
     fn localise_giving_way(
         &self,
+        ctx: PosContext,
         goal: Point,
         radius: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new(
                 "pos",
                 "localise_giving_way",
@@ -3637,29 +4177,35 @@ impl<F: rt::remote::ActionForwarder> PosActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> StereoActions for Forwarded<F> {
     fn rotate(
         &self,
+        ctx: StereoContext,
         towards: Orientation,
     ) -> impl ::std::future::Future<Output = Result<bool, StereoError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("stereo", "rotate", vec![towards.to_value()]),
             StereoError::from_name,
         )
     }
     fn acquire(
         &self,
+        ctx: StereoContext,
         adaptive: bool,
     ) -> impl ::std::future::Future<Output = Result<bool, StereoError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("stereo", "acquire", vec![adaptive.to_value()]),
             StereoError::from_name,
         )
     }
     fn expose(
         &self,
+        ctx: StereoContext,
     ) -> impl ::std::future::Future<Output = Result<f64, StereoError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("stereo", "expose", Vec::new()),
             StereoError::from_name,
         )
@@ -3669,9 +4215,11 @@ impl<F: rt::remote::ActionForwarder> StereoActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> TargetPosActions for Forwarded<F> {
     fn track_target(
         &self,
+        ctx: TargetPosContext,
     ) -> impl ::std::future::Future<Output = Result<bool, TargetPosError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("targetPos", "track_target", Vec::new()),
             TargetPosError::from_name,
         )
@@ -3681,18 +4229,22 @@ impl<F: rt::remote::ActionForwarder> TargetPosActions for Forwarded<F> {
 impl<F: rt::remote::ActionForwarder> TravmapActions for Forwarded<F> {
     fn merge_travmap(
         &self,
+        ctx: TravmapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, TravmapError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("travmap", "merge_travmap", Vec::new()),
             TravmapError::from_name,
         )
     }
     fn keep_travmap(
         &self,
+        ctx: TravmapContext,
     ) -> impl ::std::future::Future<Output = Result<bool, TravmapError>> + Send {
         rt::spec::forward(
             self.0.clone(),
+            ctx.0,
             rt::remote::ActionCall::new("travmap", "keep_travmap", Vec::new()),
             TravmapError::from_name,
         )
@@ -3700,72 +4252,104 @@ impl<F: rt::remote::ActionForwarder> TravmapActions for Forwarded<F> {
 }
 
 /// Runs a forwarded call on your implementations, in the process that owns
-/// the functional layer. An unknown agent or action, a wrong number of
-/// arguments or an argument of the wrong type is a `BadCall`; a spec error
-/// travels by its name.
+/// the functional layer, with `ctx` as the action's context (relayed to the
+/// caller: see `rt::ActionContext::relayed`). An unknown agent or action, a
+/// wrong number of arguments or an argument of the wrong type is a
+/// `BadCall`; a spec error travels by its name.
 pub async fn dispatch<A: AllActions>(
     actions: &A,
+    ctx: rt::ActionContext,
     call: rt::remote::ActionCall,
 ) -> Result<rt::Value, rt::remote::ActionFailure> {
     match (call.agent.as_str(), call.action.as_str()) {
         ("2DMap", "merge_depth_segments") => {
             rt::spec::remote_arity(&call, 0)?;
-            rt::spec::remote_answer(_2DMapActions::merge_depth_segments(actions).await)
+            rt::spec::remote_answer(
+                _2DMapActions::merge_depth_segments(actions, _2DMapContext(ctx)).await,
+            )
         }
         ("2DMap", "merge_scan_segments") => {
             rt::spec::remote_arity(&call, 0)?;
-            rt::spec::remote_answer(_2DMapActions::merge_scan_segments(actions).await)
+            rt::spec::remote_answer(
+                _2DMapActions::merge_scan_segments(actions, _2DMapContext(ctx)).await,
+            )
         }
         ("2DPath", "avoid") => {
             rt::spec::remote_arity(&call, 1)?;
             rt::spec::remote_answer(
-                _2DPathActions::avoid(actions, rt::spec::remote_arg(&call, 0)?).await,
+                _2DPathActions::avoid(
+                        actions,
+                        _2DPathContext(ctx),
+                        rt::spec::remote_arg(&call, 0)?,
+                    )
+                    .await,
             )
         }
         ("3DMap", "clear_dtm") => {
             rt::spec::remote_arity(&call, 0)?;
-            rt::spec::remote_answer(_3DMapActions::clear_dtm(actions).await)
+            rt::spec::remote_answer(
+                _3DMapActions::clear_dtm(actions, _3DMapContext(ctx)).await,
+            )
         }
         ("3DMap", "panorama") => {
             rt::spec::remote_arity(&call, 0)?;
-            rt::spec::remote_answer(_3DMapActions::panorama(actions).await)
+            rt::spec::remote_answer(
+                _3DMapActions::panorama(actions, _3DMapContext(ctx)).await,
+            )
         }
         ("3DMap", "merge_dtm") => {
             rt::spec::remote_arity(&call, 0)?;
-            rt::spec::remote_answer(_3DMapActions::merge_dtm(actions).await)
+            rt::spec::remote_answer(
+                _3DMapActions::merge_dtm(actions, _3DMapContext(ctx)).await,
+            )
         }
         ("3DPath", "select_arcs") => {
             rt::spec::remote_arity(&call, 1)?;
             rt::spec::remote_answer(
-                _3DPathActions::select_arcs(actions, rt::spec::remote_arg(&call, 0)?)
+                _3DPathActions::select_arcs(
+                        actions,
+                        _3DPathContext(ctx),
+                        rt::spec::remote_arg(&call, 0)?,
+                    )
                     .await,
             )
         }
         ("control", "follow_arcs") => {
             rt::spec::remote_arity(&call, 0)?;
-            rt::spec::remote_answer(ControlActions::follow_arcs(actions).await)
+            rt::spec::remote_answer(
+                ControlActions::follow_arcs(actions, ControlContext(ctx)).await,
+            )
         }
         ("control", "follow_avoidance") => {
             rt::spec::remote_arity(&call, 0)?;
-            rt::spec::remote_answer(ControlActions::follow_avoidance(actions).await)
+            rt::spec::remote_answer(
+                ControlActions::follow_avoidance(actions, ControlContext(ctx)).await,
+            )
         }
         ("control", "halt") => {
             rt::spec::remote_arity(&call, 0)?;
-            rt::spec::remote_answer(ControlActions::halt(actions).await)
+            rt::spec::remote_answer(
+                ControlActions::halt(actions, ControlContext(ctx)).await,
+            )
         }
         ("laser2D", "sweep") => {
             rt::spec::remote_arity(&call, 0)?;
-            rt::spec::remote_answer(Laser2DActions::sweep(actions).await)
+            rt::spec::remote_answer(
+                Laser2DActions::sweep(actions, Laser2DContext(ctx)).await,
+            )
         }
         ("nav", "select_mode") => {
             rt::spec::remote_arity(&call, 0)?;
-            rt::spec::remote_answer(NavActions::select_mode(actions).await)
+            rt::spec::remote_answer(
+                NavActions::select_mode(actions, NavContext(ctx)).await,
+            )
         }
         ("pos", "localise_in") => {
             rt::spec::remote_arity(&call, 3)?;
             rt::spec::remote_answer(
                 PosActions::localise_in(
                         actions,
+                        PosContext(ctx),
                         rt::spec::remote_arg(&call, 0)?,
                         rt::spec::remote_arg(&call, 1)?,
                         rt::spec::remote_arg(&call, 2)?,
@@ -3778,6 +4362,7 @@ pub async fn dispatch<A: AllActions>(
             rt::spec::remote_answer(
                 PosActions::localise_to(
                         actions,
+                        PosContext(ctx),
                         rt::spec::remote_arg(&call, 0)?,
                         rt::spec::remote_arg(&call, 1)?,
                     )
@@ -3789,6 +4374,7 @@ pub async fn dispatch<A: AllActions>(
             rt::spec::remote_answer(
                 PosActions::localise_giving_way(
                         actions,
+                        PosContext(ctx),
                         rt::spec::remote_arg(&call, 0)?,
                         rt::spec::remote_arg(&call, 1)?,
                     )
@@ -3798,30 +4384,48 @@ pub async fn dispatch<A: AllActions>(
         ("stereo", "rotate") => {
             rt::spec::remote_arity(&call, 1)?;
             rt::spec::remote_answer(
-                StereoActions::rotate(actions, rt::spec::remote_arg(&call, 0)?).await,
+                StereoActions::rotate(
+                        actions,
+                        StereoContext(ctx),
+                        rt::spec::remote_arg(&call, 0)?,
+                    )
+                    .await,
             )
         }
         ("stereo", "acquire") => {
             rt::spec::remote_arity(&call, 1)?;
             rt::spec::remote_answer(
-                StereoActions::acquire(actions, rt::spec::remote_arg(&call, 0)?).await,
+                StereoActions::acquire(
+                        actions,
+                        StereoContext(ctx),
+                        rt::spec::remote_arg(&call, 0)?,
+                    )
+                    .await,
             )
         }
         ("stereo", "expose") => {
             rt::spec::remote_arity(&call, 0)?;
-            rt::spec::remote_answer(StereoActions::expose(actions).await)
+            rt::spec::remote_answer(
+                StereoActions::expose(actions, StereoContext(ctx)).await,
+            )
         }
         ("targetPos", "track_target") => {
             rt::spec::remote_arity(&call, 0)?;
-            rt::spec::remote_answer(TargetPosActions::track_target(actions).await)
+            rt::spec::remote_answer(
+                TargetPosActions::track_target(actions, TargetPosContext(ctx)).await,
+            )
         }
         ("travmap", "merge_travmap") => {
             rt::spec::remote_arity(&call, 0)?;
-            rt::spec::remote_answer(TravmapActions::merge_travmap(actions).await)
+            rt::spec::remote_answer(
+                TravmapActions::merge_travmap(actions, TravmapContext(ctx)).await,
+            )
         }
         ("travmap", "keep_travmap") => {
             rt::spec::remote_arity(&call, 0)?;
-            rt::spec::remote_answer(TravmapActions::keep_travmap(actions).await)
+            rt::spec::remote_answer(
+                TravmapActions::keep_travmap(actions, TravmapContext(ctx)).await,
+            )
         }
         _ => {
             Err(

@@ -22,7 +22,7 @@ struct Radiator {
 }
 
 impl spec::HeaterActions for Radiator {
-    async fn heat(&self, watts: f64) -> Result<f64, spec::HeaterError> {
+    async fn heat(&self, _ctx: spec::HeaterContext, watts: f64) -> Result<f64, spec::HeaterError> {
         self.asked.lock().expect("not poisoned").push(watts);
         Ok(if self.broken {
             self.from

@@ -28,18 +28,22 @@ struct Rig {
 }
 
 impl spec::PickerActions for Rig {
-    async fn drain(&self, litres: f64) -> Result<f64, spec::PickerError> {
+    async fn drain(
+        &self,
+        _ctx: spec::PickerContext,
+        litres: f64,
+    ) -> Result<f64, spec::PickerError> {
         let mut level = self.level.lock().expect("not poisoned");
         *level = (*level - litres).max(0.0);
         Ok(*level)
     }
 
-    async fn grasp(&self) -> Result<bool, spec::PickerError> {
+    async fn grasp(&self, _ctx: spec::PickerContext) -> Result<bool, spec::PickerError> {
         let n = self.grasps.fetch_add(1, Ordering::SeqCst) + 1;
         Ok(self.holds_on != 0 && n >= self.holds_on)
     }
 
-    async fn sample(&self) -> Result<f64, spec::PickerError> {
+    async fn sample(&self, _ctx: spec::PickerContext) -> Result<f64, spec::PickerError> {
         tokio::time::sleep(Duration::from_millis(150)).await;
         let start = self.start.expect("the test starts the clock");
         let at = (Instant::now() - start).as_secs_f64();

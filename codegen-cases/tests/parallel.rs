@@ -91,12 +91,20 @@ impl Rig {
 }
 
 impl spec::InspectorActions for Rig {
-    async fn scan(&self, seconds: f64) -> Result<bool, spec::InspectorError> {
+    async fn scan(
+        &self,
+        _ctx: spec::InspectorContext,
+        seconds: f64,
+    ) -> Result<bool, spec::InspectorError> {
         self.work("scan", seconds).await;
         Ok(true)
     }
 
-    async fn probe(&self, seconds: f64) -> Result<bool, spec::InspectorError> {
+    async fn probe(
+        &self,
+        _ctx: spec::InspectorContext,
+        seconds: f64,
+    ) -> Result<bool, spec::InspectorError> {
         self.work("probe", seconds).await;
         if self.probe_breaks {
             Err(spec::InspectorError::ProbeBroken)
@@ -105,14 +113,18 @@ impl spec::InspectorActions for Rig {
         }
     }
 
-    async fn light(&self, seconds: f64) -> Result<bool, spec::InspectorError> {
+    async fn light(
+        &self,
+        _ctx: spec::InspectorContext,
+        seconds: f64,
+    ) -> Result<bool, spec::InspectorError> {
         self.work("light", seconds).await;
         Ok(true)
     }
 }
 
 impl spec::LampActions for Rig {
-    async fn warm_up(&self) -> Result<bool, spec::LampError> {
+    async fn warm_up(&self, _ctx: spec::LampContext) -> Result<bool, spec::LampError> {
         self.work("warm_up", self.warm_up).await;
         Ok(true)
     }

@@ -26,7 +26,7 @@ struct Hoist {
 }
 
 impl spec::CraneActions for &'static Hoist {
-    async fn travel(&self, l: Leg) -> Result<Point, spec::CraneError> {
+    async fn travel(&self, _ctx: spec::CraneContext, l: Leg) -> Result<Point, spec::CraneError> {
         let to = l.to;
         self.legs.lock().expect("not poisoned").push(l);
         Ok(to)

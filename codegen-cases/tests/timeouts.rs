@@ -71,7 +71,11 @@ impl Rig {
 }
 
 impl spec::GripperActions for Rig {
-    async fn squeeze(&self, force: f64) -> Result<bool, spec::GripperError> {
+    async fn squeeze(
+        &self,
+        _ctx: spec::GripperContext,
+        force: f64,
+    ) -> Result<bool, spec::GripperError> {
         let mut log = Logged {
             rig: self.clone(),
             force,
@@ -85,7 +89,7 @@ impl spec::GripperActions for Rig {
 }
 
 impl spec::BeltActions for Rig {
-    async fn spin(&self) -> Result<bool, spec::BeltError> {
+    async fn spin(&self, _ctx: spec::BeltContext) -> Result<bool, spec::BeltError> {
         std::future::pending().await
     }
 }

@@ -136,11 +136,20 @@ pub fn arity(function: &str, expected: usize, found: usize) -> String {
     format!("`{function}` takes {expected} argument(s), {found} given")
 }
 
+/// A variable an action reads through its context: unknown is an error.
+pub fn current<T: SpecValue>(ctx: &crate::ActionContext, var: &str) -> Result<T, EvalError> {
+    let value = ctx
+        .get(var)
+        .ok_or_else(|| EvalError::NotKnown(format!("{}::{var}", ctx.agent())))?;
+    T::from_value(&value)
+}
+
 /// Runs an action where the functional layer lives and reads the answer as the
-/// action's result. What the spec's errors cannot express ends the action
-/// ([`unexpressible`]).
+/// action's result; what it sets there is set here through `ctx`. What the spec's
+/// errors cannot express ends the action ([`unexpressible`]).
 pub async fn forward<F, T, E>(
     forwarder: F,
+    ctx: crate::ActionContext,
     call: ActionCall,
     error: fn(&str) -> Option<E>,
 ) -> Result<T, E>
@@ -150,7 +159,7 @@ where
 {
     let name = format!("{}.{}", call.agent, call.action);
     let agent = call.agent.clone();
-    let failure = match forwarder.call(call).await {
+    let failure = match forwarder.call(call, ctx).await {
         Ok(value) => match T::from_value(&value) {
             Ok(result) => return Ok(result),
             Err(e) => ActionFailure::BadCall(format!("the answer {value}: {e}")),
