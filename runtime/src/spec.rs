@@ -137,7 +137,10 @@ pub fn arity(function: &str, expected: usize, found: usize) -> String {
 }
 
 /// A variable an action reads through its context: unknown is an error.
-pub fn current<T: SpecValue>(ctx: &crate::ActionContext, var: &str) -> Result<T, EvalError> {
+pub fn current<T: SpecValue>(
+    ctx: &crate::action::ActionContext,
+    var: &str,
+) -> Result<T, EvalError> {
     let value = ctx
         .get(var)
         .ok_or_else(|| EvalError::NotKnown(format!("{}::{var}", ctx.agent())))?;
@@ -149,7 +152,7 @@ pub fn current<T: SpecValue>(ctx: &crate::ActionContext, var: &str) -> Result<T,
 /// errors cannot express ends the action ([`unexpressible`]).
 pub async fn forward<F, T, E>(
     forwarder: F,
-    ctx: crate::ActionContext,
+    ctx: crate::action::ActionContext,
     call: ActionCall,
     error: fn(&str) -> Option<E>,
 ) -> Result<T, E>
