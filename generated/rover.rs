@@ -3744,8 +3744,8 @@ impl rt::goal::Equatable for Orientation {}
 
 impl rt::goal::Equatable for Follower {}
 
-/// The domain's pure functions as terms, for typed goals:
-/// `functions::distance(pos::goal(), pos::current()).lt(1.0)`.
+/// The domain's pure functions as terms, for typed goals: each takes terms
+/// or constants of its parameters' types and is the term of the call.
 pub mod functions {
     /// `distance(..)` as a term of its arguments' terms.
     ///

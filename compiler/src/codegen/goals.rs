@@ -150,8 +150,8 @@ impl Gen<'_> {
             });
         }
         Ok(quote! {
-            /// The domain's pure functions as terms, for typed goals:
-            /// `functions::distance(pos::goal(), pos::current()).lt(1.0)`.
+            /// The domain's pure functions as terms, for typed goals: each takes terms
+            /// or constants of its parameters' types and is the term of the call.
             pub mod functions {
                 #(#fns)*
             }
