@@ -32,17 +32,21 @@ pub mod model;
 pub mod reasoner;
 pub mod record;
 pub mod remote;
+mod schema;
 pub mod spec;
 pub mod system;
+pub mod timeline;
 pub mod transport;
 
 pub use constraint::{ConstraintId, ConstraintKind, LifeState};
-pub use context::{AgentError, RecipeContext};
+pub use context::{AgentError, RecipeContext, Retry, Within};
 pub use expr::{Domain, Expr, VarRef};
-pub use failure::{ErrorContext, Failure, FailureKind};
+pub use failure::{ErrorContext, Failure, FailureKind, NameKind};
 pub use goal::{Goal, Term};
 pub use mailbox::{LiveConstraint, Update};
-pub use model::{AgentModel, Condition, RecipeDecl, RecipeId, TaskDecl, TaskId, VarKind, recipe};
+pub use model::{
+    AgentModel, Condition, RecipeDecl, RecipeId, RuleDecl, TaskDecl, TaskId, VarKind, recipe,
+};
 pub use record::{ConstraintGraph, Event, Record, Recorder};
 /// The logic engine, its own crate: it depends on neither tokio nor this runtime.
 pub use roar_logic as logic;

@@ -15,6 +15,7 @@ use std::sync::Arc;
 
 use crate::constraint::ConstraintId;
 use crate::expr::{BinOp, Domain, Expr, UnOp, VarRef};
+use crate::failure::FailureKind;
 use crate::logic::{
     self, FactOrigin, Facts, Logic, PlanOptions, Provenance, TaskId, TermId, Truth,
 };
@@ -53,15 +54,43 @@ impl Step {
     }
 }
 
-/// Why no plan was found.
+/// Why no plan was found: none exists (the reasons say why), or the search was cut
+/// short by the agent's budget, which proves nothing about the goal.
 #[derive(Clone, Debug, PartialEq)]
-pub struct NoPlan {
-    pub reasons: Vec<String>,
+pub enum NoPlan {
+    None {
+        reasons: Vec<String>,
+    },
+    BudgetExhausted {
+        budget: usize,
+        explored: usize,
+    },
+    /// Plans exist, but every one makes false the held constraint `with` (a conflict
+    /// with it, docs/DESIGN.md, §3.1 step 3 and §5).
+    Breaks {
+        with: ConstraintId,
+    },
+}
+
+impl NoPlan {
+    /// The failure the constraint fails with.
+    pub fn into_kind(self) -> FailureKind {
+        match self {
+            NoPlan::None { reasons } => FailureKind::Unsatisfiable { reasons },
+            NoPlan::BudgetExhausted { budget, explored } => {
+                FailureKind::PlannerBudgetExhausted { budget, explored }
+            }
+            // The agent names the constraint and its provenance when it has them.
+            NoPlan::Breaks { with } => FailureKind::Unsatisfiable {
+                reasons: vec![format!("every plan makes {with} false")],
+            },
+        }
+    }
 }
 
 impl fmt::Display for NoPlan {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.reasons.join("; "))
+        write!(f, "{}", self.clone().into_kind())
     }
 }
 
@@ -86,6 +115,18 @@ pub struct Reasoner {
     active_terms: BTreeMap<ConstraintId, Option<TermId>>,
     /// The planner's node budget per decision (`AgentModel::planner_budget`).
     budget: usize,
+    /// The conclusions of the rules without premise: true in every fact set.
+    axioms: Vec<TermId>,
+    /// Each task's name, pre-conditions and the variables its post reads, by model
+    /// index: what "no plan" explains itself with.
+    conditions: Vec<TaskConditions>,
+}
+
+struct TaskConditions {
+    name: Arc<str>,
+    pre: Vec<Expr>,
+    post: Vec<Expr>,
+    post_reads: Vec<VarRef>,
 }
 
 impl Reasoner {
@@ -129,7 +170,19 @@ impl Reasoner {
             domain: domain.clone(),
             active_terms: BTreeMap::new(),
             budget: model.planner_budget,
+            axioms: Vec::new(),
+            conditions: model
+                .tasks
+                .iter()
+                .map(|t| TaskConditions {
+                    name: t.name.clone(),
+                    pre: t.pre.iter().map(|c| c.term.clone()).collect(),
+                    post: t.post.iter().map(|c| c.term.clone()).collect(),
+                    post_reads: t.post.iter().flat_map(|c| c.term.reads()).collect(),
+                })
+                .collect(),
         };
+        reasoner.add_rules(model);
         for task in &model.tasks {
             let pre: Option<Vec<TermId>> =
                 task.pre.iter().map(|c| reasoner.term(&c.term)).collect();
@@ -144,9 +197,40 @@ impl Reasoner {
         reasoner
     }
 
+    /// The model's rules into the engine (LANGUAGE.md §6); a rule without premise
+    /// states axioms. A rule the engine cannot represent (an opaque constant) is left
+    /// out: `AgentModel::validate` has refused those it could not reason with.
+    fn add_rules(&mut self, model: &AgentModel) {
+        for rule in &model.rules {
+            let premises: Option<Vec<TermId>> =
+                rule.premises.iter().map(|e| self.rule_term(e)).collect();
+            let conclusions: Option<Vec<TermId>> =
+                rule.conclusions.iter().map(|e| self.rule_term(e)).collect();
+            let (Some(premises), Some(conclusions)) = (premises, conclusions) else {
+                continue;
+            };
+            if premises.is_empty() {
+                self.axioms.extend(conclusions);
+            } else {
+                // Refused only for a hole no premise binds, which validation refuses.
+                let _ = self.logic.add_rule(&rule.name, &premises, &conclusions);
+            }
+        }
+    }
+
     /// Interns a term; `None` for what the engine cannot represent (opaque constants,
-    /// `failure` tests).
+    /// `failure` tests, a rule's logic variable outside its rule).
     fn term(&mut self, e: &Expr) -> Option<TermId> {
+        self.intern(e, false)
+    }
+
+    /// Interns a term of a rule: its logic variables are the engine's holes.
+    fn rule_term(&mut self, e: &Expr) -> Option<TermId> {
+        self.intern(e, true)
+    }
+
+    /// Interns a term, its logic variables as holes when `holes` allows them.
+    fn intern(&mut self, e: &Expr, holes: bool) -> Option<TermId> {
         let t = self.logic.terms_mut();
         Some(match e {
             // Opaque values are never reasoned about.
@@ -154,23 +238,39 @@ impl Reasoner {
             Expr::Const(v) => t.constant(v.clone()),
             Expr::Var(r) => t.var(&r.to_string()),
             Expr::Call(f, args) => {
-                let args: Option<Vec<TermId>> = args.iter().map(|a| self.term(a)).collect();
+                let args: Option<Vec<TermId>> =
+                    args.iter().map(|a| self.intern(a, holes)).collect();
                 let args = args?;
                 self.logic.terms_mut().app(f, &args)
             }
             Expr::Field(base, name) => {
-                let base = self.term(base)?;
+                let base = self.intern(base, holes)?;
                 self.logic.terms_mut().field(base, name)
             }
             Expr::Unary(op, a) => {
-                let a = self.term(a)?;
+                let a = self.intern(a, holes)?;
                 self.logic.terms_mut().unary(*op, a)
             }
             Expr::Binary(op, a, b) => {
-                let (a, b) = (self.term(a)?, self.term(b)?);
+                let (a, b) = (self.intern(a, holes)?, self.rule_term(b)?);
                 self.logic.terms_mut().binary(*op, a, b)
             }
+            // The engine has no struct constructor: a literal that reads no variable is
+            // evaluated to its constant (`point { x = 2.0 * 3.0, ... }` after the
+            // sender's snapshot); one over live variables is the interpreter's alone.
+            Expr::Struct(..) => {
+                if !e.reads().is_empty() {
+                    return None;
+                }
+                let value = e.eval(&BTreeMap::new(), &self.domain).ok()?;
+                if value.has_opaque() {
+                    return None;
+                }
+                self.logic.terms_mut().constant(value)
+            }
             Expr::Failure(_) => return None,
+            Expr::Hole(name) if holes => t.hole(name),
+            Expr::Hole(_) => return None,
         })
     }
 
@@ -189,9 +289,18 @@ impl Reasoner {
         self.active_terms.remove(&id);
     }
 
+    /// An empty fact set but for the axioms of the rules.
+    fn base_facts(&self) -> Facts {
+        let mut facts = Facts::new();
+        for &axiom in &self.axioms {
+            facts.assert(axiom, Provenance::Query);
+        }
+        facts
+    }
+
     /// The known values as facts.
     fn facts(&mut self, view: &BTreeMap<VarRef, Value>) -> Facts {
-        let mut facts = Facts::new();
+        let mut facts = self.base_facts();
         for (var, value) in view.iter().filter(|(_, value)| !value.has_opaque()) {
             let symbol = self.logic.terms_mut().symbol(&var.to_string());
             facts.set_value(symbol, value.clone(), Provenance::Query);
@@ -243,7 +352,7 @@ impl Reasoner {
     /// The first active constraint that `goal` contradicts (docs/DESIGN.md, §3.1 step 2).
     pub fn conflict(&mut self, goal: &Expr, active: &[(ConstraintId, &Expr)]) -> Option<Clash> {
         let goal = self.term(goal)?;
-        let mut facts = Facts::new();
+        let mut facts = self.base_facts();
         for (id, e) in active {
             if let Some(atom) = self.constraint_term(*id, e) {
                 facts.assert(atom, Provenance::Asserted(FactOrigin(id.0)));
@@ -253,19 +362,22 @@ impl Reasoner {
         let with = conflict.origins().first().map(|o| ConstraintId(o.0))?;
         Some(Clash {
             with,
-            reason: conflict.reason.clone(),
+            reason: proof(&conflict, with),
         })
     }
 
     /// A shortest plan for `goal` from the known values, without the excluded tasks,
-    /// within the agent's planner budget (docs/DESIGN.md, §3.1 step 3). When the
-    /// budget runs out, the reason says so ("the planner's budget of N nodes was
-    /// exhausted ..."), apart from the reasons that prove no plan exists.
+    /// within the agent's planner budget, that makes none of the `held` constraints
+    /// false (docs/DESIGN.md, §3.1 step 3). A budget that runs out is
+    /// [`NoPlan::BudgetExhausted`]; plans that all break a held constraint are
+    /// [`NoPlan::Breaks`], naming one they break; otherwise the reasons prove no plan
+    /// exists.
     pub fn plan(
         &mut self,
         view: &BTreeMap<VarRef, Value>,
         goal: &Expr,
         excluded: &BTreeSet<usize>,
+        held: &[(ConstraintId, &Expr)],
     ) -> Result<Vec<Step>, NoPlan> {
         let mut steps = Vec::new();
         let mut after = view.clone();
@@ -279,13 +391,16 @@ impl Reasoner {
                 None => rest.push(atom),
             }
         }
+        if let Some(broken) = self.assignments_break_rules(view, &after, &steps) {
+            return Err(broken);
+        }
         if rest
             .iter()
             .all(|a| a.holds(&after, &self.domain) == Ok(true))
         {
             return Ok(steps);
         }
-        let unexpressible = || NoPlan {
+        let unexpressible = || NoPlan::None {
             reasons: vec![format!("`{goal}` cannot be reasoned about")],
         };
         let atoms: Option<Vec<TermId>> = rest.into_iter().map(|a| self.term(a)).collect();
@@ -299,7 +414,27 @@ impl Reasoner {
             max_nodes: self.budget,
             ..PlanOptions::default()
         };
-        let plan = self.logic.plan(&facts, &atoms, &options).map_err(|no| {
+        let protected: Vec<(ConstraintId, TermId)> = (held.iter())
+            .filter_map(|(id, e)| Some((*id, self.constraint_term(*id, e)?)))
+            .collect();
+        let atoms_kept: Vec<TermId> = protected.iter().map(|(_, t)| *t).collect();
+        let planned = self
+            .logic
+            .plan_protecting(&facts, &atoms, &atoms_kept, &options);
+        let planned = match planned {
+            Err(no) if no.budget_exhausted().is_none() && !protected.is_empty() => {
+                match self.broken_by_every_plan(&facts, &atoms, &protected, &options) {
+                    Some(with) => return Err(NoPlan::Breaks { with }),
+                    None => Err(no),
+                }
+            }
+            planned => planned,
+        };
+        let plan = planned.map_err(|no| {
+            if let Some(budget) = no.budget_exhausted() {
+                let explored = no.nodes;
+                return NoPlan::BudgetExhausted { budget, explored };
+            }
             let mut reasons = vec![no.to_string()];
             let failed: Vec<&str> = options
                 .excluded
@@ -309,7 +444,8 @@ impl Reasoner {
             if !failed.is_empty() {
                 reasons.push(format!("already failed: {}", failed.join(", ")));
             }
-            NoPlan { reasons }
+            reasons.extend(self.unmet_pres(view, goal, excluded));
+            NoPlan::None { reasons }
         })?;
         steps.extend(plan.steps.iter().filter_map(|step| {
             match step {
@@ -328,6 +464,162 @@ impl Reasoner {
         Ok(steps)
     }
 }
+
+/// The engine's proof of a clash with `with`, in one line: the contradiction (an
+/// inconsistency rule names itself), the atoms the rules derived on the way and the
+/// rule of each, and the other held constraints that take part.
+fn proof(conflict: &logic::Conflict, with: ConstraintId) -> String {
+    let mut out = conflict.reason.clone();
+    if !conflict.derivations.is_empty() {
+        out.push_str(&format!(", from {}", conflict.derivations.join(", ")));
+    }
+    let others: Vec<String> = conflict
+        .clashing
+        .iter()
+        .filter_map(|fact| match fact.provenance {
+            Provenance::Asserted(FactOrigin(origin)) if ConstraintId(origin) != with => {
+                Some(format!("{} `{}`", ConstraintId(origin), fact.text))
+            }
+            _ => None,
+        })
+        .collect();
+    if !others.is_empty() {
+        out.push_str(&format!(", together with {}", others.join(", ")));
+    }
+    out
+}
+
+impl Reasoner {
+    /// Direct assignments are steps too: with rules, the values they leave must be
+    /// consistent, as the state after any task must (an inconsistency rule forbids
+    /// `open` and `locked` together: locking an open arm is no plan). Values that are
+    /// inconsistent already are not the assignments' doing, and are not checked.
+    fn assignments_break_rules(
+        &mut self,
+        before: &BTreeMap<VarRef, Value>,
+        after: &BTreeMap<VarRef, Value>,
+        steps: &[Step],
+    ) -> Option<NoPlan> {
+        if steps.is_empty() || self.logic.rules().is_empty() {
+            return None;
+        }
+        let after_facts = self.facts(after);
+        let conflict = self.logic.check(&after_facts).err()?;
+        let before_facts = self.facts(before);
+        if self.logic.check(&before_facts).is_err() {
+            return None;
+        }
+        let steps: Vec<String> = steps
+            .iter()
+            .map(|s| match s {
+                Step::Assign(var, value) => format!("set {var} {value}"),
+                Step::Task(t) => format!("task #{t}"),
+            })
+            .collect();
+        Some(NoPlan::None {
+            reasons: vec![format!(
+                "{} would break: {}",
+                steps.join(", "),
+                conflict.reason
+            )],
+        })
+    }
+}
+
+impl Reasoner {
+    /// No plan keeps every held constraint: when a plan exists without them, the first
+    /// held constraint that alone leaves no plan (or the first, when only several
+    /// together do); `None` when there is no plan at all.
+    fn broken_by_every_plan(
+        &self,
+        facts: &Facts,
+        goal: &[TermId],
+        protected: &[(ConstraintId, TermId)],
+        options: &PlanOptions,
+    ) -> Option<ConstraintId> {
+        self.logic.plan(facts, goal, options).ok()?;
+        let alone_blocks = |atom: TermId| {
+            (self.logic.plan_protecting(facts, goal, &[atom], options))
+                .is_err_and(|no| no.budget_exhausted().is_none())
+        };
+        (protected.iter())
+            .find(|(_, atom)| alone_blocks(*atom))
+            .or(protected.first())
+            .map(|(id, _)| *id)
+    }
+
+    /// Why the tasks that could lead to `goal` cannot run now: each pre of theirs that
+    /// does not hold on the known values, with the values it reads ("task `grasp`
+    /// needs `reachable(arm::target)`, which is false (arm::target = 12)"), unless a
+    /// leading task posts it. A task leads to the goal when its post reads a variable
+    /// the goal reads, or one that a pre of such a task reads, and so on; the excluded
+    /// tasks already failed and are left out. At most [`UNMET_PRES_SHOWN`] are listed, the rest counted.
+    fn unmet_pres(
+        &self,
+        view: &BTreeMap<VarRef, Value>,
+        goal: &Expr,
+        excluded: &BTreeSet<usize>,
+    ) -> Vec<String> {
+        let mut wanted: BTreeSet<VarRef> = goal.reads().into_iter().collect();
+        let mut leads = vec![false; self.conditions.len()];
+        loop {
+            let mut grown = false;
+            for (t, task) in self.conditions.iter().enumerate() {
+                if leads[t] || excluded.contains(&t) {
+                    continue;
+                }
+                if task.post_reads.iter().any(|v| wanted.contains(v)) {
+                    leads[t] = true;
+                    grown = true;
+                    wanted.extend(task.pre.iter().flat_map(Expr::reads));
+                }
+            }
+            if !grown {
+                break;
+            }
+        }
+        let leading = || (self.conditions.iter().enumerate()).filter(|(t, _)| leads[*t]);
+        // A pre that a leading task posts as it is written is a step of a longer plan,
+        // not why there is none.
+        let posted = |pre: &Expr| leading().any(|(_, task)| task.post.contains(pre));
+        let mut out = Vec::new();
+        for (_, task) in leading() {
+            for pre in task.pre.iter().filter(|pre| !posted(pre)) {
+                let truth = match pre.holds(view, &self.domain) {
+                    Ok(true) => continue,
+                    Ok(false) => "false".to_string(),
+                    Err(e) => format!("not known ({e})"),
+                };
+                let values: Vec<String> = pre
+                    .reads()
+                    .iter()
+                    .map(|v| match view.get(v) {
+                        Some(value) => format!("{v} = {value}"),
+                        None => format!("{v} not known"),
+                    })
+                    .collect();
+                let values = if values.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", values.join(", "))
+                };
+                out.push(format!(
+                    "task `{}` needs `{pre}`, which is {truth}{values}",
+                    task.name
+                ));
+            }
+        }
+        if out.len() > UNMET_PRES_SHOWN {
+            let more = out.len() - UNMET_PRES_SHOWN;
+            out.truncate(UNMET_PRES_SHOWN);
+            out.push(format!("and {more} more pre-conditions that do not hold"));
+        }
+        out
+    }
+}
+
+/// The most unmet pre-conditions a "no plan" lists.
+const UNMET_PRES_SHOWN: usize = 8;
 
 /// The value a post-condition gives one variable, if it is of that simple form.
 fn post_value(post: &Expr) -> Option<(&VarRef, Value)> {
@@ -393,18 +685,21 @@ mod tests {
     fn plans_listing_1_through_the_engine() {
         let mut r = Reasoner::new(&map_model(), &Domain::new());
         let none = BTreeSet::new();
-        assert_eq!(r.plan(&view(true), &near(), &none), Ok(vec![Step::Task(2)]));
         assert_eq!(
-            r.plan(&view(false), &near(), &none),
+            r.plan(&view(true), &near(), &none, &[]),
+            Ok(vec![Step::Task(2)])
+        );
+        assert_eq!(
+            r.plan(&view(false), &near(), &none, &[]),
             Ok(vec![Step::Task(1)])
         );
         assert_eq!(
-            r.plan(&view(false), &empty(true), &none),
+            r.plan(&view(false), &empty(true), &none, &[]),
             Ok(vec![Step::Task(0)])
         );
-        assert_eq!(r.plan(&view(true), &empty(true), &none), Ok(vec![]));
+        assert_eq!(r.plan(&view(true), &empty(true), &none, &[]), Ok(vec![]));
         let err = r
-            .plan(&view(true), &near(), &BTreeSet::from([1, 2]))
+            .plan(&view(true), &near(), &BTreeSet::from([1, 2]), &[])
             .expect_err("excluded");
         assert!(
             err.to_string()
@@ -419,12 +714,12 @@ mod tests {
         let mode = VarRef::new("3DMap", "mode");
         let goal = eq(var("3DMap", "mode"), val(3));
         assert_eq!(
-            r.plan(&view(true), &goal, &BTreeSet::new()),
+            r.plan(&view(true), &goal, &BTreeSet::new(), &[]),
             Ok(vec![Step::Assign(mode.clone(), Value::Int(3))])
         );
         let follow = eq(var("3DMap", "mode"), var("pos", "mode"));
         assert_eq!(
-            r.plan(&view(true), &follow, &BTreeSet::new()),
+            r.plan(&view(true), &follow, &BTreeSet::new(), &[]),
             Ok(vec![Step::Assign(mode, Value::Int(4))])
         );
     }

@@ -90,13 +90,14 @@ async fn unsatisfiable_goals_fail_with_reasons_and_unknown_agents_are_rejected()
     assert_eq!(
         err.to_string(),
         "loco #1 `loco::pos == 7`: unsatisfiable: no plan (4 nodes explored); every reachable state \
-         explored, the tasks never apply"
+         explored, the tasks never apply; task `move` needs `loco::goal != loco::pos`, which is \
+         false (loco::goal = 0, loco::pos = 0)"
     );
     let err = system
         .make(eq(var("nobody", "x"), val(1)))
         .await
         .expect_err("no such agent");
-    assert!(err.to_string().contains("no agent `nobody`"), "{err}");
+    assert!(err.to_string().contains("unknown agent `nobody`"), "{err}");
     assert!(system.spawn(locomotion()).is_err(), "one agent per name");
     assert_no_leak(&system).await;
 }
@@ -139,7 +140,8 @@ async fn a_recipe_that_misses_its_post_condition_fails_and_the_next_is_chosen() 
         ended,
         vec![
             Some(FailureKind::PostConditionNotReached {
-                post: "a::done == true".into()
+                post: "a::done == true".into(),
+                recipe: None,
             }),
             None
         ]

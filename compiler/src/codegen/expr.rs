@@ -278,12 +278,22 @@ impl Gen<'_> {
                 }
                 Rust::atom(quote!(domain.#f(#(#out),*)))
             }
+            K::StructLit { ty, fields } => {
+                let name = &self.names.types[ty.index()];
+                let mut out = Vec::with_capacity(fields.len());
+                for (i, value) in fields.iter().enumerate() {
+                    let f = self.field_name(e.ty, crate::model::FieldId::from_index(i))?;
+                    let value = self.typed(value, site)?.tokens;
+                    out.push(quote!(#f: #value));
+                }
+                Rust::atom(quote!(#name { #(#out),* }))
+            }
             K::ActionCall { .. } | K::Constraint(_) => {
                 return Err(CodegenError::internal(
                     "an action call or a constraint inside an expression",
                 ));
             }
-            K::Failure | K::NoFailure | K::Error { .. } => match site {
+            K::Failure | K::NoFailure | K::Error { .. } | K::RuntimeFailure(_) => match site {
                 Site::Condition { .. } => {
                     return Err(CodegenError::internal("`failure` outside a comparison"));
                 }
@@ -556,6 +566,10 @@ impl Gen<'_> {
                 let name = self.error_path(*agent, *error);
                 quote!(Some(#name))
             }
+            ExprKind::RuntimeFailure(kind) => {
+                let name = runtime_failure_path(*kind);
+                quote!(Some(#name))
+            }
             _ => {
                 return Err(CodegenError::internal(
                     "`failure` compared with something else",
@@ -606,6 +620,7 @@ impl Gen<'_> {
                 let v = &self.model.agent(*agent).var(*var).name;
                 quote!(t::var(#a, #v))
             }
+            K::Local(l) if let Some(name) = self.hole_name(*l) => quote!(t::hole(#name)),
             K::Local(_) | K::Field { .. } if self.is_local_place(e) => {
                 let path = self.place_path(e)?;
                 quote!(t::val(#path.to_value()))
@@ -684,12 +699,27 @@ impl Gen<'_> {
                     .collect::<Result<Vec<_>, _>>()?;
                 quote!(t::call(#name, vec![#(#args),*]))
             }
+            K::StructLit { ty, fields } => {
+                let def = self.model.ty(*ty);
+                let TypeKind::Struct { fields: decls } = &def.kind else {
+                    return Err(CodegenError::internal(
+                        "a literal of a type that is no struct",
+                    ));
+                };
+                let ty_name = &def.name;
+                let names = decls.iter().map(|f| &f.name);
+                let values = fields
+                    .iter()
+                    .map(|a| self.term(a))
+                    .collect::<Result<Vec<_>, _>>()?;
+                quote!(t::structure(#ty_name, vec![#((#names, #values)),*]))
+            }
             K::ActionCall { .. } | K::Constraint(_) => {
                 return Err(CodegenError::internal(
                     "an action call or a constraint inside a term",
                 ));
             }
-            K::Failure | K::NoFailure | K::Error { .. } => {
+            K::Failure | K::NoFailure | K::Error { .. } | K::RuntimeFailure(_) => {
                 return Err(CodegenError::internal("`failure` outside a comparison"));
             }
         })
@@ -711,6 +741,10 @@ impl Gen<'_> {
                 let name = self.error_path(*agent, *error);
                 quote!(t::failure_is(#name))
             }
+            ExprKind::RuntimeFailure(kind) => {
+                let name = runtime_failure_path(*kind);
+                quote!(t::failure_is(#name))
+            }
             _ => {
                 return Err(CodegenError::internal(
                     "`failure` compared with something else",
@@ -729,13 +763,19 @@ impl Gen<'_> {
     }
 
     /// A local, or a field path over one: a constant in a term, snapshotted by the body.
+    /// (In a rule, a local is a logic variable: no place.)
     pub(super) fn is_local_place(&self, e: &Expr) -> bool {
         match &e.kind {
-            ExprKind::Local(_) => true,
+            ExprKind::Local(_) => self.current_holes.borrow().is_empty(),
             ExprKind::Field { base, .. } => self.is_local_place(base),
             _ => false,
         }
     }
+}
+
+/// `roar::timeout`: how error contexts name a failure kind of the runtime.
+fn runtime_failure_path(kind: crate::model::RuntimeFailure) -> String {
+    format!("{}::{}", crate::model::RUNTIME_AGENT, kind.name())
 }
 
 /// The precedence one step tighter, for right operands of left-associative operators.
@@ -764,6 +804,7 @@ pub fn reads(e: &Expr, out: &mut Vec<(crate::model::AgentId, crate::model::VarId
         K::Call { args, .. } | K::ActionCall { args, .. } => {
             args.iter().for_each(|a| reads(a, out))
         }
+        K::StructLit { fields, .. } => fields.iter().for_each(|a| reads(a, out)),
         K::Constraint(c) => reads(&c.cond, out),
         _ => {}
     }
@@ -778,6 +819,7 @@ pub fn calls_function(e: &Expr) -> bool {
         K::Unary { operand, .. } => calls_function(operand),
         K::Binary { lhs, rhs, .. } => calls_function(lhs) || calls_function(rhs),
         K::ActionCall { args, .. } => args.iter().any(calls_function),
+        K::StructLit { fields, .. } => fields.iter().any(calls_function),
         _ => false,
     }
 }

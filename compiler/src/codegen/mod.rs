@@ -15,8 +15,9 @@
 //! (`Forwarded`, `dispatch`). The glue every spec set shares (conversions to the
 //! runtime's values, variable reads) is the runtime's `roar_runtime::spec`, so a
 //! generated file holds only what its specs say. The generator is split the same way:
-//! [`types`] (types and the domain), [`agent`] (agents and the constructor),
-//! [`remote`], [`expr`] (terms and typed Rust); [`list`] names what it generates.
+//! `types.rs` (types and the domain), `agent.rs` (agents and the constructor),
+//! `rules.rs` (the domain's rules in each agent's model), `remote.rs`, `expr.rs` (terms
+//! and typed Rust); [`list`] names what it generates.
 //!
 //! Every public item's doc says which spec item it comes from and where (`From
 //! `specs/pos.roar:12`, task `goto``), with the file named as the header names it: the
@@ -31,6 +32,7 @@ mod goals;
 pub mod list;
 pub mod names;
 mod remote;
+mod rules;
 mod types;
 
 use std::cell::RefCell;
@@ -432,13 +434,25 @@ fn params(params: &[crate::model::Param]) -> Vec<Ident> {
 }
 
 /// The generator's state: the model, its Rust names, and the recipe being emitted
-/// (whose locals the expressions refer to).
+/// (whose locals the expressions refer to) or the rule (whose logic variables they
+/// are).
 struct Gen<'m> {
     model: &'m Model,
     header: &'m Header<'m>,
     runtime: &'m RuntimePath,
     names: Names,
     current_locals: RefCell<Vec<Ident>>,
+    /// The logic variables of the rule being emitted; empty outside a rule.
+    current_holes: RefCell<Vec<String>>,
+}
+
+/// While it lives, terms are a rule's ([`Gen::enter_rule`]).
+struct InRule<'g>(&'g RefCell<Vec<String>>);
+
+impl Drop for InRule<'_> {
+    fn drop(&mut self) {
+        self.0.borrow_mut().clear();
+    }
 }
 
 impl<'m> Gen<'m> {
@@ -453,6 +467,7 @@ impl<'m> Gen<'m> {
             runtime,
             names: Names::new(model),
             current_locals: RefCell::new(Vec::new()),
+            current_holes: RefCell::new(Vec::new()),
         })
     }
 
@@ -495,6 +510,18 @@ impl<'m> Gen<'m> {
             .get(local.index())
             .cloned()
             .ok_or_else(|| CodegenError::internal("a local outside its recipe"))
+    }
+
+    /// The logic variable `local` of the rule being emitted, if one is.
+    fn hole_name(&self, local: LocalId) -> Option<String> {
+        self.current_holes.borrow().get(local.index()).cloned()
+    }
+
+    /// Emits the terms of a rule whose logic variables are `holes` until the guard
+    /// drops: its locals are those variables.
+    fn enter_rule(&self, holes: Vec<String>) -> InRule<'_> {
+        *self.current_holes.borrow_mut() = holes;
+        InRule(&self.current_holes)
     }
 
     /// The Rust type of a spec type.
