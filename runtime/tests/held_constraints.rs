@@ -186,6 +186,7 @@ async fn when_every_plan_breaks_a_held_ensure_the_conflict_is_negotiated_naming_
         with,
         with_goal,
         provenance,
+        ..
     } = &conflict.kind
     else {
         unreachable!()
