@@ -43,7 +43,10 @@ async fn warm(
         broken,
         asked: Arc::default(),
     };
-    let mut agents = spec::agents(NoDomain, radiator.clone());
+    let mut agents = spec::agents(spec::Implementations {
+        domain: NoDomain,
+        heater: radiator.clone(),
+    });
     let decl = agents.models[0]
         .variables
         .iter_mut()

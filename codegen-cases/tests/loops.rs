@@ -49,9 +49,12 @@ impl spec::PickerActions for Rig {
 }
 
 fn spawn(rig: &Rig) -> System {
-    spec::agents(NoDomain, rig.clone())
-        .spawn()
-        .expect("a valid model")
+    spec::agents(spec::Implementations {
+        domain: NoDomain,
+        picker: rig.clone(),
+    })
+    .spawn()
+    .expect("a valid model")
 }
 
 async fn int(system: &System, name: &str) -> Option<Value> {

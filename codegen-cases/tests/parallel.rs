@@ -128,9 +128,13 @@ fn span(action: &'static str, started: f64, ended: f64, cancelled: bool) -> Span
 }
 
 fn spawn(rig: &Rig) -> System {
-    spec::agents(NoDomain, rig.clone(), rig.clone())
-        .spawn()
-        .expect("valid models")
+    spec::agents(spec::Implementations {
+        domain: NoDomain,
+        inspector: rig.clone(),
+        lamp: rig.clone(),
+    })
+    .spawn()
+    .expect("valid models")
 }
 
 #[tokio::test(start_paused = true)]

@@ -97,9 +97,13 @@ async fn value(system: &roar_runtime::System, agent: &str, var: &str) -> Option<
 #[tokio::test(start_paused = true)]
 async fn an_action_past_its_bound_is_cancelled_and_the_timeout_recovery_runs() {
     let rig = Rig::new();
-    let system = spec::agents(NoDomain, rig.clone(), rig.clone())
-        .spawn()
-        .expect("valid models");
+    let system = spec::agents(spec::Implementations {
+        domain: NoDomain,
+        belt: rig.clone(),
+        gripper: rig.clone(),
+    })
+    .spawn()
+    .expect("valid models");
     system
         .make(eq(var("gripper", "holding"), val(true)))
         .await
@@ -138,9 +142,13 @@ async fn an_action_past_its_bound_is_cancelled_and_the_timeout_recovery_runs() {
 async fn a_bounded_make_is_withdrawn_an_ensure_held_in_time_lives_on_and_a_recipe_call_times_out() {
     let rig = Rig::new();
     let system = Arc::new(
-        spec::agents(NoDomain, rig.clone(), rig.clone())
-            .spawn()
-            .expect("valid models"),
+        spec::agents(spec::Implementations {
+            domain: NoDomain,
+            belt: rig.clone(),
+            gripper: rig.clone(),
+        })
+        .spawn()
+        .expect("valid models"),
     );
     let mission = tokio::spawn({
         let system = system.clone();

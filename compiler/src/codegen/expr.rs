@@ -68,7 +68,7 @@ pub enum Site<'a> {
     /// A recipe body: `ctx` is in hand, errors are `Failure`s.
     Body,
     /// A variable's initial value: no variable can be read; errors are `EvalError`s,
-    /// and an initial value that has none is its type's default (`support::constant`).
+    /// and an initial value that has none is its type's default (`rt::spec::constant`).
     Constant,
 }
 
@@ -77,7 +77,7 @@ impl Site<'_> {
     fn unwrap(&self, fallible: TokenStream) -> Rust {
         match self {
             Site::Condition { .. } | Site::Constant => Rust::atom(quote!(#fallible?)),
-            Site::Body => Rust::atom(quote!(support::lift(&ctx, #fallible)?)),
+            Site::Body => Rust::atom(quote!(rt::spec::lift(&ctx, #fallible)?)),
         }
     }
 
@@ -234,12 +234,12 @@ impl Gen<'_> {
                                     )
                                 })?;
                         let v = quote::format_ident!("v{i}");
-                        Rust::atom(quote!(support::read::<#ty>(scope, &#v)?))
+                        Rust::atom(quote!(rt::spec::read::<#ty>(scope, &#v)?))
                     }
                     Site::Body => {
                         let a = &self.model.agent(*agent).name;
                         let v = &self.model.agent(*agent).var(*var).name;
-                        Rust::atom(quote!(support::get::<#ty>(&ctx, #a, #v)?))
+                        Rust::atom(quote!(rt::spec::get::<#ty>(&ctx, #a, #v)?))
                     }
                     Site::Constant => {
                         return Err(CodegenError::unsupported(
@@ -620,6 +620,7 @@ impl Gen<'_> {
                 let v = &self.model.agent(*agent).var(*var).name;
                 quote!(t::var(#a, #v))
             }
+            K::Local(l) if let Some(name) = self.hole_name(*l) => quote!(t::hole(#name)),
             K::Local(_) | K::Field { .. } if self.is_local_place(e) => {
                 let path = self.place_path(e)?;
                 quote!(t::val(#path.to_value()))
@@ -762,9 +763,10 @@ impl Gen<'_> {
     }
 
     /// A local, or a field path over one: a constant in a term, snapshotted by the body.
+    /// (In a rule, a local is a logic variable: no place.)
     pub(super) fn is_local_place(&self, e: &Expr) -> bool {
         match &e.kind {
-            ExprKind::Local(_) => true,
+            ExprKind::Local(_) => self.current_holes.borrow().is_empty(),
             ExprKind::Field { base, .. } => self.is_local_place(base),
             _ => false,
         }

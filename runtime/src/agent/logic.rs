@@ -23,6 +23,7 @@ use crate::mailbox::{LiveConstraint, Msg, Probe, Request, Update};
 use crate::model::TaskId;
 use crate::reasoner::Step;
 use crate::record::Event;
+use crate::schema;
 use crate::value::{EvalError, Value};
 
 /// An agent's view restricted to its own variables.
@@ -90,6 +91,9 @@ impl Agent {
             });
             return;
         }
+        if let Err(kind) = schema::check(&req.goal, &*self.directory, &self.directory.domain) {
+            return self.refuse(&req, kind);
+        }
         // Watch the requester too: if it disappears, what it asked for is released.
         self.peer(&req.from.name);
         let reads = req.goal.reads();
@@ -133,6 +137,18 @@ impl Agent {
         self.decide(id);
     }
 
+    /// A constraint that names what does not exist fails as it comes in: nothing is
+    /// served, watched or subscribed to for it (docs/DESIGN.md, §3.1 step 0).
+    fn refuse(&self, req: &Request, kind: FailureKind) {
+        let id = req.id;
+        let failure = Failure::new(&self.name, kind).on(id, &req.goal);
+        self.record_end(id, LifeState::Failed, Some(failure.clone()));
+        req.from.send(Msg::Update {
+            id,
+            update: Update::Failed(failure),
+        });
+    }
+
     fn decide(&mut self, id: ConstraintId) {
         let Some(s) = self.served.get(&id) else {
             return;
@@ -167,20 +183,49 @@ impl Agent {
             .collect();
         let clash = self.reasoner.conflict(&goal, &active).and_then(|c| {
             let o = self.served.get(&c.with)?;
-            Some((c.with, o.req.goal.to_string(), o.req.provenance.to_vec()))
+            Some((
+                c.with,
+                o.req.goal.to_string(),
+                o.req.provenance.to_vec(),
+                c.reason,
+            ))
         });
-        if let Some((with, with_goal, provenance)) = clash {
+        if let Some((with, with_goal, provenance, proof)) = clash {
             return self.fail(
                 id,
                 FailureKind::Conflict {
                     with,
                     with_goal,
                     provenance,
+                    proof,
                 },
                 Vec::new(),
             );
         }
+        if self.awaits_model_values(id) {
+            return;
+        }
         self.replan(id);
+    }
+
+    /// Before the first plan: the other agents' variables the tasks and recipes read
+    /// are subscribed to, and the decision waits for their values (`monitor` comes
+    /// back here), so that their pres are evaluated on live values.
+    fn awaits_model_values(&mut self, id: ConstraintId) -> bool {
+        let missing = self.watch_model_reads();
+        let Some(s) = self.served.get_mut(&id) else {
+            return false;
+        };
+        if missing.is_empty() {
+            return false;
+        }
+        for var in missing {
+            if !s.reads.contains(&var) {
+                s.reads.push(var);
+            }
+        }
+        s.standing.set_activity(Activity::AwaitingValues);
+        true
     }
 
     pub(super) fn replan(&mut self, id: ConstraintId) {
@@ -196,13 +241,7 @@ impl Agent {
         match planned {
             Err(no) => {
                 let causes = s.failures.clone();
-                self.fail(
-                    id,
-                    FailureKind::Unsatisfiable {
-                        reasons: no.reasons,
-                    },
-                    causes,
-                )
+                self.fail(id, no.into_kind(), causes)
             }
             Ok(steps) => {
                 let names = steps.iter().map(|st| st.describe(&self.model)).collect();
