@@ -614,7 +614,7 @@ pub enum RuntimeFailure {
     Conflict,
     /// An agent a constraint depends on is down.
     AgentDown,
-    /// No plan, no recipe left, or a planner's budget exhausted.
+    /// No plan, or no recipe left for a task.
     NoPlan,
     /// A recipe ended without its task's post-conditions.
     PostNotReached,
