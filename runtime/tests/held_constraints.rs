@@ -192,7 +192,10 @@ async fn when_every_plan_breaks_a_held_ensure_the_conflict_is_negotiated_naming_
         unreachable!()
     };
     assert_eq!((*with, with_goal.as_str()), (held, "x::a == 1"), "{err}");
-    assert_eq!(proof, "every plan makes the held `x::a == 1` false on the way");
+    assert_eq!(
+        proof,
+        "every plan makes the held `x::a == 1` false on the way"
+    );
     let chain: Vec<&str> = provenance.iter().map(|l| l.agent.as_str()).collect();
     assert_eq!(chain, ["guard", "mission"]);
     assert_eq!(
