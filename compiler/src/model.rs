@@ -317,6 +317,9 @@ pub struct Local {
 pub struct Stmt {
     pub kind: StmtKind,
     pub span: Span,
+    /// `within b`: a `double` in seconds; only on a statement that waits (a `make`, an
+    /// `ensure`, a `wait`, an action call or a recipe call, bare or as a `let` value).
+    pub within: Option<Expr>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -337,6 +340,55 @@ pub enum StmtKind {
     RecipeCall(RecipeId),
     /// `fail(E)`: end the recipe with the agent's error `E`.
     Fail(ErrorId),
+    /// `if (c) { then } else { otherwise }`: `c` read on the values at that point.
+    If {
+        cond: Expr,
+        then: Vec<Stmt>,
+        otherwise: Vec<Stmt>,
+    },
+    /// `while (c) { body }`: `c` read before each iteration.
+    While { cond: Expr, body: Vec<Stmt> },
+    /// `retry (n) { body }`: `n` an `int`, read once.
+    Retry { count: Expr, body: Vec<Stmt> },
+}
+
+impl Stmt {
+    /// The blocks nested in this statement, in order.
+    pub fn blocks(&self) -> Vec<&[Stmt]> {
+        match &self.kind {
+            StmtKind::If {
+                then, otherwise, ..
+            } => vec![then, otherwise],
+            StmtKind::While { body, .. } | StmtKind::Retry { body, .. } => vec![body],
+            _ => Vec::new(),
+        }
+    }
+
+    /// The expressions this statement reads itself (its nested blocks aside), its
+    /// `within` bound included.
+    pub fn exprs(&self) -> Vec<&Expr> {
+        let mut out: Vec<&Expr> = self.within.iter().collect();
+        match &self.kind {
+            StmtKind::Constraint(c) => out.push(&c.cond),
+            StmtKind::Wait(e) | StmtKind::Abort(e) | StmtKind::Call(e) => out.push(e),
+            StmtKind::Let { value, .. } | StmtKind::Set { value, .. } => out.push(value),
+            StmtKind::If { cond, .. }
+            | StmtKind::While { cond, .. }
+            | StmtKind::Retry { count: cond, .. } => out.push(cond),
+            StmtKind::RecipeCall(_) | StmtKind::Fail(_) => {}
+        }
+        out
+    }
+}
+
+/// Calls `f` on every statement of `block` and of the blocks nested in it, outer first.
+pub fn each_stmt<'a>(block: &'a [Stmt], f: &mut impl FnMut(&'a Stmt)) {
+    for stmt in block {
+        f(stmt);
+        for inner in stmt.blocks() {
+            each_stmt(inner, f);
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -401,6 +453,11 @@ pub enum ExprKind {
         function: FunctionId,
         args: Vec<Expr>,
     },
+    /// `point { x = 1.0, ... }`: one value per field, in the struct's declaration order.
+    StructLit {
+        ty: TypeId,
+        fields: Vec<Expr>,
+    },
     ActionCall {
         agent: AgentId,
         action: ActionId,
@@ -415,6 +472,8 @@ pub enum ExprKind {
         agent: AgentId,
         error: ErrorId,
     },
+    /// `roar::timeout`: a failure kind of the runtime, of type `failure`.
+    RuntimeFailure(RuntimeFailure),
     Constraint(Box<Constraint>),
 }
 
@@ -456,6 +515,9 @@ impl Expr {
                     args: b,
                 },
             ) => f == g && all_same(a, b),
+            (K::StructLit { ty: s, fields: a }, K::StructLit { ty: t, fields: b }) => {
+                s == t && all_same(a, b)
+            }
             (
                 K::ActionCall {
                     agent: x,
@@ -514,6 +576,10 @@ impl Expr {
                 function.hash(h);
                 args.iter().for_each(|a| a.hash_meaning(h));
             }
+            K::StructLit { ty, fields } => {
+                ty.hash(h);
+                fields.iter().for_each(|a| a.hash_meaning(h));
+            }
             K::ActionCall {
                 agent,
                 action,
@@ -523,6 +589,7 @@ impl Expr {
                 args.iter().for_each(|a| a.hash_meaning(h));
             }
             K::Failure | K::NoFailure => {}
+            K::RuntimeFailure(kind) => kind.hash(h),
             K::Error { agent, error } => (agent, error).hash(h),
             K::Constraint(c) => {
                 c.kind.hash(h);
@@ -532,6 +599,54 @@ impl Expr {
         }
     }
 }
+
+/// The failure kinds of the runtime that a recipe's `Pre` may test, under the reserved
+/// agent name `roar` (`failure == roar::timeout`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum RuntimeFailure {
+    /// A statement's `within` bound expired.
+    Timeout,
+    /// A constraint was refused for a conflict no negotiation could lift.
+    Conflict,
+    /// An agent a constraint depends on is down.
+    AgentDown,
+    /// No plan, no recipe left, or a planner's budget exhausted.
+    NoPlan,
+    /// A recipe ended without its task's post-conditions.
+    PostNotReached,
+    /// The recipe's code panicked.
+    Panic,
+}
+
+impl RuntimeFailure {
+    pub const ALL: [RuntimeFailure; 6] = [
+        RuntimeFailure::Timeout,
+        RuntimeFailure::Conflict,
+        RuntimeFailure::AgentDown,
+        RuntimeFailure::NoPlan,
+        RuntimeFailure::PostNotReached,
+        RuntimeFailure::Panic,
+    ];
+
+    /// The name after `roar::`.
+    pub fn name(self) -> &'static str {
+        match self {
+            RuntimeFailure::Timeout => "timeout",
+            RuntimeFailure::Conflict => "conflict",
+            RuntimeFailure::AgentDown => "agent_down",
+            RuntimeFailure::NoPlan => "no_plan",
+            RuntimeFailure::PostNotReached => "post_not_reached",
+            RuntimeFailure::Panic => "panic",
+        }
+    }
+
+    pub fn named(name: &str) -> Option<RuntimeFailure> {
+        RuntimeFailure::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
+/// The reserved agent name of the runtime's failure kinds.
+pub const RUNTIME_AGENT: &str = "roar";
 
 fn all_same(a: &[Expr], b: &[Expr]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.same_as(y))

@@ -134,11 +134,15 @@ pub enum FailureKind {
         expected: String,
         found: String,
     },
-    /// The constraint contradicts `with`, which the target holds for `provenance`.
+    /// The constraint contradicts `with`, which the target holds for `provenance`;
+    /// `proof` is the logic engine's why, naming the rules it used and any other held
+    /// constraint that takes part.
     Conflict {
         with: ConstraintId,
         with_goal: String,
         provenance: Vec<ProvenanceLink>,
+        #[serde(default)]
+        proof: String,
     },
     /// An action failed, or the recipe ran `fail(E)`: `error` is `A::E`.
     ActionError {
@@ -147,8 +151,12 @@ pub enum FailureKind {
     AssertionViolated {
         assertion: String,
     },
+    /// After the body, `post` does not hold: an atom of the task's post, or (`recipe`
+    /// names it) one of the recipe's own `Post`.
     PostConditionNotReached {
         post: String,
+        #[serde(default)]
+        recipe: Option<String>,
     },
     /// A constraint the recipe needed failed (the cause says why).
     ConstraintFailed,
@@ -159,6 +167,30 @@ pub enum FailureKind {
     Panic {
         message: String,
     },
+}
+
+impl FailureKind {
+    /// The name a recipe's `Pre` tests this kind by, `roar::timeout` (LANGUAGE.md §7.2);
+    /// `None` for the kinds with names of their own (an action's error `A::E`) or none
+    /// (a constraint that failed is tested by its cause).
+    pub fn runtime_name(&self) -> Option<&'static str> {
+        Some(match self {
+            FailureKind::Timeout => "roar::timeout",
+            FailureKind::Conflict { .. } => "roar::conflict",
+            FailureKind::AgentDown { .. } => "roar::agent_down",
+            FailureKind::Unsatisfiable { .. } => "roar::no_plan",
+            FailureKind::PostConditionNotReached { .. } => "roar::post_not_reached",
+            FailureKind::Panic { .. } => "roar::panic",
+            // A budget that ran out proved nothing (it is not `no_plan`); a name or a
+            // type that is wrong is the goal's mistake, which no recipe recovers from.
+            FailureKind::ActionError { .. }
+            | FailureKind::AssertionViolated { .. }
+            | FailureKind::ConstraintFailed
+            | FailureKind::PlannerBudgetExhausted { .. }
+            | FailureKind::UnknownName { .. }
+            | FailureKind::WrongType { .. } => return None,
+        })
+    }
 }
 
 impl fmt::Display for FailureKind {
@@ -201,18 +233,30 @@ impl fmt::Display for FailureKind {
                 with,
                 with_goal,
                 provenance,
+                proof,
             } => {
                 write!(f, "conflict with {with} `{with_goal}`, held for ")?;
                 let chain: Vec<&str> = provenance.iter().map(|l| l.agent.as_str()).collect();
-                write!(f, "{}", chain.join(" <- "))
+                write!(f, "{}", chain.join(" <- "))?;
+                if !proof.is_empty() {
+                    write!(f, ": {proof}")?;
+                }
+                Ok(())
             }
             FailureKind::ActionError { error } => write!(f, "error {error}"),
             FailureKind::AssertionViolated { assertion } => {
                 write!(f, "assertion violated: `{assertion}`")
             }
-            FailureKind::PostConditionNotReached { post } => {
+            FailureKind::PostConditionNotReached { post, recipe: None } => {
                 write!(f, "post-condition not reached: `{post}`")
             }
+            FailureKind::PostConditionNotReached {
+                post,
+                recipe: Some(recipe),
+            } => write!(
+                f,
+                "post-condition of recipe `{recipe}` not reached: `{post}`"
+            ),
             FailureKind::ConstraintFailed => write!(f, "a constraint it needs failed"),
             FailureKind::AgentDown { agent } => write!(f, "agent `{agent}` is down"),
             FailureKind::Timeout => write!(f, "timeout"),
@@ -319,11 +363,12 @@ impl Failure {
             .collect()
     }
 
-    /// Whether `A::E` (or `E` raised by agent `A`) appears anywhere in the tree.
+    /// Whether `A::E` (or `E` raised by agent `A`), or a kind of the runtime named
+    /// `roar::timeout` and the like, appears anywhere in the tree.
     pub fn mentions_error(&self, error: &str) -> bool {
         self.nodes().iter().any(|n| match &n.kind {
             FailureKind::ActionError { error: e } => e == error,
-            _ => false,
+            kind => kind.runtime_name() == Some(error),
         })
     }
 
@@ -471,6 +516,11 @@ mod tests {
         ctx.push(top);
         assert!(ctx.failure_is(Some("stereo::Overexposed")));
         assert!(!ctx.failure_is(Some("3DPath::Path_not_found")));
+        // The tree's top is unsatisfiable: `roar::no_plan`, and nothing timed out.
+        assert!(ctx.failure_is(Some("roar::no_plan")));
+        assert!(!ctx.failure_is(Some("roar::timeout")));
         assert_eq!(ctx.failing_agents(), vec!["stereo".to_string()]);
+        ctx.push(Failure::new("pos", FailureKind::Timeout));
+        assert!(ctx.failure_is(Some("roar::timeout")));
     }
 }

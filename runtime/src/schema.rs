@@ -220,6 +220,15 @@ impl Checker<'_> {
                 }
             }
             Expr::Failure(_) => Shape::Bool,
+            Expr::Struct(ty, fields) => Shape::Struct(
+                ty.clone(),
+                fields
+                    .iter()
+                    .map(|(name, field)| Ok((name.clone(), self.shape(field)?)))
+                    .collect::<Result<_, FailureKind>>()?,
+            ),
+            // A rule's logic variable stands for any term.
+            Expr::Hole(_) => Shape::Any,
         })
     }
 

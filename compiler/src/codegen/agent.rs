@@ -17,9 +17,11 @@ use crate::model::{
 };
 
 /// Lints that generated expressions may trip because the spec wrote them so
-/// (`init == false`, `x + 0`, `goal == goal`): the code mirrors the spec on purpose.
+/// (`init == false`, `x + 0`, `goal == goal`, `while (true)`): the code mirrors the spec
+/// on purpose.
 fn spec_lints() -> TokenStream {
     quote!(#[allow(
+        while_true,
         clippy::bool_comparison,
         clippy::eq_op,
         clippy::identity_op,
@@ -73,14 +75,32 @@ impl Gen<'_> {
                 }
             }
         };
-        let doc = format!(
-            " The errors of `{}`, as its actions report them.",
-            agent.name
+        // An agent with actions and no error has an uninhabited enum: matching on it is
+        // the whole body (`write_str(match *self {})` would be unreachable code).
+        let (formatter, display) = if spec.is_empty() {
+            (quote!(_f), quote!(match *self {}))
+        } else {
+            (
+                quote!(f),
+                quote!(f.write_str(match *self { #(#name::#variants => #full,)* })),
+            )
+        };
+        let doc = self.doc(
+            &format!(
+                " The errors of `{}`, as its actions report them.",
+                agent.name
+            ),
+            agent.span,
+            &format!("agent `{}`", agent.name),
         );
+        let variant_docs = agent
+            .errors
+            .iter()
+            .map(|e| self.doc("", e.span, &format!("error `{}::{}`", agent.name, e.name)));
         quote! {
-            #[doc = #doc]
+            #doc
             #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-            pub enum #name { #(#variants,)* }
+            pub enum #name { #(#variant_docs #variants,)* }
 
             impl #name {
                 /// The error's name in the spec, without the agent.
@@ -99,8 +119,8 @@ impl Gen<'_> {
             }
 
             impl ::std::fmt::Display for #name {
-                fn fmt(&self, f: &mut ::std::fmt::Formatter<'_>) -> ::std::fmt::Result {
-                    f.write_str(match *self { #(#name::#variants => #full,)* })
+                fn fmt(&self, #formatter: &mut ::std::fmt::Formatter<'_>) -> ::std::fmt::Result {
+                    #display
                 }
             }
 
@@ -124,19 +144,27 @@ impl Gen<'_> {
                 .map(|p| self.rust_type(p.ty))
                 .collect::<Result<Vec<_>, _>>()?;
             let ret = self.rust_type(action.ret)?;
-            let doc = format!(" `{}` of the spec.", action.name);
+            let doc = self.doc(
+                "",
+                action.span,
+                &format!("action `{}` of `{}`", action.name, agent.name),
+            );
             methods.push(quote! {
-                #[doc = #doc]
+                #doc
                 fn #method(&self, #(#params: #types),*)
                     -> impl ::std::future::Future<Output = Result<#ret, #error>> + Send;
             });
         }
-        let doc = format!(
-            " The functional layer of `{}`: its actions, written by you.",
-            agent.name
+        let doc = self.doc(
+            &format!(
+                " The functional layer of `{}`: its actions, written by you.",
+                agent.name
+            ),
+            agent.span,
+            &format!("agent `{}`", agent.name),
         );
         Ok(quote! {
-            #[doc = #doc]
+            #doc
             pub trait #name: Send + Sync + 'static {
                 #(#methods)*
             }
@@ -161,13 +189,13 @@ impl Gen<'_> {
     /// Whether a block calls pure functions (outside terms) and actions.
     fn block_uses(&self, block: &[Stmt]) -> (bool, bool) {
         let (mut domain, mut actions) = (false, false);
-        for stmt in block {
-            let exprs: Vec<&Expr> = match &stmt.kind {
-                StmtKind::Let { value, .. } | StmtKind::Set { value, .. } => vec![value],
-                StmtKind::Call(e) => vec![e],
-                _ => vec![],
+        crate::model::each_stmt(block, &mut |stmt| {
+            // Conditions of constraints and waits are terms: they need no domain.
+            let values = match &stmt.kind {
+                StmtKind::Constraint(_) | StmtKind::Wait(_) => stmt.within.iter().collect(),
+                _ => stmt.exprs(),
             };
-            for e in exprs {
+            for e in values {
                 if let ExprKind::ActionCall { args, .. } = &e.kind {
                     actions = true;
                     domain |= args.iter().any(calls_function);
@@ -175,7 +203,7 @@ impl Gen<'_> {
                     domain |= calls_function(e);
                 }
             }
-        }
+        });
         (domain, actions)
     }
 
@@ -198,7 +226,7 @@ impl Gen<'_> {
                         // An initial value without a value (an overflow, a division by
                         // zero) is the type's default, as if none were written.
                         let (x, default) = (as_result(x), self.default_value(v.ty)?);
-                        quote!(support::constant(|| #x, #default).to_value())
+                        quote!(rt::spec::constant(|| #x, #default).to_value())
                     } else {
                         let x = x.at(Prec::Postfix);
                         quote!(#x.to_value())
@@ -230,6 +258,7 @@ impl Gen<'_> {
         for (r, recipe) in agent.recipes.iter().enumerate() {
             recipes.push(self.recipe_decl(id, r, recipe)?);
         }
+        let rules = self.agent_rules(id)?;
         let uses_domain = self.model_uses_domain(agent);
         let domain_param = if uses_domain {
             quote!(domain: &::std::sync::Arc<impl Domain>,)
@@ -243,17 +272,22 @@ impl Gen<'_> {
             quote!(actions: &::std::sync::Arc<impl #tr>,)
         };
         let lints = spec_lints();
-        let doc = format!(
-            " The static model of `{spec_name}`, its recipes running on your implementations."
+        let doc = self.doc(
+            &format!(
+                " The static model of `{spec_name}`, its recipes running on your implementations."
+            ),
+            agent.span,
+            &format!("agent `{spec_name}`"),
         );
         Ok(quote! {
-            #[doc = #doc]
+            #doc
             #lints
             pub fn #model_fn(#domain_param #actions_param) -> rt::AgentModel {
                 rt::AgentModel::new(#spec_name)
                     #(#vars)*
                     #(#tasks)*
                     #(#recipes)*
+                    #(#rules)*
             }
         })
     }
@@ -367,7 +401,15 @@ impl Gen<'_> {
             id,
             &names.recipes[r],
             &recipe.body,
-            &format!(" The body of recipe `{}`.", recipe.name),
+            &self.doc(
+                " The body of the recipe.",
+                recipe.span,
+                &format!(
+                    "recipe `{}` of `{}`",
+                    recipe.name,
+                    self.model.agent(id).name
+                ),
+            ),
             recipe,
         )?;
         let end = if recipe.end.is_empty() {
@@ -377,7 +419,15 @@ impl Gen<'_> {
                 id,
                 &names.ends[r],
                 &recipe.end,
-                &format!(" The `end` block of recipe `{}`.", recipe.name),
+                &self.doc(
+                    " The `end` block of the recipe.",
+                    recipe.span,
+                    &format!(
+                        "recipe `{}` of `{}`",
+                        recipe.name,
+                        self.model.agent(id).name
+                    ),
+                ),
                 recipe,
             )?
         };
@@ -390,7 +440,7 @@ impl Gen<'_> {
         id: AgentId,
         f: &Ident,
         block: &[Stmt],
-        doc: &str,
+        doc: &TokenStream,
         recipe: &Recipe,
     ) -> Result<TokenStream, CodegenError> {
         let names = &self.names.agents[id.index()];
@@ -417,7 +467,7 @@ impl Gen<'_> {
         }
         let lints = spec_lints();
         Ok(quote! {
-            #[doc = #doc]
+            #doc
             #lints
             async fn #f(#(#params),*) -> Result<(), rt::Failure> {
                 #(#stmts)*
@@ -433,18 +483,23 @@ impl Gen<'_> {
         recipe: &Recipe,
         used: &[crate::model::LocalId],
     ) -> Result<TokenStream, CodegenError> {
+        let bound = match &stmt.within {
+            Some(b) => Some(self.typed(b, Site::Body)?.tokens),
+            None => None,
+        };
+        let bound = bound.as_ref();
         Ok(match &stmt.kind {
             StmtKind::Constraint(c) => {
                 let term = self.term(&c.cond)?;
                 match c.kind {
-                    ConstraintKind::Make => quote!(ctx.make(#term).await?;),
-                    ConstraintKind::Ensure => quote!(ctx.ensure(#term).await?;),
+                    ConstraintKind::Make => awaited_stmt(quote!(ctx.make(#term)), bound),
+                    ConstraintKind::Ensure => awaited_stmt(quote!(ctx.ensure(#term)), bound),
                     ConstraintKind::Assert => quote!(ctx.assert(#term).await?;),
                 }
             }
             StmtKind::Wait(cond) => {
                 let term = self.term(cond)?;
-                quote!(ctx.wait(#term).await?;)
+                awaited_stmt(quote!(ctx.wait(#term)), bound)
             }
             StmtKind::Abort(x) => {
                 let x = self.typed(x, Site::Body)?.tokens;
@@ -457,7 +512,7 @@ impl Gen<'_> {
                 } else {
                     format_ident!("_{}", name.to_string().trim_start_matches("r#"))
                 };
-                let value = self.value(value)?;
+                let value = self.value(value, bound)?;
                 let ty = recipe
                     .locals
                     .get(local.index())
@@ -477,82 +532,214 @@ impl Gen<'_> {
                 };
                 quote!(ctx.set(#name, #value.to_value()).await?;)
             }
-            StmtKind::Call(e) => {
-                let value = self.value(e)?;
-                quote!(#value;)
-            }
+            StmtKind::Call(e) => match &e.kind {
+                ExprKind::ActionCall { .. } => awaited_stmt(self.action_call(e)?, bound),
+                _ => {
+                    let value = self.value(e, None)?;
+                    quote!(#value;)
+                }
+            },
             StmtKind::RecipeCall(r) => {
                 let agent = self.model.agent(id);
                 let name = &agent.recipe(*r).name;
-                quote!(ctx.call_recipe(#name).await?;)
+                match bound {
+                    None => quote!(ctx.call_recipe(#name).await?;),
+                    Some(b) => quote!(ctx.within(#b)?.call_recipe(#name).await?;),
+                }
             }
             StmtKind::Fail(_) => {
                 return Err(CodegenError::internal(
                     "`fail` reached the statement emitter",
                 ));
             }
+            StmtKind::If {
+                cond,
+                then,
+                otherwise,
+            } => {
+                let test = self.typed(cond, Site::Body)?.tokens;
+                // Rust takes no struct literal bare in an `if` condition.
+                let test = if has_exterior_braces(&test) {
+                    quote!((#test))
+                } else {
+                    test
+                };
+                let then = self.nested(id, then, recipe, used)?;
+                match otherwise.as_slice() {
+                    [] => quote!(if #test { #then }),
+                    // `else if`, as written (clippy's `collapsible_else_if`).
+                    [
+                        inner @ Stmt {
+                            kind: StmtKind::If { .. },
+                            ..
+                        },
+                    ] => {
+                        let inner = self.stmt(id, inner, recipe, used)?;
+                        quote!(if #test { #then } else #inner)
+                    }
+                    _ => {
+                        let otherwise = self.nested(id, otherwise, recipe, used)?;
+                        quote!(if #test { #then } else { #otherwise })
+                    }
+                }
+            }
+            StmtKind::While { cond, body } => {
+                let test = self.typed(cond, Site::Body)?.tokens;
+                let test = if has_exterior_braces(&test) {
+                    quote!((#test))
+                } else {
+                    test
+                };
+                let (stmts, failed) = self.nested_parts(id, body, recipe, used)?;
+                // Every iteration ends at the pause and cancel point (none after a
+                // `fail`: the loop never gets there).
+                let end = match failed {
+                    Some(name) => quote!(return Err(ctx.fail(#name));),
+                    None => quote!(ctx.iteration().await?;),
+                };
+                let lp = quote!(while #test { #(#stmts)* #end });
+                match bound {
+                    None => lp,
+                    Some(_) => bounded(lp, bound),
+                }
+            }
+            StmtKind::Retry { count, body } => {
+                let n = self.typed(count, Site::Body)?.tokens;
+                let attempt = self.block_future(id, body, recipe, used)?;
+                bounded(
+                    quote! {
+                        let mut retry = ctx.retry(#n)?;
+                        while let Some(attempt) = retry.next().await? {
+                            let ctx = attempt.context();
+                            retry.settle(attempt.run(#attempt).await)?;
+                        }
+                    },
+                    bound,
+                )
+            }
         })
     }
 
+    /// The statements of a nested block; a `fail` returns the recipe's failure, and
+    /// what follows it in the block is not emitted (it would be dead code).
+    fn nested(
+        &self,
+        id: AgentId,
+        block: &[Stmt],
+        recipe: &Recipe,
+        used: &[crate::model::LocalId],
+    ) -> Result<TokenStream, CodegenError> {
+        let (stmts, failed) = self.nested_parts(id, block, recipe, used)?;
+        let fail = failed.map(|name| quote!(return Err(ctx.fail(#name));));
+        Ok(quote!(#(#stmts)* #fail))
+    }
+
+    /// A nested block as a future of its own, `async { ...; Ok(()) }`: what a loop
+    /// repeats and a bound or a retry runs in a scope; a `fail` ends it with its error.
+    fn block_future(
+        &self,
+        id: AgentId,
+        block: &[Stmt],
+        recipe: &Recipe,
+        used: &[crate::model::LocalId],
+    ) -> Result<TokenStream, CodegenError> {
+        let (stmts, failed) = self.nested_parts(id, block, recipe, used)?;
+        let tail = match failed {
+            Some(name) => quote!(Err::<(), rt::Failure>(ctx.fail(#name))),
+            None => quote!(Ok::<(), rt::Failure>(())),
+        };
+        Ok(quote!(async { #(#stmts)* #tail }))
+    }
+
+    /// The statements of a block up to a `fail`, and the error it fails with.
+    fn nested_parts(
+        &self,
+        id: AgentId,
+        block: &[Stmt],
+        recipe: &Recipe,
+        used: &[crate::model::LocalId],
+    ) -> Result<(Vec<TokenStream>, Option<String>), CodegenError> {
+        let mut out = Vec::new();
+        for stmt in block {
+            if let StmtKind::Fail(error) = &stmt.kind {
+                let name = self.model.agent(id).errors[error.index()].name.clone();
+                return Ok((out, Some(name)));
+            }
+            out.push(self.stmt(id, stmt, recipe, used)?);
+        }
+        Ok((out, None))
+    }
+
     /// The value of a `let` or a call statement: a constraint, an action call or a
-    /// pure expression.
-    fn value(&self, e: &Expr) -> Result<TokenStream, CodegenError> {
+    /// pure expression; `bound`: its `within`.
+    fn value(&self, e: &Expr, bound: Option<&TokenStream>) -> Result<TokenStream, CodegenError> {
         Ok(match &e.kind {
             ExprKind::Constraint(c) => {
                 let term = self.term(&c.cond)?;
                 match c.kind {
-                    ConstraintKind::Make => quote!(ctx.make(#term).await.is_ok()),
-                    ConstraintKind::Ensure => quote!(ctx.ensure(#term).await?),
+                    ConstraintKind::Make => {
+                        awaited(quote!(ctx.make(#term)), bound, quote!(.is_ok()))
+                    }
+                    ConstraintKind::Ensure => awaited(quote!(ctx.ensure(#term)), bound, quote!(?)),
                     ConstraintKind::Assert => quote!(ctx.assert(#term).await?),
                 }
             }
-            ExprKind::ActionCall {
-                agent,
-                action,
-                args,
-            } => {
-                let method = &self.names.agents[agent.index()].actions[action.index()];
-                let args = args
-                    .iter()
-                    .map(|a| self.typed(a, Site::Body).map(|x| x.tokens))
-                    .collect::<Result<Vec<_>, _>>()?;
-                quote!(ctx.action(actions.#method(#(#args),*)).await?)
-            }
+            ExprKind::ActionCall { .. } => awaited(self.action_call(e)?, bound, quote!(?)),
             _ => self.typed(e, Site::Body)?.tokens,
         })
     }
 
+    /// `ctx.action(actions.f(args))`, the future of an action call.
+    fn action_call(&self, e: &Expr) -> Result<TokenStream, CodegenError> {
+        let ExprKind::ActionCall {
+            agent,
+            action,
+            args,
+        } = &e.kind
+        else {
+            return Err(CodegenError::internal("not an action call"));
+        };
+        let method = &self.names.agents[agent.index()].actions[action.index()];
+        let args = args
+            .iter()
+            .map(|a| self.typed(a, Site::Body).map(|x| x.tokens))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(quote!(ctx.action(actions.#method(#(#args),*))))
+    }
+
+    /// `Agents`, `Implementations` (the user's implementations by name: a missing one
+    /// does not compile, and no argument order is to be remembered) and `agents`.
     pub(super) fn constructor(&self) -> Result<TokenStream, CodegenError> {
-        let mut params = Vec::new();
+        let domain_impl = &self.names.domain_impl;
+        let mut params = vec![domain_impl.clone()];
+        let mut generics = vec![quote!(#domain_impl: Domain)];
+        let mut fields = Vec::new();
+        let mut bindings = vec![quote!(domain)];
         let mut arcs = Vec::new();
         let mut models = Vec::new();
-        let mut any_domain = !self.model.functions.is_empty();
         for (i, agent) in self.model.agents.iter().enumerate() {
             let names = &self.names.agents[i];
             let model_fn = &names.model_fn;
             let mut args = Vec::new();
             if self.model_uses_domain(agent) {
-                any_domain = true;
                 args.push(quote!(&domain));
             }
             if !agent.actions.is_empty() {
-                let (param, tr) = (&names.param, &names.actions_trait);
-                params.push(quote!(#param: impl #tr));
+                let (param, tr, ty) = (&names.param, &names.actions_trait, &names.impl_type);
+                params.push(ty.clone());
+                generics.push(quote!(#ty: #tr));
+                let doc = self.doc(
+                    &format!(" The actions of `{}` ([`{tr}`]).", agent.name),
+                    agent.span,
+                    &format!("agent `{}`", agent.name),
+                );
+                fields.push(quote!(#doc pub #param: #ty));
+                bindings.push(quote!(#param));
                 arcs.push(quote!(let #param = ::std::sync::Arc::new(#param);));
                 args.push(quote!(&#param));
             }
             models.push(quote!(#model_fn(#(#args),*)));
         }
-        let domain_param = if any_domain {
-            quote!(domain)
-        } else {
-            quote!(_domain)
-        };
-        let domain_arc = if any_domain {
-            quote!(let domain = ::std::sync::Arc::new(domain);)
-        } else {
-            quote!(let domain = ::std::sync::Arc::new(_domain);)
-        };
         Ok(quote! {
             /// The agents of the spec set with their models, ready to be spawned.
             pub struct Agents {
@@ -573,10 +760,21 @@ impl Gen<'_> {
                 }
             }
 
-            /// The agents of the spec set over your domain and your actions.
-            #[allow(clippy::too_many_arguments)]
-            pub fn agents(#domain_param: impl Domain, #(#params),*) -> Agents {
-                #domain_arc
+            /// Your functional layer, by name: the logic domain's pure functions and the
+            /// actions of every agent that has some. Every field must be given, so a
+            /// missing implementation does not compile.
+            pub struct Implementations<#(#generics),*> {
+                /// The pure functions of the logic domain ([`Domain`]).
+                pub domain: #domain_impl,
+                #(#fields,)*
+            }
+
+            /// The agents of the spec set over your implementations.
+            pub fn agents<#(#generics),*>(
+                implementations: Implementations<#(#params),*>,
+            ) -> Agents {
+                let Implementations { #(#bindings),* } = implementations;
+                let domain = ::std::sync::Arc::new(domain);
                 #(#arcs)*
                 Agents {
                     domain: runtime_domain(&domain),
@@ -585,6 +783,58 @@ impl Gen<'_> {
             }
         })
     }
+}
+
+/// A statement's future awaited, then `rest` (`?`, `.is_ok()`): as is, or under its
+/// `within` bound, in a block of its own where `ctx` is the bounded statement's context
+/// (the bound is read first, on the recipe's context).
+fn awaited(fut: TokenStream, bound: Option<&TokenStream>, rest: TokenStream) -> TokenStream {
+    match bound {
+        None => quote!(#fut.await #rest),
+        Some(b) => quote!({
+            let within = ctx.within(#b)?;
+            let ctx = within.context();
+            within.run(#fut).await #rest
+        }),
+    }
+}
+
+/// A statement's future awaited, its failure the body's: `fut.await?;`, or under its
+/// `within` bound as [`awaited`] does, its value dropped.
+fn awaited_stmt(fut: TokenStream, bound: Option<&TokenStream>) -> TokenStream {
+    match bound {
+        None => quote!(#fut.await?;),
+        Some(b) => quote!({
+            let within = ctx.within(#b)?;
+            let ctx = within.context();
+            within.run(#fut).await?;
+        }),
+    }
+}
+
+/// A loop as a statement: in a block of its own, or under its `within` bound, as a
+/// future in the bound's scope.
+fn bounded(stmt: TokenStream, bound: Option<&TokenStream>) -> TokenStream {
+    match bound {
+        None => quote!({ #stmt }),
+        Some(b) => quote!({
+            let within = ctx.within(#b)?;
+            let ctx = within.context();
+            within.run(async {
+                #stmt
+                Ok::<(), rt::Failure>(())
+            })
+            .await?;
+        }),
+    }
+}
+
+/// Whether Rust tokens hold a braced group outside any parentheses: a struct literal
+/// that an `if` condition must parenthesise (and only then: rustc's `unused_parens`).
+fn has_exterior_braces(tokens: &TokenStream) -> bool {
+    tokens.clone().into_iter().any(|tree| {
+        matches!(tree, proc_macro2::TokenTree::Group(g) if g.delimiter() == proc_macro2::Delimiter::Brace)
+    })
 }
 
 /// Whether a condition tests the special variable `failure`.
@@ -608,21 +858,18 @@ fn used_locals(block: &[Stmt]) -> Vec<crate::model::LocalId> {
                 walk(lhs, out);
                 walk(rhs, out);
             }
-            ExprKind::Call { args, .. } | ExprKind::ActionCall { args, .. } => {
-                args.iter().for_each(|a| walk(a, out))
-            }
+            ExprKind::Call { args, .. }
+            | ExprKind::ActionCall { args, .. }
+            | ExprKind::StructLit { fields: args, .. } => args.iter().for_each(|a| walk(a, out)),
             ExprKind::Constraint(c) => walk(&c.cond, out),
             _ => {}
         }
     }
     let mut out = Vec::new();
-    for stmt in block {
-        match &stmt.kind {
-            StmtKind::Constraint(c) => walk(&c.cond, &mut out),
-            StmtKind::Wait(e) | StmtKind::Abort(e) | StmtKind::Call(e) => walk(e, &mut out),
-            StmtKind::Let { value, .. } | StmtKind::Set { value, .. } => walk(value, &mut out),
-            StmtKind::RecipeCall(_) | StmtKind::Fail(_) => {}
+    crate::model::each_stmt(block, &mut |stmt| {
+        for e in stmt.exprs() {
+            walk(e, &mut out);
         }
-    }
+    });
     out
 }

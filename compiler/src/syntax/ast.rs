@@ -246,6 +246,16 @@ pub struct Block {
 pub struct Stmt {
     pub kind: StmtKind,
     pub span: Span,
+    /// `within b`: the bound in seconds, and the span of `within b`. The parser takes
+    /// it after any statement; the checker says which statements can take one.
+    pub within: Option<Within>,
+}
+
+/// `within b` after a statement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Within {
+    pub bound: Expr,
+    pub span: Span,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -263,6 +273,17 @@ pub enum StmtKind {
     Set { target: Path, value: Expr },
     /// `fail(E)` or `fail(A::E)`.
     Fail(Path),
+    /// `if (c) { ... } else { ... }`; `else if` is an `If` alone in `otherwise`, and a
+    /// missing `else` an empty one.
+    If {
+        cond: Expr,
+        then: Vec<Stmt>,
+        otherwise: Vec<Stmt>,
+    },
+    /// `while (c) { ... }`.
+    While { cond: Expr, body: Vec<Stmt> },
+    /// `retry (n) { ... }`.
+    Retry { count: Expr, body: Vec<Stmt> },
     /// Input the parser could not make sense of (already reported).
     Error,
 }
@@ -316,6 +337,14 @@ pub enum ExprKind {
         op_span: Span,
         lhs: Box<Expr>,
         rhs: Box<Expr>,
+    },
+    /// `point { x = 1.0, y = 2.0, z = 0.0 }`: a struct value, its fields as written
+    /// (`names[i] = values[i]`, in the order written; the checker matches them to the
+    /// struct's fields).
+    StructLit {
+        ty: Ident,
+        names: Vec<Ident>,
+        values: Vec<Expr>,
     },
     /// `make(p)`, `ensure(p)`, `wait(p)`, `assert(p)`: expressions, because
     /// `let ok = make(p)` and `let id = ensure(p)` are legal.
@@ -393,6 +422,7 @@ impl ExprKind {
             ExprKind::Primitive { arg, .. } => (Some(arg), None, &[]),
             ExprKind::Binary { lhs, rhs, .. } => (Some(lhs), Some(rhs), &[]),
             ExprKind::Call { args, .. } => (None, None, args),
+            ExprKind::StructLit { values, .. } => (None, None, values),
             ExprKind::Bool(_)
             | ExprKind::Int(_)
             | ExprKind::Double(_)

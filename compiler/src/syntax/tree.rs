@@ -107,7 +107,18 @@ impl<'s> ParseState<'s> {
         Box::new(Stmt {
             kind,
             span: self.span(start, end),
+            within: None,
         })
+    }
+
+    /// `s within b`: the statement spans its bound too.
+    pub fn within(&self, mut stmt: Box<Stmt>, bound: Expr, start: usize, end: usize) -> Box<Stmt> {
+        stmt.span = self.span(stmt.span.start as usize, end);
+        stmt.within = Some(Within {
+            bound,
+            span: self.span(start, end),
+        });
+        stmt
     }
 
     pub fn block(&self, stmts: Vec<Stmt>, start: usize, end: usize) -> Box<Block> {
@@ -184,6 +195,18 @@ impl<'s> ParseState<'s> {
         // Dropping `kind` here is shallow: its children are at most MAX_EXPR_DEPTH deep.
         drop(kind);
         Box::new(Expr::too_deep(span))
+    }
+
+    /// `point { x = 1.0, ... }`: the fields as written, checked by the checker.
+    pub fn struct_literal(
+        &mut self,
+        ty: Ident,
+        fields: Vec<(Ident, Box<Expr>)>,
+        start: usize,
+        end: usize,
+    ) -> Box<Expr> {
+        let (names, values) = fields.into_iter().map(|(n, v)| (n, *v)).unzip();
+        self.expr(ExprKind::StructLit { ty, names, values }, start, end)
     }
 
     pub fn call(&mut self, callee: Path, args: Vec<Expr>, start: usize, end: usize) -> Box<Expr> {

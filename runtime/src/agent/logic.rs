@@ -184,20 +184,49 @@ impl Agent {
             .collect();
         let clash = self.reasoner.conflict(&goal, &active).and_then(|c| {
             let o = self.served.get(&c.with)?;
-            Some((c.with, o.req.goal.to_string(), o.req.provenance.to_vec()))
+            Some((
+                c.with,
+                o.req.goal.to_string(),
+                o.req.provenance.to_vec(),
+                c.reason,
+            ))
         });
-        if let Some((with, with_goal, provenance)) = clash {
+        if let Some((with, with_goal, provenance, proof)) = clash {
             return self.fail(
                 id,
                 FailureKind::Conflict {
                     with,
                     with_goal,
                     provenance,
+                    proof,
                 },
                 Vec::new(),
             );
         }
+        if self.awaits_model_values(id) {
+            return;
+        }
         self.replan(id);
+    }
+
+    /// Before the first plan: the other agents' variables the tasks and recipes read
+    /// are subscribed to, and the decision waits for their values (`monitor` comes
+    /// back here), so that their pres are evaluated on live values.
+    fn awaits_model_values(&mut self, id: ConstraintId) -> bool {
+        let missing = self.watch_model_reads();
+        let Some(s) = self.served.get_mut(&id) else {
+            return false;
+        };
+        if missing.is_empty() {
+            return false;
+        }
+        for var in missing {
+            if !s.reads.contains(&var) {
+                s.reads.push(var);
+            }
+        }
+        s.standing.set_activity(Activity::AwaitingValues);
+        true
     }
 
     pub(super) fn replan(&mut self, id: ConstraintId) {
@@ -250,13 +279,15 @@ impl Agent {
             .collect()
     }
 
-    /// A conflict with the served constraint `with`, carrying its provenance (§5).
+    /// A conflict with the held constraint `with`, which every plan would make false,
+    /// carrying its provenance (§5).
     fn conflict_with(&self, with: ConstraintId) -> Option<FailureKind> {
         let o = self.served.get(&with)?;
         Some(FailureKind::Conflict {
             with,
             with_goal: o.req.goal.to_string(),
             provenance: o.req.provenance.to_vec(),
+            proof: "every plan would make it false".to_string(),
         })
     }
 
