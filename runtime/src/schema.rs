@@ -148,8 +148,8 @@ impl Checker<'_> {
             Expr::Const(v) => Shape::of(v),
             Expr::Var(r) => self.var(r)?,
             Expr::Call(f, args) => {
-                if !self.domain.names().iter().any(|n| **n == **f) {
-                    let names = self.domain.names();
+                let names = self.domain.names();
+                if !names.iter().any(|n| **n == **f) {
                     return Err(unknown(
                         NameKind::Function,
                         f.to_string(),
