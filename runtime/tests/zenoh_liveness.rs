@@ -148,7 +148,7 @@ async fn the_missions_make_on_an_agent_whose_process_leaves_fails_with_agent_dow
         .await
         .expect_err("nobody runs slow any more");
     assert!(
-        matches!(&err.kind, FailureKind::Unsatisfiable { reasons } if reasons[0].contains("no agent `slow`")),
+        matches!(&err.kind, FailureKind::UnknownName { name, .. } if name == "slow"),
         "{err}"
     );
 }

@@ -126,7 +126,7 @@ async fn a_goal_on_an_agent_nobody_runs_fails_at_once() {
         .make(eq(var("lidar", "on"), val(true)))
         .await
         .expect_err("no such agent");
-    assert!(err.to_string().contains("no agent `lidar`"), "{err}");
+    assert!(err.to_string().contains("unknown agent `lidar`"), "{err}");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
