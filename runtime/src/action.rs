@@ -235,10 +235,13 @@ impl ActionContext {
     }
 }
 
+/// Hands one `set` (variable, value) to where the agent runs.
+type Relay = Box<dyn Fn(&str, &Value) + Send + Sync>;
+
 /// The variables of a call run away from its agent.
 struct Relayed {
     values: Mutex<BTreeMap<String, Value>>,
-    relay: Box<dyn Fn(&str, &Value) + Send + Sync>,
+    relay: Relay,
 }
 
 impl AgentVariables for Relayed {

@@ -78,11 +78,14 @@ async fn remote(
     forwarder.call(call, ctx).await.map_err(|e| e.to_string())
 }
 
+/// A call as the server received it: agent, calling recipe, the level it carried.
+type SentCall = (String, Option<String>, Option<Value>);
+
 /// What the serving side saw: each call's agent, recipe and the level it was sent, and
 /// how each `hum` ended.
 #[derive(Clone, Default)]
 struct Seen {
-    calls: Arc<Mutex<Vec<(String, Option<String>, Option<Value>)>>>,
+    calls: Arc<Mutex<Vec<SentCall>>>,
     hums: Arc<Mutex<Vec<CallState>>>,
 }
 
