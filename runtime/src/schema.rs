@@ -137,6 +137,16 @@ pub(crate) fn check(goal: &Expr, names: &dyn Names, domain: &Domain) -> Result<(
     expect(goal, &shape, &Shape::Bool, "a condition")
 }
 
+/// Checks that `var` names a variable of an agent that exists (for a remote agent,
+/// that the agent exists): what a read refuses at once, with the nearest name.
+pub(crate) fn check_var(
+    var: &VarRef,
+    names: &dyn Names,
+    domain: &Domain,
+) -> Result<(), FailureKind> {
+    Checker { names, domain }.var(var).map(|_| ())
+}
+
 struct Checker<'a> {
     names: &'a dyn Names,
     domain: &'a Domain,

@@ -215,7 +215,18 @@ impl System {
         out
     }
 
-    /// The current value of a readable or controllable variable.
+    /// `get`: the current value of `var`, refused at once when it names no agent or no
+    /// variable of its agent, with the nearest name as for a goal
+    /// ([`FailureKind::UnknownName`]); `Ok(None)`
+    /// while the value is not known yet, or when a remote agent does not answer in time.
+    pub async fn get(&self, var: &VarRef) -> Result<Option<Value>, Failure> {
+        schema::check_var(var, &*self.directory, &self.directory.domain)
+            .map_err(|kind| Failure::new(MISSION, kind))?;
+        Ok(self.value(var).await)
+    }
+
+    /// The current value of a readable or controllable variable (`None` for a name that
+    /// does not exist, too: [`System::get`] tells the two apart).
     pub async fn value(&self, var: &VarRef) -> Option<Value> {
         let (inbox, limit) = match self.directory.local_inbox(&var.agent) {
             Some(local) => (local, None),

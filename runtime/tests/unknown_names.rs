@@ -11,7 +11,7 @@ use std::time::Duration;
 use roar_runtime::expr::build::*;
 use roar_runtime::{
     AgentModel, Domain, Event, Expr, Failure, FailureKind, NameKind, RecipeContext, RecipeDecl,
-    System, TaskDecl, Value, recipe,
+    System, TaskDecl, Value, VarRef, recipe,
 };
 use support::*;
 
@@ -98,6 +98,31 @@ async fn an_unknown_agent_is_refused_with_the_nearest_name() {
     // A third agent read by the goal, not only its target.
     let err = refused(&system, eq(var("arm", "stage"), var("conveyor", "stage"))).await;
     assert_eq!(err.kind, unknown(NameKind::Agent, "conveyor", None));
+    nothing_left(&system).await;
+}
+
+#[tokio::test(start_paused = true)]
+async fn a_get_of_an_unknown_agent_or_variable_is_refused_with_the_nearest_name() {
+    let system = System::new(Domain::new());
+    system.spawn(arm()).expect("valid model");
+    let start = tokio::time::Instant::now();
+    let err = system
+        .get(&VarRef::new("arm", "holdng"))
+        .await
+        .expect_err("no such variable");
+    assert_eq!(
+        err.kind,
+        unknown(NameKind::Variable, "arm::holdng", Some("arm::holding")),
+        "{err}"
+    );
+    let err = system
+        .get(&VarRef::new("armm", "holding"))
+        .await
+        .expect_err("no such agent");
+    assert_eq!(err.kind, unknown(NameKind::Agent, "armm", Some("arm")));
+    assert_eq!(start.elapsed(), Duration::ZERO, "answered at once");
+    let known = system.get(&VarRef::new("arm", "holding")).await;
+    assert_eq!(known.expect("a variable of arm"), Some(Value::Bool(false)));
     nothing_left(&system).await;
 }
 

@@ -1,7 +1,7 @@
 //! The Rust names generated for each spec item, for `roarc build --list`: what a user
 //! writes in their crate without opening the generated file.
 //!
-//! It reads the same [`Names`] the generator emits, decided once for the whole module,
+//! It reads the same `Names` the generator emits, decided once for the whole module,
 //! so the list cannot drift from the code.
 
 use super::Names;

@@ -38,9 +38,9 @@
 //! - **Constraint ids stay unique across processes**: on connect, a system's ids move
 //!   to a range of their own (`node tag << 40`), the tag derived from the Zenoh id.
 //! - **The action link shares it.** An agent whose functional layer lives in another
-//!   process calls its actions over the same session: [`Link::forward_actions`] on the
+//!   process calls its actions over the same session: `Link::forward_actions` on the
 //!   caller's side (the generated `Forwarded` actions' forwarder),
-//!   [`Link::serve_actions`] where the actions run. Its messages are a payload of
+//!   `Link::serve_actions` where the actions run. Its messages are a payload of
 //!   their own in the same envelope (`wire::ActionMsg`), under
 //!   `roar/<system>/actions/` (`serve/<agent>`, `caller/<node>`, and the liveliness
 //!   tokens `alive/serve/<agent>`, `alive/caller/<node>`); its tasks are the link's.
