@@ -14,9 +14,8 @@ fn action_errors(failure: &Failure, out: &mut Vec<String>) {
     }
 }
 
-#[tokio::test(start_paused = true)]
-async fn the_nominal_order_brings_the_tote_to_the_dock_after_a_negotiation_for_the_mast() {
-    let outcome = mission::run(Scenario::Nominal).await;
+/// The order completed with the tote at the dock.
+fn assert_delivered(outcome: &mission::Outcome) {
     assert!(
         outcome.result.is_ok(),
         "{:?}\n{}",
@@ -24,6 +23,12 @@ async fn the_nominal_order_brings_the_tote_to_the_dock_after_a_negotiation_for_t
         outcome.timeline
     );
     assert_eq!(outcome.delivered, [TOTE]);
+}
+
+#[tokio::test(start_paused = true)]
+async fn the_nominal_order_brings_the_tote_to_the_dock_after_a_negotiation_for_the_mast() {
+    let outcome = mission::run(Scenario::Nominal).await;
+    assert_delivered(&outcome);
     // The fork needed the mast the driving rail kept stowed: the rail gave it up by
     // switching to holding still with the mast up, and the pick went on.
     assert!(
@@ -44,13 +49,7 @@ async fn the_nominal_order_brings_the_tote_to_the_dock_after_a_negotiation_for_t
 #[tokio::test(start_paused = true)]
 async fn an_obstacle_in_the_aisle_is_passed_at_walking_pace_and_the_order_completes() {
     let outcome = mission::run(Scenario::Obstacle).await;
-    assert!(
-        outcome.result.is_ok(),
-        "{:?}\n{}",
-        outcome.result,
-        outcome.timeline
-    );
-    assert_eq!(outcome.delivered, [TOTE]);
+    assert_delivered(&outcome);
     assert!(
         outcome.timeline.contains("rail::Obstacle"),
         "the obstacle is in the record:\n{}",
