@@ -482,6 +482,36 @@ pub enum ExprKind {
 }
 
 impl Expr {
+    /// Calls `f` on this expression and every expression inside it, parents first and
+    /// left to right: the one walk that analyses which only look for a kind of node
+    /// (variables, locals, functions) are written over.
+    pub fn walk<'e>(&'e self, f: &mut impl FnMut(&'e Expr)) {
+        f(self);
+        match &self.kind {
+            ExprKind::Field { base, .. } => base.walk(f),
+            ExprKind::Unary { operand, .. } => operand.walk(f),
+            ExprKind::Binary { lhs, rhs, .. } => {
+                lhs.walk(f);
+                rhs.walk(f);
+            }
+            ExprKind::Call { args, .. }
+            | ExprKind::ActionCall { args, .. }
+            | ExprKind::StructLit { fields: args, .. } => args.iter().for_each(|a| a.walk(f)),
+            ExprKind::Constraint(c) => c.cond.walk(f),
+            ExprKind::Bool(_)
+            | ExprKind::Int(_)
+            | ExprKind::Double(_)
+            | ExprKind::Str(_)
+            | ExprKind::Local(_)
+            | ExprKind::Var { .. }
+            | ExprKind::EnumValue { .. }
+            | ExprKind::Failure
+            | ExprKind::NoFailure
+            | ExprKind::Error { .. }
+            | ExprKind::RuntimeFailure(_) => {}
+        }
+    }
+
     /// Equality of meaning, spans aside: the test by which a task's post "appears among"
     /// a recipe's `Post`. Doubles compare by bits, so `0.5` equals `0.5` and nothing else.
     pub fn same_as(&self, other: &Expr) -> bool {

@@ -42,31 +42,11 @@ pub(super) struct Conditions {
 
 /// Calls `f` on every agent whose variable `e` names, left to right.
 pub(super) fn named_agents(e: &Expr, f: &mut impl FnMut(AgentId)) {
-    match &e.kind {
-        ExprKind::Var { agent, .. } => f(*agent),
-        ExprKind::Field { base, .. } => named_agents(base, f),
-        ExprKind::Unary { operand, .. } => named_agents(operand, f),
-        ExprKind::Binary { lhs, rhs, .. } => {
-            named_agents(lhs, f);
-            named_agents(rhs, f);
+    e.walk(&mut |sub| {
+        if let ExprKind::Var { agent, .. } = &sub.kind {
+            f(*agent);
         }
-        ExprKind::Call { args, .. }
-        | ExprKind::ActionCall { args, .. }
-        | ExprKind::StructLit { fields: args, .. } => {
-            args.iter().for_each(|a| named_agents(a, f));
-        }
-        ExprKind::Constraint(c) => named_agents(&c.cond, f),
-        ExprKind::Bool(_)
-        | ExprKind::Int(_)
-        | ExprKind::Double(_)
-        | ExprKind::Str(_)
-        | ExprKind::Local(_)
-        | ExprKind::EnumValue { .. }
-        | ExprKind::Failure
-        | ExprKind::NoFailure
-        | ExprKind::Error { .. }
-        | ExprKind::RuntimeFailure(_) => {}
-    }
+    });
 }
 
 /// What a recipe's statements accumulate.

@@ -925,26 +925,14 @@ fn uses_failure(e: &Expr) -> bool {
 
 /// The locals a block reads.
 fn used_locals(block: &[Stmt]) -> Vec<crate::model::LocalId> {
-    fn walk(e: &Expr, out: &mut Vec<crate::model::LocalId>) {
-        match &e.kind {
-            ExprKind::Local(l) => out.push(*l),
-            ExprKind::Field { base, .. } => walk(base, out),
-            ExprKind::Unary { operand, .. } => walk(operand, out),
-            ExprKind::Binary { lhs, rhs, .. } => {
-                walk(lhs, out);
-                walk(rhs, out);
-            }
-            ExprKind::Call { args, .. }
-            | ExprKind::ActionCall { args, .. }
-            | ExprKind::StructLit { fields: args, .. } => args.iter().for_each(|a| walk(a, out)),
-            ExprKind::Constraint(c) => walk(&c.cond, out),
-            _ => {}
-        }
-    }
     let mut out = Vec::new();
     crate::model::each_stmt(block, &mut |stmt| {
         for e in stmt.exprs() {
-            walk(e, &mut out);
+            e.walk(&mut |sub| {
+                if let ExprKind::Local(l) = &sub.kind {
+                    out.push(*l);
+                }
+            });
         }
     });
     out

@@ -26,34 +26,15 @@ enum Name {
 }
 
 fn names(e: &Expr, out: &mut BTreeSet<Name>) {
-    match &e.kind {
+    e.walk(&mut |sub| match &sub.kind {
         ExprKind::Var { agent, var } => {
             out.insert(Name::Var(*agent, *var));
         }
-        ExprKind::Call { function, args } => {
+        ExprKind::Call { function, .. } => {
             out.insert(Name::Function(*function));
-            args.iter().for_each(|a| names(a, out));
         }
-        ExprKind::ActionCall { args, .. } => args.iter().for_each(|a| names(a, out)),
-        ExprKind::Field { base, .. } => names(base, out),
-        ExprKind::Unary { operand, .. } => names(operand, out),
-        ExprKind::Binary { lhs, rhs, .. } => {
-            names(lhs, out);
-            names(rhs, out);
-        }
-        ExprKind::Constraint(c) => names(&c.cond, out),
-        ExprKind::StructLit { fields, .. } => fields.iter().for_each(|f| names(f, out)),
-        ExprKind::Bool(_)
-        | ExprKind::Int(_)
-        | ExprKind::Double(_)
-        | ExprKind::Str(_)
-        | ExprKind::Local(_)
-        | ExprKind::EnumValue { .. }
-        | ExprKind::Failure
-        | ExprKind::NoFailure
-        | ExprKind::RuntimeFailure(_)
-        | ExprKind::Error { .. } => {}
-    }
+        _ => {}
+    });
 }
 
 impl Gen<'_> {
