@@ -384,6 +384,17 @@ mod tests {
         super::decode(bytes, limit)
     }
 
+    /// Each message in the envelope this node sends it in.
+    fn enveloped<P>(msgs: impl IntoIterator<Item = P>) -> Vec<Envelope<P>> {
+        msgs.into_iter()
+            .map(|msg| Envelope {
+                v: WIRE_VERSION,
+                from: node(),
+                msg,
+            })
+            .collect()
+    }
+
     fn node() -> String {
         "a1b2c3".to_string()
     }
@@ -442,13 +453,7 @@ mod tests {
                 },
             },
         ];
-        msgs.into_iter()
-            .map(|msg| Envelope {
-                v: WIRE_VERSION,
-                from: node(),
-                msg,
-            })
-            .collect()
+        enveloped(msgs)
     }
 
     #[test]
@@ -558,7 +563,7 @@ mod tests {
 
     fn action_samples() -> Vec<Envelope<ActionMsg>> {
         let call = ActionCall::new("arm", "reach", vec![Value::Double(0.5)]);
-        [
+        let msgs = [
             ActionMsg::Call {
                 id: 1,
                 call,
@@ -579,14 +584,8 @@ mod tests {
                 id: 1,
                 result: Err(ActionFailure::Spec("Blocked".into())),
             },
-        ]
-        .into_iter()
-        .map(|msg| Envelope {
-            v: WIRE_VERSION,
-            from: node(),
-            msg,
-        })
-        .collect()
+        ];
+        enveloped(msgs)
     }
 
     #[test]
