@@ -416,19 +416,25 @@ impl RecipeContext {
     /// A term that names what does not exist is refused where it is made, before
     /// anything is sent or watched (docs/DESIGN.md, §3.1 step 0).
     fn checked(&self, term: &Expr) -> Result<(), Failure> {
-        let directory = &*self.inner.directory;
-        schema::check(term, directory, &directory.domain).map_err(|kind| self.failure(kind))
+        self.checked_sent(term).map(|_| ())
+    }
+
+    /// [`Self::checked`] for a goal this recipe sends, and the agents it names.
+    fn checked_sent(&self, goal: &Expr) -> Result<schema::Named, Failure> {
+        let i = &*self.inner;
+        schema::check_sent(goal, &i.agent, &*i.directory, &i.directory.domain)
+            .map_err(|kind| self.failure(kind))
     }
 
     async fn post(&self, kind: ConstraintKind, goal: Expr) -> Result<ConstraintId, Failure> {
         self.gated().await?;
-        self.checked(&goal)?;
+        let named = self.checked_sent(&goal)?;
         // LANGUAGE.md §8: the sender's variables are snapshotted and the target's stay
         // symbolic. A sub-goal of the agent itself (no other agent named) has the sender
         // as its target, so its own variables are what it reasons about: no snapshot.
         let agent = &self.inner.agent;
-        let target = goal.target(agent);
-        let goal = if target.is_some() && goal.mentions(agent) {
+        let target = named.target;
+        let goal = if target.is_some() && named.reads_sender {
             goal.snapshot(agent, &*self.inner.view.borrow())
                 .map_err(|e| self.eval_failure(e))?
         } else {

@@ -22,7 +22,7 @@ use crate::constraint::ConstraintId;
 use crate::expr::Domain;
 use crate::mailbox::{AgentName, Inbox};
 use crate::record::Recorder;
-use crate::schema::{Known, Names, Schema};
+use crate::schema::{Names, Schema, Schemas};
 
 /// The remote half of the directory: agents of other processes by name, and the hooks
 /// by which the transport follows the local half.
@@ -40,8 +40,10 @@ pub(crate) trait RemoteAgents: Send + Sync {
 /// Who is where in one system, and what its agents share.
 pub(crate) struct Directory {
     local: Mutex<BTreeMap<AgentName, Inbox>>,
-    /// The variables of the local agents, what a term may name of them.
-    schemas: Mutex<BTreeMap<AgentName, Arc<Schema>>>,
+    /// The variables of the local agents, what a term may name of them. Copied on
+    /// write: agents come and go rarely, and every term checked takes one snapshot
+    /// (one lock, one count) instead of a lock and a count per variable it names.
+    schemas: Mutex<Arc<Schemas>>,
     remote: Mutex<Option<Arc<dyn RemoteAgents>>>,
     next_id: AtomicU64,
     /// Added to every id: a range of its own per process once connected.
@@ -99,7 +101,7 @@ impl Directory {
                 return false;
             }
             local.insert(inbox.name.clone(), inbox.clone());
-            self.schemas().insert(inbox.name.clone(), Arc::new(schema));
+            Arc::make_mut(&mut self.schemas()).insert(inbox.name.clone(), Arc::new(schema));
         }
         // Outside the lock: the transport may look names up while it declares.
         if let Some(remote) = self.remote() {
@@ -110,7 +112,7 @@ impl Directory {
 
     /// Removes a local agent; its inbox if it was there.
     pub fn remove(&self, agent: &str) -> Option<Inbox> {
-        self.schemas().remove(agent);
+        Arc::make_mut(&mut self.schemas()).remove(agent);
         self.locals().remove(agent)
     }
 
@@ -153,7 +155,7 @@ impl Directory {
         self.local.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
-    fn schemas(&self) -> std::sync::MutexGuard<'_, BTreeMap<AgentName, Arc<Schema>>> {
+    fn schemas(&self) -> std::sync::MutexGuard<'_, Arc<Schemas>> {
         self.schemas.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
@@ -167,14 +169,12 @@ impl Directory {
 
 /// A local agent's variables are known; a remote one only exists.
 impl Names for Directory {
-    fn agent(&self, name: &str) -> Known {
-        if let Some(schema) = self.schemas().get(name) {
-            return Known::Schema(schema.clone());
-        }
-        match self.remote().and_then(|r| r.inbox(name)) {
-            Some(_) => Known::Exists,
-            None => Known::Missing,
-        }
+    fn schemas(&self) -> Arc<Schemas> {
+        self.schemas().clone()
+    }
+
+    fn exists_elsewhere(&self, name: &str) -> bool {
+        self.remote().and_then(|r| r.inbox(name)).is_some()
     }
 
     fn agents(&self) -> Vec<Arc<str>> {

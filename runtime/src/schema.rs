@@ -15,6 +15,7 @@
 //! one family here; an opaque value, or a variable of an agent whose variables are not
 //! known here (a remote agent), has no shape and passes.
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fmt;
 use std::sync::Arc;
@@ -22,6 +23,7 @@ use std::sync::Arc;
 use crate::expr::{BinOp, Domain, Expr, UnOp, VarRef};
 use crate::failure::{FailureKind, NameKind};
 use crate::logic::names::nearest;
+use crate::mailbox::AgentName;
 use crate::value::Value;
 
 /// The shape of a value, as far as names and types go.
@@ -74,7 +76,9 @@ impl Shape {
                         .zip(fb)
                         .all(|((na, sa), (nb, sb))| na == nb && sa.compatible(sb))
             }
-            (a, b) => a == b,
+            // Scalars: the same kind. (The derived `==` would be a call per compare,
+            // on the path of every constraint.)
+            (a, b) => std::mem::discriminant(a) == std::mem::discriminant(b),
         }
     }
 }
@@ -113,19 +117,16 @@ impl Schema {
     }
 }
 
-/// What the checker knows of one agent named in a term.
-pub(crate) enum Known {
-    /// Its variables.
-    Schema(Arc<Schema>),
-    /// It exists, but its variables are not known here (a remote agent).
-    Exists,
-    /// No such agent.
-    Missing,
-}
+/// The variables of every local agent, by agent.
+pub(crate) type Schemas = BTreeMap<AgentName, Arc<Schema>>;
 
 /// The names a term may use: the agents (and what is known of each), the functions.
 pub(crate) trait Names {
-    fn agent(&self, name: &str) -> Known;
+    /// The local agents' variables: one snapshot per term checked, so that a check
+    /// borrows the shapes it compares instead of copying each.
+    fn schemas(&self) -> Arc<Schemas>;
+    /// Whether an agent whose variables are not known here (a remote one) exists.
+    fn exists_elsewhere(&self, name: &str) -> bool;
     /// Every agent's name, for the nearest one.
     fn agents(&self) -> Vec<Arc<str>>;
 }
@@ -133,8 +134,40 @@ pub(crate) trait Names {
 /// Checks that `goal`, a condition, names only what exists and puts together only
 /// values that go together; the refusal names the first culprit, left to right.
 pub(crate) fn check(goal: &Expr, names: &dyn Names, domain: &Domain) -> Result<(), FailureKind> {
-    let shape = Checker { names, domain }.shape(goal)?;
-    expect(goal, &shape, &Shape::Bool, "a condition")
+    check_sent(goal, "", names, domain).map(|_| ())
+}
+
+/// What a constraint's sender needs to know of the agents its goal names.
+pub(crate) struct Named {
+    /// The first agent named, left to right, other than the sender: the target.
+    pub target: Option<Arc<str>>,
+    /// Whether the goal reads one of the sender's variables (they are snapshotted).
+    pub reads_sender: bool,
+}
+
+/// [`check`] for a goal `sender` is about to send, and the agents it names: the check
+/// visits every variable anyway, so the sender walks its goal once instead of three
+/// times (this is on the path of every constraint).
+pub(crate) fn check_sent(
+    goal: &Expr,
+    sender: &str,
+    names: &dyn Names,
+    domain: &Domain,
+) -> Result<Named, FailureKind> {
+    let schemas = names.schemas();
+    let mut checker = Checker {
+        names,
+        schemas: &schemas,
+        domain,
+        sender,
+        named: Named {
+            target: None,
+            reads_sender: false,
+        },
+    };
+    let shape = checker.shape(goal)?;
+    expect(goal, &shape, &Shape::Bool, "a condition")?;
+    Ok(checker.named)
 }
 
 /// Checks that `var` names a variable of an agent that exists (for a remote agent,
@@ -144,19 +177,37 @@ pub(crate) fn check_var(
     names: &dyn Names,
     domain: &Domain,
 ) -> Result<(), FailureKind> {
-    Checker { names, domain }.var(var).map(|_| ())
+    let schemas = names.schemas();
+    let mut checker = Checker {
+        names,
+        schemas: &schemas,
+        domain,
+        sender: "",
+        named: Named {
+            target: None,
+            reads_sender: false,
+        },
+    };
+    checker.var(var).map(|_| ())
 }
 
 struct Checker<'a> {
     names: &'a dyn Names,
+    schemas: &'a Schemas,
     domain: &'a Domain,
+    sender: &'a str,
+    named: Named,
 }
 
-impl Checker<'_> {
-    fn shape(&self, e: &Expr) -> Result<Shape, FailureKind> {
-        Ok(match e {
+/// A shape borrowed from the schemas when it is a variable's, made when it is a
+/// constant's or an operator's.
+type Found<'a> = Result<Cow<'a, Shape>, FailureKind>;
+
+impl<'a> Checker<'a> {
+    fn shape(&mut self, e: &Expr) -> Found<'a> {
+        Ok(Cow::Owned(match e {
             Expr::Const(v) => Shape::of(v),
-            Expr::Var(r) => self.var(r)?,
+            Expr::Var(r) => return self.var(r),
             Expr::Call(f, args) => {
                 let names = self.domain.names();
                 if !names.iter().any(|n| **n == **f) {
@@ -171,29 +222,26 @@ impl Checker<'_> {
                 }
                 Shape::Any
             }
-            Expr::Field(base, name) => match self.shape(base)? {
-                Shape::Struct(_, fields) => match fields.iter().find(|(n, _)| n == name) {
-                    Some((_, s)) => s.clone(),
-                    None => {
-                        let near = nearest(name, fields.iter().map(|(n, _)| &**n));
-                        return Err(unknown(
-                            NameKind::Field,
-                            format!("{base}.{name}"),
-                            near.map(|n| format!("{base}.{n}")),
-                        ));
+            Expr::Field(base, name) => {
+                return match self.shape(base)? {
+                    Cow::Borrowed(Shape::Struct(_, fields)) => {
+                        field(fields, base, name).map(Cow::Borrowed)
                     }
-                },
-                Shape::Any => Shape::Any,
-                other => return Err(wrong(e, "a struct", &other)),
-            },
+                    Cow::Owned(Shape::Struct(_, fields)) => {
+                        field(&fields, base, name).map(|s| Cow::Owned(s.clone()))
+                    }
+                    base if *base == Shape::Any => Ok(Cow::Owned(Shape::Any)),
+                    other => Err(wrong(e, "a struct", &other)),
+                };
+            }
             Expr::Unary(UnOp::Not, a) => {
-                expect(e, &self.shape(a)?, &Shape::Bool, "a bool")?;
+                expect(e, &*self.shape(a)?, &Shape::Bool, "a bool")?;
                 Shape::Bool
             }
             Expr::Unary(UnOp::Neg, a) => {
                 let s = self.shape(a)?;
                 number(e, &s)?;
-                s
+                return Ok(s);
             }
             Expr::Binary(op, a, b) => {
                 let (sa, sb) = (self.shape(a)?, self.shape(b)?);
@@ -221,7 +269,7 @@ impl Checker<'_> {
                     BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div => {
                         number(e, &sa)?;
                         number(e, &sb)?;
-                        match (sa, sb) {
+                        match (&*sa, &*sb) {
                             (Shape::Int, Shape::Int) => Shape::Int,
                             (Shape::Any, _) | (_, Shape::Any) => Shape::Any,
                             _ => Shape::Double,
@@ -234,18 +282,23 @@ impl Checker<'_> {
                 ty.clone(),
                 fields
                     .iter()
-                    .map(|(name, field)| Ok((name.clone(), self.shape(field)?)))
+                    .map(|(name, field)| Ok((name.clone(), self.shape(field)?.into_owned())))
                     .collect::<Result<_, FailureKind>>()?,
             ),
             // A rule's logic variable stands for any term.
             Expr::Hole(_) => Shape::Any,
-        })
+        }))
     }
 
-    fn var(&self, r: &VarRef) -> Result<Shape, FailureKind> {
-        match self.names.agent(&r.agent) {
-            Known::Schema(schema) => match schema.vars.get(&r.var) {
-                Some(s) => Ok(s.clone()),
+    fn var(&mut self, r: &VarRef) -> Found<'a> {
+        if *r.agent == *self.sender {
+            self.named.reads_sender = true;
+        } else if self.named.target.is_none() {
+            self.named.target = Some(r.agent.clone());
+        }
+        if let Some(schema) = self.schemas.get(&*r.agent) {
+            return match schema.vars.get(&r.var) {
+                Some(s) => Ok(Cow::Borrowed(s)),
                 None => {
                     let near = nearest(&r.var, schema.vars.keys().map(|n| &**n));
                     Err(unknown(
@@ -254,17 +307,36 @@ impl Checker<'_> {
                         near.map(|n| format!("{}::{n}", r.agent)),
                     ))
                 }
-            },
-            Known::Exists => Ok(Shape::Any),
-            Known::Missing => {
-                let agents = self.names.agents();
-                let near = nearest(&r.agent, agents.iter().map(|a| &**a));
-                Err(unknown(
-                    NameKind::Agent,
-                    r.agent.to_string(),
-                    near.map(str::to_string),
-                ))
-            }
+            };
+        }
+        if self.names.exists_elsewhere(&r.agent) {
+            return Ok(Cow::Owned(Shape::Any));
+        }
+        let agents = self.names.agents();
+        let near = nearest(&r.agent, agents.iter().map(|a| &**a));
+        Err(unknown(
+            NameKind::Agent,
+            r.agent.to_string(),
+            near.map(str::to_string),
+        ))
+    }
+}
+
+/// The shape of `base.name`, among the fields of `base`'s struct.
+fn field<'s>(
+    fields: &'s [(Arc<str>, Shape)],
+    base: &Expr,
+    name: &str,
+) -> Result<&'s Shape, FailureKind> {
+    match fields.iter().find(|(n, _)| &**n == name) {
+        Some((_, s)) => Ok(s),
+        None => {
+            let near = nearest(name, fields.iter().map(|(n, _)| &**n));
+            Err(unknown(
+                NameKind::Field,
+                format!("{base}.{name}"),
+                near.map(|n| format!("{base}.{n}")),
+            ))
         }
     }
 }
