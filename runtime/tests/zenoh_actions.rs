@@ -2,8 +2,9 @@
 //! in one process: a hand-made `lamp` agent runs in one, the functional layer of its
 //! actions in the other. What the action sets there reaches the lamp's variables here
 //! (a `wait` on them wakes), the action reads the values the call carried, a call
-//! released here is cancelled there, and a server that goes away fails the call in
-//! bounded time instead of leaving the recipe waiting.
+//! released here is cancelled there, a pause of the calling recipe here reads as a
+//! pause there (and the resume as a resume), and a server that goes away fails the
+//! call in bounded time instead of leaving the recipe waiting.
 
 #![cfg(feature = "zenoh")]
 
@@ -25,15 +26,37 @@ use support::*;
 use zenoh_support::*;
 
 /// `lamp`: `light` calls `glow(steps)` and is lit once the level it publishes reaches
-/// the steps; `hum` (for `humming`) calls `hum()`, which never returns.
+/// the steps; `hum` (for `humming`) calls `hum()`, which never returns; `drone` (for
+/// `droning`) ensures the switch is ready, then calls `hum()`.
 fn lamp(forwarder: LinkForwarder) -> AgentModel {
     let glow = forwarder.clone();
+    let drone = forwarder.clone();
     AgentModel::new("lamp")
         .readable("level", 0)
         .readable("lit", false)
         .readable("humming", false)
+        .readable("droning", false)
         .task(TaskDecl::new("light").post(is_true("lamp", "lit")))
         .task(TaskDecl::new("hum").post(is_true("lamp", "humming")))
+        .task(TaskDecl::new("drone").post(is_true("lamp", "droning")))
+        .recipe(
+            RecipeDecl::new(
+                "drone_r",
+                recipe(move |ctx: RecipeContext| {
+                    let forwarder = drone.clone();
+                    async move {
+                        ctx.ensure(is_true("switch", "ready")).await?;
+                        ctx.set("droning", true).await?;
+                        let call = ActionCall::new("lamp", "hum", Vec::new());
+                        ctx.action(|acting| Ok(remote(&forwarder, call, acting)))
+                            .await?;
+                        Ok(())
+                    }
+                }),
+            )
+            .implements("drone")
+            .constrains("switch"),
+        )
         .recipe(
             RecipeDecl::new(
                 "glow",
@@ -69,6 +92,31 @@ fn lamp(forwarder: LinkForwarder) -> AgentModel {
         )
 }
 
+/// `switch`: ready once prepared; a glitch makes it unready for 200 ms, then it
+/// repairs itself (a temporary failure, as `map` in the paper's Figure 4).
+fn switch() -> AgentModel {
+    AgentModel::new("switch")
+        .readable("ready", false)
+        .controllable("glitch", false)
+        .task(TaskDecl::new("prepare").post(is_true("switch", "ready")))
+        .recipe(
+            RecipeDecl::new(
+                "prepare_r",
+                recipe(|ctx: RecipeContext| async move {
+                    ctx.set("ready", true).await?;
+                    loop {
+                        ctx.wait(is_true("switch", "glitch")).await?;
+                        ctx.set("ready", false).await?;
+                        ctx.sleep(std::time::Duration::from_millis(200)).await?;
+                        ctx.set("glitch", false).await?;
+                        ctx.set("ready", true).await?;
+                    }
+                }),
+            )
+            .implements("prepare"),
+        )
+}
+
 /// A forwarded call as an action: a failure the lamp has no error for is its message.
 async fn remote(
     forwarder: &LinkForwarder,
@@ -81,12 +129,13 @@ async fn remote(
 /// A call as the server received it: agent, calling recipe, the level it carried.
 type SentCall = (String, Option<String>, Option<Value>);
 
-/// What the serving side saw: each call's agent, recipe and the level it was sent, and
-/// how each `hum` ended.
+/// What the serving side saw: each call's agent, recipe and the level it was sent, how
+/// each `hum` ended, and each pause (`true`) and resume (`false`) of a `hum`.
 #[derive(Clone, Default)]
 struct Seen {
     calls: Arc<Mutex<Vec<SentCall>>>,
     hums: Arc<Mutex<Vec<CallState>>>,
+    pauses: Arc<Mutex<Vec<bool>>>,
 }
 
 /// The lamp's functional layer: `glow(n)` publishes the levels 1 to `n`; `hum()` runs
@@ -122,6 +171,28 @@ async fn lamp_layer(
                 hums.lock()
                     .unwrap_or_else(PoisonError::into_inner)
                     .push(how);
+            });
+            // The action's own future is not polled while paused: a watcher sees it.
+            let (pauses, watcher) = (seen.pauses.clone(), ctx.clone());
+            tokio::spawn(async move {
+                let push = |paused| {
+                    pauses
+                        .lock()
+                        .unwrap_or_else(PoisonError::into_inner)
+                        .push(paused)
+                };
+                loop {
+                    watcher.paused().await;
+                    if watcher.state() != CallState::Running {
+                        return;
+                    }
+                    push(true);
+                    watcher.resumed().await;
+                    if watcher.state() != CallState::Running {
+                        return;
+                    }
+                    push(false);
+                }
             });
             std::future::pending().await
         }
@@ -176,6 +247,7 @@ async fn sides(name: &str) -> Sides {
     .await
     .expect("the forwarder lives");
     caller.spawn(lamp(forwarder)).expect("a valid model");
+    caller.spawn(switch()).expect("a valid model");
     Sides {
         caller,
         caller_link,
@@ -252,6 +324,48 @@ async fn a_call_released_here_is_cancelled_there() {
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
             == [CallState::Cancelled]
+    })
+    .await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_pause_of_the_calling_recipe_pauses_the_call_there_until_the_resume() {
+    let sides = sides(&format!("actions-pause-{}", std::process::id())).await;
+    let droning = within("drone", sides.caller.ensure(is_true("lamp", "droning")))
+        .await
+        .expect("drone runs");
+    let (_, _, served) = sides.server.as_ref().expect("serving");
+    eventually("hum runs there", async || {
+        served.calls_in_flight().len() == 1
+    })
+    .await;
+    let pauses = || {
+        sides
+            .seen
+            .pauses
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    };
+    assert_eq!(pauses(), [false; 0], "not paused before the glitch");
+    // The switch's glitch breaks drone_r's ensure: the recipe pauses (docs/DESIGN.md,
+    // §3.3), and so does its call in the other process; the repair resumes both.
+    within("glitch", sides.caller.make(is_true("switch", "glitch")))
+        .await
+        .expect("glitch is controllable");
+    eventually("the call there reads paused", async || pauses() == [true]).await;
+    assert_eq!(
+        served.calls_in_flight(),
+        [("lamp".to_string(), Some("drone_r".to_string()))],
+        "paused, not cancelled"
+    );
+    eventually("and resumed once the switch is ready again", async || {
+        pauses() == [true, false]
+    })
+    .await;
+    within("release", droning.release()).await;
+    eventually("no call left there", async || {
+        served.calls_in_flight().is_empty()
     })
     .await;
 }
