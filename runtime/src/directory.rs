@@ -6,8 +6,8 @@
 //! comes back as a proxy inbox, so an agent never knows whether a peer runs in this
 //! process. Beside the names, it holds what every agent, recipe context and the
 //! transport need of their system: the variables of the local agents (what a term may
-//! name, `crate::schema`), the allocator of constraint ids, the recorder and the
-//! domain's functions.
+//! name, `crate::schema`) and their descriptions (what a client of the system sees),
+//! the allocator of constraint ids, the recorder and the domain's functions.
 //!
 //! Why it is a module of its own: the agents and the transport need this much of the
 //! system and nothing else (not its tasks, not the mission's API), so they depend on
@@ -19,6 +19,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
 
 use crate::constraint::ConstraintId;
+use crate::description::AgentDescription;
 use crate::expr::Domain;
 use crate::mailbox::{AgentName, Inbox};
 use crate::record::Recorder;
@@ -42,6 +43,8 @@ pub(crate) struct Directory {
     local: Mutex<BTreeMap<AgentName, Inbox>>,
     /// The variables of the local agents, what a term may name of them.
     schemas: Mutex<BTreeMap<AgentName, Arc<Schema>>>,
+    /// What a tool outside the process sees of each local agent.
+    descriptions: Mutex<BTreeMap<AgentName, Arc<AgentDescription>>>,
     remote: Mutex<Option<Arc<dyn RemoteAgents>>>,
     next_id: AtomicU64,
     /// Added to every id: a range of its own per process once connected.
@@ -55,6 +58,7 @@ impl Directory {
         Directory {
             local: Mutex::default(),
             schemas: Mutex::default(),
+            descriptions: Mutex::default(),
             remote: Mutex::default(),
             next_id: AtomicU64::new(0),
             id_base: AtomicU64::new(0),
@@ -92,7 +96,7 @@ impl Directory {
     /// Adds a local agent and its variables; false if the name is taken. Once
     /// connected, the transport is told, so that the agent becomes reachable from the
     /// other processes.
-    pub fn register(&self, inbox: Inbox, schema: Schema) -> bool {
+    pub fn register(&self, inbox: Inbox, schema: Schema, description: AgentDescription) -> bool {
         {
             let mut local = self.locals();
             if local.contains_key(&inbox.name) {
@@ -100,6 +104,8 @@ impl Directory {
             }
             local.insert(inbox.name.clone(), inbox.clone());
             self.schemas().insert(inbox.name.clone(), Arc::new(schema));
+            self.descriptions_map()
+                .insert(inbox.name.clone(), Arc::new(description));
         }
         // Outside the lock: the transport may look names up while it declares.
         if let Some(remote) = self.remote() {
@@ -111,6 +117,7 @@ impl Directory {
     /// Removes a local agent; its inbox if it was there.
     pub fn remove(&self, agent: &str) -> Option<Inbox> {
         self.schemas().remove(agent);
+        self.descriptions_map().remove(agent);
         self.locals().remove(agent)
     }
 
@@ -155,6 +162,26 @@ impl Directory {
 
     fn schemas(&self) -> std::sync::MutexGuard<'_, BTreeMap<AgentName, Arc<Schema>>> {
         self.schemas.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// The description of a local agent.
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub fn description(&self, agent: &str) -> Option<Arc<AgentDescription>> {
+        self.descriptions_map().get(agent).cloned()
+    }
+
+    /// The descriptions of the local agents, sorted by name.
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub fn descriptions(&self) -> Vec<Arc<AgentDescription>> {
+        self.descriptions_map().values().cloned().collect()
+    }
+
+    fn descriptions_map(
+        &self,
+    ) -> std::sync::MutexGuard<'_, BTreeMap<AgentName, Arc<AgentDescription>>> {
+        self.descriptions
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
     }
 
     fn remote(&self) -> Option<Arc<dyn RemoteAgents>> {

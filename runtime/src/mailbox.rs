@@ -20,6 +20,7 @@ use std::borrow::Borrow;
 use std::fmt;
 use std::ops::Deref;
 use std::sync::Arc;
+use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 use tokio::sync::{mpsc, oneshot};
@@ -201,4 +202,21 @@ pub(crate) enum Msg {
         var: Arc<str>,
         reply: oneshot::Sender<Option<Value>>,
     },
+}
+
+/// Sends `inbox` the message `question` builds around a reply channel and waits for
+/// the answer (at most `limit`); `None` if the agent is gone or did not answer.
+pub(crate) async fn ask<T>(
+    inbox: &Inbox,
+    question: impl FnOnce(oneshot::Sender<T>) -> Msg,
+    limit: Option<Duration>,
+) -> Option<T> {
+    let (tx, rx) = oneshot::channel();
+    if !inbox.send(question(tx)) {
+        return None;
+    }
+    match limit {
+        None => rx.await.ok(),
+        Some(limit) => tokio::time::timeout(limit, rx).await.ok()?.ok(),
+    }
 }

@@ -36,6 +36,9 @@ use std::sync::Arc;
 
 use crate::context::RecipeBook;
 pub use crate::context::{RecipeFn, RecipeFuture, recipe};
+use crate::description::{
+    AgentDescription, RecipeDescription, TaskDescription, VariableDescription,
+};
 use crate::expr::{Domain, Expr, Scope, VarRef};
 use crate::value::{EvalError, Value};
 
@@ -48,12 +51,7 @@ pub struct TaskId(pub usize);
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct RecipeId(pub usize);
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum VarKind {
-    Controllable,
-    Readable,
-    Private,
-}
+pub use crate::description::VarKind;
 
 #[derive(Clone, Debug)]
 pub struct VariableDecl {
@@ -278,6 +276,9 @@ pub struct AgentModel {
     /// [`PlanOptions::DEFAULT_MAX_NODES`](crate::logic::PlanOptions::DEFAULT_MAX_NODES);
     /// set it with [`AgentModel::planner_budget()`].
     pub planner_budget: usize,
+    /// The ways its actions can fail (the spec's `errors = { … }`), for its
+    /// description.
+    pub errors: Vec<Arc<str>>,
 }
 
 impl AgentModel {
@@ -289,6 +290,52 @@ impl AgentModel {
             recipes: Vec::new(),
             rules: Vec::new(),
             planner_budget: crate::logic::PlanOptions::DEFAULT_MAX_NODES,
+            errors: Vec::new(),
+        }
+    }
+
+    /// Declares one of the ways its actions can fail (shown in its description).
+    pub fn error(mut self, name: &str) -> Self {
+        self.errors.push(name.into());
+        self
+    }
+
+    /// What a tool outside the process sees of this agent (`crate::description`):
+    /// names, the types of the variables' initial values, conditions as terms print.
+    pub fn description(&self) -> AgentDescription {
+        let mut types = Vec::new();
+        let variables = (self.variables.iter())
+            .map(|v| VariableDescription {
+                name: v.name.to_string(),
+                kind: v.kind,
+                ty: crate::description::type_of(&v.initial, &mut types),
+                initial: (!v.initial.has_opaque()).then(|| v.initial.clone()),
+            })
+            .collect();
+        let texts = |cs: &[Condition]| cs.iter().map(|c| c.term.to_string()).collect();
+        let names = |ns: &[Arc<str>]| ns.iter().map(|n| n.to_string()).collect();
+        AgentDescription {
+            name: self.name.to_string(),
+            variables,
+            tasks: (self.tasks.iter())
+                .map(|t| TaskDescription {
+                    name: t.name.to_string(),
+                    pre: texts(&t.pre),
+                    post: texts(&t.post),
+                })
+                .collect(),
+            recipes: (self.recipes.iter())
+                .map(|r| RecipeDescription {
+                    name: r.name.to_string(),
+                    tasks: names(&r.tasks),
+                    pre: texts(&r.pre),
+                    post: texts(&r.post),
+                    prefer: r.prefer,
+                    constrains: names(&r.constrains),
+                })
+                .collect(),
+            errors: names(&self.errors),
+            types,
         }
     }
 

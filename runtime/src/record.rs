@@ -21,6 +21,7 @@ use std::io::{self, Write};
 use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 
 use serde::{Deserialize, Serialize};
+use tokio::sync::Notify;
 use tokio::time::Instant;
 
 use crate::constraint::{ConstraintId, ConstraintKind, LifeState};
@@ -227,6 +228,10 @@ impl Stored {
 pub struct Recorder {
     inner: Arc<Mutex<Log>>,
     start: Instant,
+    /// Told of every append once something follows the log as it grows (a connected
+    /// system publishing its records, `Recorder::follow`); unset, an append pays one
+    /// atomic load for it.
+    followed: Arc<OnceLock<Arc<Notify>>>,
 }
 
 /// Entries in fixed-size chunks: appending never moves what is already recorded
@@ -250,6 +255,7 @@ impl Recorder {
         Recorder {
             inner: Arc::default(),
             start: Instant::now(),
+            followed: Arc::default(),
         }
     }
 
@@ -307,6 +313,18 @@ impl Recorder {
                 });
             }
         }
+        drop(log);
+        if let Some(followed) = self.followed.get() {
+            followed.notify_one();
+        }
+    }
+
+    /// Notified after every append from now on (a permit is kept when nobody waits, so
+    /// a follower that reads [`Recorder::records_since`] after each wake-up misses
+    /// nothing). Every caller shares the one notifier.
+    #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
+    pub(crate) fn follow(&self) -> Arc<Notify> {
+        self.followed.get_or_init(Arc::default).clone()
     }
 
     /// Every record so far, in order.

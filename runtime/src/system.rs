@@ -16,20 +16,20 @@
 
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
-use std::time::Duration;
 
-use tokio::sync::{mpsc, oneshot};
 use tokio::task::{AbortHandle, JoinSet};
 
 use crate::agent;
-use crate::constraint::{ConstraintId, ConstraintKind};
+use crate::constraint::ConstraintKind;
 use crate::directory::Directory;
 use crate::expr::{Domain, Expr, VarRef};
-use crate::failure::{ErrorContext, Failure, FailureKind, ProvenanceStack};
+use crate::failure::Failure;
 pub use crate::mailbox::MISSION;
-use crate::mailbox::{AgentName, Inbox, LiveConstraint, Msg, Request, Update};
+use crate::mailbox::{AgentName, LiveConstraint, Msg, Update, ask};
+use crate::mission;
+pub use crate::mission::MissionConstraint;
 use crate::model::{AgentModel, ModelError};
-use crate::record::{Recorder, SentRecord};
+use crate::record::Recorder;
 use crate::schema::{self, Schema};
 use crate::transport::{self, Link, REMOTE_ANSWER_TIMEOUT, TransportError, ZenohConfig};
 use crate::value::Value;
@@ -62,9 +62,10 @@ impl System {
         // Held throughout, so that a `stop` of the same name finds the task.
         let mut agents = self.agents();
         let schema = Schema::new(model.variables.iter().map(|v| (&v.name, &v.initial)));
+        let description = model.description();
         let (inbox, actor) = agent::prepare(model, self.directory.clone());
         let key = inbox.name.clone();
-        if !self.directory.register(inbox, schema) {
+        if !self.directory.register(inbox, schema, description) {
             return Err(ModelError::DuplicateAgent(name));
         }
         // Agents stopped earlier leave their finished tasks to collect.
@@ -125,59 +126,7 @@ impl System {
         kind: ConstraintKind,
         goal: impl Into<Expr>,
     ) -> Result<MissionConstraint, Failure> {
-        let id = self.directory.next_id();
-        let goal = Arc::new(goal.into());
-        let goal_text = goal.clone();
-        let unsatisfiable = |reason: String| {
-            Failure::new(
-                MISSION,
-                FailureKind::Unsatisfiable {
-                    reasons: vec![reason],
-                },
-            )
-            .on(id, &*goal_text)
-        };
-        let target = goal
-            .target(MISSION)
-            .ok_or_else(|| unsatisfiable("the goal names no agent".into()))?;
-        // A misspelt name is refused before anything is sent or recorded.
-        schema::check(&goal, &*self.directory, &self.directory.domain)
-            .map_err(|kind| Failure::new(MISSION, kind).on(id, &*goal_text))?;
-        let inbox = self
-            .directory
-            .inbox(&target)
-            .ok_or_else(|| unsatisfiable(format!("no agent `{target}`")))?;
-        let mission: Arc<str> = MISSION.into();
-        let (from, rx) = Inbox::open(AgentName::from(mission.clone()));
-        self.directory.recorder.record_sent(
-            &mission,
-            SentRecord {
-                id,
-                kind,
-                to: target.clone(),
-                goal: goal.clone(),
-                recipe: None,
-                serving: None,
-                avoid: Vec::new(),
-            },
-        );
-        let request = Request {
-            id,
-            kind,
-            goal,
-            from,
-            provenance: ProvenanceStack::new(mission, None),
-            context: ErrorContext::default(),
-        };
-        let target_inbox = inbox.clone();
-        if !inbox.send(Msg::Constrain(request)) {
-            return Err(unsatisfiable(format!("agent `{target}` is down")));
-        }
-        Ok(MissionConstraint {
-            id,
-            target: target_inbox,
-            rx,
-        })
+        mission::constrain(&self.directory, kind, goal.into())
     }
 
     /// Stops an agent, as if its process had died: its task is aborted (with its recipe
@@ -243,71 +192,11 @@ impl System {
     }
 }
 
-/// Sends `inbox` the message `question` builds around a reply channel and waits for
-/// the answer (at most `limit`); `None` if the agent is gone or did not answer.
-async fn ask<T>(
-    inbox: &Inbox,
-    question: impl FnOnce(oneshot::Sender<T>) -> Msg,
-    limit: Option<Duration>,
-) -> Option<T> {
-    let (tx, rx) = oneshot::channel();
-    if !inbox.send(question(tx)) {
-        return None;
-    }
-    match limit {
-        None => rx.await.ok(),
-        Some(limit) => tokio::time::timeout(limit, rx).await.ok()?.ok(),
-    }
-}
-
 impl Drop for System {
     /// Ends every agent's task (and with it their recipe runs and helpers: dropping the
     /// `JoinSet` aborts them), and leaves the distributed system if connected.
     fn drop(&mut self) {
         self.agents().running.abort_all();
         self.directory.disconnect();
-    }
-}
-
-/// A constraint the mission holds; release it to end it.
-pub struct MissionConstraint {
-    id: ConstraintId,
-    target: Inbox,
-    rx: mpsc::UnboundedReceiver<Msg>,
-}
-
-impl MissionConstraint {
-    pub fn id(&self) -> ConstraintId {
-        self.id
-    }
-
-    /// The next life-cycle update from the target (`None`: the target is gone).
-    pub async fn next_update(&mut self) -> Option<Update> {
-        loop {
-            match self.rx.recv().await? {
-                Msg::Update { id, update } if id == self.id => return Some(update),
-                _ => {}
-            }
-        }
-    }
-
-    fn down(&self) -> Failure {
-        Failure::new(
-            MISSION,
-            FailureKind::AgentDown {
-                agent: self.target.name.to_string(),
-            },
-        )
-    }
-
-    /// Releases the constraint and waits until everything that served it is torn down.
-    pub async fn release(self) {
-        let (tx, rx) = oneshot::channel();
-        if self.target.send(Msg::Release {
-            id: self.id,
-            ack: Some(tx),
-        }) {
-            let _ = rx.await;
-        }
     }
 }

@@ -51,6 +51,10 @@ pub struct ZenohConfig {
     pub lease: Option<Duration>,
     /// The largest message accepted or sent, in bytes.
     pub max_message_bytes: usize,
+    /// Whether clients of the system (the `roar` command line, through
+    /// `transport::observe`) may post constraints to the agents of this process; off
+    /// unless asked for: a client then only reads.
+    pub allow_client_constraints: bool,
 }
 
 impl ZenohConfig {
@@ -69,6 +73,7 @@ impl ZenohConfig {
             multicast_scouting: false,
             lease: Some(Self::LOOPBACK_LEASE),
             max_message_bytes: MAX_MESSAGE_BYTES,
+            allow_client_constraints: false,
         }
     }
 
@@ -95,12 +100,59 @@ impl ZenohConfig {
             multicast_scouting: false,
             lease: None,
             max_message_bytes: MAX_MESSAGE_BYTES,
+            allow_client_constraints: false,
         })
     }
 
     pub fn mode(mut self, mode: Mode) -> Self {
         self.mode = Some(mode);
         self
+    }
+
+    /// Lets clients of the system (`transport::observe`) post constraints to its
+    /// agents; refused unless set.
+    pub fn allow_client_constraints(mut self, allow: bool) -> Self {
+        self.allow_client_constraints = allow;
+        self
+    }
+
+    /// The Zenoh configuration this describes: the file's (TLS, access control, modes),
+    /// with the fields set here overriding it. The one place a session's configuration
+    /// is made, for a system's link and for a client alike.
+    #[cfg(feature = "zenoh")]
+    pub(crate) fn to_zenoh(&self) -> Result<zenoh::Config, TransportError> {
+        let config = self;
+        let mut z = match &config.config_file {
+            Some(path) => zenoh::Config::from_file(path).map_err(|e| TransportError::Config {
+                path: path.display().to_string(),
+                reason: e.to_string(),
+            })?,
+            None => zenoh::Config::default(),
+        };
+        let mut set = |key: &str, value: String| {
+            z.insert_json5(key, &value)
+                .map_err(|e| TransportError::Zenoh(format!("{key} = {value}: {e}")))
+        };
+        let list = |items: &[String]| serde_json::to_string(items).unwrap_or_else(|_| "[]".into());
+        if let Some(mode) = config.mode {
+            set("mode", format!("\"{}\"", mode.name()))?;
+        }
+        // Without a file, listen only where asked: Zenoh's default peer listens on every
+        // interface.
+        if !config.listen.is_empty() || config.config_file.is_none() {
+            set("listen/endpoints", list(&config.listen))?;
+        }
+        if !config.connect.is_empty() {
+            set("connect/endpoints", list(&config.connect))?;
+        }
+        set(
+            "scouting/multicast/enabled",
+            config.multicast_scouting.to_string(),
+        )?;
+        if let Some(lease) = config.lease {
+            set("transport/link/tx/lease", lease.as_millis().to_string())?;
+        }
+        Ok(z)
     }
 }
 

@@ -51,6 +51,8 @@
 
 // Without the feature only the codec's own tests use it.
 mod config;
+#[cfg(feature = "zenoh")]
+pub mod observe;
 #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
 pub(crate) mod wire;
 #[cfg(feature = "zenoh")]
@@ -62,7 +64,7 @@ use std::time::Duration;
 use crate::directory::Directory;
 
 pub use config::{Mode, TransportError, ZenohConfig};
-pub use wire::{MAX_MESSAGE_BYTES, WireStats};
+pub use wire::{MAX_MESSAGE_BYTES, OBSERVE_VERSION, WireStats};
 #[cfg(feature = "zenoh")]
 pub use zenoh_link::actions::{LinkForwarder, SERVER_PATIENCE, ServedActions};
 

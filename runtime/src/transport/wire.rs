@@ -10,8 +10,9 @@
 //! constraint too deep to be read fails at once on its side instead of vanishing.
 //!
 //! The envelope, its version, the size limit and the name check are the transport's;
-//! what is inside is a [`Payload`]: the agents' messages ([`WireMsg`]) and the action
-//! link's calls ([`ActionMsg`]), each with the checks of its own beside the shared
+//! what is inside is a [`Payload`]: the agents' messages ([`WireMsg`]), the action
+//! link's calls ([`ActionMsg`]) and what a system shows its clients ([`ObserveMsg`],
+//! on the keys of [`ObserveKeys`]), each with the checks of its own beside the shared
 //! ones, the same counters and no second format.
 
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -20,9 +21,11 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::constraint::{ConstraintId, ConstraintKind};
+use crate::description::AgentDescription;
 use crate::expr::{Expr, VarRef};
-use crate::failure::{ErrorContext, ProvenanceLink};
+use crate::failure::{ErrorContext, Failure, ProvenanceLink};
 use crate::mailbox::{LiveConstraint, Update};
+use crate::record::Record;
 use crate::remote::{ActionCall, ActionFailure};
 use crate::value::Value;
 
@@ -177,6 +180,143 @@ impl Payload for ActionMsg {
             ActionMsg::Set { var, .. } => check_chunk(var),
             ActionMsg::Cancel { .. } | ActionMsg::Running { .. } | ActionMsg::Done { .. } => Ok(()),
         }
+    }
+}
+
+/// `roar/<system>/alive/<agent>`: the liveliness token of an agent, up while it runs.
+pub(crate) fn agent_alive_key(system: &str, agent: &str) -> String {
+    format!("roar/{system}/alive/{agent}")
+}
+
+/// The version of what a system shows its clients: the `v1` of its keys
+/// ([`ObserveKeys`]). A change a client of this version cannot read gets new keys.
+pub const OBSERVE_VERSION: u32 = 1;
+
+/// Where a system shows itself to clients (`transport::observe`), all under
+/// `roar/<system>/observe/v1/`.
+#[derive(Clone, Debug)]
+pub(crate) struct ObserveKeys {
+    prefix: String,
+}
+
+impl ObserveKeys {
+    pub fn new(system: &str) -> ObserveKeys {
+        ObserveKeys {
+            prefix: format!("roar/{system}/observe/v{OBSERVE_VERSION}"),
+        }
+    }
+
+    /// `agent/<name>`: the agent's description (put on spawn, and queryable).
+    pub fn agent(&self, name: &str) -> String {
+        format!("{}/agent/{name}", self.prefix)
+    }
+
+    /// `records/<node>`: the decision records of one process, as they are recorded.
+    pub fn records(&self, node: &str) -> String {
+        format!("{}/records/{node}", self.prefix)
+    }
+
+    /// `value/<agent>` (every public variable) or `value/<agent>/<var>`: queryable.
+    pub fn value(&self, agent: &str, var: Option<&str>) -> String {
+        match var {
+            Some(var) => format!("{}/value/{agent}/{var}", self.prefix),
+            None => format!("{}/value/{agent}", self.prefix),
+        }
+    }
+
+    /// `graph/<node>`: the constraints alive at one process's agents (queryable).
+    pub fn graph(&self, node: &str) -> String {
+        format!("{}/graph/{node}", self.prefix)
+    }
+
+    /// `constrain/<agent>`: a client's constraints on `agent`, and their releases.
+    pub fn constrain(&self, agent: &str) -> String {
+        format!("{}/constrain/{agent}", self.prefix)
+    }
+
+    /// `client/<client>`: what the system answers a client's constraints.
+    pub fn client(&self, client: &str) -> String {
+        format!("{}/client/{client}", self.prefix)
+    }
+
+    /// `alive/client/<client>`: a client's liveliness token.
+    pub fn client_alive(&self, client: &str) -> String {
+        format!("{}/alive/client/{client}", self.prefix)
+    }
+}
+
+/// What a system shows its clients and what a client asks of it, on the keys of
+/// [`ObserveKeys`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum ObserveMsg {
+    /// An agent's description (on `agent/<name>`).
+    Description(AgentDescription),
+    /// Decision records, in order (on `records/<node>`).
+    Records(Vec<Record>),
+    /// The values of an agent's variables (a reply on `value/...`).
+    Values {
+        agent: String,
+        values: Vec<(String, Value)>,
+    },
+    /// The constraints alive at one process's agents (a reply on `graph/<node>`).
+    Graph { constraints: Vec<LiveConstraint> },
+    /// A client asks for `goal`; its answers go to `client/<client>` as `corr`.
+    Constrain {
+        client: String,
+        corr: u64,
+        kind: ConstraintKind,
+        goal: Expr,
+    },
+    /// The client ends its constraint `corr`.
+    Release { client: String, corr: u64 },
+    /// The constraint `corr` was sent to its target as `id`.
+    Accepted { corr: u64, id: ConstraintId },
+    /// Not sent: the system takes no constraint from clients, or its goal was refused.
+    Refused {
+        corr: u64,
+        reason: String,
+        failure: Option<Failure>,
+    },
+    /// What the target told of constraint `corr`.
+    Update { corr: u64, update: Update },
+    /// Constraint `corr` was released, and what served it torn down.
+    Released { corr: u64 },
+}
+
+impl Payload for ObserveMsg {
+    fn check_names(&self) -> Result<(), String> {
+        match self {
+            ObserveMsg::Description(d) => {
+                check_chunk(&d.name)?;
+                d.variables.iter().try_for_each(|v| check_chunk(&v.name))
+            }
+            ObserveMsg::Records(records) => records.iter().try_for_each(|r| check_chunk(&r.agent)),
+            ObserveMsg::Values { agent, values } => {
+                check_chunk(agent)?;
+                values.iter().try_for_each(|(var, _)| check_chunk(var))
+            }
+            ObserveMsg::Constrain { client, goal, .. } => match goal.holes().first() {
+                Some(hole) => Err(format!("the goal holds the logic variable `{hole}`")),
+                None => check_chunk(client),
+            },
+            ObserveMsg::Release { client, .. } => check_chunk(client),
+            ObserveMsg::Graph { .. }
+            | ObserveMsg::Accepted { .. }
+            | ObserveMsg::Refused { .. }
+            | ObserveMsg::Update { .. }
+            | ObserveMsg::Released { .. } => Ok(()),
+        }
+    }
+
+    fn check_encodable(&self) -> Result<(), EncodeError> {
+        if let ObserveMsg::Constrain { goal, .. } = self {
+            let depth = expr_depth(goal);
+            if depth > MAX_WIRE_EXPR_DEPTH {
+                return Err(EncodeError::TooDeep { depth });
+            }
+        }
+        Ok(())
     }
 }
 

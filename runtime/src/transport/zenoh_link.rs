@@ -27,10 +27,13 @@ use zenoh::sample::{Sample, SampleKind};
 
 /// The action link, on this link's session (it reads the node's private state).
 pub(super) mod actions;
+/// What the system shows its clients, on this link's session.
+mod observe;
 
 use super::config::{TransportError, ZenohConfig};
 use super::wire::{
-    self, Addr, Answer, Envelope, Refusal, WIRE_VERSION, WireCounters, WireMsg, WireStats,
+    self, Addr, Answer, Envelope, ObserveKeys, Refusal, WIRE_VERSION, WireCounters, WireMsg,
+    WireStats,
 };
 use crate::constraint::ConstraintId;
 use crate::directory::{Directory, RemoteAgents};
@@ -45,41 +48,6 @@ const ID_TAG_BITS: u32 = 23;
 
 fn zenoh_error(e: impl std::fmt::Display) -> TransportError {
     TransportError::Zenoh(e.to_string())
-}
-
-/// The Zenoh configuration `config` describes.
-fn zenoh_config(config: &ZenohConfig) -> Result<zenoh::Config, TransportError> {
-    let mut z = match &config.config_file {
-        Some(path) => zenoh::Config::from_file(path).map_err(|e| TransportError::Config {
-            path: path.display().to_string(),
-            reason: e.to_string(),
-        })?,
-        None => zenoh::Config::default(),
-    };
-    let mut set = |key: &str, value: String| {
-        z.insert_json5(key, &value)
-            .map_err(|e| TransportError::Zenoh(format!("{key} = {value}: {e}")))
-    };
-    let list = |items: &[String]| serde_json::to_string(items).unwrap_or_else(|_| "[]".into());
-    if let Some(mode) = config.mode {
-        set("mode", format!("\"{}\"", mode.name()))?;
-    }
-    // Without a file, listen only where asked: Zenoh's default peer listens on every
-    // interface.
-    if !config.listen.is_empty() || config.config_file.is_none() {
-        set("listen/endpoints", list(&config.listen))?;
-    }
-    if !config.connect.is_empty() {
-        set("connect/endpoints", list(&config.connect))?;
-    }
-    set(
-        "scouting/multicast/enabled",
-        config.multicast_scouting.to_string(),
-    )?;
-    if let Some(lease) = config.lease {
-        set("transport/link/tx/lease", lease.as_millis().to_string())?;
-    }
-    Ok(z)
 }
 
 /// A tag of 23 bits, never 0, from the process's Zenoh id (FNV-1a).
@@ -131,6 +99,10 @@ struct State {
     /// Local agents whose subscriber and token are being declared.
     declaring: BTreeSet<Arc<str>>,
     subscribers: Vec<Subscriber<()>>,
+    /// What shows the system to its clients (queryables, subscribers), `observe.rs`.
+    observing: Vec<Box<dyn Send + Sync>>,
+    /// The constraints clients posted, by client and its number: each one's release.
+    clients: BTreeMap<(String, u64), oneshot::Sender<()>>,
 }
 
 /// The tasks of a link, and whether it still starts any.
@@ -144,6 +116,10 @@ struct Node {
     system: String,
     id: String,
     session: Session,
+    /// The keys under which the system shows itself to clients.
+    observe: ObserveKeys,
+    /// Whether clients may post constraints ([`ZenohConfig::allow_client_constraints`]).
+    allow_clients: bool,
     runtime: Handle,
     directory: Weak<Directory>,
     /// Every task the link started.
@@ -192,11 +168,11 @@ impl LinkInner {
         for inbox in &locals {
             invalid(&inbox.name)?;
         }
-        let session = zenoh::open(zenoh_config(&config)?)
-            .await
-            .map_err(zenoh_error)?;
+        let session = zenoh::open(config.to_zenoh()?).await.map_err(zenoh_error)?;
         let id = session.zid().to_string();
         let node = Arc::new_cyclic(|this| Node {
+            observe: ObserveKeys::new(&config.system),
+            allow_clients: config.allow_client_constraints,
             system: config.system,
             id,
             session,
@@ -222,12 +198,17 @@ impl LinkInner {
         }
         directory.set_id_base(id_tag(&node.id) << ID_TAG_SHIFT);
         let link = LinkInner { node };
-        if let Err(e) = link.node.declare_node_subscribers().await {
+        let declared = match link.node.declare_node_subscribers().await {
+            Ok(()) => link.node.declare_observed().await,
+            Err(e) => Err(e),
+        };
+        if let Err(e) = declared {
             link.node.shutdown();
             return Err(e);
         }
         for inbox in locals {
             if let Some(local) = link.node.declare_local(&inbox).await {
+                link.node.publish_description(&inbox.name);
                 link.node.clone().keep_local(inbox, local);
             }
         }
@@ -314,6 +295,7 @@ impl RemoteAgents for Node {
         let inbox = inbox.clone();
         self.spawn(async move {
             if let Some(local) = node.declare_local(&inbox).await {
+                node.publish_description(&inbox.name);
                 node.keep_local(inbox, local);
             }
         });
@@ -357,7 +339,7 @@ impl Node {
     }
 
     fn alive_prefix(&self) -> String {
-        format!("roar/{}/alive/", self.system)
+        wire::agent_alive_key(&self.system, "")
     }
 
     /// Closes everything; false if it already was.
