@@ -36,19 +36,7 @@ impl Figure {
     }
 }
 
-/// The constraint graph at one instant.
-#[derive(Clone, Debug, PartialEq)]
-pub struct GraphPanel {
-    /// What the panel shows, for its heading.
-    pub caption: String,
-    /// Simulated time, s.
-    pub time: f64,
-    /// The graph after the records with `seq < upto`.
-    pub upto: u64,
-    pub graph: ConstraintGraph,
-    /// Constraints to draw as blocked (the one a conflict rejected).
-    pub blocked: Vec<ConstraintId>,
-}
+pub use roar_monitor::graph::GraphPanel;
 
 /// A before/after pair.
 #[derive(Clone, Debug, PartialEq)]

@@ -14,19 +14,20 @@
 //! key instant.
 
 pub mod instants;
-pub mod layout;
 pub mod outcome;
-pub mod svg;
+
+pub use roar_monitor::{layout, svg};
 
 use nalgebra::Point2;
-use roar_runtime::record::{ConstraintGraph, Edge, Record};
-use roar_runtime::{ConstraintKind, LifeState, MISSION};
+use roar_monitor::graph::{
+    ARROW_MARKERS, GraphPanel, PANEL_WIDTH, draw_panel, edge_legend, layout_of_records, time_text,
+};
+use roar_runtime::record::{ConstraintGraph, Record};
 
 use crate::sim::world::Rect;
 use crate::sim::{Pose, World};
-use instants::{Episode, FaultStart, GraphPanel};
-use layout::GraphLayout;
-use svg::{Anchor, Svg, esc, num, text_width, truncate};
+use instants::{Episode, FaultStart};
+use svg::{Anchor, Svg, text_width, truncate};
 
 /// The world as the report draws it.
 #[derive(Clone, Debug, PartialEq)]
@@ -112,11 +113,7 @@ pub struct ReportInput {
 const PAGE_WIDTH: f64 = 1200.0;
 const MARGIN: f64 = 20.0;
 const MAP_MAX_HEIGHT: f64 = 520.0;
-const PANEL_WIDTH: f64 = 570.0;
 const PANEL_GAP: f64 = 20.0;
-const LAYER_GAP: f64 = 72.0;
-const NODE_HEIGHT: f64 = 24.0;
-const PANEL_TOP: f64 = 46.0;
 
 /// The colour of a navigation mode's stretch of path.
 fn mode_colour(mode: &str) -> &'static str {
@@ -138,7 +135,9 @@ fn mode_name(mode: &str) -> &str {
 /// The report as an SVG document.
 pub fn render_svg(input: &ReportInput) -> String {
     let mut svg = Svg::default();
-    svg.raw(DEFS);
+    svg.raw(DEFS_BEFORE_ARROWS);
+    svg.raw(ARROW_MARKERS);
+    svg.raw(DEFS_AFTER_ARROWS);
     let mut y = header(&mut svg, input);
     y = map_section(&mut svg, input, y + 10.0);
     y = timeline(&mut svg, input, y + 16.0);
@@ -146,16 +145,12 @@ pub fn render_svg(input: &ReportInput) -> String {
     svg.finish(PAGE_WIDTH, y + MARGIN)
 }
 
-const DEFS: &str = "<defs>\n\
+/// The page's `<defs>` (the rough ground's hatching, then the graph's arrow heads) and
+/// its white background.
+const DEFS_BEFORE_ARROWS: &str = "<defs>\n\
 <pattern id=\"rough\" width=\"8\" height=\"8\" patternUnits=\"userSpaceOnUse\" patternTransform=\"rotate(45)\">\
-<rect width=\"8\" height=\"8\" fill=\"#e8d7b4\"/><line x1=\"0\" y1=\"0\" x2=\"0\" y2=\"8\" stroke=\"#c9b07e\" stroke-width=\"3\"/></pattern>\n\
-<marker id=\"arrow\" viewBox=\"0 0 10 10\" refX=\"10\" refY=\"5\" markerWidth=\"7\" markerHeight=\"7\" orient=\"auto-start-reverse\">\
-<path d=\"M0,0 L10,5 L0,10 z\" fill=\"#333333\"/></marker>\n\
-<marker id=\"arrow-red\" viewBox=\"0 0 10 10\" refX=\"10\" refY=\"5\" markerWidth=\"7\" markerHeight=\"7\" orient=\"auto-start-reverse\">\
-<path d=\"M0,0 L10,5 L0,10 z\" fill=\"#c0152f\"/></marker>\n\
-<marker id=\"arrow-grey\" viewBox=\"0 0 10 10\" refX=\"10\" refY=\"5\" markerWidth=\"7\" markerHeight=\"7\" orient=\"auto-start-reverse\">\
-<path d=\"M0,0 L10,5 L0,10 z\" fill=\"#999999\"/></marker>\n\
-</defs>\n\
+<rect width=\"8\" height=\"8\" fill=\"#e8d7b4\"/><line x1=\"0\" y1=\"0\" x2=\"0\" y2=\"8\" stroke=\"#c9b07e\" stroke-width=\"3\"/></pattern>\n";
+const DEFS_AFTER_ARROWS: &str = "</defs>\n\
 <rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n";
 
 /// Title, description and summary; returns the y below them.
@@ -440,15 +435,6 @@ fn markers(svg: &mut Svg, frame: &MapFrame, input: &ReportInput) {
 const MARKER_NUMBER_STYLE: &str = "font-size=\"10\" font-weight=\"bold\" fill=\"#222222\" \
      stroke=\"#ffffff\" stroke-width=\"3\" paint-order=\"stroke\"";
 
-/// A time as the report prints it.
-fn time_text(t: f64) -> String {
-    if t.is_finite() {
-        format!("{t:.1} s")
-    } else {
-        "(no time)".to_string()
-    }
-}
-
 /// The numbered list of markers, in two columns; returns the y below it.
 fn marker_list(svg: &mut Svg, input: &ReportInput, top: f64) -> f64 {
     if input.markers.is_empty() {
@@ -688,24 +674,6 @@ fn busiest_panel(records: &[Record]) -> Option<GraphPanel> {
     })
 }
 
-/// One layout for all the panels, over every constraint the run sent: the hierarchy
-/// of the whole run, so that an agent idle at one instant still sits where it works.
-fn shared_layout(records: &[Record]) -> GraphLayout {
-    let mut nodes: Vec<String> = records.iter().map(|r| r.agent.clone()).collect();
-    let mut edges: Vec<(String, String)> = Vec::new();
-    for r in records {
-        if let roar_runtime::Event::ConstraintSent { to, .. } = &r.event {
-            nodes.push(to.clone());
-            edges.push((r.agent.clone(), to.clone()));
-        }
-    }
-    nodes.sort();
-    nodes.dedup();
-    edges.sort();
-    edges.dedup();
-    layout::layout(&nodes, &edges, MISSION)
-}
-
 fn graph_section(svg: &mut Svg, input: &ReportInput, top: f64) -> f64 {
     let rows = panels(input);
     if rows.is_empty() {
@@ -718,8 +686,8 @@ fn graph_section(svg: &mut Svg, input: &ReportInput, top: f64) -> f64 {
         );
         return top + 6.0;
     }
-    let layout = shared_layout(&input.records);
-    let panel_height = PANEL_TOP + layout.layers as f64 * LAYER_GAP;
+    let layout = layout_of_records(&input.records);
+    let panel_height = roar_monitor::graph::panel_height(&layout);
     let mut y = top;
     for (heading, panels) in &rows {
         svg.text(
@@ -739,254 +707,7 @@ fn graph_section(svg: &mut Svg, input: &ReportInput, top: f64) -> f64 {
         let rows = panels.len().div_ceil(2) as f64;
         y += rows * panel_height + (rows - 1.0).max(0.0) * PANEL_GAP + 30.0;
     }
-    edge_legend(svg, y - 10.0)
-}
-
-fn edge_legend(svg: &mut Svg, y: f64) -> f64 {
-    let items = [
-        ("stroke=\"#333333\" stroke-width=\"2\"", "holding"),
-        (
-            "stroke=\"#333333\" stroke-width=\"1.5\" stroke-dasharray=\"5 3\"",
-            "pending (make: being reached)",
-        ),
-        (
-            "stroke=\"#999999\" stroke-width=\"1.5\" stroke-dasharray=\"2 3\"",
-            "paused",
-        ),
-        (
-            "stroke=\"#c0152f\" stroke-width=\"2\"",
-            "temporarily failed",
-        ),
-        (
-            "stroke=\"#c0152f\" stroke-width=\"2\" stroke-dasharray=\"6 3\"",
-            "blocked by a conflict",
-        ),
-    ];
-    let mut x = MARGIN;
-    for (style, label) in items {
-        svg.line((x, y), (x + 24.0, y), style);
-        svg.text(x + 30.0, y + 4.0, Anchor::Start, "font-size=\"11\"", label);
-        x += 44.0 + text_width(label, 11.0);
-    }
-    y + 10.0
-}
-
-/// Page position of a node's centre inside a panel.
-fn node_centre(layout: &GraphLayout, name: &str, (px, py): (f64, f64)) -> Option<(f64, f64)> {
-    let place = layout.place(name)?;
-    Some((
-        px + 12.0 + place.x * (PANEL_WIDTH - 24.0),
-        py + PANEL_TOP + NODE_HEIGHT / 2.0 + place.layer as f64 * LAYER_GAP,
-    ))
-}
-
-fn node_width(name: &str) -> f64 {
-    text_width(name, 11.0) + 14.0
-}
-
-/// How an edge of a panel is stroked: the state most worth seeing among its constraints.
-fn edge_style(
-    edges: &[&Edge],
-    blocked: &[roar_runtime::ConstraintId],
-) -> (&'static str, &'static str) {
-    let any = |f: &dyn Fn(&Edge) -> bool| edges.iter().any(|e| f(e));
-    if any(&|e| blocked.contains(&e.id)) {
-        (
-            "stroke=\"#c0152f\" stroke-width=\"2\" stroke-dasharray=\"6 3\"",
-            "arrow-red",
-        )
-    } else if any(&|e| e.state == LifeState::TemporarilyFailed) {
-        ("stroke=\"#c0152f\" stroke-width=\"2\"", "arrow-red")
-    } else if any(&|e| e.state == LifeState::Paused) {
-        (
-            "stroke=\"#999999\" stroke-width=\"1.5\" stroke-dasharray=\"2 3\"",
-            "arrow-grey",
-        )
-    } else if any(&|e| e.state == LifeState::Pending) {
-        (
-            "stroke=\"#333333\" stroke-width=\"1.5\" stroke-dasharray=\"5 3\"",
-            "arrow",
-        )
-    } else {
-        ("stroke=\"#333333\" stroke-width=\"2\"", "arrow")
-    }
-}
-
-/// The first goal of an edge, without its target's name (the arrow says it).
-fn edge_label(edges: &[&Edge]) -> String {
-    let first = edges.first().map_or(String::new(), |e| {
-        let kind = match e.kind {
-            ConstraintKind::Make => "make",
-            ConstraintKind::Ensure => "ensure",
-        };
-        let goal = e.goal.replace(&format!("{}::", e.to), "");
-        format!("{kind} {goal}")
-    });
-    let mut label = truncate(&first, 26);
-    if edges.len() > 1 {
-        label.push_str(&format!(" (+{})", edges.len() - 1));
-    }
-    label
-}
-
-fn draw_panel(
-    svg: &mut Svg,
-    layout: &GraphLayout,
-    panel: &GraphPanel,
-    (px, py): (f64, f64),
-    height: f64,
-) {
-    svg.open_group(&format!("class=\"panel\" data-upto=\"{}\"", panel.upto));
-    svg.rect(
-        px,
-        py,
-        PANEL_WIDTH,
-        height,
-        "fill=\"#fafafa\" stroke=\"#bbbbbb\" rx=\"6\"",
-    );
-    // "before: what" as a bold heading and a line of detail.
-    let (head, detail) = panel
-        .caption
-        .split_once(": ")
-        .unwrap_or((panel.caption.as_str(), ""));
-    svg.text(
-        px + 10.0,
-        py + 17.0,
-        Anchor::Start,
-        "font-size=\"12\" font-weight=\"bold\"",
-        &truncate(&format!("{}, t = {}", head, time_text(panel.time)), 80),
-    );
-    svg.text(
-        px + 10.0,
-        py + 32.0,
-        Anchor::Start,
-        "font-size=\"11\"",
-        &truncate(detail, 84),
-    );
-    // Edges grouped by (from, to), in id order within a group.
-    let mut groups: Vec<((&str, &str), Vec<&Edge>)> = Vec::new();
-    for e in panel.graph.edges.values() {
-        let key = (e.from.as_str(), e.to.as_str());
-        match groups.iter_mut().find(|(k, _)| *k == key) {
-            Some((_, v)) => v.push(e),
-            None => groups.push((key, vec![e])),
-        }
-    }
-    groups.sort_by(|a, b| a.0.cmp(&b.0));
-    let active: Vec<&str> = groups.iter().flat_map(|((a, b), _)| [*a, *b]).collect();
-    for (i, ((from, to), edges)) in groups.iter().enumerate() {
-        // Edges into the same agent take turns for the label rows.
-        let sharing = groups[..i].iter().filter(|((_, t), _)| t == to).count();
-        let edge = DrawnEdge {
-            from,
-            to,
-            edges,
-            sharing,
-        };
-        draw_edge(svg, layout, (px, py), &edge, &panel.blocked);
-    }
-    for place in &layout.nodes {
-        let Some((cx, cy)) = node_centre(layout, &place.name, (px, py)) else {
-            continue;
-        };
-        let w = node_width(&place.name);
-        let (fill, stroke, text) = if place.name == MISSION {
-            ("#333333", "#333333", "#ffffff")
-        } else if active.contains(&place.name.as_str()) {
-            ("#ffffff", "#333333", "#111111")
-        } else {
-            ("#f0f0f0", "#cccccc", "#aaaaaa")
-        };
-        svg.rect(
-            cx - w / 2.0,
-            cy - NODE_HEIGHT / 2.0,
-            w,
-            NODE_HEIGHT,
-            &format!("fill=\"{fill}\" stroke=\"{stroke}\" rx=\"5\""),
-        );
-        svg.text(
-            cx,
-            cy + 4.0,
-            Anchor::Middle,
-            &format!("font-size=\"11\" fill=\"{text}\""),
-            &place.name,
-        );
-    }
-    svg.close_group();
-}
-
-/// The constraints from one agent to another, drawn as one arrow.
-struct DrawnEdge<'a> {
-    from: &'a str,
-    to: &'a str,
-    edges: &'a [&'a Edge],
-    /// How many arrows into `to` were drawn before this one.
-    sharing: usize,
-}
-
-fn draw_edge(
-    svg: &mut Svg,
-    layout: &GraphLayout,
-    origin: (f64, f64),
-    edge: &DrawnEdge,
-    blocked: &[roar_runtime::ConstraintId],
-) {
-    let DrawnEdge {
-        from,
-        to,
-        edges,
-        sharing,
-    } = *edge;
-    let (Some(a), Some(b)) = (
-        node_centre(layout, from, origin),
-        node_centre(layout, to, origin),
-    ) else {
-        return;
-    };
-    let (style, arrow) = edge_style(edges, blocked);
-    let half = NODE_HEIGHT / 2.0;
-    let (d, mid) = if b.1 > a.1 + 1.0 {
-        // Downwards, the usual case: from the bottom of one box to the top of the other.
-        let (s, e) = ((a.0, a.1 + half), (b.0, b.1 - half));
-        // The label just above the target, where fanned-out edges are apart; on two
-        // rows alternating between neighbouring targets so that labels do not collide.
-        let stagger = layout
-            .nodes
-            .iter()
-            .filter(|n| layout.place(to).is_some_and(|t| t.layer == n.layer))
-            .position(|n| n.name == to)
-            .unwrap_or(0)
-            + sharing;
-        let ly = e.1 - if stagger % 2 == 0 { 7.0 } else { 19.0 };
-        let f = ((ly - s.1) / (e.1 - s.1)).clamp(0.0, 1.0);
-        (
-            format!("M{},{} L{},{}", num(s.0), num(s.1), num(e.0), num(e.1)),
-            (s.0 + (e.0 - s.0) * f, ly),
-        )
-    } else {
-        // Sideways or upwards (a cycle): a curve below both boxes.
-        let (s, e) = ((a.0, a.1 + half), (b.0, b.1 + half));
-        let low = s.1.max(e.1) + 28.0;
-        let c = ((s.0 + e.0) / 2.0, low);
-        (
-            format!(
-                "M{},{} Q{},{} {},{}",
-                num(s.0),
-                num(s.1),
-                num(c.0),
-                num(c.1),
-                num(e.0),
-                num(e.1)
-            ),
-            (c.0, (s.1.max(e.1) + low) / 2.0 + 4.0),
-        )
-    };
-    let goals: Vec<String> = edges
-        .iter()
-        .map(|e| format!("{} {} ({:?})", e.id, e.goal, e.state))
-        .collect();
-    svg.raw(&format!("<path d=\"{d}\" fill=\"none\" {style} marker-end=\"url(#{arrow})\"><title>{}</title></path>\n", esc(&format!("{from} → {to}: {}", goals.join("; ")))));
-    svg.text(mid.0, mid.1, Anchor::Middle, "font-size=\"9\" fill=\"#333333\" stroke=\"#fafafa\" stroke-width=\"3\" paint-order=\"stroke\"", &edge_label(edges));
+    edge_legend(svg, MARGIN, y - 10.0)
 }
 
 #[cfg(test)]
