@@ -7,6 +7,7 @@
 //! See [`sim`] for the model and its simplifications.
 
 pub mod agents;
+pub mod campaign;
 pub mod cli;
 #[cfg(feature = "zenoh")]
 pub mod distributed;

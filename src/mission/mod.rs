@@ -23,6 +23,7 @@
 //! time; the recorder's stamps are scaled back to simulated time at the end.
 
 pub mod active;
+pub mod injected;
 pub mod scenario;
 
 use std::sync::{Arc, Mutex, PoisonError};
@@ -43,6 +44,7 @@ use crate::sim::{
 };
 
 pub use active::{ActiveRecipes, RecipesElsewhere};
+pub use injected::{ActionFaultHit, INJECTED_PANIC, InjectedActions};
 pub use scenario::{SCENARIO_NAMES, Scenario, scenario, scenarios};
 
 /// How many times the operator asks again after a change of navigation mode.
@@ -168,6 +170,8 @@ pub struct MissionOutcome {
     pub target_tracked: Option<bool>,
     /// On failure, the failure tree as the runtime prints it.
     pub failure: Option<String>,
+    /// The action faults of the schedule that hit a call (see [`injected`]).
+    pub action_faults: Vec<ActionFaultHit>,
     /// Constraints still alive once the mission released everything (should be none).
     pub leaked: Vec<LiveConstraint>,
     /// The runtime's recorder.
@@ -257,14 +261,29 @@ pub async fn run_mission(
         Ok(rover) => rover,
         Err(e) => return not_started(scenario, seed, e),
     };
-    let system = match with_functional_layer(&rover).spawn() {
+    // Only a schedule with action faults goes through the injecting layer: the
+    // others keep the direct calls (and the traces) they always had.
+    let injected = scenario
+        .faults
+        .iter()
+        .any(|f| f.kind.action_agent().is_some())
+        .then(|| InjectedActions::new(&rover, &scenario.faults));
+    let agents = match &injected {
+        Some(injected) => injected.agents(&rover),
+        None => with_functional_layer(&rover),
+    };
+    let system = match agents.spawn() {
         Ok(system) => system,
         Err(e) => {
             let e = format!("the generated agents do not run: {e}");
             return not_started(scenario, seed, e);
         }
     };
-    operate(scenario, seed, options, &rover, &system).await
+    let mut outcome = operate(scenario, seed, options, &rover, &system).await;
+    if let Some(injected) = injected {
+        outcome.action_faults = injected.hits();
+    }
+    outcome
 }
 
 /// The outcome of a mission that could not start, for `failure`.
@@ -292,6 +311,7 @@ impl MissionOutcome {
             negotiations: Vec::new(),
             target_tracked: scenario.track_target_at.map(|_| false),
             failure: None,
+            action_faults: Vec::new(),
             leaked: Vec::new(),
             records: Vec::new(),
         }

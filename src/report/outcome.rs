@@ -14,6 +14,9 @@ pub fn fault_label(kind: &FaultKind) -> String {
         FaultKind::LaserDown => "laser2D down".to_string(),
         FaultKind::PathNotFound => "3DPath finds no path".to_string(),
         FaultKind::AgentKilled { agent } => format!("agent {agent} killed"),
+        FaultKind::ActionError { agent, error } => format!("an action of {agent} fails: {error}"),
+        FaultKind::ActionPanic { agent } => format!("an action of {agent} panics"),
+        FaultKind::ActionHang { agent } => format!("an action of {agent} hangs"),
     }
 }
 

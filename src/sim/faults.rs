@@ -5,7 +5,11 @@
 //! active on `[at, at + duration)`, or from `at` on when it has no duration. The
 //! simulator consults the schedule where the real failure would arise: the stereo
 //! bench sees the glare, the laser reports itself down, `3DPath` finds no path. A
-//! killed agent is only a flag: the mission layer reads it and stops that agent.
+//! killed agent is only a flag: the mission layer reads it and stops that agent. The
+//! action faults (an error, a panic, a hang) are flags too: the simulated hardware does
+//! not know the agents, so the mission's fault-injecting action layer
+//! (`crate::mission::injected`) applies them to the first call of the agent's actions
+//! running at or after their time, once.
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -27,6 +31,25 @@ pub enum FaultKind {
     PathNotFound,
     /// The named agent is killed.
     AgentKilled { agent: String },
+    /// An action of `agent` fails with `error`, one of the agent's spec errors (its
+    /// name in the spec, without the agent: `Overexposed`).
+    ActionError { agent: String, error: String },
+    /// An action of `agent` panics.
+    ActionPanic { agent: String },
+    /// An action of `agent` hangs: it never returns, until its recipe cancels it.
+    ActionHang { agent: String },
+}
+
+impl FaultKind {
+    /// The agent whose actions the fault hits, for the action faults.
+    pub fn action_agent(&self) -> Option<&str> {
+        match self {
+            FaultKind::ActionError { agent, .. }
+            | FaultKind::ActionPanic { agent }
+            | FaultKind::ActionHang { agent } => Some(agent),
+            _ => None,
+        }
+    }
 }
 
 /// One fault and when it is active.
@@ -98,8 +121,23 @@ impl Fault {
             FaultKind::StereoOverExposed { glare } if !(glare.is_finite() && *glare > 0.0) => {
                 bad("the glare must be a finite, positive factor")
             }
-            FaultKind::AgentKilled { agent } if agent.trim().is_empty() => {
+            FaultKind::AgentKilled { agent }
+            | FaultKind::ActionError { agent, .. }
+            | FaultKind::ActionPanic { agent }
+            | FaultKind::ActionHang { agent }
+                if agent.trim().is_empty() =>
+            {
                 bad("the agent name is empty")
+            }
+            FaultKind::ActionError { error, .. } if error.trim().is_empty() => {
+                bad("the error name is empty")
+            }
+            FaultKind::ActionError { .. }
+            | FaultKind::ActionPanic { .. }
+            | FaultKind::ActionHang { .. }
+                if self.duration.is_some() =>
+            {
+                bad("an action fault hits one call: it has no duration")
             }
             _ => Ok(()),
         }
@@ -267,6 +305,27 @@ mod tests {
         assert!(FaultSchedule::new(vec![Fault::laser_down(f64::NAN, None)]).is_err());
         assert!(FaultSchedule::new(vec![Fault::laser_down(1.0, Some(-1.0))]).is_err());
         assert!(FaultSchedule::new(vec![Fault::agent_killed(1.0, " ")]).is_err());
+        let hang = |duration| Fault {
+            at: 1.0,
+            duration,
+            kind: FaultKind::ActionHang {
+                agent: "stereo".into(),
+            },
+        };
+        assert!(FaultSchedule::new(vec![hang(None)]).is_ok());
+        assert!(FaultSchedule::new(vec![hang(Some(2.0))]).is_err());
+        let error = FaultKind::ActionError {
+            agent: "stereo".into(),
+            error: String::new(),
+        };
+        assert!(
+            FaultSchedule::new(vec![Fault {
+                at: 1.0,
+                duration: None,
+                kind: error
+            }])
+            .is_err()
+        );
         let bad_json = r#"[{"at": 1.0, "duration": 0.0, "kind": {"kind": "path_not_found"}}]"#;
         assert!(serde_json::from_str::<FaultSchedule>(bad_json).is_err());
     }

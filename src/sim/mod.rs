@@ -45,7 +45,7 @@ pub mod geometry;
 pub mod grid;
 pub mod nav2d;
 pub mod nav3d;
-mod random;
+pub mod random;
 pub mod sensors;
 pub mod target;
 pub mod travmap;

@@ -17,6 +17,8 @@ pub enum Stream {
     Stereo = 3,
     Localisation = 4,
     Target = 5,
+    /// The faults a campaign draws (`crate::campaign`), apart from the world's.
+    Faults = 6,
 }
 
 /// The generator of `stream` for `seed`.

@@ -1,0 +1,358 @@
+//! What every mission of a campaign must keep, checked from its outcome and record.
+//!
+//! Why from the record. The record is what the runtime says it did (docs/DESIGN.md,
+//! §7): checking it after the mission needs no hook in the runtime, sees every agent,
+//! and is the same record a replay must reproduce. What it cannot say (the constraints
+//! still alive, the tasks left) the outcome and the campaign's runner measure.
+
+use std::collections::BTreeMap;
+
+use roar_runtime::record::{Event, Record};
+use roar_runtime::{ConstraintId, Failure, FailureKind};
+use serde::Serialize;
+
+use super::END_MARGIN;
+use crate::agents::TICK;
+use crate::mission::{INJECTED_PANIC, MissionOutcome, Scenario};
+use crate::sim::FaultKind;
+
+/// How long a holding ensure may be contradicted by its variable before its agent must
+/// have said so (moved it out of holding), simulated seconds: the value travels to the
+/// agent that holds it in a message, so a tick or two may pass.
+pub const CONTRADICTION_GRACE: f64 = 0.5;
+
+/// A broken invariant.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum Violation {
+    /// The mission was still running [`END_MARGIN`] after its time limit.
+    Hung,
+    /// It ended, but after its time limit.
+    OverTimeLimit { sim_time: f64, limit: f64 },
+    /// Tasks still alive once the mission's system was dropped.
+    TasksOutliveTheMission(usize),
+    /// Constraints alive after the mission released everything.
+    Leaked(Vec<String>),
+    /// A recipe chosen and never ended.
+    RecipeRunLeft { agent: String, recipe: String },
+    /// A failure whose root cause no injected fault explains.
+    Unexplained {
+        at: f64,
+        agent: String,
+        cause: String,
+    },
+    /// An agent reported an ensure as holding while its variable said otherwise.
+    Contradiction {
+        at: f64,
+        agent: String,
+        goal: String,
+        value: String,
+    },
+    /// The same seed did not give the same record.
+    NotReplayed { first_difference: String },
+}
+
+/// The invariants of `outcome`, a run of `scenario`; `replay` is a second run of the
+/// same case when one was made (`Some(None)`: it hung).
+pub fn invariants(
+    scenario: &Scenario,
+    outcome: &MissionOutcome,
+    replay: Option<Option<&MissionOutcome>>,
+) -> Vec<Violation> {
+    let mut out = Vec::new();
+    if outcome.sim_time > scenario.time_limit + END_MARGIN {
+        out.push(Violation::OverTimeLimit {
+            sim_time: outcome.sim_time,
+            limit: scenario.time_limit,
+        });
+    }
+    if !outcome.leaked.is_empty() {
+        out.push(Violation::Leaked(
+            outcome
+                .leaked
+                .iter()
+                .map(|c| format!("{} -> {}: {} ({:?})", c.from, c.to, c.goal, c.state))
+                .collect(),
+        ));
+    }
+    out.extend(recipe_runs_left(&outcome.records, &killed(scenario)));
+    out.extend(unexplained(scenario, outcome));
+    out.extend(contradictions(&outcome.records));
+    if let Some(replay) = replay {
+        let first = outcome.trace_json_lines();
+        let again = replay.map(MissionOutcome::trace_json_lines);
+        if again.as_deref() != Some(first.as_str()) {
+            let again = again.unwrap_or_default();
+            let first_difference = first
+                .lines()
+                .zip(again.lines())
+                .find(|(a, b)| a != b)
+                .map(|(a, b)| format!("{a}\n  vs\n{b}"))
+                .unwrap_or_else(|| {
+                    format!(
+                        "{} records, then {}",
+                        first.lines().count(),
+                        again.lines().count()
+                    )
+                });
+            out.push(Violation::NotReplayed { first_difference });
+        }
+    }
+    out
+}
+
+fn seconds(at_us: u64) -> f64 {
+    at_us as f64 / 1e6
+}
+
+/// The agents the scenario's faults stop.
+fn killed(scenario: &Scenario) -> Vec<&str> {
+    scenario
+        .faults
+        .iter()
+        .filter_map(|f| match &f.kind {
+            FaultKind::AgentKilled { agent } => Some(agent.as_str()),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Recipes chosen and never ended: a recipe run left behind. A stopped agent's runs
+/// end with it, unrecorded (its tasks are aborted; the runner counts the tasks left).
+fn recipe_runs_left(records: &[Record], killed: &[&str]) -> Vec<Violation> {
+    let mut running: BTreeMap<(String, String), usize> = BTreeMap::new();
+    for r in records {
+        match &r.event {
+            Event::RecipeChosen { recipe, .. } => {
+                *running
+                    .entry((r.agent.clone(), recipe.clone()))
+                    .or_default() += 1;
+            }
+            Event::RecipeEnded { recipe, .. } => {
+                if let Some(n) = running.get_mut(&(r.agent.clone(), recipe.clone())) {
+                    *n = n.saturating_sub(1);
+                }
+            }
+            _ => {}
+        }
+    }
+    running
+        .into_iter()
+        .filter(|((agent, _), n)| *n > 0 && !killed.contains(&agent.as_str()))
+        .map(|((agent, recipe), _)| Violation::RecipeRunLeft { agent, recipe })
+        .collect()
+}
+
+/// Every root cause of every failure in the record that no fault explains.
+fn unexplained(scenario: &Scenario, outcome: &MissionOutcome) -> Vec<Violation> {
+    let mut out: Vec<Violation> = Vec::new();
+    for r in &outcome.records {
+        let failure = match &r.event {
+            Event::RecipeEnded {
+                failure: Some(f), ..
+            }
+            | Event::Transition {
+                failure: Some(f), ..
+            } => f,
+            _ => continue,
+        };
+        let at = seconds(r.at_us);
+        let id = match &r.event {
+            Event::Transition { id, .. } => Some(*id),
+            _ => None,
+        };
+        for cause in failure.root_causes() {
+            let negotiated = match &cause.kind {
+                FailureKind::Conflict { with, .. } => {
+                    negotiated(&outcome.records, *with)
+                        || id.is_some_and(|id| negotiated(&outcome.records, id))
+                }
+                _ => false,
+            };
+            if !(negotiated || explained(cause, at, scenario, outcome)) {
+                let v = Violation::Unexplained {
+                    at,
+                    agent: cause.agent.clone(),
+                    cause: cause.kind.to_string(),
+                };
+                if !out.contains(&v) {
+                    out.push(v);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Whether the runtime negotiated constraint `id` (blocked by a conflict, or blocking
+/// one): the paper's answer to a conflict (its Figure 6), not a failure a fault must
+/// explain.
+fn negotiated(records: &[Record], id: ConstraintId) -> bool {
+    records
+        .iter()
+        .any(|r| matches!(&r.event, Event::NegotiationAsked { blocked, .. } if *blocked == id))
+}
+
+/// Whether a fault of the mission explains root cause `cause`, met at `at`.
+fn explained(cause: &Failure, at: f64, scenario: &Scenario, outcome: &MissionOutcome) -> bool {
+    // The simulator's time and the recorder's stamps are both on tokio's clock, but the
+    // simulator's sums ticks of 0.1 s: they agree within a tick.
+    let at = at + TICK;
+    let started = |pred: &dyn Fn(&FaultKind) -> bool| {
+        scenario.faults.iter().any(|f| f.at <= at && pred(&f.kind))
+    };
+    let hit = |pred: &dyn Fn(&FaultKind) -> bool| {
+        outcome
+            .action_faults
+            .iter()
+            .any(|h| h.time <= at && pred(&h.kind))
+    };
+    // Something went wrong before: what the runtime names without a cause of its own
+    // (a timeout, a plan that no longer exists) follows from it.
+    let any_fault = || started(&|_| true);
+    match &cause.kind {
+        FailureKind::ActionError { error } => {
+            let (agent, name) = error.split_once("::").unwrap_or(("", error));
+            hit(
+                &|k| matches!(k, FaultKind::ActionError { agent: a, error: e } if a == agent && e == name),
+            ) || started(&|k| world_fault_raises(k, agent, name))
+        }
+        FailureKind::Panic { message } => {
+            message.starts_with(INJECTED_PANIC)
+                && hit(&|k| matches!(k, FaultKind::ActionPanic { agent } if *agent == cause.agent))
+        }
+        FailureKind::AgentDown { agent } => {
+            started(&|k| matches!(k, FaultKind::AgentKilled { agent: a } if a == agent))
+        }
+        // The spec's own end of a navigation leg (`specs/pos.roar`): no failure.
+        FailureKind::PostConditionNotReached { .. } if cause.agent == "pos" => true,
+        FailureKind::Timeout
+        | FailureKind::PostConditionNotReached { .. }
+        | FailureKind::Unsatisfiable { .. }
+        | FailureKind::Conflict { .. }
+        | FailureKind::PlannerBudgetExhausted { .. }
+        | FailureKind::ConstraintFailed => any_fault(),
+        FailureKind::AssertionViolated { .. }
+        | FailureKind::UnknownName { .. }
+        | FailureKind::WrongType { .. } => false,
+    }
+}
+
+/// Whether the simulator's fault `kind` makes agent `agent` report `error`.
+fn world_fault_raises(kind: &FaultKind, agent: &str, error: &str) -> bool {
+    match kind {
+        FaultKind::StereoOverExposed { .. } => {
+            agent == "stereo" && matches!(error, "Overexposed" | "Underexposed")
+        }
+        FaultKind::LaserDown => agent == "laser2D" && error == "Down",
+        FaultKind::PathNotFound => agent == "3DPath" && error == "Path_not_found",
+        _ => false,
+    }
+}
+
+/// `agent::var == value`, the shape of the ensures the rover's recipes hold.
+fn equality(goal: &str) -> Option<(&str, &str)> {
+    let (var, value) = goal.split_once(" == ")?;
+    (var.contains("::") && !value.contains(' ')).then_some((var.trim(), value.trim()))
+}
+
+/// Holding ensures of shape `agent::var == value` whose variable said otherwise for
+/// longer than [`CONTRADICTION_GRACE`] without their agent moving them out of holding.
+fn contradictions(records: &[Record]) -> Vec<Violation> {
+    struct Held {
+        agent: String,
+        goal: String,
+        var: String,
+        value: String,
+        holding: bool,
+        /// Since when the variable contradicts it, while holding.
+        since: Option<f64>,
+    }
+    let mut values: BTreeMap<String, String> = BTreeMap::new();
+    let mut held: BTreeMap<u64, Held> = BTreeMap::new();
+    let mut out = Vec::new();
+    for r in records {
+        let at = seconds(r.at_us);
+        match &r.event {
+            Event::ConstraintSent { id, goal, to, .. } => {
+                if let Some((var, value)) = equality(goal) {
+                    held.insert(
+                        id.0,
+                        Held {
+                            agent: to.clone(),
+                            goal: goal.clone(),
+                            var: var.to_string(),
+                            value: value.to_string(),
+                            holding: false,
+                            since: None,
+                        },
+                    );
+                }
+            }
+            Event::Transition { id, state, .. } => {
+                if let Some(h) = held.get_mut(&id.0) {
+                    h.holding = state.is_holding();
+                    if !h.holding {
+                        h.since = None;
+                    } else if values.get(&h.var).is_some_and(|v| *v != h.value) {
+                        h.since.get_or_insert(at);
+                    }
+                    if !state.is_live() {
+                        held.remove(&id.0);
+                    }
+                }
+            }
+            Event::VariableSet { var, value } => {
+                let key = format!("{}::{var}", r.agent);
+                for h in held.values_mut().filter(|h| h.var == key && h.holding) {
+                    if *value == h.value {
+                        h.since = None;
+                    } else {
+                        h.since.get_or_insert(at);
+                    }
+                }
+                values.insert(key, value.clone());
+            }
+            _ => {}
+        }
+        for h in held.values_mut() {
+            if let Some(since) = h.since
+                && at - since > CONTRADICTION_GRACE
+            {
+                out.push(Violation::Contradiction {
+                    at: since,
+                    agent: h.agent.clone(),
+                    goal: h.goal.clone(),
+                    value: values.get(&h.var).cloned().unwrap_or_default(),
+                });
+                h.since = None;
+            }
+        }
+    }
+    out
+}
+
+/// The longest a task waited, after a recipe of it failed, for the next recipe chosen
+/// for the same constraint: the slowest recovery of the mission, simulated seconds.
+pub fn slowest_recovery(records: &[Record]) -> Option<f64> {
+    let mut failed_at: BTreeMap<(String, String), f64> = BTreeMap::new();
+    let mut slowest: Option<f64> = None;
+    for r in records {
+        match &r.event {
+            Event::RecipeEnded {
+                task,
+                failure: Some(f),
+                ..
+            } if !matches!(f.kind, FailureKind::PostConditionNotReached { .. }) => {
+                failed_at.insert((r.agent.clone(), task.clone()), seconds(r.at_us));
+            }
+            Event::RecipeChosen { task, .. } => {
+                if let Some(t) = failed_at.remove(&(r.agent.clone(), task.clone())) {
+                    let waited = seconds(r.at_us) - t;
+                    slowest = Some(slowest.map_or(waited, |s: f64| s.max(waited)));
+                }
+            }
+            _ => {}
+        }
+    }
+    slowest
+}

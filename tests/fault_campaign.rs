@@ -1,0 +1,155 @@
+//! Fault campaigns (issue 16): seeded missions of every scenario under random faults
+//! (`roar_rover::campaign`), each checked for the invariants a supervisor must keep
+//! whatever goes wrong: it ends, by its time limit, with success or a failure tree;
+//! nothing is left alive (constraints, recipe runs, tasks); every failure is explained
+//! by a fault; no holding ensure contradicts its variable; the seed replays the record.
+//!
+//! `cargo test --release --test fault_campaign` runs [`RELEASE_MISSIONS`] missions;
+//! a debug build (`cargo test --workspace`) runs [`DEBUG_MISSIONS`], the same code on
+//! fewer seeds, so that CI stays in its time. The soak of 20,000 is `--ignored`. A case
+//! that breaks an invariant prints its seed and the command that replays it alone.
+
+use std::time::Instant;
+
+use roar_rover::agents::spec;
+use roar_rover::campaign::{self, CaseReport, SPEC_ERRORS, Tally};
+use roar_rover::mission::INJECTED_PANIC;
+
+/// Missions of the campaign in a release build.
+const RELEASE_MISSIONS: u64 = 500;
+/// Missions of the campaign in a debug build: every scenario twice.
+const DEBUG_MISSIONS: u64 = 16;
+/// Missions of the soak.
+const SOAK_MISSIONS: u64 = 20_000;
+/// Every how many cases the campaign runs the case a second time to check the replay
+/// (a replay doubles a case's cost).
+const REPLAY_EVERY: u64 = 5;
+
+/// Injected panics are expected by the thousand: keep them out of the output, and
+/// every other panic in it.
+fn quiet_injected_panics() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let message = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .unwrap_or_default();
+        if !message.starts_with(INJECTED_PANIC) {
+            default(info);
+        }
+    }));
+}
+
+fn report_line(r: &CaseReport) -> String {
+    format!(
+        "seed {} ({}, faults {:?}): {:?}\n  violations: {:?}\n  replay: {}",
+        r.seed,
+        r.scenario.name,
+        r.scenario.faults,
+        r.ending,
+        r.violations,
+        r.replay_command()
+    )
+}
+
+/// Runs cases `seeds`, prints the tally, and fails with every case that broke an
+/// invariant.
+fn campaign(seeds: std::ops::Range<u64>) -> Tally {
+    quiet_injected_panics();
+    let began = Instant::now();
+    let mut tally = Tally::default();
+    let mut broken = Vec::new();
+    for seed in seeds {
+        let report = campaign::run_case(seed, seed % REPLAY_EVERY == 0).expect("a runtime");
+        tally.add(&report);
+        if !report.violations.is_empty() {
+            eprintln!("{}", report_line(&report));
+            broken.push(report_line(&report));
+        }
+    }
+    eprintln!(
+        "{} missions in {:.1} s of wall time\n{}",
+        tally.missions,
+        began.elapsed().as_secs_f64(),
+        serde_json::to_string_pretty(&tally).unwrap_or_default()
+    );
+    assert!(broken.is_empty(), "{}", broken.join("\n"));
+    tally
+}
+
+#[test]
+fn missions_under_random_faults_keep_every_invariant() {
+    let missions = if cfg!(debug_assertions) {
+        DEBUG_MISSIONS
+    } else {
+        RELEASE_MISSIONS
+    };
+    let tally = campaign(0..missions);
+    assert_eq!(tally.missions as u64, missions);
+    assert_eq!(
+        tally.per_scenario.len(),
+        roar_rover::mission::SCENARIO_NAMES.len(),
+        "every scenario"
+    );
+}
+
+#[test]
+#[ignore = "the soak: 20,000 missions (`--release`, hours on a loaded machine)"]
+fn soak_of_20000_missions_keeps_every_invariant() {
+    campaign(RELEASE_MISSIONS..RELEASE_MISSIONS + SOAK_MISSIONS);
+}
+
+#[test]
+#[ignore = "replays the case ROAR_FAULT_SEED names"]
+fn replay_one_seed() {
+    let seed: u64 = std::env::var("ROAR_FAULT_SEED")
+        .expect("ROAR_FAULT_SEED=<seed>")
+        .parse()
+        .expect("ROAR_FAULT_SEED is a number");
+    quiet_injected_panics();
+    let report = campaign::run_case(seed, true).expect("a runtime");
+    if let Some(outcome) = &report.outcome {
+        eprintln!("{}", outcome.failure.as_deref().unwrap_or("(no failure)"));
+        eprintln!("action faults that hit: {:?}", outcome.action_faults);
+    }
+    assert!(report.violations.is_empty(), "{}", report_line(&report));
+}
+
+#[test]
+fn the_same_seed_draws_the_same_faults_and_seeds_differ() {
+    assert_eq!(campaign::case(7), campaign::case(7));
+    let drawn: Vec<_> = (0..50).map(|s| campaign::case(s).faults).collect();
+    let distinct: std::collections::BTreeSet<String> =
+        drawn.iter().map(|f| format!("{f:?}")).collect();
+    assert!(distinct.len() > 45, "{} distinct of 50", distinct.len());
+    // Every kind of fault is drawn within a few hundred cases.
+    let kinds: std::collections::BTreeSet<&str> = (0..300)
+        .flat_map(|s| campaign::case(s).faults)
+        .map(|f| campaign::kind_name(&f.kind))
+        .collect();
+    assert_eq!(kinds.len(), campaign::FAULT_KINDS.len(), "{kinds:?}");
+}
+
+#[test]
+fn the_spec_errors_injected_are_the_generated_ones() {
+    for (agent, errors) in SPEC_ERRORS {
+        for error in errors {
+            let known = match agent {
+                "2DMap" => spec::_2DMapError::from_name(error).is_some(),
+                "2DPath" => spec::_2DPathError::from_name(error).is_some(),
+                "3DMap" => spec::_3DMapError::from_name(error).is_some(),
+                "3DPath" => spec::_3DPathError::from_name(error).is_some(),
+                "control" => spec::ControlError::from_name(error).is_some(),
+                "laser2D" => spec::Laser2DError::from_name(error).is_some(),
+                "nav" => spec::NavError::from_name(error).is_some(),
+                "pos" => spec::PosError::from_name(error).is_some(),
+                "stereo" => spec::StereoError::from_name(error).is_some(),
+                "targetPos" => spec::TargetPosError::from_name(error).is_some(),
+                "travmap" => spec::TravmapError::from_name(error).is_some(),
+                _ => false,
+            };
+            assert!(known, "{agent}::{error} is not an error of the spec");
+        }
+    }
+}
