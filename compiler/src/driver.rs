@@ -143,6 +143,50 @@ pub fn check_text(name: &str, bytes: &[u8]) -> CheckOutcome {
     set.run(CheckOptions::default())
 }
 
+/// What checking a goal against a spec set gives ([`check_goal_text`]).
+#[derive(Debug)]
+pub struct GoalOutcome {
+    /// The spec set's file, then the goal's.
+    pub db: SourceDb,
+    /// Sorted by file, then position.
+    pub diagnostics: Vec<Diagnostic>,
+    /// The spec set's model and the typed goal; `None` when there was an error.
+    pub checked: Option<(Model, crate::model::Expr)>,
+}
+
+impl GoalOutcome {
+    /// The file of the goal in [`GoalOutcome::db`].
+    pub const GOAL_FILE: FileId = 1;
+
+    pub fn has_errors(&self) -> bool {
+        self.diagnostics.iter().any(Diagnostic::is_error)
+    }
+}
+
+/// Parses and checks `goal` (one expression, named `goal_name` in diagnostics) against
+/// the spec set of one file, `spec` (named `spec_name`): the `roar` command line's
+/// check of a goal against the vocabulary a running system publishes, with the same
+/// diagnostics as `roarc check`.
+pub fn check_goal_text(spec_name: &str, spec: &str, goal_name: &str, goal: &str) -> GoalOutcome {
+    let mut db = SourceDb::new();
+    let spec_file = db.add(spec_name, spec);
+    let goal_file = db.add(goal_name, goal);
+    let mut sink = Diagnostics::new();
+    let spec_ast = syntax::parse(spec_file, &db.get(spec_file).text, &mut sink);
+    let goal_ast = syntax::parse_goal(goal_file, &db.get(goal_file).text, &mut sink);
+    let checked = if sink.has_errors() {
+        None
+    } else {
+        check::check_goal(&[spec_ast], &goal_ast, &mut sink)
+    };
+    let diagnostics = sink.into_sorted();
+    GoalOutcome {
+        db,
+        diagnostics,
+        checked,
+    }
+}
+
 /// The state of one run: the files loaded so far, with the path each was loaded from
 /// (the base of its imports), and the syntax trees of those parsed so far.
 struct SpecSetLoader<'l, L: SourceLoader + ?Sized> {

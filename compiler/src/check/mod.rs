@@ -55,6 +55,53 @@ pub fn check(files: &[ast::File], sink: &mut Diagnostics) -> Option<model::Model
     if sink.has_errors() { None } else { model }
 }
 
+/// Checks `goal`, a constraint asked from outside every agent (the `roar` command
+/// line's `make` and `ensure`), against the spec set `files`: the rules of a `make` in
+/// a recipe (a `bool` condition, pure, naming at least one agent variable, no private
+/// one), every name qualified (`pos::goal`). Returns the model and the typed goal only
+/// when `sink` holds no error.
+pub fn check_goal(
+    files: &[ast::File],
+    goal: &ast::Expr,
+    sink: &mut Diagnostics,
+) -> Option<(model::Model, model::Expr)> {
+    let mut checker = Checker::default();
+    checker.declare(files);
+    checker.resolve_signatures();
+    checker.check_items();
+    let mut cx = expr::Cx::new(
+        None,
+        expr::Place::Condition {
+            failure_allowed: false,
+        },
+    );
+    let typed = checker.expect(&mut cx, goal, Type::Bool);
+    if let Some(typed) = &typed {
+        let mut names_var = false;
+        body::named_agents(typed, &mut |_| names_var = true);
+        if !names_var {
+            checker.report(
+                Diagnostic::new(
+                    Code::ConstraintWithoutTarget,
+                    "a goal without a target",
+                    goal.span,
+                    "names no agent variable",
+                )
+                .with_hint(
+                    "a goal asks an agent to make its variables satisfy it: name one (`B::x`)",
+                ),
+            );
+        }
+    }
+    let model = checker.finish();
+    sink.extend(checker.diags);
+    if sink.has_errors() {
+        None
+    } else {
+        Some((model?, typed?))
+    }
+}
+
 /// A name of the spec set's one namespace.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Global {

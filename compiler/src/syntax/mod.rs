@@ -72,3 +72,33 @@ pub fn parse(file: FileId, text: &str, sink: &mut Diagnostics) -> ast::File {
         span: crate::diagnostics::Span::new(file, 0, text.len()),
     }
 }
+
+/// Parses a goal given on its own (one expression, as `make` takes it: the `roar`
+/// command line's), with the same diagnostics as in a file. Never panics: where the
+/// text is wrong the expression is an `Error` node and `sink` holds why.
+pub fn parse_goal(file: FileId, text: &str, sink: &mut Diagnostics) -> ast::Expr {
+    let mut report = lexer::LexReport::default();
+    let mut state = tree::ParseState::new(file, text);
+    let tokens = lexer::Tokens::new(file, text, &mut report);
+    let whole = crate::diagnostics::Span::new(file, 0, text.len());
+    let goal = match grammar::GoalParser::new().parse(&mut state, tokens) {
+        Ok(goal) => *goal,
+        Err(error) => {
+            state.fatal(error);
+            ast::Expr::error(whole)
+        }
+    };
+    let starts: Vec<usize> = if state.has_recoveries() {
+        let mut scratch = lexer::LexReport::default();
+        lexer::Tokens::new(file, text, &mut scratch)
+            .map(|t| t.0)
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let (_, mut diagnostics) = state.finish(Vec::new(), &starts, report.unterminated_comment);
+    diagnostics.append(&mut report.diagnostics);
+    diagnostics.sort_by_key(|d| (d.primary.span.start, d.primary.span.end));
+    sink.extend(diagnostics);
+    goal
+}

@@ -1,0 +1,366 @@
+//! `roar`: the command line of a running ROAR system, over Zenoh.
+//!
+//! It is a client of the system (`roar_runtime::transport::observe`): it lists the
+//! agents and reads their values, watches the decisions and the constraint graph as
+//! they happen, and asks for goals as the system's mission would (`make`, `ensure`),
+//! when the system allows its clients to. A goal is parsed and checked by the
+//! compiler's front end against the vocabulary the system publishes before anything
+//! is sent (`vocabulary.rs`). Exit codes: 0 success, 1 a goal that failed, 2 a usage,
+//! checking or connection error.
+
+mod vocabulary;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use roar_runtime::description::{AgentDescription, VarKind};
+use roar_runtime::logic::names::nearest;
+use roar_runtime::record::{ConstraintGraph, Edge};
+use roar_runtime::timeline::timeline;
+use roar_runtime::transport::observe::{Observer, Posted};
+use roar_runtime::{ConstraintKind, Update, VarRef, ZenohConfig};
+
+const EXAMPLES: &str = "\
+Examples:
+  roar agents
+  roar get pos::current
+  roar get pos
+  roar make 'pos::goal == point { x = 40.0, y = 0.0, z = 0.0 }'
+  roar ensure 'stereo::orientation == orientation::target'
+  roar watch --json
+  roar graph --dot
+  roar --connect tcp/192.168.1.10:7447 --system rover agents";
+
+/// Query and command a running ROAR system over Zenoh.
+#[derive(Parser, Debug)]
+#[command(name = "roar", version, after_help = EXAMPLES)]
+struct Cli {
+    /// A Zenoh endpoint of the system to connect to (repeatable); default
+    /// tcp/127.0.0.1:7447.
+    #[arg(long, value_name = "ENDPOINT", global = true)]
+    connect: Vec<String>,
+    /// A Zenoh configuration file (router or client mode, TLS, access control), as
+    /// the system's processes take it; it replaces the loopback default of --connect.
+    #[arg(
+        long,
+        value_name = "FILE.json5",
+        global = true,
+        conflicts_with = "connect"
+    )]
+    zenoh_config: Option<PathBuf>,
+    /// The name of the system (the Zenoh keys' prefix).
+    #[arg(long, default_value = "rover", value_name = "NAME", global = true)]
+    system: String,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Every agent of the system: its variables with their types, tasks, recipes, errors.
+    Agents,
+    /// The current value of a variable (`pos::current`), or of every public variable
+    /// of an agent (`pos`).
+    Get {
+        #[arg(value_name = "AGENT[::VAR]")]
+        path: String,
+    },
+    /// Asks once for a goal: exit 0 when it is reached, 1 with its failure tree when
+    /// it fails.
+    Make {
+        #[arg(value_name = "GOAL")]
+        goal: String,
+    },
+    /// Asks for a goal to hold until Ctrl-C, printing each change of its state; it is
+    /// released on exit.
+    Ensure {
+        #[arg(value_name = "GOAL")]
+        goal: String,
+    },
+    /// The decisions of every agent as they happen, one line each (as the recorder's
+    /// timeline), or one JSON record a line.
+    Watch {
+        #[arg(long)]
+        json: bool,
+    },
+    /// The live constraint graph: who constrains whom, with what, in which state.
+    Graph {
+        /// As Graphviz DOT.
+        #[arg(long)]
+        dot: bool,
+    },
+}
+
+/// What ends a command: its exit code, and what it says on stderr.
+struct Exit {
+    code: u8,
+    message: String,
+}
+
+fn usage(message: impl Into<String>) -> Exit {
+    Exit {
+        code: 2,
+        message: message.into(),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+    {
+        Ok(runtime) => runtime,
+        Err(e) => {
+            eprintln!("error: no tokio runtime: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match runtime.block_on(run(cli)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(exit) => {
+            if !exit.message.is_empty() {
+                eprintln!("{}", exit.message);
+            }
+            ExitCode::from(exit.code)
+        }
+    }
+}
+
+async fn run(cli: Cli) -> Result<(), Exit> {
+    let config = match &cli.zenoh_config {
+        Some(path) => {
+            ZenohConfig::from_file(&cli.system, path).map_err(|e| usage(format!("error: {e}")))?
+        }
+        None => {
+            let connect = if cli.connect.is_empty() {
+                vec!["tcp/127.0.0.1:7447".to_string()]
+            } else {
+                cli.connect.clone()
+            };
+            ZenohConfig::loopback(&cli.system, None, connect)
+        }
+    };
+    let observer = Observer::connect(config)
+        .await
+        .map_err(|e| usage(format!("error: {e}")))?;
+    let outcome = match cli.command {
+        Command::Agents => agents(&observer).await,
+        Command::Get { path } => get(&observer, &path).await,
+        Command::Make { goal } => constrain(&observer, ConstraintKind::Make, &goal).await,
+        Command::Ensure { goal } => constrain(&observer, ConstraintKind::Ensure, &goal).await,
+        Command::Watch { json } => watch(&observer, json).await,
+        Command::Graph { dot } => graph(&observer, dot).await,
+    };
+    observer.close().await;
+    outcome
+}
+
+async fn descriptions(observer: &Observer) -> Result<Vec<AgentDescription>, Exit> {
+    observer
+        .agents()
+        .await
+        .map_err(|e| usage(format!("error: {e}")))
+}
+
+async fn agents(observer: &Observer) -> Result<(), Exit> {
+    for agent in descriptions(observer).await? {
+        println!("{}", agent.name);
+        for v in &agent.variables {
+            let ty = v.ty.as_deref().unwrap_or("opaque");
+            let initial = v
+                .initial
+                .as_ref()
+                .map(|i| format!(" = {i}"))
+                .unwrap_or_default();
+            println!("  {:<12} {ty} {}{initial}", v.kind.section(), v.name);
+        }
+        for t in &agent.tasks {
+            println!("  task         {}", t.name);
+        }
+        for r in &agent.recipes {
+            println!("  recipe       {}", r.name);
+        }
+        if !agent.errors.is_empty() {
+            println!("  errors       {}", agent.errors.join(", "));
+        }
+    }
+    Ok(())
+}
+
+async fn get(observer: &Observer, path: &str) -> Result<(), Exit> {
+    let agents = descriptions(observer).await?;
+    let (agent_name, var) = match path.split_once("::") {
+        Some((a, v)) => (a, Some(v)),
+        None => (path, None),
+    };
+    let Some(agent) = agents.iter().find(|a| a.name == agent_name) else {
+        let near = nearest(agent_name, agents.iter().map(|a| a.name.as_str()));
+        return Err(usage(unknown("agent", agent_name, near)));
+    };
+    let public = || (agent.variables.iter()).filter(|v| v.kind != VarKind::Private);
+    let print = |name: &str, value: Option<&roar_runtime::Value>| match value {
+        Some(value) => println!("{}::{name} = {value}", agent.name),
+        None => println!("{}::{name} (not known yet)", agent.name),
+    };
+    let failed = |e| usage(format!("error: {e}"));
+    match var {
+        Some(var) => {
+            if !public().any(|v| v.name == var) {
+                let near = nearest(var, public().map(|v| v.name.as_str()))
+                    .map(|n| format!("{}::{n}", agent.name));
+                let name = format!("{}::{var}", agent.name);
+                return Err(usage(unknown("public variable", &name, near.as_deref())));
+            }
+            let value = observer
+                .value(&VarRef::new(&agent.name, var))
+                .await
+                .map_err(failed)?;
+            print(var, value.as_ref());
+        }
+        None => {
+            let values = observer.values(&agent.name).await.map_err(failed)?;
+            let values = values.ok_or_else(|| usage(format!("error: `{}` is down", agent.name)))?;
+            for v in public() {
+                print(
+                    &v.name,
+                    values.iter().find(|(n, _)| *n == v.name).map(|(_, v)| v),
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+fn unknown(what: &str, name: &str, near: Option<&str>) -> String {
+    match near {
+        Some(near) => format!("error: no {what} `{name}`: did you mean `{near}`?"),
+        None => format!("error: no {what} `{name}`"),
+    }
+}
+
+/// `make` or `ensure` of `goal`, checked by the compiler against the system's
+/// vocabulary first.
+async fn constrain(observer: &Observer, kind: ConstraintKind, goal: &str) -> Result<(), Exit> {
+    let agents = descriptions(observer).await?;
+    let outcome = vocabulary::check(&agents, goal);
+    let mut shown = String::new();
+    for d in &outcome.diagnostics {
+        // The vocabulary's own warnings (a variable nobody reads) are not the goal's.
+        if d.is_error() || d.primary.span.file == roarc::driver::GoalOutcome::GOAL_FILE {
+            shown.push_str(&roarc::diagnostics::render::to_string(&outcome.db, d));
+        }
+    }
+    let Some((model, typed)) = outcome.checked else {
+        return Err(usage(format!("{shown}error: the goal was not sent")));
+    };
+    eprint!("{shown}");
+    let term = vocabulary::term(&model, &typed).map_err(|e| usage(format!("error: {e}")))?;
+    let mut posted = observer
+        .constrain(kind, term)
+        .await
+        .map_err(|e| usage(format!("error: {e}")))?;
+    let failed = |tree: String| Exit {
+        code: 1,
+        message: tree,
+    };
+    loop {
+        let next = match kind {
+            ConstraintKind::Make => posted.next().await,
+            ConstraintKind::Ensure => tokio::select! {
+                next = posted.next() => next,
+                _ = tokio::signal::ctrl_c() => {
+                    println!("{} released", posted.id());
+                    posted.release().await;
+                    return Ok(());
+                }
+            },
+        };
+        match next {
+            Some(Posted::Update(Update::Succeeded)) => {
+                println!("{} succeeded", posted.id());
+                return Ok(());
+            }
+            Some(Posted::Update(Update::Failed(tree))) => {
+                return Err(failed(format!("{} failed:\n{tree}", posted.id())));
+            }
+            Some(Posted::Update(update)) => println!("{} {}", posted.id(), state(&update)),
+            Some(Posted::TargetGone) => {
+                return Err(failed(format!(
+                    "{} failed: its target is down",
+                    posted.id()
+                )));
+            }
+            Some(Posted::Released) | None => {
+                return Err(failed(format!("{} ended", posted.id())));
+            }
+        }
+    }
+}
+
+fn state(update: &Update) -> &'static str {
+    match update {
+        Update::Holding => "holding",
+        Update::TemporarilyFailed => "temporarily failed",
+        Update::HoldingAgain => "holding again",
+        Update::Succeeded => "succeeded",
+        Update::Failed(_) => "failed",
+    }
+}
+
+async fn watch(observer: &Observer, json: bool) -> Result<(), Exit> {
+    let mut records = observer
+        .records()
+        .await
+        .map_err(|e| usage(format!("error: {e}")))?;
+    loop {
+        let record = tokio::select! {
+            record = records.next() => record,
+            _ = tokio::signal::ctrl_c() => return Ok(()),
+        };
+        let Some(record) = record else {
+            return Ok(());
+        };
+        if json {
+            match serde_json::to_string(&record) {
+                Ok(line) => println!("{line}"),
+                Err(e) => return Err(usage(format!("error: {e}"))),
+            }
+        } else {
+            print!("{}", timeline(std::slice::from_ref(&record)));
+        }
+    }
+}
+
+async fn graph(observer: &Observer, dot: bool) -> Result<(), Exit> {
+    let live = observer
+        .graph()
+        .await
+        .map_err(|e| usage(format!("error: {e}")))?;
+    if dot {
+        let edges = (live.iter())
+            .map(|c| {
+                let edge = Edge {
+                    id: c.id,
+                    from: c.from.clone(),
+                    to: c.to.clone(),
+                    kind: c.kind,
+                    goal: c.goal.clone(),
+                    state: c.state,
+                };
+                (c.id, edge)
+            })
+            .collect();
+        print!("{}", ConstraintGraph { edges }.to_dot());
+    } else {
+        for c in &live {
+            println!(
+                "{} {} -> {}  {:?} `{}`  {:?}",
+                c.id, c.from, c.to, c.kind, c.goal, c.state
+            );
+        }
+    }
+    Ok(())
+}
