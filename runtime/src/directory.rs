@@ -108,9 +108,11 @@ impl Directory {
         true
     }
 
-    /// Removes a local agent; its inbox if it was there.
+    /// Removes a local agent; its inbox if it was there. Its schema stays: the agent
+    /// existed, so a term that names it still checks, and a constraint on it fails
+    /// with *agent down* (no inbox to deliver to), not as a misspelt *unknown agent*
+    /// (docs/DESIGN.md, §6). Spawning one of that name again replaces it.
     pub fn remove(&self, agent: &str) -> Option<Inbox> {
-        self.schemas().remove(agent);
         self.locals().remove(agent)
     }
 

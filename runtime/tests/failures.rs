@@ -350,10 +350,8 @@ async fn the_senders_variables_are_snapshots_and_a_third_agents_are_live() {
     assert_no_leak(&system).await;
 }
 
-/// docs/DESIGN.md, §6: an agent that disappears turns what depends on it into *agent
-/// down* failures, and recovery proceeds as for any failure; nothing hangs.
-#[tokio::test(start_paused = true)]
-async fn an_agent_that_disappears_fails_what_depends_on_it_and_recovery_follows() {
+/// `boss` works with `left` (preferred) or `right`, each of which it ensures `on` of.
+fn boss_left_and_right() -> System {
     let via = |name: &str, helper: &'static str, prefer: i64| {
         RecipeDecl::new(
             name,
@@ -380,6 +378,30 @@ async fn an_agent_that_disappears_fails_what_depends_on_it_and_recovery_follows(
     system
         .spawn(AgentModel::new("right").controllable("on", false))
         .expect("valid");
+    system
+}
+
+/// The failure `with_left` ended with, as its record prints it.
+fn with_left_failure(system: &System) -> Option<String> {
+    system
+        .recorder()
+        .records()
+        .iter()
+        .find_map(|r| match &r.event {
+            roar_runtime::Event::RecipeEnded {
+                recipe,
+                failure: Some(f),
+                ..
+            } if recipe == "with_left" => Some(f.to_string()),
+            _ => None,
+        })
+}
+
+/// docs/DESIGN.md, §6: an agent that disappears turns what depends on it into *agent
+/// down* failures, and recovery proceeds as for any failure; nothing hangs.
+#[tokio::test(start_paused = true)]
+async fn an_agent_that_disappears_fails_what_depends_on_it_and_recovery_follows() {
+    let system = boss_left_and_right();
     let (done, stopped) = tokio::join!(system.make(is_true("boss", "done")), async {
         tokio::time::sleep(Duration::from_millis(10)).await;
         system.stop("left")
@@ -390,17 +412,32 @@ async fn an_agent_that_disappears_fails_what_depends_on_it_and_recovery_follows(
         chosen(&system),
         pairs(&[("boss", "with_left"), ("boss", "with_right")])
     );
-    let records = system.recorder().records();
-    let down = records.iter().find_map(|r| match &r.event {
-        roar_runtime::Event::RecipeEnded {
-            recipe,
-            failure: Some(f),
-            ..
-        } if recipe == "with_left" => Some(f.to_string()),
-        _ => None,
-    });
     assert_eq!(
-        down.as_deref(),
+        with_left_failure(&system).as_deref(),
+        Some(
+            "boss task work recipe with_left #2 `left::on == true`: a constraint it needs failed\n  \
+             caused by: left: agent `left` is down"
+        )
+    );
+    assert_no_leak(&system).await;
+}
+
+/// Found by the fault campaign (`tests/fault_campaign.rs`, seed 7: stereo stopped,
+/// then targetPos ensured `stereo::heading`): a constraint on an agent stopped
+/// *before* it was made was refused as naming an *unknown agent*, a mistake of the
+/// goal no recipe recovers from, instead of failing with *agent down*. A stopped agent
+/// existed: its names still check, and the constraint fails as on any agent that
+/// went away, so recovery follows.
+#[tokio::test(start_paused = true)]
+async fn a_constraint_on_an_agent_stopped_before_fails_with_agent_down_not_unknown_name() {
+    let system = boss_left_and_right();
+    assert!(system.stop("left"));
+    system
+        .make(is_true("boss", "done"))
+        .await
+        .expect("boss recovers through right");
+    assert_eq!(
+        with_left_failure(&system).as_deref(),
         Some(
             "boss task work recipe with_left #2 `left::on == true`: a constraint it needs failed\n  \
              caused by: left: agent `left` is down"
