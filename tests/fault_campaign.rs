@@ -153,3 +153,19 @@ fn the_spec_errors_injected_are_the_generated_ones() {
         }
     }
 }
+
+/// The seeds that broke an invariant once, each with what it found; they run in every
+/// build.
+fn keeps_every_invariant(seed: u64) {
+    quiet_injected_panics();
+    let report = campaign::run_case(seed, true).expect("a runtime");
+    assert!(report.violations.is_empty(), "{}", report_line(&report));
+}
+
+/// stereo stopped at 34.7 s, then targetPos ensured `stereo::heading`: the runtime
+/// refused it as naming an *unknown agent* instead of failing it with *agent down*
+/// (fixed in the runtime's directory: a stopped agent's names still check).
+#[test]
+fn seed_7_a_constraint_on_a_stopped_agent_fails_with_agent_down() {
+    keeps_every_invariant(7);
+}

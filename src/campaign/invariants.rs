@@ -252,7 +252,32 @@ fn world_fault_raises(kind: &FaultKind, agent: &str, error: &str) -> bool {
 /// `agent::var == value`, the shape of the ensures the rover's recipes hold.
 fn equality(goal: &str) -> Option<(&str, &str)> {
     let (var, value) = goal.split_once(" == ")?;
-    (var.contains("::") && !value.contains(' ')).then_some((var.trim(), value.trim()))
+    let plain = |c: char| c.is_alphanumeric() || c == '_' || c == ':';
+    (var.contains("::") && var.chars().all(plain)).then_some((var, value))
+}
+
+/// How many constraints of shape `agent::var == value` the record shows holding: the
+/// ones [`invariants`] checks against their variable.
+pub fn equality_ensures_held(records: &[Record]) -> usize {
+    let equalities: std::collections::BTreeSet<ConstraintId> = records
+        .iter()
+        .filter_map(|r| match &r.event {
+            Event::ConstraintSent { id, goal, .. } => equality(goal).map(|_| *id),
+            _ => None,
+        })
+        .collect();
+    let held: std::collections::BTreeSet<ConstraintId> = records
+        .iter()
+        .filter_map(|r| match &r.event {
+            Event::Transition { id, state, .. }
+                if state.is_holding() && equalities.contains(id) =>
+            {
+                Some(*id)
+            }
+            _ => None,
+        })
+        .collect();
+    held.len()
 }
 
 /// Holding ensures of shape `agent::var == value` whose variable said otherwise for
@@ -302,7 +327,12 @@ fn contradictions(records: &[Record]) -> Vec<Violation> {
                 }
             }
             Event::VariableSet { var, value } => {
-                let key = format!("{}::{var}", r.agent);
+                // The recorder names the variable with its agent.
+                let key = if var.contains("::") {
+                    var.clone()
+                } else {
+                    format!("{}::{var}", r.agent)
+                };
                 for h in held.values_mut().filter(|h| h.var == key && h.holding) {
                     if *value == h.value {
                         h.since = None;
@@ -355,4 +385,155 @@ pub fn slowest_recovery(records: &[Record]) -> Option<f64> {
         }
     }
     slowest
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use roar_runtime::{ConstraintKind, LifeState};
+
+    fn record(seq: u64, at: f64, agent: &str, event: Event) -> Record {
+        Record {
+            seq,
+            at_us: (at * 1e6) as u64,
+            agent: agent.to_string(),
+            event,
+        }
+    }
+
+    fn sent(at: f64, id: u64, goal: &str) -> Record {
+        record(
+            0,
+            at,
+            "pos",
+            Event::ConstraintSent {
+                id: ConstraintId(id),
+                kind: ConstraintKind::Ensure,
+                to: "stereo".into(),
+                goal: goal.into(),
+                recipe: None,
+                serving: None,
+                avoid: Vec::new(),
+            },
+        )
+    }
+
+    fn state(at: f64, id: u64, state: LifeState) -> Record {
+        record(
+            0,
+            at,
+            "stereo",
+            Event::Transition {
+                id: ConstraintId(id),
+                state,
+                failure: None,
+            },
+        )
+    }
+
+    fn set(at: f64, value: &str) -> Record {
+        record(
+            0,
+            at,
+            "stereo",
+            Event::VariableSet {
+                var: "stereo::streaming".into(),
+                value: value.into(),
+            },
+        )
+    }
+
+    #[test]
+    fn a_holding_ensure_contradicted_past_the_grace_is_a_violation() {
+        let goal = "stereo::streaming == true";
+        let told = [
+            sent(0.0, 1, goal),
+            set(0.1, "true"),
+            state(0.2, 1, LifeState::Holding),
+            set(1.0, "false"),
+            // Its agent says so in time: no violation.
+            state(1.2, 1, LifeState::TemporarilyFailed),
+            set(2.0, "true"),
+            state(2.1, 1, LifeState::HoldingAgain),
+        ];
+        assert_eq!(contradictions(&told), vec![]);
+        let untold = [
+            sent(0.0, 1, goal),
+            set(0.1, "true"),
+            state(0.2, 1, LifeState::Holding),
+            set(1.0, "false"),
+            set(2.0, "false"),
+        ];
+        assert_eq!(
+            contradictions(&untold),
+            vec![Violation::Contradiction {
+                at: 1.0,
+                agent: "stereo".into(),
+                goal: goal.into(),
+                value: "false".into(),
+            }]
+        );
+    }
+
+    #[test]
+    fn a_recipe_chosen_and_never_ended_is_left_unless_its_agent_was_stopped() {
+        let chosen = record(
+            0,
+            1.0,
+            "nav",
+            Event::RecipeChosen {
+                serving: None,
+                task: "select".into(),
+                recipe: "select_from_travmap".into(),
+                rejected: Vec::new(),
+            },
+        );
+        let left = Violation::RecipeRunLeft {
+            agent: "nav".into(),
+            recipe: "select_from_travmap".into(),
+        };
+        assert_eq!(
+            recipe_runs_left(std::slice::from_ref(&chosen), &[]),
+            vec![left]
+        );
+        assert_eq!(recipe_runs_left(&[chosen], &["nav"]), vec![]);
+    }
+
+    #[test]
+    fn an_error_is_explained_by_its_injected_fault_or_the_world_fault_raising_it() {
+        let scenario = crate::mission::scenario("stereo-failure").expect("a scenario");
+        let outcome = crate::mission::run_mission_blocking(
+            &crate::mission::scenario("reach").expect("a scenario"),
+            1,
+            &Default::default(),
+        )
+        .expect("a runtime");
+        let error = |e: &str| Failure::new("stereo", FailureKind::ActionError { error: e.into() });
+        // The scenario blinds the bench at 30 s.
+        assert!(!explained(
+            &error("stereo::Overexposed"),
+            10.0,
+            &scenario,
+            &outcome
+        ));
+        assert!(explained(
+            &error("stereo::Overexposed"),
+            31.0,
+            &scenario,
+            &outcome
+        ));
+        assert!(!explained(
+            &error("stereo::Bench_stuck"),
+            31.0,
+            &scenario,
+            &outcome
+        ));
+        let down = Failure::new(
+            "pos",
+            FailureKind::AgentDown {
+                agent: "nav".into(),
+            },
+        );
+        assert!(!explained(&down, 31.0, &scenario, &outcome));
+    }
 }

@@ -25,7 +25,7 @@ use crate::sim::faults::BLINDING_GLARE;
 use crate::sim::random::{self, Stream, uniform};
 use crate::sim::{Fault, FaultKind};
 
-pub use invariants::{Violation, invariants};
+pub use invariants::{Violation, equality_ensures_held, invariants};
 
 /// The spec errors of every agent with actions (`errors = {...}` in `specs/`): what an
 /// injected action error may be. `tests/fault_campaign.rs` checks each against the
@@ -47,9 +47,9 @@ pub const SPEC_ERRORS: [(&str, &[&str]); 11] = [
 /// At most this many faults are drawn for one mission, on top of the scenario's.
 pub const MAX_DRAWN_FAULTS: usize = 4;
 
-/// Faults start no later than this fraction of the mission's time limit, so that the
-/// mission has time to recover from the last one.
-const LATEST_START: f64 = 0.6;
+/// Faults start no later than this, simulated seconds: most missions without faults
+/// end within a minute, and a fault after the end hits nothing.
+const LATEST_START: f64 = 45.0;
 
 /// A glare the bench compensates by lowering its exposure (a degraded sensor).
 const DEGRADING_GLARE: f64 = 3.0;
@@ -100,7 +100,7 @@ pub fn case(seed: u64) -> Scenario {
 pub fn draw_faults(scenario: &Scenario, seed: u64) -> Vec<Fault> {
     let mut rng = random::stream(seed, Stream::Faults);
     let count = rng.random_range(1..=MAX_DRAWN_FAULTS);
-    let latest = scenario.time_limit * LATEST_START;
+    let latest = LATEST_START.min(scenario.time_limit);
     (0..count)
         .map(|_| {
             let at = uniform(&mut rng, 1.0, latest);
@@ -290,6 +290,8 @@ pub struct Tally {
     pub action_hits: std::collections::BTreeMap<&'static str, usize>,
     pub endings: std::collections::BTreeMap<String, usize>,
     pub violations: usize,
+    /// Holding ensures checked against their variable (`agent::var == value`).
+    pub ensures_checked: usize,
     /// The seeds with a violation.
     pub failing_seeds: Vec<u64>,
     /// The slowest recovery (simulated s) and its seed.
@@ -309,6 +311,7 @@ impl Tally {
             *self.scheduled.entry(kind_name(&f.kind)).or_default() += 1;
         }
         if let Some(outcome) = &report.outcome {
+            self.ensures_checked += equality_ensures_held(&outcome.records);
             for hit in &outcome.action_faults {
                 *self.action_hits.entry(kind_name(&hit.kind)).or_default() += 1;
             }
