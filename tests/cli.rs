@@ -213,6 +213,10 @@ fn options_of_several_processes_need_zenoh_and_bad_values_are_refused() {
             "--time-scale needs --transport zenoh",
         ),
         (
+            &["--allow-clients"][..],
+            "--allow-clients needs --transport zenoh",
+        ),
+        (
             &["--transport", "zenoh", "--time-scale", "0"][..],
             "--time-scale must be a positive number",
         ),

@@ -167,7 +167,7 @@ async fn descriptions(observer: &Observer) -> Result<Vec<AgentDescription>, Exit
 
 async fn agents(observer: &Observer) -> Result<(), Exit> {
     for agent in descriptions(observer).await? {
-        println!("{}", agent.name);
+        out(format_args!("{}", agent.name))?;
         for v in &agent.variables {
             let ty = v.ty.as_deref().unwrap_or("opaque");
             let initial = v
@@ -175,16 +175,20 @@ async fn agents(observer: &Observer) -> Result<(), Exit> {
                 .as_ref()
                 .map(|i| format!(" = {i}"))
                 .unwrap_or_default();
-            println!("  {:<12} {ty} {}{initial}", v.kind.section(), v.name);
+            out(format_args!(
+                "  {:<12} {ty} {}{initial}",
+                v.kind.section(),
+                v.name
+            ))?;
         }
         for t in &agent.tasks {
-            println!("  task         {}", t.name);
+            out(format_args!("  task         {}", t.name))?;
         }
         for r in &agent.recipes {
-            println!("  recipe       {}", r.name);
+            out(format_args!("  recipe       {}", r.name))?;
         }
         if !agent.errors.is_empty() {
-            println!("  errors       {}", agent.errors.join(", "));
+            out(format_args!("  errors       {}", agent.errors.join(", ")))?;
         }
     }
     Ok(())
@@ -202,8 +206,8 @@ async fn get(observer: &Observer, path: &str) -> Result<(), Exit> {
     };
     let public = || (agent.variables.iter()).filter(|v| v.kind != VarKind::Private);
     let print = |name: &str, value: Option<&roar_runtime::Value>| match value {
-        Some(value) => println!("{}::{name} = {value}", agent.name),
-        None => println!("{}::{name} (not known yet)", agent.name),
+        Some(value) => out(format_args!("{}::{name} = {value}", agent.name)),
+        None => out(format_args!("{}::{name} (not known yet)", agent.name)),
     };
     let failed = |e| usage(format!("error: {e}"));
     match var {
@@ -218,7 +222,7 @@ async fn get(observer: &Observer, path: &str) -> Result<(), Exit> {
                 .value(&VarRef::new(&agent.name, var))
                 .await
                 .map_err(failed)?;
-            print(var, value.as_ref());
+            print(var, value.as_ref())?;
         }
         None => {
             let values = observer.values(&agent.name).await.map_err(failed)?;
@@ -227,11 +231,26 @@ async fn get(observer: &Observer, path: &str) -> Result<(), Exit> {
                 print(
                     &v.name,
                     values.iter().find(|(n, _)| *n == v.name).map(|(_, v)| v),
-                );
+                )?;
             }
         }
     }
     Ok(())
+}
+
+/// Writes `text` and a newline on stdout; a stdout closed by its reader (`roar watch |
+/// head`) ends the command quietly, never a panic.
+fn out(text: impl std::fmt::Display) -> Result<(), Exit> {
+    use std::io::Write;
+    let mut stdout = std::io::stdout().lock();
+    match writeln!(stdout, "{text}").and_then(|()| stdout.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(Exit {
+            code: 0,
+            message: String::new(),
+        }),
+        Err(e) => Err(usage(format!("error: cannot write on stdout: {e}"))),
+    }
 }
 
 fn unknown(what: &str, name: &str, near: Option<&str>) -> String {
@@ -249,7 +268,7 @@ async fn constrain(observer: &Observer, kind: ConstraintKind, goal: &str) -> Res
     let mut shown = String::new();
     for d in &outcome.diagnostics {
         // The vocabulary's own warnings (a variable nobody reads) are not the goal's.
-        if d.is_error() || d.primary.span.file == roarc::driver::GoalOutcome::GOAL_FILE {
+        if d.is_error() || d.primary.span.file == outcome.goal_file {
             shown.push_str(&roarc::diagnostics::render::to_string(&outcome.db, d));
         }
     }
@@ -272,7 +291,7 @@ async fn constrain(observer: &Observer, kind: ConstraintKind, goal: &str) -> Res
             ConstraintKind::Ensure => tokio::select! {
                 next = posted.next() => next,
                 _ = tokio::signal::ctrl_c() => {
-                    println!("{} released", posted.id());
+                    out(format_args!("{} released", posted.id()))?;
                     posted.release().await;
                     return Ok(());
                 }
@@ -280,13 +299,15 @@ async fn constrain(observer: &Observer, kind: ConstraintKind, goal: &str) -> Res
         };
         match next {
             Some(Posted::Update(Update::Succeeded)) => {
-                println!("{} succeeded", posted.id());
+                out(format_args!("{} succeeded", posted.id()))?;
                 return Ok(());
             }
             Some(Posted::Update(Update::Failed(tree))) => {
                 return Err(failed(format!("{} failed:\n{tree}", posted.id())));
             }
-            Some(Posted::Update(update)) => println!("{} {}", posted.id(), state(&update)),
+            Some(Posted::Update(update)) => {
+                out(format_args!("{} {}", posted.id(), state(&update)))?
+            }
             Some(Posted::TargetGone) => {
                 return Err(failed(format!(
                     "{} failed: its target is down",
@@ -325,11 +346,11 @@ async fn watch(observer: &Observer, json: bool) -> Result<(), Exit> {
         };
         if json {
             match serde_json::to_string(&record) {
-                Ok(line) => println!("{line}"),
+                Ok(line) => out(line)?,
                 Err(e) => return Err(usage(format!("error: {e}"))),
             }
         } else {
-            print!("{}", timeline(std::slice::from_ref(&record)));
+            out(timeline(std::slice::from_ref(&record)).trim_end())?;
         }
     }
 }
@@ -353,13 +374,13 @@ async fn graph(observer: &Observer, dot: bool) -> Result<(), Exit> {
                 (c.id, edge)
             })
             .collect();
-        print!("{}", ConstraintGraph { edges }.to_dot());
+        out(ConstraintGraph { edges }.to_dot().trim_end())?;
     } else {
         for c in &live {
-            println!(
+            out(format_args!(
                 "{} {} -> {}  {:?} `{}`  {:?}",
                 c.id, c.from, c.to, c.kind, c.goal, c.state
-            );
+            ))?;
         }
     }
     Ok(())

@@ -18,15 +18,14 @@ use roar_runtime::{Expr, Value};
 use roarc::driver::{GoalOutcome, check_goal_text};
 use roarc::model::{self, ExprKind, Model, TypeKind};
 
-/// The file name the vocabulary's diagnostics give.
-pub const VOCABULARY_FILE: &str = "<system>.roar";
 /// The file name the goal's diagnostics give.
 pub const GOAL_FILE: &str = "<goal>";
 
-/// The descriptions as one `.roar` file: each type once (the first agent's), then the
-/// agents. A variable without a type (an opaque value) is left out.
-pub fn render(agents: &[AgentDescription]) -> String {
-    let mut out = String::new();
+/// The descriptions as `.roar` files (a file holds one agent): the types, each once
+/// (the first agent's), in `<system>/types.roar`, then each agent in
+/// `<system>/<agent>.roar`. A variable without a type (an opaque value) is left out.
+pub fn render(agents: &[AgentDescription]) -> Vec<(String, String)> {
+    let mut types = String::new();
     let mut declared = BTreeSet::new();
     for ty in agents.iter().flat_map(|a| &a.types) {
         if !declared.insert(ty.name().to_string()) {
@@ -37,14 +36,16 @@ pub fn render(agents: &[AgentDescription]) -> String {
                 let fields: Vec<String> = (fields.iter())
                     .map(|(field, ty)| format!("{ty} {field};"))
                     .collect();
-                writeln!(out, "struct {name} {{ {} }}", fields.join(" "))
+                writeln!(types, "struct {name} {{ {} }}", fields.join(" "))
             }
             TypeDescription::Enum { name, variants } => {
-                writeln!(out, "enum {name} {{ {} }};", variants.join(", "))
+                writeln!(types, "enum {name} {{ {} }};", variants.join(", "))
             }
         };
     }
+    let mut files = vec![("<system>/types.roar".to_string(), types)];
     for agent in agents {
+        let mut out = String::new();
         let _ = writeln!(out, "{} = agent {{", agent.name);
         for kind in [VarKind::Controllable, VarKind::Readable, VarKind::Private] {
             let vars: Vec<String> = (agent.variables.iter())
@@ -59,13 +60,14 @@ pub fn render(agents: &[AgentDescription]) -> String {
             let _ = writeln!(out, "    errors = {{ {} }}", agent.errors.join(", "));
         }
         out.push_str("}\n");
+        files.push((format!("<system>/{}.roar", agent.name), out));
     }
-    out
+    files
 }
 
 /// `goal` parsed and checked against `agents`; the outcome holds the diagnostics.
 pub fn check(agents: &[AgentDescription], goal: &str) -> GoalOutcome {
-    check_goal_text(VOCABULARY_FILE, &render(agents), GOAL_FILE, goal)
+    check_goal_text(&render(agents), GOAL_FILE, goal)
 }
 
 /// The runtime's term for a goal the compiler typed.
@@ -173,7 +175,9 @@ mod tests {
 
     #[test]
     fn a_typo_gets_the_compilers_did_you_mean_in_the_goal() {
-        let outcome = check(&[pos()], "pos::curent.x < 3.0");
+        let mut nav = pos();
+        nav.name = "nav".into();
+        let outcome = check(&[pos(), nav], "pos::curent.x < nav::current.y");
         let errors: Vec<_> = outcome
             .diagnostics
             .iter()

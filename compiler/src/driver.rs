@@ -146,8 +146,10 @@ pub fn check_text(name: &str, bytes: &[u8]) -> CheckOutcome {
 /// What checking a goal against a spec set gives ([`check_goal_text`]).
 #[derive(Debug)]
 pub struct GoalOutcome {
-    /// The spec set's file, then the goal's.
+    /// The spec set's files, then the goal's.
     pub db: SourceDb,
+    /// The goal's file in [`GoalOutcome::db`].
+    pub goal_file: FileId,
     /// Sorted by file, then position.
     pub diagnostics: Vec<Diagnostic>,
     /// The spec set's model and the typed goal; `None` when there was an error.
@@ -155,34 +157,35 @@ pub struct GoalOutcome {
 }
 
 impl GoalOutcome {
-    /// The file of the goal in [`GoalOutcome::db`].
-    pub const GOAL_FILE: FileId = 1;
-
     pub fn has_errors(&self) -> bool {
         self.diagnostics.iter().any(Diagnostic::is_error)
     }
 }
 
 /// Parses and checks `goal` (one expression, named `goal_name` in diagnostics) against
-/// the spec set of one file, `spec` (named `spec_name`): the `roar` command line's
-/// check of a goal against the vocabulary a running system publishes, with the same
-/// diagnostics as `roarc check`.
-pub fn check_goal_text(spec_name: &str, spec: &str, goal_name: &str, goal: &str) -> GoalOutcome {
+/// the spec set of `specs` (each file's name and text, in memory): the `roar` command
+/// line's check of a goal against the vocabulary a running system publishes, with the
+/// same diagnostics as `roarc check`.
+pub fn check_goal_text(specs: &[(String, String)], goal_name: &str, goal: &str) -> GoalOutcome {
     let mut db = SourceDb::new();
-    let spec_file = db.add(spec_name, spec);
+    let spec_files: Vec<FileId> = (specs.iter())
+        .map(|(name, text)| db.add(name.as_str(), text.as_str()))
+        .collect();
     let goal_file = db.add(goal_name, goal);
     let mut sink = Diagnostics::new();
-    let spec_ast = syntax::parse(spec_file, &db.get(spec_file).text, &mut sink);
+    let spec_asts: Vec<ast::File> = (spec_files.iter())
+        .map(|&file| syntax::parse(file, &db.get(file).text, &mut sink))
+        .collect();
     let goal_ast = syntax::parse_goal(goal_file, &db.get(goal_file).text, &mut sink);
     let checked = if sink.has_errors() {
         None
     } else {
-        check::check_goal(&[spec_ast], &goal_ast, &mut sink)
+        check::check_goal(&spec_asts, &goal_ast, &mut sink)
     };
-    let diagnostics = sink.into_sorted();
     GoalOutcome {
         db,
-        diagnostics,
+        goal_file,
+        diagnostics: sink.into_sorted(),
         checked,
     }
 }

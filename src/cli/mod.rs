@@ -13,7 +13,10 @@
 //! Several processes (`--transport zenoh`): each process runs the agents `--agents`
 //! names; the one started with `--robot` also owns the simulated robot, the world task
 //! and the operator, and prints the summary and the report; the others serve until the
-//! mission ends (see `crate::distributed`, built with the `zenoh` feature). Combinations that cannot work (a subset
+//! mission ends (see `crate::distributed`, built with the `zenoh` feature). Without
+//! `--agents`, the process runs every agent and the robot, reachable over Zenoh (on
+//! [`DEFAULT_ENDPOINT`] unless told otherwise), so that the `roar` command line watches
+//! and, with `--allow-clients`, commands it. Combinations that cannot work (a subset
 //! of agents in one process, endpoints without Zenoh, a time scale on the paused clock)
 //! are refused as clap usage errors.
 
@@ -69,7 +72,8 @@ pub struct Args {
     /// How this process's agents reach the others: all in this process, or over Zenoh.
     #[arg(long, value_enum, default_value_t = TransportKind::Inproc)]
     pub transport: TransportKind,
-    /// The agents this process runs (default: all of them).
+    /// The agents this process runs (default: all of them, and then, with --transport
+    /// zenoh, the robot too).
     #[arg(
         long,
         value_delimiter = ',',
@@ -78,7 +82,8 @@ pub struct Args {
     )]
     pub agents: Vec<String>,
     /// This process owns the simulated robot and the world task, and runs the mission
-    /// (the operator); the other processes serve their agents until it ends.
+    /// (the operator); the other processes serve their agents until it ends. Implied
+    /// when this process runs every agent (no --agents).
     #[arg(long)]
     pub robot: bool,
     /// A Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable).
@@ -99,6 +104,10 @@ pub struct Args {
     /// (--transport zenoh); default 10.
     #[arg(long, value_name = "N")]
     pub time_scale: Option<f64>,
+    /// Let clients of the system (`roar make`, `roar ensure`) post constraints to this
+    /// process's agents (--transport zenoh); without it they only watch.
+    #[arg(long)]
+    pub allow_clients: bool,
     /// How long to wait for the other processes' agents to appear, real seconds.
     #[arg(long, value_name = "SECONDS", default_value_t = 30.0)]
     pub wait_agents: f64,
@@ -128,6 +137,11 @@ pub const AGENT_NAMES: [&str; 11] = [
     "travmap",
 ];
 
+/// Where a process that runs every agent (`--transport zenoh` without `--agents`)
+/// listens when no endpoint nor configuration is given: where `roar` connects by
+/// default.
+pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
+
 /// The time scale of a distributed mission when `--time-scale` is not given.
 pub const DEFAULT_TIME_SCALE: f64 = 10.0;
 
@@ -151,6 +165,7 @@ impl Args {
                 ("--listen", self.listen.is_some()),
                 ("--zenoh-config", self.zenoh_config.is_some()),
                 ("--time-scale", self.time_scale.is_some()),
+                ("--allow-clients", self.allow_clients),
             ];
             if let Some((flag, _)) = zenoh_only.iter().find(|(_, given)| *given) {
                 return refuse(
@@ -309,17 +324,24 @@ fn fly_distributed(args: &Args, scenario: &Scenario, stdout: &mut dyn Write, liv
 #[cfg(feature = "zenoh")]
 fn process_plan(args: &Args) -> Result<crate::distributed::ProcessPlan, String> {
     use roar_runtime::ZenohConfig;
+    // Every agent here: this process is the whole rover, the robot included.
+    let whole = args.agents.is_empty();
+    let listen = match (&args.listen, whole && args.connect.is_empty()) {
+        (None, true) => Some(DEFAULT_ENDPOINT.to_string()),
+        (listen, _) => listen.clone(),
+    };
     let transport = match &args.zenoh_config {
         Some(path) => ZenohConfig::from_file(&args.system, path).map_err(|e| e.to_string())?,
-        None => ZenohConfig::loopback(&args.system, args.listen.clone(), args.connect.clone()),
-    };
+        None => ZenohConfig::loopback(&args.system, listen, args.connect.clone()),
+    }
+    .allow_client_constraints(args.allow_clients);
     let agents = args.local_agents();
     let others = AGENT_NAMES.iter().filter(|a| !agents.contains(a));
     Ok(crate::distributed::ProcessPlan {
         system: args.system.clone(),
         agents: agents.iter().map(|a| a.to_string()).collect(),
         others: others.map(|a| a.to_string()).collect(),
-        robot: args.robot,
+        robot: args.robot || whole,
         transport,
         wait_agents: std::time::Duration::from_secs_f64(args.wait_agents),
         time_scale: args.time_scale.unwrap_or(DEFAULT_TIME_SCALE),
