@@ -231,6 +231,45 @@ fn options_of_several_processes_need_zenoh_and_bad_values_are_refused() {
     }
 }
 
+#[test]
+fn monitor_options_that_cannot_work_are_usage_errors() {
+    for (args, says) in [
+        (
+            &["--monitor", "0.0.0.0:8080"][..],
+            "--monitor 0.0.0.0:8080 would show the mission to other machines",
+        ),
+        (&["--monitor", "localhost"][..], "localhost"),
+        (&["--monitor-allow-remote"][..], "--monitor"),
+        (
+            &["--monitor", "127.0.0.1:0", "--transport", "zenoh"][..],
+            "--monitor watches a mission whose agents all run here",
+        ),
+        (
+            &["--monitor", "127.0.0.1:0", "--time-scale", "0"][..],
+            "--time-scale must be a positive number",
+        ),
+    ] {
+        let out = rover(args);
+        let stderr = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+        assert!(out.stdout.is_empty(), "{args:?}");
+    }
+}
+
+#[test]
+fn a_monitor_on_an_address_in_use_is_a_usage_error() {
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").expect("a port");
+    let addr = taken.local_addr().expect("an address").to_string();
+    let out = rover(&["--scenario", "reach", "--monitor", &addr]);
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains(&format!("cannot listen on {addr}")),
+        "{stderr}"
+    );
+}
+
 #[cfg(not(feature = "zenoh"))]
 #[test]
 fn without_the_zenoh_feature_the_transport_is_a_usage_error_that_says_how_to_build_it() {

@@ -17,10 +17,12 @@
 //! of agents in one process, endpoints without Zenoh, a time scale on the paused clock)
 //! are refused as clap usage errors.
 
+mod monitor;
 mod progress;
 
 use std::ffi::OsString;
 use std::io::{self, Write};
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -99,6 +101,14 @@ pub struct Args {
     /// (--transport zenoh); default 10.
     #[arg(long, value_name = "N")]
     pub time_scale: Option<f64>,
+    /// Serve a live monitor of the mission on this address (a page to open in a
+    /// browser, e.g. 127.0.0.1:8080; port 0 picks a free one): the mission then runs on
+    /// the real clock, --time-scale simulated seconds per second (default 5).
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub monitor: Option<SocketAddr>,
+    /// Let the monitor listen on an address other machines can reach.
+    #[arg(long, requires = "monitor")]
+    pub monitor_allow_remote: bool,
     /// How long to wait for the other processes' agents to appear, real seconds.
     #[arg(long, value_name = "SECONDS", default_value_t = 30.0)]
     pub wait_agents: f64,
@@ -150,14 +160,22 @@ impl Args {
                 ("--connect", !self.connect.is_empty()),
                 ("--listen", self.listen.is_some()),
                 ("--zenoh-config", self.zenoh_config.is_some()),
-                ("--time-scale", self.time_scale.is_some()),
+                (
+                    "--time-scale",
+                    self.time_scale.is_some() && self.monitor.is_none(),
+                ),
             ];
             if let Some((flag, _)) = zenoh_only.iter().find(|(_, given)| *given) {
                 return refuse(
                     ErrorKind::MissingRequiredArgument,
                     format!(
                         "{flag} needs --transport zenoh (in one process every agent runs \
-                         here, on a paused clock)"
+                         here, on a paused clock{})",
+                        if *flag == "--time-scale" {
+                            ", unless --monitor runs it on the real clock"
+                        } else {
+                            ""
+                        }
                     ),
                 );
             }
@@ -177,6 +195,26 @@ impl Args {
                     "--wait-agents must be a positive number of seconds, not {}",
                     self.wait_agents
                 ),
+            );
+        }
+        if let Some(addr) = self.monitor
+            && !addr.ip().is_loopback()
+            && !self.monitor_allow_remote
+        {
+            return refuse(
+                ErrorKind::InvalidValue,
+                format!(
+                    "--monitor {addr} would show the mission to other machines: give \
+                     --monitor-allow-remote too, or a loopback address such as 127.0.0.1:8080"
+                ),
+            );
+        }
+        if self.transport == TransportKind::Zenoh && self.monitor.is_some() {
+            return refuse(
+                ErrorKind::ArgumentConflict,
+                "--monitor watches a mission whose agents all run here: it takes no \
+                 --transport zenoh"
+                    .into(),
             );
         }
         if self.transport == TransportKind::Zenoh && self.list_scenarios {
@@ -366,21 +404,53 @@ fn io_failure(what: &Path, e: &io::Error) -> u8 {
 fn fly(args: &Args, scenario: &Scenario, stdout: &mut dyn Write, live: bool) -> u8 {
     let line = Arc::new(ProgressLine::new(live));
     let shown = line.clone();
-    let options = MissionOptions {
+    let mut options = MissionOptions {
         time_limit: args.time_limit,
         progress: Some(Arc::new(move |p| shown.show(p))),
         ..MissionOptions::default()
     };
-    eprintln!(
-        "scenario {} (seed {}): {}",
-        scenario.name, args.seed, scenario.summary
-    );
-    let outcome = match mission::run_mission_blocking(scenario, args.seed, &options) {
+    let outcome = if let Some(addr) = args.monitor {
+        let scale = args
+            .time_scale
+            .unwrap_or(monitor::DEFAULT_MONITOR_TIME_SCALE);
+        options.time_scale = Some(scale);
+        eprintln!(
+            "scenario {} (seed {}, {scale}x real time): {}",
+            scenario.name, args.seed, scenario.summary
+        );
+        let served = roar_monitor::MonitorOptions {
+            allow_remote: args.monitor_allow_remote,
+            ..roar_monitor::MonitorOptions::default()
+        };
+        let announce = |url: &str| eprintln!("monitor on {url}");
+        monitor::run_monitored(scenario, args.seed, &options, addr, served, &announce).map_err(
+            |e| {
+                // The monitor's address is the user's to fix, as a file that cannot be written.
+                let code = match e {
+                    monitor::MonitoredError::Monitor(_) => EXIT_USAGE,
+                    _ => EXIT_MISSION_FAILED,
+                };
+                (e.to_string(), code)
+            },
+        )
+    } else {
+        eprintln!(
+            "scenario {} (seed {}): {}",
+            scenario.name, args.seed, scenario.summary
+        );
+        mission::run_mission_blocking(scenario, args.seed, &options).map_err(|e| {
+            (
+                format!("cannot start the mission's runtime: {e}"),
+                EXIT_MISSION_FAILED,
+            )
+        })
+    };
+    let outcome = match outcome {
         Ok(outcome) => outcome,
-        Err(e) => {
+        Err((e, code)) => {
             line.finish();
-            eprintln!("error: cannot start the mission's runtime: {e}");
-            return EXIT_MISSION_FAILED;
+            eprintln!("error: {e}");
+            return code;
         }
     };
     line.finish();
