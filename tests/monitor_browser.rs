@@ -189,13 +189,19 @@ impl Browser {
 
     /// The value of the script `expression` in the page.
     fn eval(&mut self, expression: &str) -> Value {
+        let params = json!({ "expression": expression, "returnByValue": true });
+        let result = self.call("Runtime.evaluate", params);
+        if let Some(e) = result.get("exceptionDetails") {
+            panic!("{expression} threw: {e}");
+        }
+        result["result"]["value"].clone()
+    }
+
+    /// The result of the DevTools `method`.
+    fn call(&mut self, method: &str, params: Value) -> Value {
         let id = self.next_id;
         self.next_id += 1;
-        let call = json!({
-            "id": id,
-            "method": "Runtime.evaluate",
-            "params": { "expression": expression, "returnByValue": true },
-        });
+        let call = json!({ "id": id, "method": method, "params": params });
         self.page
             .send(tungstenite::Message::text(call.to_string()))
             .expect("sends to chromium");
@@ -206,10 +212,10 @@ impl Browser {
             };
             let answer: Value = serde_json::from_str(text).expect("JSON from chromium");
             if answer["id"] == id {
-                if let Some(e) = answer["result"].get("exceptionDetails") {
-                    panic!("{expression} threw: {e}");
+                if let Some(e) = answer.get("error") {
+                    panic!("{method} failed: {e}");
                 }
-                return answer["result"]["result"]["value"].clone();
+                return answer["result"].clone();
             }
         }
     }
@@ -384,4 +390,26 @@ fn the_graph_check_needs_the_recovery_in_order() {
     assert!(recovered_after_stereo(&[before.clone(), after.clone()]));
     assert!(!recovered_after_stereo(&[after.clone(), before.clone()]));
     assert!(!recovered_after_stereo(&[before]));
+}
+
+/// Takes the README's picture of the monitor, `docs/monitor.png`: the tour once pos
+/// has given the bench up (Figure 6) and recovered from the glare (Figure 5). Run it
+/// with `cargo test --test monitor_browser -- --ignored` after changing the page.
+#[test]
+#[ignore = "writes docs/monitor.png"]
+fn screenshot_of_the_monitor_for_the_readme() {
+    let (_rover, mut browser) = watch("tour");
+    browser.until("the Figure 5 recovery", FAILURES, PATIENCE, |v| {
+        strings(v)
+            .iter()
+            .any(|f| f.contains("pos: recipe 3DPath_reach_goal"))
+    });
+    // A few more seconds of the mission on the timeline.
+    std::thread::sleep(Duration::from_secs(2));
+    let shot = browser.call("Page.captureScreenshot", json!({ "format": "png" }));
+    let png = data_encoding::BASE64
+        .decode(shot["data"].as_str().expect("a picture").as_bytes())
+        .expect("base64");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("docs/monitor.png");
+    std::fs::write(&path, png).expect("writes the picture");
 }
