@@ -21,9 +21,6 @@ const RELEASE_MISSIONS: u64 = 500;
 const DEBUG_MISSIONS: u64 = 16;
 /// Missions of the soak.
 const SOAK_MISSIONS: u64 = 20_000;
-/// Every how many cases the campaign runs the case a second time to check the replay
-/// (a replay doubles a case's cost).
-const REPLAY_EVERY: u64 = 5;
 
 /// Injected panics are expected by the thousand: keep them out of the output, and
 /// every other panic in it.
@@ -53,15 +50,15 @@ fn report_line(r: &CaseReport) -> String {
     )
 }
 
-/// Runs cases `seeds`, prints the tally, and fails with every case that broke an
-/// invariant.
+/// Runs cases `seeds`, each twice to check the replay (it doubles a case's cost, which
+/// is affordable), prints the tally, and fails with every case that broke an invariant.
 fn campaign(seeds: std::ops::Range<u64>) -> Tally {
     quiet_injected_panics();
     let began = Instant::now();
     let mut tally = Tally::default();
     let mut broken = Vec::new();
     for seed in seeds {
-        let report = campaign::run_case(seed, seed % REPLAY_EVERY == 0).expect("a runtime");
+        let report = campaign::run_case(seed, true).expect("a runtime");
         tally.add(&report);
         if !report.violations.is_empty() {
             eprintln!("{}", report_line(&report));

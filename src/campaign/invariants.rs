@@ -145,16 +145,7 @@ fn recipe_runs_left(records: &[Record], killed: &[&str]) -> Vec<Violation> {
 /// Every root cause of every failure in the record that no fault explains.
 fn unexplained(scenario: &Scenario, outcome: &MissionOutcome) -> Vec<Violation> {
     let mut out: Vec<Violation> = Vec::new();
-    for r in &outcome.records {
-        let failure = match &r.event {
-            Event::RecipeEnded {
-                failure: Some(f), ..
-            }
-            | Event::Transition {
-                failure: Some(f), ..
-            } => f,
-            _ => continue,
-        };
+    for (r, failure) in failures(&outcome.records) {
         let at = seconds(r.at_us);
         let id = match &r.event {
             Event::Transition { id, .. } => Some(*id),
@@ -212,9 +203,11 @@ fn explained(cause: &Failure, at: f64, scenario: &Scenario, outcome: &MissionOut
     match &cause.kind {
         FailureKind::ActionError { error } => {
             let (agent, name) = error.split_once("::").unwrap_or(("", error));
-            hit(
-                &|k| matches!(k, FaultKind::ActionError { agent: a, error: e } if a == agent && e == name),
-            ) || started(&|k| world_fault_raises(k, agent, name))
+            WORLD_ERRORS.contains(&error.as_str())
+                || hit(
+                    &|k| matches!(k, FaultKind::ActionError { agent: a, error: e } if a == agent && e == name),
+                )
+                || started(&|k| world_fault_raises(k, agent, name))
         }
         FailureKind::Panic { message } => {
             message.starts_with(INJECTED_PANIC)
@@ -237,16 +230,66 @@ fn explained(cause: &Failure, at: f64, scenario: &Scenario, outcome: &MissionOut
     }
 }
 
-/// Whether the simulator's fault `kind` makes agent `agent` report `error`.
-fn world_fault_raises(kind: &FaultKind, agent: &str, error: &str) -> bool {
+/// The errors the simulated world raises of itself, without a fault: the 3D planner
+/// finds no arc through some mounds of the rough band (the paper's Listing 3 recovers:
+/// clear the map, take a panoramic view). A campaign counts them apart
+/// ([`world_failures`]).
+pub const WORLD_ERRORS: [&str; 1] = ["3DPath::Path_not_found"];
+
+/// The sensor a fault takes away, if any: `stereo` or `laser2D`.
+fn sensor_lost(kind: &FaultKind) -> Option<&str> {
     match kind {
+        FaultKind::StereoOverExposed { .. } => Some("stereo"),
+        FaultKind::LaserDown => Some("laser2D"),
+        FaultKind::AgentKilled { agent }
+        | FaultKind::ActionError { agent, .. }
+        | FaultKind::ActionPanic { agent }
+        | FaultKind::ActionHang { agent } => ["stereo", "laser2D"].into_iter().find(|s| s == agent),
+        FaultKind::PathNotFound => None,
+    }
+}
+
+/// Whether fault `kind` makes agent `agent` report `error`: the sensor's own error, and
+/// *no data* from the maps fed by a sensor that stopped producing.
+fn world_fault_raises(kind: &FaultKind, agent: &str, error: &str) -> bool {
+    let own = match kind {
         FaultKind::StereoOverExposed { .. } => {
             agent == "stereo" && matches!(error, "Overexposed" | "Underexposed")
         }
         FaultKind::LaserDown => agent == "laser2D" && error == "Down",
         FaultKind::PathNotFound => agent == "3DPath" && error == "Path_not_found",
         _ => false,
-    }
+    };
+    let starved = error == "No_data"
+        && match sensor_lost(kind) {
+            Some("stereo") => matches!(agent, "3DMap" | "2DMap" | "travmap"),
+            Some(_) => matches!(agent, "2DMap" | "travmap"),
+            None => false,
+        };
+    own || starved
+}
+
+/// How many root causes of the record's failures are [`WORLD_ERRORS`].
+pub fn world_failures(records: &[Record]) -> usize {
+    failures(records)
+        .flat_map(|(_, f)| f.root_causes())
+        .filter(|c| {
+            matches!(&c.kind, FailureKind::ActionError { error } if WORLD_ERRORS.contains(&error.as_str()))
+        })
+        .count()
+}
+
+/// Every failure of the record, with the record.
+fn failures(records: &[Record]) -> impl Iterator<Item = (&Record, &Failure)> {
+    records.iter().filter_map(|r| match &r.event {
+        Event::RecipeEnded {
+            failure: Some(f), ..
+        }
+        | Event::Transition {
+            failure: Some(f), ..
+        } => Some((r, f)),
+        _ => None,
+    })
 }
 
 /// `agent::var == value`, the shape of the ensures the rover's recipes hold.

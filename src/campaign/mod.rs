@@ -25,7 +25,7 @@ use crate::sim::faults::BLINDING_GLARE;
 use crate::sim::random::{self, Stream, uniform};
 use crate::sim::{Fault, FaultKind};
 
-pub use invariants::{Violation, equality_ensures_held, invariants};
+pub use invariants::{Violation, WORLD_ERRORS, equality_ensures_held, invariants, world_failures};
 
 /// The spec errors of every agent with actions (`errors = {...}` in `specs/`): what an
 /// injected action error may be. `tests/fault_campaign.rs` checks each against the
@@ -289,9 +289,14 @@ pub struct Tally {
     /// Action faults that hit a call, by kind.
     pub action_hits: std::collections::BTreeMap<&'static str, usize>,
     pub endings: std::collections::BTreeMap<String, usize>,
+    /// Missions that ran to their time limit after an injected hang hit a call: no
+    /// recipe of the rover bounds its actions' time (a spec's `wait ... timeout` would).
+    pub time_limit_after_hang: usize,
     pub violations: usize,
     /// Holding ensures checked against their variable (`agent::var == value`).
     pub ensures_checked: usize,
+    /// Root causes of failures that are the world's own ([`WORLD_ERRORS`]), not a fault.
+    pub world_failures: usize,
     /// The seeds with a violation.
     pub failing_seeds: Vec<u64>,
     /// The slowest recovery (simulated s) and its seed.
@@ -312,6 +317,7 @@ impl Tally {
         }
         if let Some(outcome) = &report.outcome {
             self.ensures_checked += equality_ensures_held(&outcome.records);
+            self.world_failures += world_failures(&outcome.records);
             for hit in &outcome.action_faults {
                 *self.action_hits.entry(kind_name(&hit.kind)).or_default() += 1;
             }
@@ -326,6 +332,14 @@ impl Tally {
             .endings
             .entry(format!("{:?}", report.ending))
             .or_default() += 1;
+        let hung = report.outcome.as_ref().is_some_and(|o| {
+            o.action_faults
+                .iter()
+                .any(|h| matches!(h.kind, FaultKind::ActionHang { .. }))
+        });
+        if report.ending == Ending::TimeLimit && hung {
+            self.time_limit_after_hang += 1;
+        }
         if !report.violations.is_empty() {
             self.violations += report.violations.len();
             self.failing_seeds.push(report.seed);
