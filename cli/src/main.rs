@@ -8,15 +8,15 @@
 //! is sent (`vocabulary.rs`). Exit codes: 0 success, 1 a goal that failed, 2 a usage,
 //! checking or connection error.
 
+mod monitor;
 mod vocabulary;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use roar_runtime::description::{AgentDescription, VarKind};
 use roar_runtime::logic::names::nearest;
-use roar_runtime::record::{ConstraintGraph, Edge};
 use roar_runtime::timeline::timeline;
 use roar_runtime::transport::observe::{Observer, Posted};
 use roar_runtime::{ConstraintKind, Update, VarRef, ZenohConfig};
@@ -30,6 +30,8 @@ Examples:
   roar ensure 'stereo::orientation == orientation::target'
   roar watch --json
   roar graph --dot
+  roar graph --svg graph.svg
+  roar monitor --http 127.0.0.1:8080
   roar --connect tcp/192.168.1.10:7447 --system rover agents";
 
 /// Query and command a running ROAR system over Zenoh.
@@ -87,8 +89,22 @@ enum Command {
     /// The live constraint graph: who constrains whom, with what, in which state.
     Graph {
         /// As Graphviz DOT.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "svg")]
         dot: bool,
+        /// Drawn as the rover's report draws it, in this SVG file.
+        #[arg(long, value_name = "FILE.svg")]
+        svg: Option<PathBuf>,
+    },
+    /// Serves a live page of the system (agents and values, constraint graph, failure
+    /// trees, negotiations, recipes over time) until Ctrl-C or the system is gone.
+    Monitor {
+        /// Where the page is served.
+        #[arg(long, value_name = "ADDR:PORT", default_value = "127.0.0.1:8080")]
+        http: std::net::SocketAddr,
+        /// Let the page be served on an address other machines can reach (they then
+        /// see the whole state of the system).
+        #[arg(long)]
+        allow_remote: bool,
     },
 }
 
@@ -152,7 +168,10 @@ async fn run(cli: Cli) -> Result<(), Exit> {
         Command::Make { goal } => constrain(&observer, ConstraintKind::Make, &goal).await,
         Command::Ensure { goal } => constrain(&observer, ConstraintKind::Ensure, &goal).await,
         Command::Watch { json } => watch(&observer, json).await,
-        Command::Graph { dot } => graph(&observer, dot).await,
+        Command::Graph { dot, svg } => graph(&observer, dot, svg.as_deref()).await,
+        Command::Monitor { http, allow_remote } => {
+            monitor::monitor(&observer, http, allow_remote).await
+        }
     };
     observer.close().await;
     outcome
@@ -355,26 +374,15 @@ async fn watch(observer: &Observer, json: bool) -> Result<(), Exit> {
     }
 }
 
-async fn graph(observer: &Observer, dot: bool) -> Result<(), Exit> {
+async fn graph(observer: &Observer, dot: bool, svg: Option<&Path>) -> Result<(), Exit> {
     let live = observer
         .graph()
         .await
         .map_err(|e| usage(format!("error: {e}")))?;
-    if dot {
-        let edges = (live.iter())
-            .map(|c| {
-                let edge = Edge {
-                    id: c.id,
-                    from: c.from.clone(),
-                    to: c.to.clone(),
-                    kind: c.kind,
-                    goal: c.goal.clone(),
-                    state: c.state,
-                };
-                (c.id, edge)
-            })
-            .collect();
-        out(ConstraintGraph { edges }.to_dot().trim_end())?;
+    if let Some(path) = svg {
+        monitor::graph_svg(&live, path)?;
+    } else if dot {
+        out(monitor::graph_of(&live).to_dot().trim_end())?;
     } else {
         for c in &live {
             out(format_args!(

@@ -239,3 +239,90 @@ async fn ensure_holds_until_interrupted_then_is_released() {
     signal(&child, "-KILL");
     live(&system.system, 0).await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn graph_draws_the_live_constraints_as_the_report_does() {
+    let system = running("cli-graph", false).await;
+    let held = (system.system)
+        .constrain(
+            roar_runtime::ConstraintKind::Ensure,
+            eq(var("camera", "on"), val(true)),
+        )
+        .expect("sent");
+    live(&system.system, 1).await;
+    let file = std::env::temp_dir().join(format!("roar-graph-{}.svg", std::process::id()));
+    let out = (system.run(&["graph", "--svg", file.to_str().expect("utf-8")])).await;
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let svg = std::fs::read_to_string(&file).expect("the picture is written");
+    let _ = std::fs::remove_file(&file);
+    assert!(svg.contains("<svg "), "{svg}");
+    for shown in ["mission", "camera", "on == true"] {
+        assert!(svg.contains(shown), "{shown} drawn: {svg}");
+    }
+    held.release().await;
+}
+
+/// The monitor's JSON state, once its server answers (`None` while it does not).
+async fn monitor_state(port: u16) -> Option<serde_json::Value> {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let mut stream = tokio::net::TcpStream::connect(("127.0.0.1", port))
+        .await
+        .ok()?;
+    (stream.write_all(b"GET /state HTTP/1.0\r\nHost: localhost\r\n\r\n"))
+        .await
+        .ok()?;
+    let mut response = String::new();
+    stream.read_to_string(&mut response).await.ok()?;
+    let (_, body) = response.split_once("\r\n\r\n")?;
+    serde_json::from_str(body).ok()
+}
+
+/// `camera::on` as the monitor shows it.
+fn camera_on(state: &serde_json::Value) -> Option<&str> {
+    let agents = state["agents"].as_array()?;
+    let camera = agents.iter().find(|a| a["name"] == "camera")?;
+    let on = (camera["variables"].as_array()?.iter()).find(|v| v["name"] == "on")?;
+    on["value"].as_str()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn monitor_serves_the_system_live_and_refuses_a_remote_address() {
+    let system = running("cli-monitor", false).await;
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("a loopback port")
+        .port();
+    let http = format!("127.0.0.1:{port}");
+    let _monitor = (system
+        .roar(&["monitor", "--http", &http])
+        .stdout(std::process::Stdio::null()))
+    .spawn()
+    .expect("roar starts");
+    let state = within("the monitor answers", async {
+        loop {
+            match monitor_state(port).await {
+                Some(state) => return state,
+                None => tokio::time::sleep(Duration::from_millis(100)).await,
+            }
+        }
+    })
+    .await;
+    assert_eq!(state["system"], "cli-monitor");
+    assert_eq!(camera_on(&state), Some("false"), "{state}");
+    // What the system decides from now on reaches the page.
+    (system.system)
+        .make(eq(var("camera", "on"), val(true)))
+        .await
+        .expect("on is controllable");
+    within("the page shows the new value", async {
+        while monitor_state(port).await.as_ref().and_then(camera_on) != Some("true") {
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    })
+    .await;
+
+    let out = system.run(&["monitor", "--http", "0.0.0.0:0"]).await;
+    assert_eq!(out.status.code(), Some(2));
+    let refused = text(&out.stderr);
+    assert!(refused.contains("loopback"), "{refused}");
+}
