@@ -280,6 +280,10 @@ pub struct Action {
 pub struct Task {
     pub name: String,
     pub span: Span,
+    /// `task(point p)`: its parameters, in order. In `pre` and `post` a parameter is
+    /// [`ExprKind::Local`] with its index here; the logic layer binds it by matching
+    /// a goal against the post (LANGUAGE.md §7.6).
+    pub params: Vec<Local>,
     pub pre: Vec<Expr>,
     pub post: Vec<Expr>,
 }
@@ -298,8 +302,12 @@ pub struct Recipe {
     pub prefer: i64,
     pub body: Vec<Stmt>,
     pub end: Vec<Stmt>,
-    /// Every local of `body` and `end`, in order of their `let`.
+    /// Every local of `body` and `end`: first the parameters of the task it names
+    /// with `task = name` (`params` of them, bound when the recipe starts, read-only),
+    /// then the `let`s in order.
     pub locals: Vec<Local>,
+    /// How many of `locals` are its task's parameters.
+    pub params: usize,
     /// The other agents whose variables its constraints name (directly or through the
     /// recipes it calls), sorted by id.
     pub constrains: Vec<AgentId>,

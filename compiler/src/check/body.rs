@@ -28,6 +28,8 @@ pub(super) struct CheckedRecipe {
     pub body: Vec<model::Stmt>,
     pub end: Vec<model::Stmt>,
     pub locals: Vec<model::Local>,
+    /// How many of `locals` are its task's parameters.
+    pub params: usize,
     /// The recipes it calls, with where.
     pub calls: Vec<Edge>,
     /// The other agents its own constraints name, sorted, without duplicates.
@@ -83,18 +85,13 @@ impl<'a> Checker<'a> {
         }
     }
 
-    /// A condition block: each condition a `bool`, pure.
-    pub(super) fn conditions(
-        &mut self,
-        agent: Option<AgentId>,
-        block: &ast::CondBlock,
-        failure_allowed: bool,
-    ) -> Conditions {
-        let mut cx = Cx::new(agent, Place::Condition { failure_allowed });
+    /// A condition block: each condition a `bool`, pure, seeing the locals of `cx`
+    /// (a task's parameters, or none).
+    fn conditions(&mut self, cx: &mut Cx, block: &ast::CondBlock) -> Conditions {
         let mut conds = Vec::with_capacity(block.conds.len());
         let mut complete = true;
         for cond in &block.conds {
-            match self.expect(&mut cx, cond, Type::Bool) {
+            match self.expect(cx, cond, Type::Bool) {
                 Some(c) => conds.push(c),
                 None => complete = false,
             }
@@ -105,13 +102,114 @@ impl<'a> Checker<'a> {
     fn check_tasks(&mut self, agent: AgentId) {
         for index in 0..self.agents[agent.index()].task_decls.len() {
             let decl = self.agents[agent.index()].task_decls[index];
-            let pre = self.conditions(Some(agent), &decl.pre, false);
-            let post = self.conditions(Some(agent), &decl.post, false);
+            let params = self.task_params(agent, decl);
+            let condition = Place::Condition {
+                failure_allowed: false,
+            };
+            let mut cx = Cx::new(Some(agent), condition);
+            cx.locals = params.clone();
+            let pre = self.conditions(&mut cx, &decl.pre);
+            let post = self.conditions(&mut cx, &decl.post);
+            if post.complete {
+                self.unbound_params(decl, &params, &post.conds);
+            }
             let info = &mut self.agents[agent.index()];
             info.task_post_complete.push(post.complete);
+            info.task_params.push(params.clone());
             let task = &mut info.model.tasks[index];
+            task.params = params.all;
             task.pre = pre.conds;
             task.post = post.conds;
+        }
+    }
+
+    /// A task's parameters as locals: each type resolved (E0302), each name given
+    /// once (E0307) and none named like a variable of the agent (E0514), which the
+    /// parameter would hide in the task's conditions and its recipes. A parameter
+    /// reported is left out, so that its uses are unknown names no more than once.
+    fn task_params(&mut self, agent: AgentId, decl: &ast::Task) -> super::expr::Locals {
+        let mut locals = super::expr::Locals::default();
+        for param in &decl.params {
+            let ty = self.resolve_type(&param.ty);
+            let name = param.name.name.as_str();
+            if let Some(&first) = locals.visible.get(name) {
+                let span = locals.all[first.index()].span;
+                self.duplicate("parameter", &param.name, span);
+                continue;
+            }
+            let info = &self.agents[agent.index()];
+            if let Some(Member::Var(var)) = info.members.get(name) {
+                let var = &info.model.vars[var.index()];
+                let d = Diagnostic::new(
+                    Code::ParameterShadowsVariable,
+                    format!(
+                        "the parameter `{name}` of task `{}` is named like a variable of `{}`",
+                        decl.name.name, info.model.name
+                    ),
+                    param.name.span,
+                    "hides the variable",
+                )
+                .with_secondary(var.span, "the variable declared here")
+                .with_hint("give the parameter another name");
+                self.report(d);
+                continue;
+            }
+            let local = LocalId::from_index(locals.all.len());
+            locals.all.push(model::Local {
+                name: name.to_owned(),
+                ty: ty.unwrap_or(Type::Bool),
+                span: param.name.span,
+            });
+            locals.types.push(ty);
+            // A parameter is an input of the recipes: never reported unread.
+            locals.read.push(true);
+            locals.visible.insert(name.to_owned(), local);
+        }
+        locals
+    }
+
+    /// E0513 for each parameter that no post-condition mentions where matching a goal
+    /// against the post can bind it: an argument of a function, or a side of a
+    /// comparison (`distance(current, p) < tolerance`, `target == p`). Elsewhere (`p.x
+    /// < 1.0`, `-p > 0`, or nowhere) no goal atom gives the parameter a value.
+    fn unbound_params(&mut self, decl: &ast::Task, params: &super::expr::Locals, post: &[Expr]) {
+        let mut bound = vec![false; params.all.len()];
+        let mut mark = |e: &Expr| {
+            if let ExprKind::Local(l) = e.kind
+                && let Some(slot) = bound.get_mut(l.index())
+            {
+                *slot = true;
+            }
+        };
+        for cond in post {
+            cond.walk(&mut |e| match &e.kind {
+                ExprKind::Call { args, .. } => args.iter().for_each(&mut mark),
+                ExprKind::Binary { op, lhs, rhs } if op.is_comparison() => {
+                    mark(lhs);
+                    mark(rhs);
+                }
+                _ => {}
+            });
+        }
+        for (local, bound) in params.all.iter().zip(bound) {
+            if bound {
+                continue;
+            }
+            let d = Diagnostic::new(
+                Code::ParameterNotBound,
+                format!(
+                    "the parameter `{}` of task `{}` is never bound by its post",
+                    local.name, decl.name.name
+                ),
+                local.span,
+                "no goal can give it a value",
+            )
+            .with_secondary(decl.post.span, "the post that should bind it")
+            .with_hint(format!(
+                "a goal binds a parameter by matching the post: write `{}` there as an argument of a function or a side of a comparison, as in `target == {}`",
+                local.name, local.name
+            ));
+            self.report(d);
         }
     }
 
@@ -125,13 +223,29 @@ impl<'a> Checker<'a> {
 
     fn check_recipe(&mut self, agent: AgentId, decl: &ast::Recipe) -> CheckedRecipe {
         let explicit_task = decl.task.as_ref().map(|name| self.task_named(agent, name));
-        let pre = self.conditions(Some(agent), &decl.pre, true);
-        let post = self.conditions(Some(agent), &decl.post, false);
-        let mut cx = Cx::new(Some(agent), Place::Body);
+        // `task = goto` sees the parameters of `goto` as locals, bound before it starts.
+        let params = match explicit_task {
+            Some(Some(task)) => self.agents[agent.index()].task_params[task.index()].clone(),
+            _ => super::expr::Locals::default(),
+        };
+        let mut cx = Cx::new(
+            Some(agent),
+            Place::Condition {
+                failure_allowed: true,
+            },
+        );
+        cx.locals = params.clone();
+        let pre = self.conditions(&mut cx, &decl.pre);
+        cx.place = Place::Condition {
+            failure_allowed: false,
+        };
+        let post = self.conditions(&mut cx, &decl.post);
+        cx.place = Place::Body;
         let mut state = RecipeState::default();
         let body = self.block(&mut cx, &decl.body.stmts, &mut state);
-        // The end block runs however the body ended, maybe before any `let` of it.
-        cx.locals.visible.clear();
+        // The end block runs however the body ended, maybe before any `let` of it; the
+        // parameters were bound before the body started.
+        cx.locals.visible = params.visible.clone();
         let end = match &decl.end {
             Some(end) => self.block(&mut cx, &end.stmts, &mut state),
             None => Vec::new(),
@@ -147,6 +261,7 @@ impl<'a> Checker<'a> {
             body,
             end,
             locals: cx.locals.all,
+            params: params.all.len(),
             calls: state.calls,
             constrains: state.constrains,
         }

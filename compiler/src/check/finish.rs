@@ -113,6 +113,7 @@ impl<'a> Checker<'a> {
                     body: r.body,
                     end: r.end,
                     locals: r.locals,
+                    params: r.params,
                     constrains,
                 })
                 .collect();

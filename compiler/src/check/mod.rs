@@ -113,6 +113,8 @@ struct AgentInfo<'a> {
     recipe_decls: Vec<&'a ast::Recipe>,
     /// Per task: every post-condition typed (else matching recipes would be noise).
     task_post_complete: Vec<bool>,
+    /// Per task: its parameters as the locals its conditions and recipes see.
+    task_params: Vec<expr::Locals>,
     /// Whether anything reads the variable (for W0001).
     var_read: Vec<bool>,
     /// Per recipe, what the body pass found (filled by `check_items`).
@@ -557,6 +559,7 @@ impl<'a> Checker<'a> {
                 agent.model.tasks.push(model::Task {
                     name: t.name.name.clone(),
                     span: t.name.span,
+                    params: Vec::new(),
                     pre: Vec::new(),
                     post: Vec::new(),
                 });
@@ -639,6 +642,7 @@ impl<'a> AgentInfo<'a> {
             task_decls: Vec::new(),
             recipe_decls: Vec::new(),
             task_post_complete: Vec::new(),
+            task_params: Vec::new(),
             var_read: Vec::new(),
             recipes: Vec::new(),
         }

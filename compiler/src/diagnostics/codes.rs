@@ -94,6 +94,8 @@ codes! {
     SetReadOnly = "E0510", "`set` on a value that cannot be assigned";
     WithinNotAllowed = "E0511", "`within` on a statement that does not wait";
     EmptyParallel = "E0512", "a `parallel` block without branches";
+    ParameterNotBound = "E0513", "a task parameter that its post never binds";
+    ParameterShadowsVariable = "E0514", "a task parameter named like a variable of its agent";
     // Warnings (LANGUAGE.md §9).
     UnusedVariable = "W0001", "a variable or local that nothing reads";
     TaskWithoutRecipe = "W0002", "a task that no recipe implements";

@@ -174,6 +174,14 @@ pub struct Param {
     pub span: Span,
 }
 
+/// `point p`: a parameter of a task, bound when a goal is matched against its post.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TaskParam {
+    pub ty: Ident,
+    pub name: Ident,
+    pub span: Span,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rules {
     pub rules: Vec<Rule>,
@@ -192,6 +200,8 @@ pub struct Rule {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Task {
     pub name: Ident,
+    /// `task(point p) { ... }`: its parameters, in order; empty for `task { ... }`.
+    pub params: Vec<TaskParam>,
     /// Optional: absent means `{}` (true).
     pub pre: CondBlock,
     /// Required (E0106 when absent, and then empty).

@@ -40,6 +40,8 @@ pub enum FieldedKind {
 /// `agent { ... }`, `task { ... }` or `recipe { ... }` with its fields as written.
 pub struct FieldsOf {
     kind: FieldedKind,
+    /// A task's parameters (`task(point p) {...}`); empty for everything else.
+    params: Vec<TaskParam>,
     list: FieldList,
 }
 
@@ -51,6 +53,7 @@ pub struct FieldList {
 pub struct Fielded {
     kind: FieldedKind,
     name: Ident,
+    params: Vec<TaskParam>,
     fields: Vec<Box<RawField>>,
     /// The `}` that closes the item.
     close: Span,
@@ -114,7 +117,20 @@ impl<V> OrItem<V> {
 
 impl FieldsOf {
     pub fn new(kind: FieldedKind, list: FieldList) -> Box<FieldsOf> {
-        Box::new(FieldsOf { kind, list })
+        Box::new(FieldsOf {
+            kind,
+            params: Vec::new(),
+            list,
+        })
+    }
+
+    /// `task(point p) { ... }`.
+    pub fn with_params(params: Vec<TaskParam>, list: FieldList) -> Box<FieldsOf> {
+        Box::new(FieldsOf {
+            kind: FieldedKind::Task,
+            params,
+            list,
+        })
     }
 }
 
@@ -181,10 +197,11 @@ impl<'s> ParseState<'s> {
     }
 
     pub fn fielded(&self, name: Ident, fields: FieldsOf, start: usize, end: usize) -> Top {
-        let FieldsOf { kind, list } = fields;
+        let FieldsOf { kind, params, list } = fields;
         Top::Fielded(Box::new(Fielded {
             kind,
             name,
+            params,
             fields: list.fields,
             close: list.close,
             span: self.span(start, end),
@@ -293,6 +310,7 @@ impl<'s> ParseState<'s> {
         let Fielded {
             kind,
             name,
+            params,
             fields,
             span,
             ..
@@ -314,6 +332,7 @@ impl<'s> ParseState<'s> {
                     self.report_missing(kind, &name, "post");
                 }
                 ItemKind::Task(Task {
+                    params,
                     pre: slots.pre.unwrap_or_else(|| CondBlock::absent(name.span)),
                     post: slots.post.unwrap_or_else(|| CondBlock::absent(name.span)),
                     name,

@@ -1029,3 +1029,57 @@ fn if_else_chains_and_within_suffixes_parse_as_statements() {
         ["(within 2.0 (parallel (make p) (within 1.0 (wait q))))"]
     );
 }
+
+// -- parametrised tasks (LANGUAGE.md §7.6) ------------------------------------------
+
+fn tasks_of(file: &File) -> Vec<&Task> {
+    file.items
+        .iter()
+        .filter_map(|item| match &item.kind {
+            ItemKind::Task(t) => Some(t),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn task_parameters_parse_in_order_each_typed_and_named() {
+    let file = parse_ok(
+        "goto = task(point p, double speed) { pre = {{reachable(p)}} post = {{distance(current, p) < speed}} }\n\
+         rest = task() { post = {{idle}} }\n\
+         plain = task { post = {{idle}} }",
+    );
+    let tasks = tasks_of(&file);
+    let params: Vec<Vec<(String, String)>> = tasks
+        .iter()
+        .map(|t| {
+            (t.params.iter())
+                .map(|p| (p.ty.name.clone(), p.name.name.clone()))
+                .collect()
+        })
+        .collect();
+    assert_eq!(
+        params,
+        vec![
+            vec![
+                ("point".to_owned(), "p".to_owned()),
+                ("double".to_owned(), "speed".to_owned())
+            ],
+            vec![],
+            vec![],
+        ]
+    );
+    assert_eq!(sexpr(&tasks[0].pre.conds[0]), "(call reachable p)");
+}
+
+#[test]
+fn a_task_parameter_without_a_name_or_a_type_is_a_syntax_error() {
+    for text in [
+        "goto = task(point) { post = {{x}} }",
+        "goto = task(p) { post = {{x}} }",
+        "goto = task(point p { post = {{x}} }",
+    ] {
+        let codes = codes(text);
+        assert!(codes.contains(&Code::UnexpectedToken), "{text}: {codes:?}");
+    }
+}
