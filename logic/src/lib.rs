@@ -27,6 +27,8 @@
 //! - [`plan`]: shortest sequences of tasks ([`Logic::plan`]): by regression from the
 //!   goal when its tasks and goal are literals (`regress`, private), by a forward
 //!   search over states otherwise.
+//! - [`ground`]: parametrised tasks, templates whose instances are made by matching
+//!   the goal against their posts ([`Logic::ground`]) before planning.
 //!
 //! # Semantics of the builtin theory
 //! - `==` is an equivalence and a congruence: from `x == y`, `f(x)` and `f(y)` are one
@@ -68,6 +70,7 @@
 //! post; the result must be consistent.
 
 pub mod facts;
+pub mod ground;
 pub mod names;
 pub mod ops;
 pub mod plan;
@@ -134,6 +137,8 @@ pub struct Logic {
     pre_asked: Vec<(Symbol, Value)>,
     /// The tasks' literals, what planning by regression reads.
     literals: regress::LiteralIndex,
+    /// The instances of the parametrised tasks made so far ([`ground`]).
+    instances: ground::Instances,
     /// Per task: whether its post can hold on its own (a pure function of the logic,
     /// worked out once when planning first asks; forgotten when functions or rules
     /// change).
@@ -262,6 +267,7 @@ impl Logic {
         self.literals.add_task(&self.terms, &task);
         self.post_consistent.push(OnceLock::new());
         self.tasks.push(task);
+        self.instances.task_added();
         Ok(id)
     }
 

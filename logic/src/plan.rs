@@ -39,6 +39,9 @@
 //! unless a task's post is that very atom. That is how a mission sets an input such
 //! as `loco::goal == 5`; `pos == goal` reads the agent's own `pos`, so it comes here.
 //!
+//! A parametrised task (a *template*, [`crate::ground`]) is never a step; its
+//! instances, made by [`Logic::ground`] before planning, are ordinary tasks here.
+//!
 //! A *plan* is a sequence of applicable steps after which every goal atom holds. The
 //! planner returns a shortest one, never using an excluded task, within a depth bound
 //! and a node budget (a node is one step tried on one state or subgoal). A budget
@@ -111,6 +114,7 @@ use std::fmt;
 use super::Logic;
 use super::closure::{Closure, Inputs};
 use super::facts::{Facts, Provenance};
+use super::ground::Instance;
 use super::query::{Conflict, holds_in};
 use super::regress;
 
@@ -129,6 +133,11 @@ pub struct Task {
     pub name: String,
     pub pre: Vec<TermId>,
     pub post: Vec<TermId>,
+    /// A template's parameters, the holes its pre and post may hold (empty for any
+    /// other task): it is never a step, its instances are ([`crate::ground`]).
+    pub params: Vec<Symbol>,
+    /// For an instance of a template: which, and its bindings.
+    pub instance: Option<Instance>,
     /// The variables the post mentions, sorted.
     touched: Vec<Symbol>,
     /// The variables the pre or the post mention, sorted.
@@ -143,15 +152,38 @@ impl Task {
         pre: &[TermId],
         post: &[TermId],
     ) -> Result<Task, TaskError> {
+        Task::template(store, id, name, &[], pre, post)
+    }
+
+    /// A task whose holes may be `params` (none: an ordinary task); each parameter
+    /// must appear in the post.
+    pub(crate) fn template(
+        store: &TermStore,
+        id: TaskId,
+        name: &str,
+        params: &[Symbol],
+        pre: &[TermId],
+        post: &[TermId],
+    ) -> Result<Task, TaskError> {
         let task = name.to_owned();
         for &term in pre.iter().chain(post) {
             if store.get(term).is_none() {
                 return Err(TaskError::ForeignTerm { task });
             }
-            if store.has_holes(term) {
+            let mut holes = Vec::new();
+            crate::rules::collect_holes(store, term, &mut holes);
+            if holes.iter().any(|hole| !params.contains(hole)) {
                 let condition = store.display(term).to_string();
                 return Err(TaskError::LogicVariable { task, condition });
             }
+        }
+        let mut in_post = Vec::new();
+        for &term in post {
+            crate::rules::collect_holes(store, term, &mut in_post);
+        }
+        if let Some(&param) = params.iter().find(|p| !in_post.contains(p)) {
+            let param = store.name(param).to_owned();
+            return Err(TaskError::UnboundParameter { task, param });
         }
         let mut touched = Vec::new();
         for &term in post {
@@ -170,6 +202,8 @@ impl Task {
             name: task,
             pre: pre.to_vec(),
             post: post.to_vec(),
+            params: params.to_vec(),
+            instance: None,
             touched,
             mentioned,
         })
@@ -188,6 +222,10 @@ pub enum TaskError {
     LogicVariable { task: String, condition: String },
     #[error("task `{task}` uses a term of another store")]
     ForeignTerm { task: String },
+    #[error(
+        "task `{task}`: its post does not mention the parameter `{param}`, which no goal can then bind"
+    )]
+    UnboundParameter { task: String, param: String },
 }
 
 /// One step of a plan.
@@ -338,6 +376,8 @@ impl fmt::Display for NoPlan {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum StepError {
     UnknownTask(TaskId),
+    /// A parametrised task is no step: its instances are ([`Logic::ground`]).
+    Template(TaskId),
     /// This pre atom does not hold.
     PreNotHolding(TermId),
     /// The step's effect already holds (skipped by the planner).
@@ -432,7 +472,7 @@ impl Logic {
         let mut steps: Vec<Step> = self
             .tasks()
             .iter()
-            .filter(|task| !excluded.contains(&task.id))
+            .filter(|task| !excluded.contains(&task.id) && task.params.is_empty())
             .map(|task| Step::Task(task.id))
             .collect();
         steps.extend(self.assignments(goal, |_| true));
@@ -464,6 +504,9 @@ impl Logic {
         match step {
             Step::Task(id) => {
                 let task = self.task(*id).ok_or(StepError::UnknownTask(*id))?;
+                if !task.params.is_empty() {
+                    return Err(StepError::Template(*id));
+                }
                 if let Some(&atom) = task
                     .pre
                     .iter()

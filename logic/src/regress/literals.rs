@@ -156,6 +156,17 @@ impl LiteralIndex {
         lit
     }
 
+    /// Indexes a template just registered: it is no step, and posts over nothing.
+    pub(crate) fn add_inert(&mut self, task: &Task) {
+        debug_assert_eq!(task.id.0 as usize, self.tasks.len());
+        self.tasks.push(TaskEntry {
+            kind: TaskKind::Never,
+            start: 0,
+            pre: 0,
+            post: 0,
+        });
+    }
+
     /// Indexes the task just registered (ids come in order).
     pub(crate) fn add_task(&mut self, store: &TermStore, task: &Task) {
         debug_assert_eq!(task.id.0 as usize, self.tasks.len());
