@@ -174,10 +174,16 @@ struct Inner {
     gate: watch::Receiver<bool>,
     directory: Arc<Directory>,
     book: Arc<dyn RecipeBook>,
+    /// The values of the task's parameters for this run (LANGUAGE.md §7.6).
+    bindings: Bindings,
     /// The `within` statements this context runs inside, innermost last: each records
     /// the constraints and assertions made under it, to withdraw them if it fails.
     scopes: Vec<WithinScope>,
 }
+
+/// The values of a parametrised task's parameters for one step (LANGUAGE.md §7.6),
+/// in the order of [`crate::TaskDecl::params`]; empty for a task without parameters.
+pub type Bindings = Arc<[(Arc<str>, Value)]>;
 
 /// What one `within` statement has asked for so far.
 type WithinScope = Arc<std::sync::Mutex<Vec<ConstraintId>>>;
@@ -194,6 +200,7 @@ pub(crate) struct ContextParts {
     pub gate: watch::Receiver<bool>,
     pub directory: Arc<Directory>,
     pub book: Arc<dyn RecipeBook>,
+    pub bindings: Bindings,
 }
 
 impl RecipeContext {
@@ -211,6 +218,7 @@ impl RecipeContext {
                 gate: p.gate,
                 directory: p.directory,
                 book: p.book,
+                bindings: p.bindings,
                 scopes: Vec::new(),
             }),
         }
@@ -236,6 +244,7 @@ impl RecipeContext {
                 gate,
                 directory: i.directory.clone(),
                 book: i.book.clone(),
+                bindings: i.bindings.clone(),
                 scopes,
             }),
         }
@@ -359,6 +368,19 @@ impl RecipeContext {
         self.failure(FailureKind::ActionError {
             error: format!("{}::{error}", self.inner.agent),
         })
+    }
+
+    /// The value of a parameter of the task this run carries out (LANGUAGE.md §7.6),
+    /// bound when the plan's step started; `None` for a name that is none of them.
+    pub fn param(&self, name: &str) -> Option<&Value> {
+        (self.inner.bindings.iter())
+            .find(|(n, _)| &**n == name)
+            .map(|(_, v)| v)
+    }
+
+    /// Every parameter of the task this run carries out, with its value, in order.
+    pub fn params(&self) -> &Bindings {
+        &self.inner.bindings
     }
 
     /// The current value of one of this agent's variables.

@@ -65,10 +65,12 @@ pub enum Expr {
     /// `failure == none` (`None`) or `failure == A::E` (`Some("A::E")`): only meaningful in
     /// a recipe's `Pre`, where it reads the task's error context.
     Failure(Option<Arc<str>>),
-    /// A logic variable of a rule (LANGUAGE.md §6), which matches any term: it belongs
-    /// in a [`crate::model::RuleDecl`] alone. It has no value, so a condition or a
-    /// constraint that holds one fails to evaluate, and the reasoner cannot reason
-    /// about it.
+    /// A logic variable of a rule (LANGUAGE.md §6), which matches any term, or a
+    /// parameter of a task (LANGUAGE.md §7.6) in the conditions of the task and of its
+    /// recipes: it belongs in a [`crate::model::RuleDecl`] or a parametrised
+    /// [`crate::model::TaskDecl`] and its recipes alone. It has no value until
+    /// [`Expr::bind`] gives it one, so a condition or a constraint that holds one fails
+    /// to evaluate.
     Hole(Arc<str>),
 }
 
@@ -287,6 +289,32 @@ impl Expr {
         })
     }
 
+    /// The term with each parameter of `bindings` replaced by its value (a task's
+    /// parameters, bound by the step that runs it); other holes stay.
+    pub fn bind(&self, bindings: &[(Arc<str>, Value)]) -> Expr {
+        let bind = |e: &Arc<Expr>| Arc::new(e.bind(bindings));
+        match self {
+            Expr::Hole(name) => match bindings.iter().find(|(n, _)| n == name) {
+                Some((_, value)) => Expr::Const(value.clone()),
+                None => self.clone(),
+            },
+            Expr::Const(_) | Expr::Var(_) | Expr::Failure(_) => self.clone(),
+            Expr::Call(f, args) => {
+                Expr::Call(f.clone(), args.iter().map(|a| a.bind(bindings)).collect())
+            }
+            Expr::Field(e, n) => Expr::Field(bind(e), n.clone()),
+            Expr::Struct(ty, fields) => Expr::Struct(
+                ty.clone(),
+                fields
+                    .iter()
+                    .map(|(n, e)| (n.clone(), e.bind(bindings)))
+                    .collect(),
+            ),
+            Expr::Unary(o, e) => Expr::Unary(*o, bind(e)),
+            Expr::Binary(o, a, b) => Expr::Binary(*o, bind(a), bind(b)),
+        }
+    }
+
     /// The conjuncts of a top-level `&&` chain.
     pub fn conjuncts(&self) -> Vec<&Expr> {
         match self {
@@ -442,7 +470,7 @@ pub mod build {
     pub fn failure_is(error: &str) -> Expr {
         Expr::Failure(Some(error.into()))
     }
-    /// A rule's logic variable (LANGUAGE.md §6).
+    /// A rule's logic variable (LANGUAGE.md §6), or a task's parameter (§7.6).
     pub fn hole(name: &str) -> Expr {
         Expr::Hole(name.into())
     }

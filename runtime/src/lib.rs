@@ -42,13 +42,14 @@ pub mod transport;
 
 pub use action::ActionContext;
 pub use constraint::{ConstraintId, ConstraintKind, LifeState};
-pub use context::{AgentError, RecipeContext, Retry, Within};
+pub use context::{AgentError, Bindings, RecipeContext, Retry, Within};
 pub use expr::{Domain, Expr, VarRef};
 pub use failure::{ErrorContext, Failure, FailureKind, NameKind};
 pub use goal::{Goal, Term};
 pub use mailbox::{LiveConstraint, Update};
 pub use model::{
-    AgentModel, Condition, RecipeDecl, RecipeId, RuleDecl, TaskDecl, TaskId, VarKind, recipe,
+    AgentModel, Condition, ModelError, RecipeDecl, RecipeId, RuleDecl, TaskDecl, TaskId, VarKind,
+    recipe,
 };
 pub use record::{ConstraintGraph, Event, Record, Recorder};
 /// The logic engine, its own crate: it depends on neither tokio nor this runtime.

@@ -34,7 +34,7 @@
 use std::collections::BTreeSet;
 use std::sync::Arc;
 
-use crate::context::RecipeBook;
+use crate::context::{Bindings, RecipeBook};
 pub use crate::context::{RecipeFn, RecipeFuture, recipe};
 use crate::expr::{Domain, Expr, Scope, VarRef};
 use crate::value::{EvalError, Value};
@@ -90,6 +90,20 @@ impl Condition {
             None => self.term.holds(scope, domain),
         }
     }
+
+    /// Whether it holds with a task's parameters bound (none: [`Condition::holds`]). A
+    /// condition over parameters has no compiled evaluator: its term is read.
+    pub fn holds_bound(
+        &self,
+        scope: &dyn Scope,
+        domain: &Domain,
+        bindings: &Bindings,
+    ) -> Result<bool, EvalError> {
+        if bindings.is_empty() {
+            return self.holds(scope, domain);
+        }
+        self.term.bind(bindings).holds(scope, domain)
+    }
 }
 
 impl From<Expr> for Condition {
@@ -107,6 +121,10 @@ impl std::fmt::Debug for Condition {
 #[derive(Clone, Debug)]
 pub struct TaskDecl {
     pub name: Arc<str>,
+    /// Its parameters (LANGUAGE.md §7.6), written [`Expr::Hole`] in its conditions and
+    /// in those of its recipes, bound by matching a goal against the post; each
+    /// recipe body reads them from its context ([`crate::RecipeContext::param`]).
+    pub params: Vec<Arc<str>>,
     pub pre: Vec<Condition>,
     pub post: Vec<Condition>,
 }
@@ -115,9 +133,15 @@ impl TaskDecl {
     pub fn new(name: &str) -> Self {
         TaskDecl {
             name: name.into(),
+            params: Vec::new(),
             pre: Vec::new(),
             post: Vec::new(),
         }
+    }
+    /// A parameter, in order (`build::hole(name)` in the conditions).
+    pub fn param(mut self, name: &str) -> Self {
+        self.params.push(name.into());
+        self
     }
     pub fn pre(mut self, c: impl Into<Condition>) -> Self {
         self.pre.push(c.into());
@@ -126,6 +150,24 @@ impl TaskDecl {
     pub fn post(mut self, c: impl Into<Condition>) -> Self {
         self.post.push(c.into());
         self
+    }
+}
+
+impl TaskDecl {
+    /// Why the task cannot be planned with: a hole that is none of its parameters, or
+    /// a parameter its post does not mention (no goal could bind it).
+    fn problem(&self) -> Option<String> {
+        let holes = |conds: &[Condition]| -> Vec<Arc<str>> {
+            conds.iter().flat_map(|c| c.term.holes()).collect()
+        };
+        let (pre, post) = (holes(&self.pre), holes(&self.post));
+        if let Some(hole) = pre.iter().chain(&post).find(|h| !self.params.contains(h)) {
+            return Some(format!("`{hole}` is no parameter of the task"));
+        }
+        let unbound = self.params.iter().find(|p| !post.contains(p))?;
+        Some(format!(
+            "its post does not mention the parameter `{unbound}`, which no goal can then bind"
+        ))
     }
 }
 
@@ -259,6 +301,12 @@ pub enum ModelError {
     },
     #[error("agent `{0}` is already running")]
     DuplicateAgent(String),
+    #[error("task `{task}` of `{agent}`: {reason}")]
+    BadTask {
+        agent: String,
+        task: String,
+        reason: String,
+    },
 }
 
 #[derive(Clone, Debug)]
@@ -429,6 +477,15 @@ impl AgentModel {
                 return Err(ModelError::BadRule {
                     agent,
                     rule: rule.name.to_string(),
+                    reason,
+                });
+            }
+        }
+        for task in &self.tasks {
+            if let Some(reason) = task.problem() {
+                return Err(ModelError::BadTask {
+                    agent,
+                    task: task.name.to_string(),
                     reason,
                 });
             }

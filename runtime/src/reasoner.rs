@@ -25,8 +25,10 @@ use crate::value::Value;
 /// One step of a plan.
 #[derive(Clone, Debug)]
 pub enum Step {
-    /// Run task `usize` of the model through one of its recipes.
-    Task(usize),
+    /// Run task `usize` of the model through one of its recipes, its parameters bound
+    /// to these terms (LANGUAGE.md §7.6; none for a task without parameters): what
+    /// matching the goal against its post gave, evaluated when the step starts.
+    Task(usize, Vec<(Arc<str>, Expr)>),
     /// Assign a controllable variable directly.
     Assign(VarRef, Value),
 }
@@ -34,7 +36,7 @@ pub enum Step {
 impl PartialEq for Step {
     fn eq(&self, other: &Step) -> bool {
         match (self, other) {
-            (Step::Task(a), Step::Task(b)) => a == b,
+            (Step::Task(a, x), Step::Task(b, y)) => a == b && x == y,
             (Step::Assign(v, a), Step::Assign(w, b)) => v == w && a.same(b),
             _ => false,
         }
@@ -44,11 +46,16 @@ impl PartialEq for Step {
 impl Step {
     pub fn describe(&self, model: &AgentModel) -> String {
         match self {
-            Step::Task(t) => model
-                .tasks
-                .get(*t)
-                .map(|t| t.name.to_string())
-                .unwrap_or_default(),
+            Step::Task(t, bindings) => {
+                let name = model.tasks.get(*t).map(|t| &*t.name).unwrap_or_default();
+                if bindings.is_empty() {
+                    return name.to_string();
+                }
+                let bindings: Vec<String> = (bindings.iter())
+                    .map(|(param, term)| format!("{param} = {term}"))
+                    .collect();
+                format!("{name}({})", bindings.join(", "))
+            }
             Step::Assign(v, value) => format!("set {} {}", v.var, value),
         }
     }
@@ -184,11 +191,20 @@ impl Reasoner {
         };
         reasoner.add_rules(model);
         for task in &model.tasks {
-            let pre: Option<Vec<TermId>> =
-                task.pre.iter().map(|c| reasoner.term(&c.term)).collect();
-            let post: Option<Vec<TermId>> =
-                task.post.iter().map(|c| reasoner.term(&c.term)).collect();
+            // A parametrised task's conditions hold its parameters as holes.
+            let holes = !task.params.is_empty();
+            let pre: Option<Vec<TermId>> = (task.pre.iter())
+                .map(|c| reasoner.intern(&c.term, holes))
+                .collect();
+            let post: Option<Vec<TermId>> = (task.post.iter())
+                .map(|c| reasoner.intern(&c.term, holes))
+                .collect();
+            let params: Vec<&str> = task.params.iter().map(|p| &**p).collect();
             let id = match (pre, post) {
+                (Some(pre), Some(post)) if holes => (reasoner
+                    .logic
+                    .add_template(&task.name, &params, &pre, &post))
+                .ok(),
                 (Some(pre), Some(post)) => reasoner.logic.add_task(&task.name, &pre, &post).ok(),
                 _ => None,
             };
@@ -405,11 +421,14 @@ impl Reasoner {
         };
         let atoms: Option<Vec<TermId>> = rest.into_iter().map(|a| self.term(a)).collect();
         let atoms = atoms.ok_or_else(unexpressible)?;
+        // The parametrised tasks this goal needs, grounded (LANGUAGE.md §7.6).
+        self.logic.ground(&atoms);
         let facts = self.facts(&after);
         let options = PlanOptions {
-            excluded: excluded
-                .iter()
+            // A task that failed, parametrised or not, is excluded with its instances.
+            excluded: (excluded.iter())
                 .filter_map(|t| self.tasks.get(*t).copied().flatten())
+                .flat_map(|id| std::iter::once(id).chain(self.logic.instances_of(id)))
                 .collect(),
             max_nodes: self.budget,
             ..PlanOptions::default()
@@ -447,22 +466,58 @@ impl Reasoner {
             reasons.extend(self.unmet_pres(view, goal, excluded));
             NoPlan::None { reasons }
         })?;
-        steps.extend(plan.steps.iter().filter_map(|step| {
-            match step {
-                logic::Step::Task(id) => self
-                    .tasks
-                    .iter()
-                    .position(|t| *t == Some(*id))
-                    .map(Step::Task),
-                logic::Step::Assign { var, value } => {
-                    let name = self.logic.terms().name(*var);
-                    let (agent, var) = name.split_once("::").unwrap_or((&self.agent, name));
-                    Some(Step::Assign(VarRef::new(agent, var), value.clone()))
-                }
+        steps.extend(plan.steps.iter().filter_map(|step| match step {
+            logic::Step::Task(id) => self.model_step(*id),
+            logic::Step::Assign { var, value } => {
+                let name = self.logic.terms().name(*var);
+                let (agent, var) = name.split_once("::").unwrap_or((&self.agent, name));
+                Some(Step::Assign(VarRef::new(agent, var), value.clone()))
             }
         }));
         Ok(steps)
     }
+}
+
+impl Reasoner {
+    /// The model's step for the engine's task `id`: an instance runs its template's
+    /// task, with the terms it was matched with.
+    fn model_step(&self, id: TaskId) -> Option<Step> {
+        let task = self.logic.task(id)?;
+        let (template, bound) = match &task.instance {
+            Some(instance) => (instance.template, instance.bindings.as_slice()),
+            None => (id, &[][..]),
+        };
+        let index = self.tasks.iter().position(|t| *t == Some(template))?;
+        let store = self.logic.terms();
+        let bindings: Option<Vec<(Arc<str>, Expr)>> = (bound.iter())
+            .map(|&(param, term)| Some((store.name(param).into(), expr_of(store, term)?)))
+            .collect();
+        Some(Step::Task(index, bindings?))
+    }
+}
+
+/// The runtime's term of an engine term without holes (what matching a goal bound a
+/// parameter to): variables are named `agent::var` in the engine.
+fn expr_of(store: &logic::TermStore, term: TermId) -> Option<Expr> {
+    use logic::Term;
+    let arc = |t: TermId| expr_of(store, t).map(Arc::new);
+    Some(match store.get(term)? {
+        Term::Const(value) => Expr::Const(value.clone()),
+        Term::Var(symbol) => {
+            let (agent, var) = store.name(*symbol).split_once("::")?;
+            Expr::Var(VarRef::new(agent, var))
+        }
+        Term::App(f, args) => Expr::Call(
+            store.name(*f).into(),
+            args.iter()
+                .map(|&a| expr_of(store, a))
+                .collect::<Option<_>>()?,
+        ),
+        Term::Field(base, field) => Expr::Field(arc(*base)?, store.name(*field).into()),
+        Term::Unary(op, a) => Expr::Unary(*op, arc(*a)?),
+        Term::Binary(op, a, b) => Expr::Binary(*op, arc(*a)?, arc(*b)?),
+        Term::Hole(_) => return None,
+    })
 }
 
 /// The engine's proof of a clash with `with`, in one line: the contradiction (an
@@ -513,7 +568,7 @@ impl Reasoner {
             .iter()
             .map(|s| match s {
                 Step::Assign(var, value) => format!("set {var} {value}"),
-                Step::Task(t) => format!("task #{t}"),
+                Step::Task(t, _) => format!("task #{t}"),
             })
             .collect();
         Some(NoPlan::None {
@@ -687,15 +742,15 @@ mod tests {
         let none = BTreeSet::new();
         assert_eq!(
             r.plan(&view(true), &near(), &none, &[]),
-            Ok(vec![Step::Task(2)])
+            Ok(vec![Step::Task(2, vec![])])
         );
         assert_eq!(
             r.plan(&view(false), &near(), &none, &[]),
-            Ok(vec![Step::Task(1)])
+            Ok(vec![Step::Task(1, vec![])])
         );
         assert_eq!(
             r.plan(&view(false), &empty(true), &none, &[]),
-            Ok(vec![Step::Task(0)])
+            Ok(vec![Step::Task(0, vec![])])
         );
         assert_eq!(r.plan(&view(true), &empty(true), &none, &[]), Ok(vec![]));
         let err = r

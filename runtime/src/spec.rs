@@ -110,6 +110,16 @@ pub fn get<T: SpecValue>(ctx: &RecipeContext, agent: &str, var: &str) -> Result<
     lift(ctx, value.and_then(|v| T::from_value(&v)))
 }
 
+/// A parameter of the task a recipe body carries out (LANGUAGE.md §7.6), bound when
+/// the step started. None (a recipe run for another task, or called inline from one)
+/// or one of another type fails the recipe.
+pub fn param<T: SpecValue>(ctx: &RecipeContext, name: &str) -> Result<T, Failure> {
+    let value = ctx.param(name).ok_or_else(|| {
+        EvalError::NotKnown(format!("the parameter `{name}` of task `{}`", ctx.task()))
+    });
+    lift(ctx, value.and_then(T::from_value))
+}
+
 /// An evaluation error in a body fails the recipe, as `RecipeContext::eval` does.
 pub fn lift<T>(ctx: &RecipeContext, r: Result<T, EvalError>) -> Result<T, Failure> {
     r.map_err(|e| {

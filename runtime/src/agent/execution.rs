@@ -19,7 +19,7 @@ use tokio::task::JoinError;
 
 use super::{Activity, Agent, Cancel, Note, Run, Stage, Standing, Suspension};
 use crate::constraint::{ConstraintId, ConstraintKind};
-use crate::context::{ContextParts, RecipeContext, RunId, View};
+use crate::context::{Bindings, ContextParts, RecipeContext, RunId, View};
 use crate::expr::{Expr, Scope, VarRef};
 use crate::failure::{ErrorContext, Failure, FailureKind, ProvenanceStack};
 use crate::mailbox::{Msg, Update};
@@ -58,6 +58,7 @@ impl Agent {
     pub(super) fn choose(
         &self,
         task: TaskId,
+        bindings: &Bindings,
         context: &ErrorContext,
         skip: &BTreeSet<RecipeId>,
         avoid: &BTreeSet<String>,
@@ -73,12 +74,11 @@ impl Agent {
         for r in self.model.recipes_of(task) {
             let recipe = self.model.recipe_decl(r);
             let name = recipe.name.to_string();
-            if let Some(pre) = recipe
-                .pre
-                .iter()
-                .find(|c| c.holds(&scope, &self.directory.domain) != Ok(true))
+            if let Some(pre) = (recipe.pre.iter())
+                .find(|c| c.holds_bound(&scope, &self.directory.domain, bindings) != Ok(true))
             {
-                rejected.push((name, format!("Pre `{}` does not hold", pre.term)));
+                let pre = pre.term.bind(bindings);
+                rejected.push((name, format!("Pre `{pre}` does not hold")));
                 continue;
             }
             if skip.contains(&r) {
@@ -134,7 +134,8 @@ impl Agent {
         };
         let Some(exec) = &s.exec else { return };
         let task = exec.task;
-        let (chosen, rejected) = self.choose(task, &exec.context, &exec.tried, &s.avoid);
+        let (chosen, rejected) =
+            self.choose(task, &exec.bindings, &exec.context, &exec.tried, &s.avoid);
         let task_name = self.model.task_decl(task).name.to_string();
         match chosen {
             Some(r) => {
@@ -182,6 +183,9 @@ impl Agent {
         let gate = watch::Sender::new(requested == Suspension::Running);
         let to_agent = self.recipe_sender();
         let decl = self.model.recipe_decl(recipe);
+        let bindings = (self.served.get(&id))
+            .and_then(|s| s.exec.as_ref())
+            .map_or_else(|| Bindings::from([]), |exec| exec.bindings.clone());
         let ctx = RecipeContext::new(ContextParts {
             agent: self.name.clone(),
             task: self.model.task_decl(task).name.clone(),
@@ -194,6 +198,7 @@ impl Agent {
             gate: gate.subscribe(),
             directory: self.directory.clone(),
             book: self.model.clone(),
+            bindings,
         });
         let provenance = match self.served.get(&id) {
             Some(s) => s.req.provenance.push(self.name.clone(), id),
@@ -329,7 +334,7 @@ impl Agent {
             _ => Ok(()),
         };
         let outcome = match r.cancel {
-            None => ended.and_then(|()| self.check_post(r.task, r.recipe)),
+            None => ended.and_then(|()| self.check_post(r.task, r.recipe, r.ctx.params())),
             _ => ended,
         };
         self.record(Event::RecipeEnded {
@@ -357,10 +362,16 @@ impl Agent {
     /// A body that ended without making its task's post true has failed (§3.2); so
     /// has one that did not make its own `Post` true, the atoms it promises beyond
     /// the task's (LANGUAGE.md §7).
-    fn check_post(&self, task: TaskId, recipe: RecipeId) -> Result<(), Failure> {
+    fn check_post(
+        &self,
+        task: TaskId,
+        recipe: RecipeId,
+        bindings: &Bindings,
+    ) -> Result<(), Failure> {
         let (decl, recipe_decl) = (self.model.task_decl(task), self.model.recipe_decl(recipe));
         let view = self.view.borrow();
-        let unmet = |p: &&Condition| p.holds(&*view, &self.directory.domain) != Ok(true);
+        let unmet =
+            |p: &&Condition| p.holds_bound(&*view, &self.directory.domain, bindings) != Ok(true);
         let missed = match decl.post.iter().find(unmet) {
             Some(p) => Some((p, None)),
             None => recipe_decl
@@ -375,7 +386,7 @@ impl Agent {
             Some((p, recipe_post)) => Err(Failure::new(
                 &self.name,
                 FailureKind::PostConditionNotReached {
-                    post: p.term.to_string(),
+                    post: p.term.bind(bindings).to_string(),
                     recipe: recipe_post,
                 },
             )

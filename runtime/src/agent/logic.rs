@@ -17,7 +17,7 @@ use tokio::sync::oneshot;
 
 use super::{Activity, Agent, Cancel, Served, Stage, Standing, Suspension, TaskExec};
 use crate::constraint::{ConstraintId, ConstraintKind, LifeState};
-use crate::context::{RunId, View};
+use crate::context::{Bindings, RunId, View};
 use crate::expr::{Expr, Scope, VarRef};
 use crate::failure::{Failure, FailureKind};
 use crate::mailbox::{LiveConstraint, Msg, Probe, Request, Update};
@@ -304,13 +304,21 @@ impl Agent {
             match s.plan.pop_front() {
                 None => return self.plan_done(id),
                 Some(Step::Assign(var, value)) => self.set_own(&var, value),
-                Some(Step::Task(task)) => {
+                Some(Step::Task(task, terms)) => {
                     let mut context = s.req.context.clone();
                     for f in &s.failures {
                         context.push(f.clone());
                     }
+                    let bindings = match self.bind_params(&terms) {
+                        Ok(bindings) => bindings,
+                        Err(reason) => return self.unbindable(id, TaskId(task), reason),
+                    };
+                    let Some(s) = self.served.get_mut(&id) else {
+                        return;
+                    };
                     s.exec = Some(TaskExec {
                         task: TaskId(task),
+                        bindings,
                         context,
                         tried: BTreeSet::new(),
                     });
@@ -318,6 +326,39 @@ impl Agent {
                 }
             }
         }
+    }
+
+    /// The values of a step's parameters, its bound terms read now (a variable's
+    /// value when the step starts, not when it was planned).
+    fn bind_params(&self, terms: &[(Arc<str>, Expr)]) -> Result<Bindings, String> {
+        let view = self.view.borrow();
+        (terms.iter())
+            .map(
+                |(param, term)| match term.eval(&*view, &self.directory.domain) {
+                    Ok(value) => Ok((param.clone(), value)),
+                    Err(e) => Err(format!(
+                        "the parameter `{param}` = `{term}` has no value: {e}"
+                    )),
+                },
+            )
+            .collect()
+    }
+
+    /// A step whose parameters have no value cannot run: the task fails for this
+    /// constraint, and the agent plans without it, as when no recipe is left.
+    fn unbindable(&mut self, id: ConstraintId, task: TaskId, reason: String) {
+        let name = self.model.task_decl(task).name.clone();
+        let Some(s) = self.served.get_mut(&id) else {
+            return;
+        };
+        let kind = FailureKind::Unsatisfiable {
+            reasons: vec![reason],
+        };
+        s.failures
+            .push(Failure::new(&self.name, kind).in_task(Some(&name)));
+        s.excluded.insert(task);
+        s.plan.clear();
+        self.replan(id);
     }
 
     fn plan_done(&mut self, id: ConstraintId) {

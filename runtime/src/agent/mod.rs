@@ -51,6 +51,7 @@ use tokio::sync::{mpsc, oneshot, watch};
 use tokio::task::{AbortHandle, JoinSet};
 
 use crate::constraint::{ConstraintId, ConstraintKind, LifeState};
+use crate::context::Bindings;
 use crate::context::{RecipeContext, RecipeMsg, RunId, View};
 use crate::directory::Directory;
 use crate::expr::{Expr, VarRef};
@@ -74,6 +75,8 @@ enum Note {
 /// A task of the plan being carried out, and what it has tried.
 struct TaskExec {
     task: TaskId,
+    /// The values of the task's parameters for this step (LANGUAGE.md §7.6).
+    bindings: Bindings,
     context: ErrorContext,
     tried: BTreeSet<RecipeId>,
 }

@@ -183,7 +183,7 @@ impl Agent {
         skip.insert(r.recipe);
         let mut avoided = s.avoid.clone();
         avoided.insert(avoid.to_string());
-        let (alt, _) = self.choose(exec.task, &exec.context, &skip, &avoided);
+        let (alt, _) = self.choose(exec.task, &exec.bindings, &exec.context, &skip, &avoided);
         alt.map(|alt| (run, alt))
     }
 
