@@ -306,17 +306,20 @@ impl Gen<'_> {
         let mut tasks = Vec::new();
         for task in &agent.tasks {
             let name = &task.name;
+            let params: Vec<String> = task.params.iter().map(|p| p.name.clone()).collect();
             let pre = task
                 .pre
                 .iter()
-                .map(|c| self.condition(c))
+                .map(|c| self.condition_over(c, &params))
                 .collect::<Result<Vec<_>, _>>()?;
             let post = task
                 .post
                 .iter()
-                .map(|c| self.condition(c))
+                .map(|c| self.condition_over(c, &params))
                 .collect::<Result<Vec<_>, _>>()?;
-            tasks.push(quote!(.task(rt::TaskDecl::new(#name) #(.pre(#pre))* #(.post(#post))*)));
+            tasks.push(quote!(
+                .task(rt::TaskDecl::new(#name) #(.param(#params))* #(.pre(#pre))* #(.post(#post))*)
+            ));
         }
         let mut recipes = Vec::new();
         for (r, recipe) in agent.recipes.iter().enumerate() {
@@ -354,6 +357,19 @@ impl Gen<'_> {
                     #(#rules)*
             }
         })
+    }
+
+    /// A condition of a task with parameters `params`, or of one of its recipes: one
+    /// that reads a parameter is its term alone, the parameter a hole the runtime
+    /// binds for each step (LANGUAGE.md §7.6); any other is [`Gen::condition`].
+    fn condition_over(&self, c: &Expr, params: &[String]) -> Result<TokenStream, CodegenError> {
+        let mut reads_param = false;
+        c.walk(&mut |e| reads_param |= matches!(e.kind, ExprKind::Local(_)));
+        if params.is_empty() || !reads_param {
+            return self.condition(c);
+        }
+        let _holes = self.enter_rule(params.to_vec());
+        self.term(c)
     }
 
     /// A condition: its term and its compiled evaluator.
@@ -396,15 +412,18 @@ impl Gen<'_> {
         let name = &recipe.name;
         let body = self.recipe_closure(&names.recipes[r], &recipe.body);
         let tasks = recipe.tasks.iter().map(|t| &agent.task(*t).name);
+        let params: Vec<String> = (recipe.locals.iter().take(recipe.params))
+            .map(|l| l.name.clone())
+            .collect();
         let pre = recipe
             .pre
             .iter()
-            .map(|c| self.condition(c))
+            .map(|c| self.condition_over(c, &params))
             .collect::<Result<Vec<_>, _>>()?;
         let post = recipe
             .post
             .iter()
-            .map(|c| self.condition(c))
+            .map(|c| self.condition_over(c, &params))
             .collect::<Result<Vec<_>, _>>()?;
         let prefer = if recipe.prefer == 0 {
             quote!()
@@ -519,6 +538,17 @@ impl Gen<'_> {
         }
         let used = used_locals(block);
         let mut stmts = Vec::new();
+        // The task's parameters the block reads, bound when the run started.
+        for (index, param) in recipe.locals.iter().take(recipe.params).enumerate() {
+            let local = crate::model::LocalId::from_index(index);
+            if !used.contains(&local) {
+                continue;
+            }
+            let name = self.local_name(local)?;
+            let ty = self.rust_type(param.ty)?;
+            let spec_name = &param.name;
+            stmts.push(quote!(let #name: #ty = rt::spec::param::<#ty>(&ctx, #spec_name)?;));
+        }
         let mut tail = quote!(Ok(()));
         for stmt in block {
             if let StmtKind::Fail(error) = &stmt.kind {
