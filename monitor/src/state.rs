@@ -2,9 +2,10 @@
 //! the live constraint graph, the failures, the negotiations and the recipes run.
 //!
 //! Shape. [`MonitorState`] folds records one at a time and keeps only what the page
-//! needs; the graph is the runtime's own [`ConstraintGraph`] replay and the picture the
-//! report's drawing ([`crate::graph`]), so the monitor and the report cannot disagree
-//! on what a recording means. [`MonitorState::snapshot`] is the serde value the JSON
+//! needs, never the records themselves; the graph is the runtime's own
+//! [`ConstraintGraph`], one record at a time ([`ConstraintGraph::apply`]), and the
+//! picture the report's drawing ([`crate::graph`]), so the monitor and the report
+//! cannot disagree on what a recording means. [`MonitorState::snapshot`] is the serde value the JSON
 //! endpoint returns and the page renders.
 
 use std::collections::BTreeMap;
@@ -115,9 +116,12 @@ pub struct RecipeSpan {
 pub struct MonitorState {
     description: SystemDescription,
     live: bool,
-    /// Every record read: the graph is replayed from them, and its layout spans the
-    /// whole run so that agents keep their places.
-    records: Vec<Record>,
+    /// How many records were read, and the last one's stamp.
+    read: u64,
+    last_at_us: Option<u64>,
+    /// The constraints alive, one record at a time (never replayed: a long run costs
+    /// what it keeps alive, not what it recorded).
+    graph: ConstraintGraph,
     values: BTreeMap<(String, String), String>,
     /// The sent constraints' edges, for the layout.
     arrows: Vec<(String, String)>,
@@ -133,7 +137,9 @@ impl MonitorState {
         let mut state = MonitorState {
             description,
             live: true,
-            records: Vec::new(),
+            read: 0,
+            last_at_us: None,
+            graph: ConstraintGraph::default(),
             values: BTreeMap::new(),
             arrows: Vec::new(),
             layout: GraphLayout::default(),
@@ -155,24 +161,26 @@ impl MonitorState {
         }
     }
 
-    fn seconds(&self, r: &Record) -> f64 {
-        r.at_us as f64 / 1e6 * self.description.time_scale
+    fn seconds(&self, at_us: u64) -> f64 {
+        at_us as f64 / 1e6 * self.description.time_scale
     }
 
     fn time(&self) -> f64 {
-        self.records.last().map_or(0.0, |r| self.seconds(r))
+        self.last_at_us.map_or(0.0, |at| self.seconds(at))
     }
 
     /// Folds `records` in, in order.
     pub fn apply(&mut self, records: Vec<Record>) {
         for r in records {
             self.apply_one(&r);
-            self.records.push(r);
+            self.graph.apply(&r);
+            self.read += 1;
+            self.last_at_us = Some(r.at_us);
         }
     }
 
     fn apply_one(&mut self, r: &Record) {
-        let time = self.seconds(r);
+        let time = self.seconds(r.at_us);
         let agent = r.agent.clone();
         match &r.event {
             Event::VariableSet { var, value } => {
@@ -289,8 +297,8 @@ impl MonitorState {
         if self.layout_stale {
             self.relayout();
         }
-        let upto = self.records.last().map_or(0, |r| r.seq + 1);
-        let graph = ConstraintGraph::at(&self.records, u64::MAX);
+        let upto = self.read;
+        let graph = self.graph.clone();
         let blocked: Vec<ConstraintId> = self
             .negotiations
             .iter()
@@ -336,7 +344,7 @@ impl MonitorState {
         Snapshot {
             system: self.description.name.clone(),
             live: self.live,
-            records: self.records.len() as u64,
+            records: self.read,
             time: self.time(),
             clients,
             agents,

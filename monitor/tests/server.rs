@@ -317,3 +317,36 @@ async fn an_address_in_use_is_an_error_not_a_panic() {
         Ok(_) => panic!("two monitors on one port"),
     }
 }
+
+#[tokio::test]
+async fn a_recorder_feed_sends_every_record_once_and_its_end_reaches_the_pages() {
+    let (system, description) = workshop();
+    let recorder = system.recorder().clone();
+    let (feed, following) = Feed::from_recorder(description, recorder.clone());
+    let monitor = serve(loopback(), feed, MonitorOptions::default())
+        .await
+        .expect("serves");
+    let mut page = Events::open(monitor.local_addr()).await;
+    page.next().await.expect("a first state");
+    let working = system
+        .ensure(is_true("arm", "working"))
+        .await
+        .expect("the arm works");
+    working.release().await;
+    system
+        .make(is_true("gauge", "on"))
+        .await
+        .expect("the gauge goes on");
+    let made = system.recorder().len();
+    following.end();
+    let last = page.until("the end of the feed", |s| !s.live).await;
+    // Nothing lost, nothing twice: the monitor counted what the recorder holds.
+    assert_eq!(last.records, made);
+    assert_eq!(value_of(&last, "gauge", "on").as_deref(), Some("true"));
+    assert!(
+        last.timeline.iter().all(|r| r.end.is_some()),
+        "{:?}",
+        last.timeline
+    );
+    assert!(page.next().await.is_none());
+}

@@ -420,36 +420,42 @@ pub struct ConstraintGraph {
 impl ConstraintGraph {
     /// The graph after the records with `seq < upto`.
     pub fn at(records: &[Record], upto: u64) -> ConstraintGraph {
-        let mut edges = BTreeMap::new();
+        let mut graph = ConstraintGraph::default();
         for r in records.iter().take_while(|r| r.seq < upto) {
-            match &r.event {
-                Event::ConstraintSent {
-                    id, kind, to, goal, ..
-                } => {
-                    edges.insert(
-                        *id,
-                        Edge {
-                            id: *id,
-                            from: r.agent.clone(),
-                            to: to.clone(),
-                            kind: *kind,
-                            goal: goal.clone(),
-                            state: LifeState::Pending,
-                        },
-                    );
-                }
-                Event::Transition { id, state, .. } if state.is_live() => {
-                    if let Some(e) = edges.get_mut(id) {
-                        e.state = *state;
-                    }
-                }
-                Event::Transition { id, .. } => {
-                    edges.remove(id);
-                }
-                _ => {}
-            }
+            graph.apply(r);
         }
-        ConstraintGraph { edges }
+        graph
+    }
+
+    /// The graph after one more record: what a reader following the log as it grows
+    /// (a live display) does instead of replaying it.
+    pub fn apply(&mut self, r: &Record) {
+        match &r.event {
+            Event::ConstraintSent {
+                id, kind, to, goal, ..
+            } => {
+                self.edges.insert(
+                    *id,
+                    Edge {
+                        id: *id,
+                        from: r.agent.clone(),
+                        to: to.clone(),
+                        kind: *kind,
+                        goal: goal.clone(),
+                        state: LifeState::Pending,
+                    },
+                );
+            }
+            Event::Transition { id, state, .. } if state.is_live() => {
+                if let Some(e) = self.edges.get_mut(id) {
+                    e.state = *state;
+                }
+            }
+            Event::Transition { id, .. } => {
+                self.edges.remove(id);
+            }
+            _ => {}
+        }
     }
 
     /// `(from, to)` pairs, sorted, for assertions.

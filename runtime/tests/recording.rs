@@ -111,6 +111,18 @@ async fn the_graph_and_the_json_lines_are_rebuilt_from_the_compact_log() {
     let done = seq_of(&system, first, LifeState::Succeeded);
     let later = ConstraintGraph::at(&records, done + 1);
     assert!(!later.edges.contains_key(&first));
+    // A reader that follows the log one record at a time sees the same graphs.
+    let mut followed = ConstraintGraph::default();
+    for r in &records {
+        followed.apply(r);
+        assert_eq!(
+            followed,
+            ConstraintGraph::at(&records, r.seq + 1),
+            "after #{}",
+            r.seq
+        );
+    }
+    assert_eq!(followed.edges.get(&first), None);
     // The JSON lines read back as the records, and reading twice gives the same text.
     let mut out = Vec::new();
     system
