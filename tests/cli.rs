@@ -198,7 +198,7 @@ fn an_unwritable_report_is_an_error_not_a_panic() {
 
 #[test]
 fn options_of_several_processes_need_zenoh_and_bad_values_are_refused() {
-    for (args, says) in [
+    usage_errors(&[
         (
             &["--agents", "pos,nav"][..],
             "--agents needs --transport zenoh",
@@ -222,7 +222,13 @@ fn options_of_several_processes_need_zenoh_and_bad_values_are_refused() {
         ),
         (&["--transport", "zenoh", "--agents", "pos,arm"][..], "arm"),
         (&["--transport", "carrier-pigeon"][..], "carrier-pigeon"),
-    ] {
+    ]);
+}
+
+/// Each of `cases` (arguments, what stderr says) exits 2 with that message and prints
+/// nothing on stdout.
+fn usage_errors(cases: &[(&[&str], &str)]) {
+    for (args, says) in cases {
         let out = rover(args);
         let stderr = text(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
@@ -233,7 +239,7 @@ fn options_of_several_processes_need_zenoh_and_bad_values_are_refused() {
 
 #[test]
 fn monitor_options_that_cannot_work_are_usage_errors() {
-    for (args, says) in [
+    usage_errors(&[
         (
             &["--monitor", "0.0.0.0:8080"][..],
             "--monitor 0.0.0.0:8080 would show the mission to other machines",
@@ -248,13 +254,7 @@ fn monitor_options_that_cannot_work_are_usage_errors() {
             &["--monitor", "127.0.0.1:0", "--time-scale", "0"][..],
             "--time-scale must be a positive number",
         ),
-    ] {
-        let out = rover(args);
-        let stderr = text(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
-        assert!(stderr.contains(says), "{args:?}: {stderr}");
-        assert!(out.stdout.is_empty(), "{args:?}");
-    }
+    ]);
 }
 
 #[test]

@@ -14,21 +14,8 @@ use std::process::{Child, ChildStderr, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use roar_rover::cli::AGENT_NAMES;
 use serde_json::{Value, json};
-
-const AGENTS: [&str; 11] = [
-    "2DMap",
-    "2DPath",
-    "3DMap",
-    "3DPath",
-    "control",
-    "laser2D",
-    "nav",
-    "pos",
-    "stereo",
-    "targetPos",
-    "travmap",
-];
 
 /// Kills the process when dropped (a failing test leaves nothing running).
 struct Running(Child);
@@ -314,7 +301,7 @@ fn watch(scenario: &str) -> (Running, Browser) {
     let dir = scratch(scenario);
     let (rover, url, _lines) = rover(scenario, &dir);
     let mut browser = Browser::open(&url, &dir);
-    let mut sorted = AGENTS.map(String::from).to_vec();
+    let mut sorted = AGENT_NAMES.map(String::from).to_vec();
     sorted.sort();
     browser.until("the rover's agents", AGENT_CARDS, PATIENCE, |v| {
         strings(v) == sorted
