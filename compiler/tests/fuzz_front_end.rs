@@ -3,7 +3,7 @@
 //! flips, splices from another spec and token-level edits, go through the library's
 //! whole pipeline: lexer, parser, checker, and the code generator on whatever checks.
 //! Each input must get an answer (no panic), within a time bound (no hang) and a
-//! memory bound (`bounded/mod.rs` says how it is measured).
+//! memory bound (`fuzzing/mod.rs` says how it is measured, and holds the edits).
 //!
 //! Why proptest and not a coverage-guided fuzzer: cargo-fuzz needs a nightly compiler,
 //! which this project does not build with; the corpus of real specs stands in for
@@ -14,11 +14,12 @@
 //! the `--ignored` run is long). `robustness.rs` keeps the hand-written pathological
 //! inputs (deep nesting, bad encodings).
 
-mod bounded;
+mod fuzzing;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use fuzzing::{apply, edit};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed, TestRunner};
 use roarc::codegen::{self, Header, RuntimePath};
@@ -110,129 +111,6 @@ fn corpus() -> Vec<SpecSet> {
     sets
 }
 
-/// The tokens of a text, roughly as the lexer sees them: runs of word characters, runs
-/// of spaces, and each other character alone. Byte ranges.
-fn tokens(text: &[u8]) -> Vec<(usize, usize)> {
-    let class = |b: u8| {
-        if b.is_ascii_alphanumeric() || b == b'_' || b >= 0x80 {
-            0
-        } else if b.is_ascii_whitespace() {
-            1
-        } else {
-            2
-        }
-    };
-    let mut out = Vec::new();
-    let mut start = 0;
-    for i in 1..=text.len() {
-        let boundary =
-            i == text.len() || class(text[i]) != class(text[i - 1]) || class(text[i]) == 2;
-        if boundary {
-            out.push((start, i));
-            start = i;
-        }
-    }
-    out
-}
-
-/// One edit. Positions are fractions, so that one strategy fits every file.
-#[derive(Clone, Debug)]
-enum Edit {
-    /// Flips bit `bit` of one byte.
-    FlipBit {
-        at: f64,
-        bit: u8,
-    },
-    /// Inserts a piece of another spec of the corpus.
-    Splice {
-        at: f64,
-        from: f64,
-        len: usize,
-    },
-    DeleteToken {
-        at: f64,
-    },
-    DuplicateToken {
-        at: f64,
-    },
-    SwapTokens {
-        a: f64,
-        b: f64,
-    },
-    /// Replaces a token with one taken from another spec.
-    ReplaceToken {
-        at: f64,
-        with: f64,
-    },
-}
-
-fn edit() -> impl Strategy<Value = Edit> {
-    let at = || 0.0..1.0f64;
-    prop_oneof![
-        (at(), 0u8..8).prop_map(|(at, bit)| Edit::FlipBit { at, bit }),
-        (at(), at(), 1..200usize).prop_map(|(at, from, len)| Edit::Splice { at, from, len }),
-        at().prop_map(|at| Edit::DeleteToken { at }),
-        at().prop_map(|at| Edit::DuplicateToken { at }),
-        (at(), at()).prop_map(|(a, b)| Edit::SwapTokens { a, b }),
-        (at(), at()).prop_map(|(at, with)| Edit::ReplaceToken { at, with }),
-    ]
-}
-
-fn index(len: usize, at: f64) -> usize {
-    ((len as f64 * at) as usize).min(len.saturating_sub(1))
-}
-
-/// Applies `edit` to `text`; `other` is another spec, the source of splices.
-fn apply(text: &mut Vec<u8>, edit: &Edit, other: &[u8]) {
-    if text.is_empty() {
-        text.extend_from_slice(&other[..other.len().min(64)]);
-        return;
-    }
-    let toks = tokens(text);
-    let tok = |at: f64| toks[index(toks.len(), at)];
-    match edit {
-        Edit::FlipBit { at, bit } => {
-            let i = index(text.len(), *at);
-            text[i] ^= 1 << bit;
-        }
-        Edit::Splice { at, from, len } => {
-            let start = index(other.len(), *from);
-            let piece = other[start..(start + len).min(other.len())].to_vec();
-            let i = index(text.len(), *at);
-            text.splice(i..i, piece);
-        }
-        Edit::DeleteToken { at } => {
-            let (s, e) = tok(*at);
-            text.drain(s..e);
-        }
-        Edit::DuplicateToken { at } => {
-            let (s, e) = tok(*at);
-            let copy = text[s..e].to_vec();
-            text.splice(e..e, copy);
-        }
-        Edit::SwapTokens { a, b } => {
-            let (first, second) = {
-                let (x, y) = (tok(*a), tok(*b));
-                if x.0 <= y.0 { (x, y) } else { (y, x) }
-            };
-            if first.1 <= second.0 {
-                let a_text = text[first.0..first.1].to_vec();
-                let b_text = text[second.0..second.1].to_vec();
-                text.splice(second.0..second.1, a_text);
-                text.splice(first.0..first.1, b_text);
-            }
-        }
-        Edit::ReplaceToken { at, with } => {
-            let (s, e) = tok(*at);
-            let others = tokens(other);
-            if !others.is_empty() {
-                let (os, oe) = others[index(others.len(), *with)];
-                text.splice(s..e, other[os..oe].to_vec());
-            }
-        }
-    }
-}
-
 /// What the pipeline made of one input.
 #[derive(Debug)]
 struct Answer {
@@ -306,7 +184,7 @@ fn fuzz(count: u32) -> (usize, Duration, u64) {
         }
         let what = format!("{} after {edits:?}", set.files[i].0.display());
         let (answer, took) =
-            bounded::bounded(&what, TIME_BOUND, MEMORY_BOUND, move || pipeline(set));
+            fuzzing::bounded(&what, TIME_BOUND, MEMORY_BOUND, move || pipeline(set));
         let mut s = stats.borrow_mut();
         s.0 += usize::from(answer.generated.is_some());
         s.1 = s.1.max(took.time);
@@ -338,7 +216,7 @@ fn every_spec_of_the_corpus_checks_and_generates_within_the_bounds() {
         );
         let set = set.clone();
         let (answer, took) =
-            bounded::bounded(&what, TIME_BOUND, MEMORY_BOUND, move || pipeline(set));
+            fuzzing::bounded(&what, TIME_BOUND, MEMORY_BOUND, move || pipeline(set));
         if answer.generated.is_some() {
             generated.push(i);
         }
@@ -376,7 +254,7 @@ fn many_mutated_specs_get_an_answer_within_the_bounds() {
 #[test]
 #[should_panic(expected = "(a hang)")]
 fn an_input_past_its_time_bound_fails() {
-    bounded::bounded("a sleeper", Duration::from_millis(20), MEMORY_BOUND, || {
+    fuzzing::bounded("a sleeper", Duration::from_millis(20), MEMORY_BOUND, || {
         std::thread::sleep(Duration::from_secs(2))
     });
 }
@@ -385,7 +263,7 @@ fn an_input_past_its_time_bound_fails() {
 #[test]
 #[should_panic(expected = "bytes of memory, the bound is")]
 fn an_input_past_its_memory_bound_fails() {
-    bounded::bounded("a hog", TIME_BOUND, 16 << 20, || {
+    fuzzing::bounded("a hog", TIME_BOUND, 16 << 20, || {
         let hog = vec![1u8; 64 << 20];
         hog.iter().map(|b| u64::from(*b)).sum::<u64>()
     });

@@ -66,6 +66,33 @@ pub use wire::{MAX_MESSAGE_BYTES, WireStats};
 #[cfg(feature = "zenoh")]
 pub use zenoh_link::actions::{LinkForwarder, SERVER_PATIENCE, ServedActions};
 
+/// The wire's decoders on bytes from outside, without a Zenoh session: for fuzzing
+/// them and for tools that read a capture. Each does what a process does with a
+/// sample before it trusts it (the size limit, the version, the message's shape, every
+/// name a valid key chunk), and nothing else.
+pub mod decoding {
+    use super::wire::{self, ActionMsg, Envelope, MAX_MESSAGE_BYTES, Payload, WireMsg};
+
+    /// Decodes `bytes` as a message of the agents' transport (`roar/<system>/agent/…`
+    /// and `node/…` keys). `Err`: why a process refuses it. `Ok(Some(bytes))`: accepted,
+    /// and what the process would send of it again; `Ok(None)`: accepted, but refused
+    /// if sent again (a term deeper than the sender lets onto the wire).
+    pub fn agents_message(bytes: &[u8]) -> Result<Option<Vec<u8>>, String> {
+        decoded::<WireMsg>(bytes)
+    }
+
+    /// [`agents_message`] for the action link's messages (`roar/<system>/actions/…`).
+    pub fn action_message(bytes: &[u8]) -> Result<Option<Vec<u8>>, String> {
+        decoded::<ActionMsg>(bytes)
+    }
+
+    fn decoded<M: Payload>(bytes: &[u8]) -> Result<Option<Vec<u8>>, String> {
+        let envelope: Envelope<M> =
+            wire::decode(bytes, MAX_MESSAGE_BYTES).map_err(|r| r.to_string())?;
+        Ok(wire::encode(&envelope, MAX_MESSAGE_BYTES).ok())
+    }
+}
+
 /// How long the system waits for a remote agent's answer to `live_constraints` or
 /// `value` before leaving it out (the agent is alive, its answer lost).
 pub(crate) const REMOTE_ANSWER_TIMEOUT: Duration = Duration::from_secs(5);

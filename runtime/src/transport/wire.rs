@@ -620,6 +620,39 @@ mod tests {
         ));
     }
 
+    /// The corpus of the wire's fuzz target (`tests/fuzz_wire.rs`) is these samples,
+    /// encoded: real messages of both kinds. `ROAR_REFRESH_CORPUS=1` rewrites it.
+    #[test]
+    fn the_fuzz_corpus_is_the_samples_encoded() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus/wire");
+        let agents = samples().into_iter().map(|e| encode(&e, MAX_MESSAGE_BYTES));
+        let actions = action_samples()
+            .into_iter()
+            .map(|e| encode(&e, MAX_MESSAGE_BYTES));
+        let files = agents
+            .enumerate()
+            .map(|(i, b)| (format!("agents-{i}.json"), b))
+            .chain(
+                actions
+                    .enumerate()
+                    .map(|(i, b)| (format!("action-{i}.json"), b)),
+            );
+        let refresh = std::env::var_os("ROAR_REFRESH_CORPUS").is_some();
+        for (name, bytes) in files {
+            let bytes = bytes.expect("a sample encodes");
+            let path = dir.join(&name);
+            if refresh {
+                std::fs::create_dir_all(&dir).expect("the corpus directory");
+                std::fs::write(&path, &bytes).expect("write the corpus");
+            }
+            assert_eq!(
+                std::fs::read(&path).ok(),
+                Some(bytes),
+                "{name} is stale: ROAR_REFRESH_CORPUS=1 cargo test -p roar-runtime --lib fuzz_corpus"
+            );
+        }
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(512))]
 
