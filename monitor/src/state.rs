@@ -133,7 +133,17 @@ pub struct MonitorState {
 }
 
 impl MonitorState {
-    pub fn new(description: SystemDescription) -> MonitorState {
+    pub fn new(mut description: SystemDescription) -> MonitorState {
+        // A scale that is not a positive number would make every time meaningless
+        // (and NaN is no JSON number): the records' own clock is shown instead.
+        if !(description.time_scale.is_finite() && description.time_scale > 0.0) {
+            tracing::warn!(
+                target: "roar::monitor",
+                "time scale {} is not a positive number: showing the records' clock",
+                description.time_scale
+            );
+            description.time_scale = 1.0;
+        }
         let mut state = MonitorState {
             description,
             live: true,
@@ -371,5 +381,33 @@ fn state_text(state: LifeState) -> &'static str {
         LifeState::TemporarilyFailed => "failed temporarily",
         LifeState::Failed => "failed",
         _ => "changed state",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use roar_runtime::MISSION;
+
+    #[test]
+    fn a_time_scale_that_is_not_a_positive_number_shows_the_records_clock() {
+        for scale in [f64::NAN, 0.0, -2.0, f64::INFINITY] {
+            let description = SystemDescription {
+                name: "s".into(),
+                agents: Vec::new(),
+                time_scale: scale,
+            };
+            let mut state = MonitorState::new(description);
+            state.apply(vec![Record {
+                seq: 0,
+                at_us: 1_500_000,
+                agent: MISSION.into(),
+                event: Event::AgentDown { agent: "a".into() },
+            }]);
+            let snapshot = state.snapshot(0);
+            assert_eq!(snapshot.time, 1.5, "scale {scale}");
+            assert_eq!(snapshot.failures[0].what, "agent a is down");
+            serde_json::to_string(&snapshot).expect("JSON");
+        }
     }
 }
