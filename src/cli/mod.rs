@@ -7,8 +7,11 @@
 //! goes to stderr (a line redrawn in place on a terminal, plain log lines otherwise) so
 //! that stdout holds the summary alone.
 //!
-//! Exit codes: 0 when the mission succeeds, 1 when it fails, 2 for a usage error or a
-//! file that cannot be written.
+//! Exit codes: 0 when the mission succeeds, 1 when it fails, 2 for a usage error, a
+//! file that cannot be written or a monitor address that cannot be listened on.
+//!
+//! `--monitor <addr>` serves the live monitor of the mission (see `monitor`): the
+//! mission then runs on the real clock, sped up by `--time-scale`.
 //!
 //! Several processes (`--transport zenoh`): each process runs the agents `--agents`
 //! names; the one started with `--robot` also owns the simulated robot, the world task

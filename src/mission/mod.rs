@@ -21,6 +21,8 @@
 //! the world task and the operator's own delays are scaled: the world steps every
 //! `TICK / time_scale` and every action works per tick, so the agents see simulated
 //! time; the recorder's stamps are scaled back to simulated time at the end.
+//! A mission watched live (the CLI's `--monitor`) runs on the real clock the same way,
+//! every agent in one process.
 
 pub mod active;
 pub mod scenario;
