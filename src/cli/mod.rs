@@ -101,7 +101,7 @@ pub struct Args {
     #[arg(long, default_value = "rover", value_name = "NAME")]
     pub system: String,
     /// Simulated seconds per real second, for a mission on the real clock
-    /// (--transport zenoh); default 10.
+    /// (--transport zenoh: default 10; --monitor: default 5).
     #[arg(long, value_name = "N")]
     pub time_scale: Option<f64>,
     /// Serve a live monitor of the mission on this address (a page to open in a
