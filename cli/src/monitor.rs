@@ -8,12 +8,13 @@
 //! constraints already alive when it attached are given to the monitor as the records
 //! that made them (sent, then in their state), at the time of the first record seen.
 
+use std::collections::BTreeMap;
 use std::net::SocketAddr;
 use std::path::Path;
 
 use roar_monitor::graph::{GraphPanel, panel_svg};
 use roar_monitor::layout::layout;
-use roar_monitor::{Feed, MonitorOptions, SystemDescription, VariableDescription};
+use roar_monitor::{Feed, MonitorOptions, SystemDescription};
 use roar_runtime::record::{ConstraintGraph, Edge, Event, Record};
 use roar_runtime::transport::observe::Observer;
 use roar_runtime::{LifeState, LiveConstraint, MISSION};
@@ -28,30 +29,20 @@ pub async fn monitor(
 ) -> Result<(), Exit> {
     let failed = |e: roar_runtime::transport::observe::ObserveError| usage(format!("error: {e}"));
     let mut records = observer.records().await.map_err(failed)?;
-    let mut agents = Vec::new();
-    for agent in observer.agents().await.map_err(failed)? {
-        let values = observer.values(&agent.name).await.map_err(failed)?;
-        let value_of = |name: &str| {
-            let values = values.as_ref()?;
-            let (_, value) = values.iter().find(|(n, _)| n == name)?;
-            Some(value.to_string())
-        };
-        agents.push(roar_monitor::AgentDescription {
-            variables: (agent.variables.iter())
-                .map(|v| VariableDescription {
-                    name: v.name.clone(),
-                    kind: v.kind.section().to_string(),
-                    ty: v.ty.clone().unwrap_or_else(|| "opaque".to_string()),
-                    value: value_of(&v.name).or_else(|| v.initial.as_ref().map(|i| i.to_string())),
-                })
-                .collect(),
-            name: agent.name,
-        });
+    let agents = observer.agents().await.map_err(failed)?;
+    let mut values = BTreeMap::new();
+    for agent in &agents {
+        if let Some(now) = observer.values(&agent.name).await.map_err(failed)? {
+            values.insert(agent.name.clone(), now.into_iter().collect());
+        }
     }
     let alive = observer.graph().await.map_err(failed)?;
     let description = SystemDescription {
         name: observer.system().to_string(),
         agents,
+        values,
+        // The records' clock is the system's: a simulation sped up shows its own time
+        // only to a monitor in its process.
         time_scale: 1.0,
     };
     let (sender, feed) = Feed::channel(description);

@@ -2,15 +2,17 @@
 //! runtime's own records as they are made.
 //!
 //! Shape. The monitor never sees a `System`: it sees a [`SystemDescription`] (the
-//! agents, their variables with their types and first values, all plain serde data)
+//! runtime's own descriptions of the agents, plain serde data, and the values known)
 //! and batches of [`Record`]s, the recorder's events, on a channel. Whoever has them
 //! feeds it: [`Feed::from_recorder`] follows an in-process [`Recorder`], and a remote
 //! source (records received over a network) sends batches through a [`FeedSender`].
 //! The feed ends when every sender is gone: the page then says the system is gone.
 
+use std::collections::BTreeMap;
 use std::time::Duration;
 
-use roar_runtime::model::{AgentModel, VarKind};
+use roar_runtime::description::AgentDescription;
+use roar_runtime::model::AgentModel;
 use roar_runtime::record::{Record, Recorder};
 use roar_runtime::value::Value;
 use serde::{Deserialize, Serialize};
@@ -20,31 +22,18 @@ use tokio::sync::{mpsc, oneshot};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SystemDescription {
     pub name: String,
+    /// Its agents as the runtime describes them ([`AgentModel::description`], what a
+    /// connected system publishes of each): variables with their kinds, types and
+    /// initial values, tasks, recipes.
     pub agents: Vec<AgentDescription>,
+    /// Values known when the description was made, by agent then variable, for a
+    /// monitor that attaches to a system already running; a variable without one shows
+    /// its initial value until a record (`Event::VariableSet`) sets it.
+    pub values: BTreeMap<String, BTreeMap<String, Value>>,
     /// Seconds of the system's own time per second of the records' clock (`at_us`): 1
     /// for a system on its natural clock, more for a simulation sped up on the real
     /// clock, so that the page shows the system's time.
     pub time_scale: f64,
-}
-
-/// One agent: its name and its variables.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct AgentDescription {
-    pub name: String,
-    pub variables: Vec<VariableDescription>,
-}
-
-/// One variable of an agent, with its value when the description was made.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct VariableDescription {
-    pub name: String,
-    /// `controllable`, `readable` or `private`.
-    pub kind: String,
-    /// The type of its values as the language names it (`bool`, `double`, `point`, ...).
-    pub ty: String,
-    /// Its value then, as the runtime prints values; later values come from the
-    /// records (`Event::VariableSet`).
-    pub value: Option<String>,
 }
 
 impl SystemDescription {
@@ -53,7 +42,8 @@ impl SystemDescription {
     pub fn of_models(name: &str, models: &[AgentModel]) -> SystemDescription {
         SystemDescription {
             name: name.to_string(),
-            agents: models.iter().map(AgentDescription::of_model).collect(),
+            agents: models.iter().map(AgentModel::description).collect(),
+            values: BTreeMap::new(),
             time_scale: 1.0,
         }
     }
@@ -63,40 +53,15 @@ impl SystemDescription {
         self.time_scale = time_scale;
         self
     }
-}
 
-impl AgentDescription {
-    pub fn of_model(model: &AgentModel) -> AgentDescription {
-        AgentDescription {
-            name: model.name.to_string(),
-            variables: model
-                .variables
-                .iter()
-                .map(|v| VariableDescription {
-                    name: v.name.to_string(),
-                    kind: match v.kind {
-                        VarKind::Controllable => "controllable",
-                        VarKind::Readable => "readable",
-                        VarKind::Private => "private",
-                    }
-                    .to_string(),
-                    ty: type_name(&v.initial).to_string(),
-                    value: Some(v.initial.to_string()),
-                })
-                .collect(),
-        }
-    }
-}
-
-/// The language's name of the type of `value`.
-fn type_name(value: &Value) -> &str {
-    match value {
-        Value::Bool(_) => "bool",
-        Value::Int(_) => "int",
-        Value::Double(_) => "double",
-        Value::Str(_) => "string",
-        Value::Enum { ty, .. } | Value::Struct { ty, .. } => ty,
-        Value::Opaque(o) => o.type_name(),
+    /// The value of `agent::var` the description knows, as the runtime prints values.
+    pub(crate) fn value(&self, agent: &AgentDescription, var: &str) -> Option<String> {
+        let known = self.values.get(&agent.name).and_then(|vs| vs.get(var));
+        let initial = || {
+            let v = agent.variables.iter().find(|v| v.name == var)?;
+            v.initial.as_ref()
+        };
+        known.or_else(initial).map(Value::to_string)
     }
 }
 

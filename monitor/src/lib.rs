@@ -26,8 +26,6 @@ pub mod server;
 pub mod state;
 pub mod svg;
 
-pub use feed::{
-    AgentDescription, Feed, FeedSender, RecorderFeed, SystemDescription, VariableDescription,
-};
+pub use feed::{Feed, FeedSender, RecorderFeed, SystemDescription};
 pub use server::{MonitorOptions, MonitorServer, ServeError, serve};
 pub use state::Snapshot;

@@ -340,13 +340,10 @@ impl MonitorState {
                     .iter()
                     .map(|v| VariableView {
                         name: v.name.clone(),
-                        kind: v.kind.clone(),
-                        ty: v.ty.clone(),
-                        value: self
-                            .values
-                            .get(&(a.name.clone(), v.name.clone()))
-                            .cloned()
-                            .or_else(|| v.value.clone()),
+                        kind: v.kind.section().to_string(),
+                        ty: v.ty.clone().unwrap_or_else(|| "opaque".to_string()),
+                        value: (self.values.get(&(a.name.clone(), v.name.clone())).cloned())
+                            .or_else(|| self.description.value(a, &v.name)),
                     })
                     .collect(),
             })
@@ -392,11 +389,7 @@ mod tests {
     #[test]
     fn a_time_scale_that_is_not_a_positive_number_shows_the_records_clock() {
         for scale in [f64::NAN, 0.0, -2.0, f64::INFINITY] {
-            let description = SystemDescription {
-                name: "s".into(),
-                agents: Vec::new(),
-                time_scale: scale,
-            };
+            let description = SystemDescription::of_models("s", &[]).with_time_scale(scale);
             let mut state = MonitorState::new(description);
             state.apply(vec![Record {
                 seq: 0,
