@@ -1973,7 +1973,7 @@ async fn nav_select_from_travmap_end(ctx: rt::RecipeContext) -> Result<(), rt::F
 /// From `specs/pos.roar:11`, agent `pos`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum PosError {
-    /// From `specs/pos.roar:20`, error `pos::Lost`.
+    /// From `specs/pos.roar:22`, error `pos::Lost`.
     Lost,
 }
 
@@ -2085,13 +2085,25 @@ impl PosContext {
     pub async fn set_leg_timeout(&self, value: f64) -> Result<(), rt::Failure> {
         self.0.set("legTimeout", value.to_value()).await
     }
+    /// The current value of `onLeg`.
+    ///
+    /// From `specs/pos.roar:21`, variable `onLeg` of `pos`.
+    pub fn on_leg(&self) -> Result<bool, rt::value::EvalError> {
+        rt::spec::current(&self.0, "onLeg")
+    }
+    /// `set onLeg value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/pos.roar:21`, variable `onLeg` of `pos`.
+    pub async fn set_on_leg(&self, value: bool) -> Result<(), rt::Failure> {
+        self.0.set("onLeg", value.to_value()).await
+    }
 }
 
 /// The functional layer of `pos`: its actions, written by you. Each receives the agent's typed context (its variables, the call's pause and cancellation).
 ///
 /// From `specs/pos.roar:11`, agent `pos`.
 pub trait PosActions: Send + Sync + 'static {
-    /// From `specs/pos.roar:28`, action `localise_in` of `pos`.
+    /// From `specs/pos.roar:30`, action `localise_in` of `pos`.
     fn localise_in(
         &self,
         ctx: PosContext,
@@ -2099,14 +2111,14 @@ pub trait PosActions: Send + Sync + 'static {
         radius: Dist,
         keep: Terrain,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
-    /// From `specs/pos.roar:29`, action `localise_to` of `pos`.
+    /// From `specs/pos.roar:31`, action `localise_to` of `pos`.
     fn localise_to(
         &self,
         ctx: PosContext,
         goal: Point,
         radius: Dist,
     ) -> impl ::std::future::Future<Output = Result<bool, PosError>> + Send;
-    /// From `specs/pos.roar:32`, action `localise_giving_way` of `pos`.
+    /// From `specs/pos.roar:34`, action `localise_giving_way` of `pos`.
     fn localise_giving_way(
         &self,
         ctx: PosContext,
@@ -2143,6 +2155,7 @@ pub fn pos_model(
         .variable("goalThreshold", rt::VarKind::Readable, Dist(1f64).to_value())
         .variable("mode", rt::VarKind::Readable, Terrain::Flat.to_value())
         .variable("legTimeout", rt::VarKind::Readable, 400f64.to_value())
+        .variable("onLeg", rt::VarKind::Private, false.to_value())
         .task(
             rt::TaskDecl::new("reach_goal")
                 .post(
@@ -2171,6 +2184,38 @@ pub fn pos_model(
                         },
                     ),
                 ),
+        )
+        .task(
+            rt::TaskDecl::new("leg")
+                .param("p")
+                .pre(
+                    rt::Condition::compiled(
+                        t::eq(t::var("pos", "onLeg"), t::val(false)),
+                        {
+                            let v0 = rt::VarRef::new("pos", "onLeg");
+                            move |scope: &dyn rt::expr::Scope, _: &rt::Domain| Ok(
+                                rt::spec::read::<bool>(scope, &v0)? == false,
+                            )
+                        },
+                    ),
+                )
+                .post(
+                    t::lt(
+                        t::call(
+                            "distance",
+                            vec![t::hole("p"), t::var("pos", "current")],
+                        ),
+                        t::var("pos", "goalThreshold"),
+                    ),
+                ),
+        )
+        .recipe(
+            rt::RecipeDecl::new(
+                    "leg_to",
+                    rt::recipe(move |ctx: rt::RecipeContext| pos_leg_to(ctx)),
+                )
+                .implements("leg")
+                .end(rt::recipe(move |ctx: rt::RecipeContext| pos_leg_to_end(ctx))),
         )
         .recipe(
             rt::RecipeDecl::new(
@@ -2575,7 +2620,49 @@ pub fn pos_model(
 
 /// The body of the recipe.
 ///
-/// From `specs/pos.roar:43`, recipe `3DPath_reach_goal` of `pos`.
+/// From `specs/pos.roar:51`, recipe `leg_to` of `pos`.
+#[allow(
+    while_true,
+    clippy::bool_comparison,
+    clippy::eq_op,
+    clippy::identity_op,
+    clippy::nonminimal_bool
+)]
+async fn pos_leg_to(ctx: rt::RecipeContext) -> Result<(), rt::Failure> {
+    let p: Point = rt::spec::param::<Point>(&ctx, "p")?;
+    ctx.set("onLeg", true.to_value()).await?;
+    ctx.set("goal", p.to_value()).await?;
+    ctx.make(
+            t::lt(
+                t::call(
+                    "distance",
+                    vec![t::var("pos", "goal"), t::var("pos", "current")],
+                ),
+                t::var("pos", "goalThreshold"),
+            ),
+        )
+        .await?;
+    Ok(())
+}
+
+/// The `end` block of the recipe.
+///
+/// From `specs/pos.roar:51`, recipe `leg_to` of `pos`.
+#[allow(
+    while_true,
+    clippy::bool_comparison,
+    clippy::eq_op,
+    clippy::identity_op,
+    clippy::nonminimal_bool
+)]
+async fn pos_leg_to_end(ctx: rt::RecipeContext) -> Result<(), rt::Failure> {
+    ctx.set("onLeg", false.to_value()).await?;
+    Ok(())
+}
+
+/// The body of the recipe.
+///
+/// From `specs/pos.roar:66`, recipe `3DPath_reach_goal` of `pos`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -2637,7 +2724,7 @@ async fn pos_3dpath_reach_goal(
 
 /// The body of the recipe.
 ///
-/// From `specs/pos.roar:63`, recipe `3DPath_reach_goal_planning_failed` of `pos`.
+/// From `specs/pos.roar:86`, recipe `3DPath_reach_goal_planning_failed` of `pos`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -2656,7 +2743,7 @@ async fn pos_3dpath_reach_goal_planning_failed(
 
 /// The body of the recipe.
 ///
-/// From `specs/pos.roar:78`, recipe `2DPath_reach_goal` of `pos`.
+/// From `specs/pos.roar:101`, recipe `2DPath_reach_goal` of `pos`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -2710,7 +2797,7 @@ async fn pos_2dpath_reach_goal(
 
 /// The body of the recipe.
 ///
-/// From `specs/pos.roar:99`, recipe `2DPath_reach_goal_any_ground` of `pos`.
+/// From `specs/pos.roar:122`, recipe `2DPath_reach_goal_any_ground` of `pos`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -2760,7 +2847,7 @@ async fn pos_2dpath_reach_goal_any_ground(
 
 /// The body of the recipe.
 ///
-/// From `specs/pos.roar:116`, recipe `2DPath_reach_goal_without_stereo` of `pos`.
+/// From `specs/pos.roar:139`, recipe `2DPath_reach_goal_without_stereo` of `pos`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -2807,7 +2894,7 @@ async fn pos_2dpath_reach_goal_without_stereo(
 
 /// The body of the recipe.
 ///
-/// From `specs/pos.roar:133`, recipe `2DPath_reach_goal_after_timeout` of `pos`.
+/// From `specs/pos.roar:156`, recipe `2DPath_reach_goal_after_timeout` of `pos`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -2854,7 +2941,7 @@ async fn pos_2dpath_reach_goal_after_timeout(
 
 /// The body of the recipe.
 ///
-/// From `specs/pos.roar:151`, recipe `2DPath_reach_goal_without_3dpath` of `pos`.
+/// From `specs/pos.roar:174`, recipe `2DPath_reach_goal_without_3dpath` of `pos`.
 #[allow(
     while_true,
     clippy::bool_comparison,

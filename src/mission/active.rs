@@ -77,7 +77,8 @@ impl ActiveRecipes {
     /// pos's navigation recipe and the map it runs on, e.g. `3DPath_reach_goal via
     /// 3DMap<-stereo`; empty before pos runs one.
     pub fn strategy(&self) -> String {
-        let Some(navigation) = self.of("pos").pop() else {
+        // The leg (`specs/pos.roar`) runs under every strategy: it is none of them.
+        let Some(navigation) = self.of("pos").into_iter().rfind(|r| r != "leg_to") else {
             return String::new();
         };
         let has = |agent: &str, recipe: &str| self.of(agent).iter().any(|r| r == recipe);

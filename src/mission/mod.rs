@@ -3,7 +3,8 @@
 //!
 //! Shape. [`run_mission`] is the operator and the world together. The world task steps
 //! the simulator every [`TICK`] of tokio's clock and samples the rover; the operator
-//! sets `pos::goal`, asks `pos` for `distance(goal, current) < goalThreshold`, and asks
+//! asks `pos` for a leg to the goal, `distance(goal, pos::current) < goalThreshold`
+//! with the goal's point (pos's parametrised task `leg`), and asks
 //! `targetPos` to track the target when the scenario says so. A navigation leg ends
 //! when the mode changes (see `specs/pos.roar`): the operator then asks again, up to
 //! [`MAX_LEGS`] times. Everything else the outcome says (recoveries, negotiations,
@@ -36,7 +37,7 @@ use roar_runtime::{
 use serde::Serialize;
 use tokio::sync::watch;
 
-use crate::agents::spec::{functions, pos, target_pos};
+use crate::agents::spec::{Point, functions, pos, target_pos};
 use crate::agents::{Rover, TICK, with_functional_layer};
 use crate::sim::{
     Fault, FaultKind, FaultSchedule, FaultTransition, Pose, SimEvent, Simulator, World, Zone,
@@ -325,14 +326,7 @@ pub async fn operate(
     let mut legs = 0;
     let (done_tx, done_rx) = watch::channel(false);
     let reach = async {
-        let result = async {
-            system
-                .make(pos::goal().eq(goal))
-                .await
-                .map_err(|f| f.to_string())?;
-            reach_goal(system, rover, time_limit, options, &mut legs).await
-        }
-        .await;
+        let result = reach_goal(system, rover, time_limit, options, goal, &mut legs).await;
         // Nobody listens once every tracking request ended: nothing to report.
         let _ = done_tx.send(true);
         result
@@ -468,9 +462,10 @@ pub fn tracked_goal() -> Goal {
     target_pos::tracked().eq(true)
 }
 
-/// `pos`'s task: `distance(goal, current) < goalThreshold`, as the spec writes it.
-pub fn goal_reached() -> Goal {
-    functions::distance(pos::goal(), pos::current()).lt(pos::goal_threshold())
+/// A leg of `pos` to `goal`: `distance(goal, pos::current) < pos::goalThreshold`, the
+/// post of its task `leg(point p)` with the point for `p`.
+pub fn goal_reached(goal: Point) -> Goal {
+    functions::distance(goal, pos::current()).lt(pos::goal_threshold())
 }
 
 /// Asks pos for the goal, leg after leg, until it holds, a real failure, or the limit.
@@ -479,6 +474,7 @@ async fn reach_goal(
     rover: &Rover,
     time_limit: f64,
     options: &MissionOptions,
+    goal: Point,
     legs: &mut usize,
 ) -> Result<(), String> {
     loop {
@@ -488,7 +484,7 @@ async fn reach_goal(
             return Err(format!("time limit of {time_limit} s reached"));
         }
         let mut request = system
-            .constrain(ConstraintKind::Make, goal_reached())
+            .constrain(ConstraintKind::Make, goal_reached(goal))
             .map_err(|f| f.to_string())?;
         let answer = tokio::time::timeout(options.clock(remaining), async {
             loop {
