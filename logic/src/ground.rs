@@ -219,6 +219,11 @@ impl Logic {
         let id = TaskId(self.tasks.len() as u32);
         let task = super::plan::Task::template(&self.terms, id, name, &params, pre, post)?;
         self.literals.add_inert(&task);
+        for &var in task.touched() {
+            if let Err(at) = self.template_posted.binary_search(&var) {
+                self.template_posted.insert(at, var);
+            }
+        }
         self.post_consistent.push(std::sync::OnceLock::new());
         self.tasks.push(task);
         self.instances.task_added();

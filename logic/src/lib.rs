@@ -139,6 +139,9 @@ pub struct Logic {
     literals: regress::LiteralIndex,
     /// The instances of the parametrised tasks made so far ([`ground`]).
     instances: ground::Instances,
+    /// The variables a template's post mentions, sorted: a task says how they change
+    /// (so they are never assigned directly), though a template is no producer.
+    template_posted: Vec<Symbol>,
     /// Per task: whether its post can hold on its own (a pure function of the logic,
     /// worked out once when planning first asks; forgotten when functions or rules
     /// change).
@@ -283,6 +286,14 @@ impl Logic {
 
     pub(crate) fn pre_asked(&self) -> &[(Symbol, Value)] {
         &self.pre_asked
+    }
+
+    /// Whether planning may assign `var` directly: a controllable that no task's post,
+    /// nor any template's, mentions (LANGUAGE.md §5, "when no task says otherwise").
+    pub(crate) fn assignable(&self, var: Symbol) -> bool {
+        self.is_controllable(var)
+            && self.producers_of(var).is_empty()
+            && self.template_posted.binary_search(&var).is_err()
     }
 
     pub(crate) fn producers_of(&self, var: Symbol) -> &[TaskId] {

@@ -569,7 +569,7 @@ impl Logic {
         }
         let asked = found.iter().chain(self.pre_asked());
         for (var, value) in asked {
-            if self.is_controllable(*var) && self.producers_of(*var).is_empty() && reached(*var) {
+            if self.assignable(*var) && reached(*var) {
                 let step = Step::Assign {
                     var: *var,
                     value: value.clone(),

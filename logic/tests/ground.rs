@@ -226,14 +226,28 @@ fn a_template_refuses_a_parameter_its_post_does_not_mention_and_foreign_holes() 
 }
 
 #[test]
-fn a_literal_post_grounds_into_a_literal_task_planned_by_regression() {
+fn a_literal_post_grounds_into_a_literal_task_planned_by_regression_never_an_assignment() {
     let mut logic = Logic::new();
     let t = logic.terms_mut();
     let (target, p) = (t.var("target"), t.hole("p"));
     let post = t.eq(target, p);
     logic.add_template("aim", &["p"], &[], &[post]).unwrap();
+    // A template says how `target` changes: a controllable it posts is not assigned.
+    let symbol = logic.terms_mut().symbol("target");
+    logic.set_controllable(symbol);
     let t = logic.terms_mut();
-    let five = t.constant(5i64);
+    let (five, seven) = (t.constant(5i64), t.constant(7i64));
+    // `!(target != 7)` asks 7 of `target` but is not shaped like the post.
+    let differs = t.ne(target, seven);
+    let unbound = vec![t.not(differs)];
+    assert!(logic.ground(&unbound).is_empty());
+    assert!(
+        logic
+            .plan(&Facts::new(), &unbound, &PlanOptions::default())
+            .is_err(),
+        "nothing binds `p`, and `target` is no input to assign"
+    );
+    let t = logic.terms_mut();
     let goal = vec![t.eq(five, target)];
     assert_eq!(
         logic.ground(&goal).len(),
@@ -241,7 +255,6 @@ fn a_literal_post_grounds_into_a_literal_task_planned_by_regression() {
         "`5 == target` mirrors `target == p`"
     );
     let mut facts = Facts::new();
-    let symbol = logic.terms_mut().symbol("target");
     facts.set_value(symbol, Value::Int(0), Provenance::Query);
     let plan = logic.plan(&facts, &goal, &PlanOptions::default()).unwrap();
     assert_eq!(plan.search, roar_logic::Search::Regression);

@@ -3,7 +3,9 @@
 //! and no longer. Mixed domains (value, equality and order conditions) exercise both
 //! searches; domains of literal tasks only (`v == c` pres and posts) are answered by
 //! regression, checked against the brute force on small agents and against the
-//! forward search on larger, branching ones.
+//! forward search on larger, branching ones. Domains where some tasks are parametrised
+//! (a constant of the post a parameter) plan through their instances exactly as the
+//! brute force over every grounded task.
 
 use proptest::prelude::*;
 use roar_logic::{
@@ -200,18 +202,33 @@ fn build_atom(logic: &mut Logic, spec: &AtomSpec) -> TermId {
 }
 
 fn build(domain: &Domain) -> Built {
+    build_parametrised(domain, &[])
+}
+
+/// As [`build`], but task `i` with `parametrised[i]` whose first post atom is `v ==
+/// c` is a template `v == x` for a parameter `x` (its other atoms as they are), so
+/// that only matching the goal or a pre binds it (LANGUAGE.md §7.6). The goal is then
+/// grounded; an excluded template has its instances excluded, as the runtime does.
+fn build_parametrised(domain: &Domain, parametrised: &[bool]) -> Built {
     let mut logic = Logic::new();
     let mut excluded = Vec::new();
     for (i, spec) in domain.tasks.iter().enumerate() {
         let pre: Vec<TermId> = spec.pre.iter().map(|a| build_atom(&mut logic, a)).collect();
-        let post: Vec<TermId> = spec
+        let mut post: Vec<TermId> = spec
             .post
             .iter()
             .map(|a| build_atom(&mut logic, a))
             .collect();
-        let id = logic
-            .add_task(&format!("t{i}"), &pre, &post)
-            .expect("no holes");
+        let template = parametrised.get(i).copied().unwrap_or(false) && spec.post[0].op == 0;
+        let id = if template {
+            let t = logic.terms_mut();
+            let (var, x) = (t.var(&format!("v{}", spec.post[0].var)), t.hole("x"));
+            post[0] = t.eq(var, x);
+            logic.add_template(&format!("t{i}"), &["x"], &pre, &post)
+        } else {
+            logic.add_task(&format!("t{i}"), &pre, &post)
+        };
+        let id = id.expect("holes only as parameters");
         if domain.excluded.get(i).copied().unwrap_or(false) {
             excluded.push(id);
         }
@@ -230,11 +247,16 @@ fn build(domain: &Domain) -> Built {
             );
         }
     }
-    let goal = domain
+    let goal: Vec<TermId> = domain
         .goal
         .iter()
         .map(|a| build_atom(&mut logic, a))
         .collect();
+    logic.ground(&goal);
+    let templates = excluded.clone();
+    for template in templates {
+        excluded.extend(logic.instances_of(template));
+    }
     let assignable = (0..domain.values.len())
         .filter(|&var| assignable(domain, var))
         .map(|var| logic.terms_mut().symbol(&format!("v{var}")))
@@ -350,6 +372,32 @@ proptest! {
                 prop_assert_eq!(expected, None, "planner said {}", no_plan);
                 let bounded = no_plan.reasons.iter().any(|r| matches!(r, NoPlanReason::BudgetExhausted { .. }));
                 prop_assert!(!bounded, "node budget hit: {}", no_plan);
+            }
+        }
+    }
+
+    #[test]
+    fn planner_agrees_with_brute_force_with_parametrised_tasks(
+        domain in domain(8),
+        parametrised in prop::collection::vec(any::<bool>(), 8),
+        depth in 0usize..=4,
+    ) {
+        let b = build_parametrised(&domain, &parametrised);
+        let options = PlanOptions { max_depth: depth, max_nodes: 1_000_000, excluded: b.excluded.clone() };
+        let expected = brute_force(&b, depth);
+        match b.logic.plan(&b.facts, &b.goal, &options) {
+            Ok(plan) => {
+                for step in &plan.steps {
+                    if let Step::Task(id) = step {
+                        prop_assert!(b.logic.task(*id).is_some_and(|t| t.params.is_empty()), "a template is no step");
+                    }
+                }
+                assert_valid(&b, &plan.steps);
+                prop_assert_eq!(Some(plan.steps.len()), expected, "plan {:?}", plan.steps);
+            }
+            Err(no_plan) => {
+                prop_assert_eq!(expected, None, "planner said {}", no_plan);
+                prop_assert_eq!(no_plan.budget_exhausted(), None);
             }
         }
     }

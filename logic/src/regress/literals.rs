@@ -93,7 +93,7 @@ pub(crate) fn breaking_tasks(logic: &Logic, protected: &[TermId]) -> Option<Vec<
     for &atom in protected {
         let (var, value) = literal_of(store, atom)?;
         let producers = logic.producers_of(var);
-        if producers.is_empty() && logic.is_controllable(var) {
+        if logic.assignable(var) {
             return None;
         }
         for &id in producers {
@@ -156,9 +156,17 @@ impl LiteralIndex {
         lit
     }
 
-    /// Indexes a template just registered: it is no step, and posts over nothing.
+    /// Indexes a template just registered: it is no step, but its post says how the
+    /// variables it mentions change (they are not assigned directly).
     pub(crate) fn add_inert(&mut self, task: &Task) {
         debug_assert_eq!(task.id.0 as usize, self.tasks.len());
+        for &var in task.touched() {
+            let slot = var.index() as usize;
+            if self.vars.len() <= slot {
+                self.vars.resize(slot + 1, VarPosts::default());
+            }
+            self.vars[slot].any = true;
+        }
         self.tasks.push(TaskEntry {
             kind: TaskKind::Never,
             start: 0,
