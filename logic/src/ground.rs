@@ -299,6 +299,14 @@ impl Logic {
         Ok(id)
     }
 
+    /// Whether matching `atom` against a template's post binds every parameter: a
+    /// goal atom that a parametrised task reaches (the runtime then plans it rather
+    /// than assigning the controllable it names).
+    pub fn template_posts(&self, atom: TermId) -> bool {
+        (self.tasks.iter().filter(|t| !t.params.is_empty()))
+            .any(|t| !bindings(&self.terms, &t.params, &t.post, &[atom]).is_empty())
+    }
+
     /// The instances made of `template` so far, in the order they were made.
     pub fn instances_of(&self, template: TaskId) -> Vec<TaskId> {
         (self.tasks.iter())

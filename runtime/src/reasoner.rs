@@ -327,7 +327,11 @@ impl Reasoner {
     /// `v == e` with `v` an own controllable, `e` known now (a constant, or a live
     /// reference to another agent's variable) and no task producing the atom: `v` is
     /// assigned directly (LANGUAGE.md §5, "when no task says otherwise").
-    fn assignment(&self, atom: &Expr, view: &BTreeMap<VarRef, Value>) -> Option<(VarRef, Value)> {
+    fn assignment(
+        &mut self,
+        atom: &Expr,
+        view: &BTreeMap<VarRef, Value>,
+    ) -> Option<(VarRef, Value)> {
         let Expr::Binary(BinOp::Eq, a, b) = atom else {
             return None;
         };
@@ -349,7 +353,12 @@ impl Reasoner {
         let produced_by_task = self.posts.iter().any(|post| {
             post == atom || post_value(post).is_some_and(|(pv, pc)| *pv == v && pc.same(&value))
         });
-        (!produced_by_task).then_some((v, value))
+        if produced_by_task {
+            return None;
+        }
+        // Nor does a parametrised task whose post the atom matches (LANGUAGE.md §7.6).
+        let templated = self.term(atom).is_some_and(|t| self.logic.template_posts(t));
+        (!templated).then_some((v, value))
     }
 
     /// What the engine alone concludes of `goal` from the known values, with no

@@ -185,3 +185,36 @@ async fn a_goal_that_binds_no_parameter_has_no_plan_and_a_bad_task_is_refused() 
         Err(ModelError::BadTask { .. })
     ));
 }
+
+#[tokio::test(start_paused = true)]
+async fn a_controllable_a_parametrised_task_posts_is_planned_not_assigned() {
+    let target = || var("aimer", "target");
+    let aimer = AgentModel::new("aimer")
+        .controllable("target", 0)
+        .readable("aims", 0)
+        .task(
+            TaskDecl::new("aim")
+                .param("t")
+                .post(eq(target(), hole("t"))),
+        )
+        .recipe(
+            RecipeDecl::new(
+                "turn",
+                recipe(|ctx: RecipeContext| async move {
+                    let t = ctx.param("t").cloned().unwrap_or(Value::Int(-1));
+                    ctx.set("aims", 1).await?;
+                    ctx.set("target", t).await
+                }),
+            )
+            .implements("aim"),
+        );
+    let system = System::new(Domain::new());
+    system.spawn(aimer).expect("valid model");
+    system.make(eq(target(), val(5))).await.expect("aim(t = 5)");
+    assert_eq!(planned(&system), vec![vec!["aim(t = 5)".to_string()]]);
+    assert_eq!(
+        system.value(&VarRef::new("aimer", "aims")).await,
+        Some(Value::Int(1)),
+        "the task ran: `target` was not assigned directly"
+    );
+}
