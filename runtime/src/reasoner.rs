@@ -357,7 +357,9 @@ impl Reasoner {
             return None;
         }
         // Nor does a parametrised task whose post the atom matches (LANGUAGE.md §7.6).
-        let templated = self.term(atom).is_some_and(|t| self.logic.template_posts(t));
+        let templated = self
+            .term(atom)
+            .is_some_and(|t| self.logic.template_posts(t));
         (!templated).then_some((v, value))
     }
 
