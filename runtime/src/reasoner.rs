@@ -127,6 +127,8 @@ pub struct Reasoner {
     /// Each task's name, pre-conditions and the variables its post reads, by model
     /// index: what "no plan" explains itself with.
     conditions: Vec<TaskConditions>,
+    /// Whether a task of the agent has parameters (LANGUAGE.md §7.6).
+    parametrised: bool,
 }
 
 struct TaskConditions {
@@ -188,6 +190,7 @@ impl Reasoner {
                     post_reads: t.post.iter().flat_map(|c| c.term.reads()).collect(),
                 })
                 .collect(),
+            parametrised: model.tasks.iter().any(|t| !t.params.is_empty()),
         };
         reasoner.add_rules(model);
         for task in &model.tasks {
@@ -357,9 +360,9 @@ impl Reasoner {
             return None;
         }
         // Nor does a parametrised task whose post the atom matches (LANGUAGE.md §7.6).
-        let templated = self
-            .term(atom)
-            .is_some_and(|t| self.logic.template_posts(t));
+        // (Interned only for an agent with such tasks: others keep their store as it was.)
+        let templated =
+            self.parametrised && (self.term(atom)).is_some_and(|t| self.logic.template_posts(t));
         (!templated).then_some((v, value))
     }
 
