@@ -219,6 +219,11 @@ impl Logic {
         let id = TaskId(self.tasks.len() as u32);
         let task = super::plan::Task::template(&self.terms, id, name, &params, pre, post)?;
         self.literals.add_inert(&task);
+        for &var in task.touched() {
+            if let Err(at) = self.template_posted.binary_search(&var) {
+                self.template_posted.insert(at, var);
+            }
+        }
         self.post_consistent.push(std::sync::OnceLock::new());
         self.tasks.push(task);
         self.instances.task_added();
@@ -292,6 +297,14 @@ impl Logic {
             bindings: env,
         });
         Ok(id)
+    }
+
+    /// Whether matching `atom` against a template's post binds every parameter: a
+    /// goal atom that a parametrised task reaches (the runtime then plans it rather
+    /// than assigning the controllable it names).
+    pub fn template_posts(&self, atom: TermId) -> bool {
+        (self.tasks.iter().filter(|t| !t.params.is_empty()))
+            .any(|t| !bindings(&self.terms, &t.params, &t.post, &[atom]).is_empty())
     }
 
     /// The instances made of `template` so far, in the order they were made.

@@ -127,6 +127,8 @@ pub struct Reasoner {
     /// Each task's name, pre-conditions and the variables its post reads, by model
     /// index: what "no plan" explains itself with.
     conditions: Vec<TaskConditions>,
+    /// Whether a task of the agent has parameters (LANGUAGE.md §7.6).
+    parametrised: bool,
 }
 
 struct TaskConditions {
@@ -188,6 +190,7 @@ impl Reasoner {
                     post_reads: t.post.iter().flat_map(|c| c.term.reads()).collect(),
                 })
                 .collect(),
+            parametrised: model.tasks.iter().any(|t| !t.params.is_empty()),
         };
         reasoner.add_rules(model);
         for task in &model.tasks {
@@ -327,7 +330,11 @@ impl Reasoner {
     /// `v == e` with `v` an own controllable, `e` known now (a constant, or a live
     /// reference to another agent's variable) and no task producing the atom: `v` is
     /// assigned directly (LANGUAGE.md §5, "when no task says otherwise").
-    fn assignment(&self, atom: &Expr, view: &BTreeMap<VarRef, Value>) -> Option<(VarRef, Value)> {
+    fn assignment(
+        &mut self,
+        atom: &Expr,
+        view: &BTreeMap<VarRef, Value>,
+    ) -> Option<(VarRef, Value)> {
         let Expr::Binary(BinOp::Eq, a, b) = atom else {
             return None;
         };
@@ -349,7 +356,14 @@ impl Reasoner {
         let produced_by_task = self.posts.iter().any(|post| {
             post == atom || post_value(post).is_some_and(|(pv, pc)| *pv == v && pc.same(&value))
         });
-        (!produced_by_task).then_some((v, value))
+        if produced_by_task {
+            return None;
+        }
+        // Nor does a parametrised task whose post the atom matches (LANGUAGE.md §7.6).
+        // (Interned only for an agent with such tasks: others keep their store as it was.)
+        let templated =
+            self.parametrised && (self.term(atom)).is_some_and(|t| self.logic.template_posts(t));
+        (!templated).then_some((v, value))
     }
 
     /// What the engine alone concludes of `goal` from the known values, with no
