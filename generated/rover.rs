@@ -407,6 +407,8 @@ pub fn _2dmap_model(actions: &::std::sync::Arc<impl _2DMapActions>) -> rt::Agent
                     )),
                 ),
         )
+        .error("No_data")
+        .declared(spec_vocabulary(&[("fresh", "bool")]))
 }
 
 /// The body of the recipe.
@@ -644,6 +646,8 @@ pub fn _2dpath_model(actions: &::std::sync::Arc<impl _2DPathActions>) -> rt::Age
                     rt::recipe(move |ctx: rt::RecipeContext| _2dpath_avoidance_end(ctx)),
                 ),
         )
+        .error("Blocked")
+        .declared(spec_vocabulary(&[("goal", "point"), ("planning", "bool")]))
 }
 
 /// The body of the recipe.
@@ -1016,6 +1020,18 @@ pub fn _3dmap_model(actions: &::std::sync::Arc<impl _3DMapActions>) -> rt::Agent
                     )),
                 ),
         )
+        .error("No_data")
+        .error("Incoherent")
+        .declared(
+            spec_vocabulary(
+                &[
+                    ("isEmpty", "bool"),
+                    ("fresh", "bool"),
+                    ("lastMerged", "point"),
+                    ("threshold", "dist"),
+                ],
+            ),
+        )
 }
 
 /// The body of the recipe.
@@ -1271,6 +1287,9 @@ pub fn _3dpath_model(actions: &::std::sync::Arc<impl _3DPathActions>) -> rt::Age
                     )),
                 ),
         )
+        .error("Path_not_found")
+        .error("No_map")
+        .declared(spec_vocabulary(&[("goal", "point"), ("planning", "bool")]))
 }
 
 /// The body of the recipe.
@@ -1527,6 +1546,8 @@ pub fn control_model(actions: &::std::sync::Arc<impl ControlActions>) -> rt::Age
                     }),
                 ),
         )
+        .error("Blocked")
+        .declared(spec_vocabulary(&[("tracker", "follower")]))
 }
 
 /// The body of the recipe.
@@ -1743,6 +1764,8 @@ pub fn laser2d_model(actions: &::std::sync::Arc<impl Laser2DActions>) -> rt::Age
                     )),
                 ),
         )
+        .error("Down")
+        .declared(spec_vocabulary(&[("scanning", "bool")]))
 }
 
 /// The body of the recipe.
@@ -1931,6 +1954,8 @@ pub fn nav_model(actions: &::std::sync::Arc<impl NavActions>) -> rt::AgentModel 
                     )),
                 ),
         )
+        .error("No_map")
+        .declared(spec_vocabulary(&[("selecting", "bool"), ("mode", "terrain")]))
 }
 
 /// The body of the recipe.
@@ -2571,6 +2596,18 @@ pub fn pos_model(
                     ),
                 ),
         )
+        .error("Lost")
+        .declared(
+            spec_vocabulary(
+                &[
+                    ("goal", "point"),
+                    ("current", "point"),
+                    ("goalThreshold", "dist"),
+                    ("mode", "terrain"),
+                    ("legTimeout", "double"),
+                ],
+            ),
+        )
 }
 
 /// The body of the recipe.
@@ -3210,6 +3247,18 @@ pub fn stereo_model(actions: &::std::sync::Arc<impl StereoActions>) -> rt::Agent
                     )),
                 ),
         )
+        .error("Overexposed")
+        .error("Underexposed")
+        .error("Bench_stuck")
+        .declared(
+            spec_vocabulary(
+                &[
+                    ("heading", "orientation"),
+                    ("streaming", "bool"),
+                    ("exposure", "double"),
+                ],
+            ),
+        )
 }
 
 /// The body of the recipe.
@@ -3490,6 +3539,8 @@ pub fn target_pos_model(
                     )),
                 ),
         )
+        .error("Target_lost")
+        .declared(spec_vocabulary(&[("estimate", "point"), ("tracked", "bool")]))
 }
 
 /// The body of the recipe.
@@ -3717,6 +3768,8 @@ pub fn travmap_model(actions: &::std::sync::Arc<impl TravmapActions>) -> rt::Age
                     )),
                 ),
         )
+        .error("No_data")
+        .declared(spec_vocabulary(&[("fresh", "bool")]))
 }
 
 /// The body of the recipe.
@@ -4472,6 +4525,54 @@ pub fn runtime_domain(domain: &::std::sync::Arc<impl Domain>) -> rt::Domain {
                 }
             },
         )
+}
+
+/// The spec set's types and pure functions, and an agent's variables with
+/// their declared types: what the agent's description gives a client of a
+/// running system (the `roar` command line checks goals against it).
+fn spec_vocabulary(var_types: &[(&str, &str)]) -> rt::description::SpecVocabulary {
+    rt::description::SpecVocabulary {
+        var_types: var_types
+            .iter()
+            .map(|(var, ty)| (var.to_string(), ty.to_string()))
+            .collect(),
+        types: Vec::from([
+            rt::description::TypeDescription::Struct {
+                name: "point".into(),
+                fields: Vec::from([
+                    ("x".into(), "double".into()),
+                    ("y".into(), "double".into()),
+                    ("z".into(), "double".into()),
+                ]),
+            },
+            rt::description::TypeDescription::Newtype {
+                name: "dist".into(),
+                base: "double".into(),
+            },
+            rt::description::TypeDescription::Enum {
+                name: "terrain".into(),
+                variants: Vec::from(["flat".into(), "rough".into()]),
+            },
+            rt::description::TypeDescription::Enum {
+                name: "orientation".into(),
+                variants: Vec::from(["forward".into(), "target".into()]),
+            },
+            rt::description::TypeDescription::Enum {
+                name: "follower".into(),
+                variants: Vec::from(["idle".into(), "arcs".into(), "avoidance".into()]),
+            },
+        ]),
+        functions: Vec::from([
+            rt::description::FunctionDescription {
+                name: "distance".into(),
+                params: Vec::from([
+                    ("A".into(), "point".into()),
+                    ("B".into(), "point".into()),
+                ]),
+                ret: "dist".into(),
+            },
+        ]),
+    }
 }
 
 impl rt::goal::Equatable for Point {}

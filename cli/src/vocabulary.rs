@@ -41,7 +41,18 @@ pub fn render(agents: &[AgentDescription]) -> Vec<(String, String)> {
             TypeDescription::Enum { name, variants } => {
                 writeln!(types, "enum {name} {{ {} }};", variants.join(", "))
             }
+            TypeDescription::Newtype { name, base } => writeln!(types, "newtype {name} {base};"),
+            TypeDescription::Opaque { name } => writeln!(types, "opaque {name};"),
         };
+    }
+    let mut functions = BTreeSet::new();
+    for f in agents.iter().flat_map(|a| &a.functions) {
+        if functions.insert(f.name.clone()) {
+            let params: Vec<String> = (f.params.iter())
+                .map(|(name, ty)| format!("{ty} {name}"))
+                .collect();
+            let _ = writeln!(types, "{} {}({});", f.ret, f.name, params.join(", "));
+        }
     }
     let mut files = vec![("<system>/types.roar".to_string(), types)];
     for agent in agents {
@@ -146,7 +157,16 @@ mod tests {
             tasks: Vec::new(),
             recipes: Vec::new(),
             errors: vec!["Lost".into()],
+            functions: vec![roar_runtime::description::FunctionDescription {
+                name: "distance".into(),
+                params: vec![("a".into(), "point".into()), ("b".into(), "point".into())],
+                ret: "dist".into(),
+            }],
             types: vec![
+                TypeDescription::Newtype {
+                    name: "dist".into(),
+                    base: "double".into(),
+                },
                 TypeDescription::Struct {
                     name: "point".into(),
                     fields: ["x", "y", "z"].map(|f| (f.into(), "double".into())).into(),
@@ -199,5 +219,11 @@ mod tests {
             assert!(check(&[pos()], goal).has_errors(), "{goal}");
         }
         assert!(!check(&[pos()], "pos::mode == terrain::rough").has_errors());
+        let near = "distance(pos::goal, pos::current) < 1.0";
+        assert!(
+            !check(&[pos()], near).has_errors(),
+            "a function, a newtype literal"
+        );
+        assert!(check(&[pos()], "distance(pos::goal, 2.0) < 1.0").has_errors());
     }
 }

@@ -202,6 +202,37 @@ mod domain_types {
             .expect("the runtime accepts the generated model");
     }
 
+    /// What a client of a running system reads of the agent: the spec's declared
+    /// types (a newtype, every enum value, an opaque type), its functions and errors,
+    /// not only the shapes of the initial values.
+    #[test]
+    fn the_description_gives_the_specs_declarations() {
+        use roar_runtime::description::{FunctionDescription, TypeDescription};
+        let agents = spec::agents(spec::Implementations { domain: Flatland });
+        let description = agents.models[0].description();
+        let ty = |var: &str| {
+            let v = description.variables.iter().find(|v| v.name == var);
+            v.and_then(|v| v.ty.clone()).expect("typed")
+        };
+        assert_eq!(
+            (ty("reach"), ty("climbed"), ty("last")),
+            ("dist".into(), "meters".into(), "image".into())
+        );
+        assert!(description.types.contains(&TypeDescription::Enum {
+            name: "terrain".into(),
+            variants: vec!["flat".into(), "rough".into(), "self".into()],
+        }));
+        assert!(description.types.contains(&TypeDescription::Newtype {
+            name: "meters".into(),
+            base: "dist".into(),
+        }));
+        assert!(description.functions.contains(&FunctionDescription {
+            name: "distance".into(),
+            params: vec![("a".into(), "point".into()), ("b".into(), "point".into())],
+            ret: "dist".into(),
+        }));
+    }
+
     fn point(x: f64, y: f64) -> Value {
         Value::structure("point", &[("x", x.into()), ("y", y.into())])
     }

@@ -10,10 +10,13 @@
 //! module only says what a description holds, so that the directory and the transport
 //! carry it without importing the model.
 //!
-//! Types are those of the variables' values, as the runtime knows them (the shape of
-//! each initial value, as `schema` checks goals with): `bool`, `int`, `double`,
-//! `string`, a struct with its fields, an enum with the variants seen. A variable whose
-//! value is opaque has no type here (`ty: None`): it cannot be compared nor sent.
+//! Types: a generated model declares its spec's own ([`SpecVocabulary`]: each
+//! variable's declared type, the spec set's types with every enum value, its newtypes,
+//! opaque types and pure functions). A hand-made model declares none, and its
+//! description gives the types of the variables' initial values, as the runtime knows
+//! them (their shapes, as `schema` checks goals with): `bool`, `int`, `double`,
+//! `string`, a struct with its fields, an enum with the variants seen; a variable whose
+//! value is opaque has no type then (`ty: None`).
 
 use serde::{Deserialize, Serialize};
 
@@ -48,9 +51,32 @@ pub struct AgentDescription {
     pub recipes: Vec<RecipeDescription>,
     /// The ways its actions can fail (`errors = { … }`).
     pub errors: Vec<String>,
-    /// The struct and enum types its variables' values have, each once, in the order
-    /// the variables first use them (a struct after the types of its fields).
+    /// The types its variables use: the spec set's, or for a hand-made model the
+    /// struct and enum types its variables' values have, each once, in the order the
+    /// variables first use them (a struct after the types of its fields).
     pub types: Vec<TypeDescription>,
+    /// The domain's pure functions, with their signatures (a generated model's).
+    pub functions: Vec<FunctionDescription>,
+}
+
+/// A pure function of the domain (docs/LANGUAGE.md §4).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FunctionDescription {
+    pub name: String,
+    /// Each parameter's name and the name of its type.
+    pub params: Vec<(String, String)>,
+    pub ret: String,
+}
+
+/// What generated code declares of its spec beside the model (docs/LANGUAGE.md §3, §4),
+/// for the description: [`crate::AgentModel::declared`].
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct SpecVocabulary {
+    /// Each variable of the agent and the name of its declared type.
+    pub var_types: Vec<(String, String)>,
+    /// The spec set's types, in declaration order.
+    pub types: Vec<TypeDescription>,
+    pub functions: Vec<FunctionDescription>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -92,14 +118,21 @@ pub enum TypeDescription {
         name: String,
         fields: Vec<(String, String)>,
     },
-    /// The variants known: those of the values seen.
+    /// Its values (for a hand-made model, those of the values seen).
     Enum { name: String, variants: Vec<String> },
+    /// A distinct type over `base` (`newtype dist double;`).
+    Newtype { name: String, base: String },
+    /// A type whose values come from Rust, never compared nor sent.
+    Opaque { name: String },
 }
 
 impl TypeDescription {
     pub fn name(&self) -> &str {
         match self {
-            TypeDescription::Struct { name, .. } | TypeDescription::Enum { name, .. } => name,
+            TypeDescription::Struct { name, .. }
+            | TypeDescription::Enum { name, .. }
+            | TypeDescription::Newtype { name, .. }
+            | TypeDescription::Opaque { name } => name,
         }
     }
 }
@@ -121,7 +154,7 @@ pub(crate) fn type_of(value: &Value, types: &mut Vec<TypeDescription>) -> Option
                         variants.push(variant.to_string());
                     }
                 }
-                Some(TypeDescription::Struct { .. }) => return None,
+                Some(_) => return None,
                 None => types.push(TypeDescription::Enum {
                     name: ty.to_string(),
                     variants: vec![variant.to_string()],

@@ -37,7 +37,7 @@ use std::sync::Arc;
 use crate::context::RecipeBook;
 pub use crate::context::{RecipeFn, RecipeFuture, recipe};
 use crate::description::{
-    AgentDescription, RecipeDescription, TaskDescription, VariableDescription,
+    AgentDescription, RecipeDescription, SpecVocabulary, TaskDescription, VariableDescription,
 };
 use crate::expr::{Domain, Expr, Scope, VarRef};
 use crate::value::{EvalError, Value};
@@ -279,6 +279,9 @@ pub struct AgentModel {
     /// The ways its actions can fail (the spec's `errors = { … }`), for its
     /// description.
     pub errors: Vec<Arc<str>>,
+    /// The spec's declarations of its variables' types, its types and functions, for
+    /// its description (generated code sets them; [`AgentModel::declared`]).
+    pub vocabulary: Option<Arc<SpecVocabulary>>,
 }
 
 impl AgentModel {
@@ -291,7 +294,15 @@ impl AgentModel {
             rules: Vec::new(),
             planner_budget: crate::logic::PlanOptions::DEFAULT_MAX_NODES,
             errors: Vec::new(),
+            vocabulary: None,
         }
+    }
+
+    /// The spec's own declarations (what generated code knows of its types and
+    /// functions), which the description gives instead of the initial values' shapes.
+    pub fn declared(mut self, vocabulary: SpecVocabulary) -> Self {
+        self.vocabulary = Some(Arc::new(vocabulary));
+        self
     }
 
     /// Declares one of the ways its actions can fail (shown in its description).
@@ -304,14 +315,26 @@ impl AgentModel {
     /// names, the types of the variables' initial values, conditions as terms print.
     pub fn description(&self) -> AgentDescription {
         let mut types = Vec::new();
+        let declared = self.vocabulary.as_deref();
+        let declared_type = |var: &str| {
+            let var_types = declared.map(|d| d.var_types.as_slice()).unwrap_or_default();
+            var_types
+                .iter()
+                .find(|(v, _)| v == var)
+                .map(|(_, ty)| ty.clone())
+        };
         let variables = (self.variables.iter())
             .map(|v| VariableDescription {
                 name: v.name.to_string(),
                 kind: v.kind,
-                ty: crate::description::type_of(&v.initial, &mut types),
+                ty: declared_type(&v.name)
+                    .or_else(|| crate::description::type_of(&v.initial, &mut types)),
                 initial: (!v.initial.has_opaque()).then(|| v.initial.clone()),
             })
             .collect();
+        if let Some(declared) = declared {
+            types = declared.types.clone();
+        }
         let texts = |cs: &[Condition]| cs.iter().map(|c| c.term.to_string()).collect();
         let names = |ns: &[Arc<str>]| ns.iter().map(|n| n.to_string()).collect();
         AgentDescription {
@@ -336,6 +359,7 @@ impl AgentModel {
                 .collect(),
             errors: names(&self.errors),
             types,
+            functions: declared.map(|d| d.functions.clone()).unwrap_or_default(),
         }
     }
 

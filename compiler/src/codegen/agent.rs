@@ -323,6 +323,11 @@ impl Gen<'_> {
             recipes.push(self.recipe_decl(id, r, recipe)?);
         }
         let rules = self.agent_rules(id)?;
+        let errors = agent.errors.iter().map(|e| &e.name);
+        let var_types = agent.vars.iter().map(|v| {
+            let (var, ty) = (&v.name, self.model.type_name(v.ty));
+            quote!((#var, #ty))
+        });
         let uses_domain = self.model_uses_domain(agent);
         let domain_param = if uses_domain {
             quote!(domain: &::std::sync::Arc<impl Domain>,)
@@ -352,6 +357,8 @@ impl Gen<'_> {
                     #(#tasks)*
                     #(#recipes)*
                     #(#rules)*
+                    #(.error(#errors))*
+                    .declared(spec_vocabulary(&[#(#var_types),*]))
             }
         })
     }

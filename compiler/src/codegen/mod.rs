@@ -290,7 +290,7 @@ const RESERVED_TYPES: &[&str] = &[
 ];
 
 /// Value-namespace names the module declares itself.
-const RESERVED_VALUES: &[&str] = &["agents", "dispatch", "runtime_domain"];
+const RESERVED_VALUES: &[&str] = &["agents", "dispatch", "runtime_domain", "spec_vocabulary"];
 
 /// Names a recipe body uses itself.
 const RESERVED_LOCALS: &[&str] = &[
@@ -623,6 +623,7 @@ impl<'m> Gen<'m> {
         let types = self.types()?;
         let domain = self.domain_trait()?;
         let runtime_domain = self.runtime_domain()?;
+        let vocabulary = self.vocabulary_fn();
         let agents = (0..self.model.agents.len())
             .map(|a| self.agent(crate::model::AgentId::from_index(a)))
             .collect::<Result<Vec<_>, _>>()?;
@@ -643,6 +644,7 @@ impl<'m> Gen<'m> {
             #constructor
             #remote
             #runtime_domain
+            #vocabulary
             #goals
         })
     }

@@ -296,6 +296,76 @@ impl Gen<'_> {
         })
     }
 
+    /// `spec_vocabulary`: the spec set's types and pure functions as the agents'
+    /// descriptions give them (`rt::description::SpecVocabulary`), with one agent's
+    /// variables and their declared types; none without an agent (nothing would call
+    /// it).
+    pub(super) fn vocabulary_fn(&self) -> TokenStream {
+        if self.model.agents.is_empty() {
+            return quote!();
+        }
+        let model = self.model;
+        let types = model.types.iter().map(|t| {
+            let name = &t.name;
+            match &t.kind {
+                TypeKind::Struct { fields } => {
+                    let fields = fields.iter().map(|f| {
+                        let (field, ty) = (&f.name, model.type_name(f.ty));
+                        quote!((#field.into(), #ty.into()))
+                    });
+                    quote!(rt::description::TypeDescription::Struct {
+                        name: #name.into(),
+                        fields: Vec::from([#(#fields),*]),
+                    })
+                }
+                TypeKind::Enum { values } => {
+                    let values = values.iter().map(|v| &v.name);
+                    quote!(rt::description::TypeDescription::Enum {
+                        name: #name.into(),
+                        variants: Vec::from([#(#values.into()),*]),
+                    })
+                }
+                TypeKind::Newtype { base } => {
+                    let base = model.type_name(*base);
+                    quote!(rt::description::TypeDescription::Newtype {
+                        name: #name.into(),
+                        base: #base.into(),
+                    })
+                }
+                TypeKind::Opaque => {
+                    quote!(rt::description::TypeDescription::Opaque { name: #name.into() })
+                }
+            }
+        });
+        let functions = model.functions.iter().map(|f| {
+            let (name, ret) = (&f.name, model.type_name(f.ret));
+            let params = f.params.iter().map(|p| {
+                let (param, ty) = (&p.name, model.type_name(p.ty));
+                quote!((#param.into(), #ty.into()))
+            });
+            quote!(rt::description::FunctionDescription {
+                name: #name.into(),
+                params: Vec::from([#(#params),*]),
+                ret: #ret.into(),
+            })
+        });
+        quote! {
+            /// The spec set's types and pure functions, and an agent's variables with
+            /// their declared types: what the agent's description gives a client of a
+            /// running system (the `roar` command line checks goals against it).
+            fn spec_vocabulary(var_types: &[(&str, &str)]) -> rt::description::SpecVocabulary {
+                rt::description::SpecVocabulary {
+                    var_types: var_types
+                        .iter()
+                        .map(|(var, ty)| (var.to_string(), ty.to_string()))
+                        .collect(),
+                    types: Vec::from([#(#types),*]),
+                    functions: Vec::from([#(#functions),*]),
+                }
+            }
+        }
+    }
+
     /// `runtime_domain`: the user's functions, callable by name on dynamic values.
     pub(super) fn runtime_domain(&self) -> Result<TokenStream, CodegenError> {
         let mut entries = Vec::new();
