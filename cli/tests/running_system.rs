@@ -2,6 +2,8 @@
 //! process, reachable over Zenoh on a loopback port, and `roar` run as a user runs it.
 //! Real time (Zenoh needs it), every wait bounded.
 
+#![cfg(feature = "zenoh")]
+
 use std::future::Future;
 use std::process::Output;
 use std::time::Duration;

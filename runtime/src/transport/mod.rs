@@ -45,6 +45,14 @@
 //!   `roar/<system>/actions/` (`serve/<agent>`, `caller/<node>`, and the liveliness
 //!   tokens `alive/serve/<agent>`, `alive/caller/<node>`); its tasks are the link's.
 //!   `zenoh_link/actions.rs` says how calls, sets, pauses and cancels cross.
+//! - **A running system shows itself to clients** on the same session, under
+//!   `roar/<system>/observe/v1/` (the protocol's version in the keys, the messages in
+//!   the same envelope): each agent's description, the decision records as they are
+//!   recorded, its values and the live constraint graph on query, and, when the
+//!   system allows it ([`ZenohConfig::allow_client_constraints`]), constraints posted
+//!   by clients, each released when its client releases it or goes away.
+//!   `zenoh_link/observe.rs` serves them, [`observe`] is the client (the `roar`
+//!   command line's); ARCHITECTURE.md lists the keys.
 //! - **The API exists without the `zenoh` feature** so that callers need no `cfg`:
 //!   [`crate::System::connect`] then answers [`TransportError::NotBuilt`]. The action
 //!   link's types exist only with the feature (a `Link` cannot exist without it).
