@@ -241,3 +241,43 @@ async fn ensure_holds_until_interrupted_then_is_released() {
     signal(&child, "-KILL");
     live(&system.system, 0).await;
 }
+
+/// `--zenoh-config` loads the file as the system's processes do (mode, endpoints, TLS,
+/// access control): here a client configuration connecting to the system's endpoint.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_zenoh_configuration_file_is_loaded_as_the_systems_processes_load_it() {
+    let system = running("cli-config", false).await;
+    let dir = std::env::temp_dir().join(format!("roar-cli-config-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temp dir");
+    let client = dir.join("client.json5");
+    let file = format!(
+        r#"{{ mode: "client", connect: {{ endpoints: ["{}"] }} }}"#,
+        system.endpoint
+    );
+    std::fs::write(&client, file).expect("written");
+    let roar = |args: &[&str]| {
+        let mut command = Command::new(env!("CARGO_BIN_EXE_roar"));
+        command.args(["--system", &system.name]).args(args);
+        within("roar", command.output())
+    };
+    let config = client.display().to_string();
+    let out = roar(&["--zenoh-config", &config, "get", "camera::on"])
+        .await
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert_eq!(text(&out.stdout), "camera::on = false\n");
+
+    let bad = dir.join("bad.json5");
+    std::fs::write(&bad, "{ mode: 42 ").expect("written");
+    let bad = bad.display().to_string();
+    let out = roar(&["--zenoh-config", &bad, "agents"])
+        .await
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("bad.json5"),
+        "{}",
+        text(&out.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
