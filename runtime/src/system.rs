@@ -166,7 +166,7 @@ impl System {
 
     /// `get`: the current value of `var`, refused at once when it names no agent or no
     /// variable of its agent, with the nearest name as for a goal
-    /// ([`FailureKind::UnknownName`]); `Ok(None)`
+    /// ([`FailureKind::UnknownName`](crate::FailureKind::UnknownName)); `Ok(None)`
     /// while the value is not known yet, or when a remote agent does not answer in time.
     pub async fn get(&self, var: &VarRef) -> Result<Option<Value>, Failure> {
         schema::check_var(var, &*self.directory, &self.directory.domain)

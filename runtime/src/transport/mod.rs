@@ -51,7 +51,7 @@
 //!   recorded, its values and the live constraint graph on query, and, when the
 //!   system allows it ([`ZenohConfig::allow_client_constraints`]), constraints posted
 //!   by clients, each released when its client releases it or goes away.
-//!   `zenoh_link/observe.rs` serves them, [`observe`] is the client (the `roar`
+//!   `zenoh_link/observe.rs` serves them, `observe` is the client (the `roar`
 //!   command line's); ARCHITECTURE.md lists the keys.
 //! - **The API exists without the `zenoh` feature** so that callers need no `cfg`:
 //!   [`crate::System::connect`] then answers [`TransportError::NotBuilt`]. The action

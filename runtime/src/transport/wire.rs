@@ -189,7 +189,8 @@ pub(crate) fn agent_alive_key(system: &str, agent: &str) -> String {
 }
 
 /// The version of what a system shows its clients: the `v1` of its keys
-/// ([`ObserveKeys`]). A change a client of this version cannot read gets new keys.
+/// (`roar/<system>/observe/v1/`). A change a client of this version cannot read gets new
+/// keys.
 pub const OBSERVE_VERSION: u32 = 1;
 
 /// Where a system shows itself to clients (`transport::observe`), all under
