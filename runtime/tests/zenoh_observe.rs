@@ -52,6 +52,11 @@ fn camera_on() -> roar_runtime::Expr {
 
 /// The camera's system listening on a loopback port, and a client connected to it.
 async fn system_and_client(name: &str, allow: bool) -> (Side, Observer) {
+    let (side, observer, _) = system_client_and_port(name, allow).await;
+    (side, observer)
+}
+
+async fn system_client_and_port(name: &str, allow: bool) -> (Side, Observer, u16) {
     let port = free_port();
     let config = ZenohConfig::loopback(name, Some(endpoint(port)), Vec::new())
         .allow_client_constraints(allow);
@@ -60,7 +65,7 @@ async fn system_and_client(name: &str, allow: bool) -> (Side, Observer) {
     let observer = within("connect", Observer::connect(client))
         .await
         .expect("the client finds the system");
-    (side, observer)
+    (side, observer, port)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -275,4 +280,59 @@ async fn a_client_ensure_is_released_when_released_and_when_the_client_goes() {
         Some(&LifeState::Released)
     );
     drop(held);
+}
+
+/// What comes on a system's keys from a process that is not a well-behaved client is
+/// refused and counted, never trusted: not an envelope, another version, a message that
+/// is not a constraint, a goal with a logic variable.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn hostile_input_on_the_constrain_key_is_refused_and_counted() {
+    let (side, _observer, port) = system_client_and_port("observe-hostile", true).await;
+    let key = "roar/observe-hostile/observe/v1/constrain/camera";
+    let raw = raw_session(port).await;
+    // A release of nothing is valid: probe with it until the route is in place.
+    let probe = br#"{"v":1,"from":"x","msg":{"release":{"client":"x","corr":99}}}"#;
+    eventually("a route to the system", async || {
+        raw.put(key, probe.to_vec()).await.expect("put");
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+        side.link.stats().received > 0
+    })
+    .await;
+    tokio::time::sleep(std::time::Duration::from_millis(300)).await;
+    let recorded = side.system.recorder().len();
+    let before = side.link.stats();
+    let hole = r#"{"Binary":["Eq",{"Var":{"agent":"camera","var":"on"}},{"Hole":"X"}]}"#;
+    let messages = [
+        b"not json".to_vec(),
+        br#"{"v":7,"from":"x","msg":{}}"#.to_vec(),
+        br#"{"v":1,"from":"x","msg":{"released":{"corr":1}}}"#.to_vec(),
+        format!(
+            r#"{{"v":1,"from":"x","msg":{{"constrain":{{"client":"x","corr":1,"kind":"make","goal":{hole}}}}}}}"#
+        )
+        .into_bytes(),
+    ];
+    for bytes in messages {
+        raw.put(key, bytes).await.expect("put");
+    }
+    eventually("four refusals", async || {
+        let now = side.link.stats();
+        now.refused_malformed + now.refused_version
+            >= before.refused_malformed + before.refused_version + 4
+    })
+    .await;
+    assert_eq!(side.system.recorder().len(), recorded, "nothing was sent");
+}
+
+/// A plain Zenoh session connected to the system, which puts raw bytes.
+async fn raw_session(port: u16) -> zenoh::Session {
+    let mut config = zenoh::Config::default();
+    for (key, value) in [
+        ("mode", "\"peer\"".to_string()),
+        ("listen/endpoints", "[]".to_string()),
+        ("connect/endpoints", format!("[\"{}\"]", endpoint(port))),
+        ("scouting/multicast/enabled", "false".to_string()),
+    ] {
+        config.insert_json5(key, &value).expect("config");
+    }
+    zenoh::open(config).await.expect("raw session")
 }
