@@ -19,7 +19,8 @@ use roar_runtime::record::{ConstraintGraph, Edge, Event, Record};
 use roar_runtime::transport::observe::Observer;
 use roar_runtime::{LifeState, LiveConstraint, MISSION};
 
-use super::{Exit, out, usage};
+use crate::commands::out;
+use crate::{Exit, usage};
 
 /// Serves the monitor of the system on `addr` until the system is gone or Ctrl-C.
 pub async fn monitor(
