@@ -28,6 +28,7 @@ pub mod context;
 mod directory;
 pub mod expr;
 pub mod failure;
+pub mod faults;
 pub mod goal;
 mod mailbox;
 pub mod model;

@@ -57,12 +57,41 @@ impl System {
 
     /// Starts an agent on the current tokio runtime; its task belongs to the system.
     pub fn spawn(&self, model: AgentModel) -> Result<(), ModelError> {
+        self.spawn_agent(model, None)
+    }
+
+    /// [`System::spawn`], for simulations and fault campaigns: the messages the agent
+    /// receives go through `faults`, which may delay them or deliver some twice
+    /// ([`crate::faults`]).
+    pub fn spawn_with_message_faults(
+        &self,
+        model: AgentModel,
+        faults: impl crate::faults::MessageFaults,
+    ) -> Result<(), ModelError> {
+        self.spawn_agent(model, Some(Box::new(faults)))
+    }
+
+    fn spawn_agent(
+        &self,
+        model: AgentModel,
+        faults: Option<Box<dyn crate::faults::MessageFaults>>,
+    ) -> Result<(), ModelError> {
         model.validate()?;
         let name = model.name.to_string();
         // Held throughout, so that a `stop` of the same name finds the task.
         let mut agents = self.agents();
         let schema = Schema::new(model.variables.iter().map(|v| (&v.name, &v.initial)));
-        let (inbox, actor) = agent::prepare(model, self.directory.clone());
+        let directory = self.directory.clone();
+        let (inbox, actor): (_, std::pin::Pin<Box<dyn Future<Output = ()> + Send>>) = match faults {
+            None => {
+                let (inbox, actor) = agent::prepare(model, directory);
+                (inbox, Box::pin(actor))
+            }
+            Some(faults) => {
+                let (inbox, actor) = agent::prepare_with_message_faults(model, directory, faults);
+                (inbox, Box::pin(actor))
+            }
+        };
         let key = inbox.name.clone();
         if !self.directory.register(inbox, schema) {
             return Err(ModelError::DuplicateAgent(name));

@@ -297,6 +297,34 @@ pub(crate) fn prepare(
     model: AgentModel,
     directory: Arc<Directory>,
 ) -> (Inbox, impl Future<Output = ()> + Send + 'static) {
+    let (inbox, rx, agent) = build(model, directory);
+    (inbox, agent.run(rx))
+}
+
+/// [`prepare`], with the agent's messages passed through `faults` on their way from
+/// its inbox to its loop (`crate::faults`), in the agent's own task.
+pub(crate) fn prepare_with_message_faults(
+    model: AgentModel,
+    directory: Arc<Directory>,
+    faults: Box<dyn crate::faults::MessageFaults>,
+) -> (Inbox, impl Future<Output = ()> + Send + 'static) {
+    let (inbox, rx, agent) = build(model, directory);
+    let (tx, delivered) = mpsc::unbounded_channel();
+    let name = agent.name.clone();
+    let actor = async move {
+        tokio::join!(
+            crate::faults::forward(name, rx, tx, faults),
+            agent.run(delivered)
+        );
+    };
+    (inbox, actor)
+}
+
+/// An agent ready to run, its inbox, and the receiver of that inbox.
+fn build(
+    model: AgentModel,
+    directory: Arc<Directory>,
+) -> (Inbox, mpsc::UnboundedReceiver<Msg>, Agent) {
     let name = model.name.clone();
     let (inbox, rx) = Inbox::open(AgentName::from(name.clone()));
     let view: View = model
@@ -336,7 +364,7 @@ pub(crate) fn prepare(
         pending_conflicts: BTreeMap::new(),
         last_run: RunId::NONE,
     };
-    (inbox, agent.run(rx))
+    (inbox, rx, agent)
 }
 
 impl Agent {
