@@ -206,6 +206,7 @@ impl System {
             id,
             target: target_inbox,
             rx,
+            released: false,
         })
     }
 
@@ -298,11 +299,28 @@ impl Drop for System {
     }
 }
 
-/// A constraint the mission holds; release it to end it.
+/// A constraint the mission holds; release it to end it. Dropped without a release
+/// (the future of a `make` or an `ensure` cancelled before it answered, a handle let
+/// go), it is released all the same, without waiting: the mission is no agent whose
+/// going its target would notice, so nothing else would end it.
 pub struct MissionConstraint {
     id: ConstraintId,
     target: Inbox,
     rx: mpsc::UnboundedReceiver<Msg>,
+    /// Released by [`MissionConstraint::release`] already.
+    released: bool,
+}
+
+impl Drop for MissionConstraint {
+    fn drop(&mut self) {
+        if !self.released {
+            // A target already gone has nothing to release.
+            let _ = self.target.send(Msg::Release {
+                id: self.id,
+                ack: None,
+            });
+        }
+    }
 }
 
 impl MissionConstraint {
@@ -330,7 +348,8 @@ impl MissionConstraint {
     }
 
     /// Releases the constraint and waits until everything that served it is torn down.
-    pub async fn release(self) {
+    pub async fn release(mut self) {
+        self.released = true;
         let (tx, rx) = oneshot::channel();
         if self.target.send(Msg::Release {
             id: self.id,

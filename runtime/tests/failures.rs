@@ -489,3 +489,25 @@ async fn the_constraints_of_an_agent_that_disappears_are_released() {
     );
     assert_no_leak(&system).await;
 }
+
+/// Found by the fault campaign (`tests/fault_campaign.rs`, seeds 1903 and 5247: the
+/// operator stopped waiting for an `ensure` still pending when the mission ended):
+/// a mission's `make` or `ensure` whose future is dropped before it answers left its
+/// constraint alive for ever, with everything serving it, since the mission is no
+/// agent whose going the target watches. Dropped, it is released.
+#[tokio::test(start_paused = true)]
+async fn a_mission_request_dropped_before_it_answers_is_released() {
+    let system = boss_left_and_right();
+    tokio::select! {
+        _ = system.make(is_true("boss", "done")) => panic!("boss takes 50 ms"),
+        () = tokio::time::sleep(Duration::from_millis(10)) => {}
+    }
+    assert_no_leak(&system).await;
+    let mut held = tokio::select! {
+        held = system.ensure(is_true("left", "on")) => held.expect("left is controllable"),
+        () = tokio::time::sleep(Duration::from_millis(10)) => panic!("left holds at once"),
+    };
+    drop(held.next_update());
+    drop(held);
+    assert_no_leak(&system).await;
+}
