@@ -166,3 +166,19 @@ fn keeps_every_invariant(seed: u64) {
 fn seed_7_a_constraint_on_a_stopped_agent_fails_with_agent_down() {
     keeps_every_invariant(7);
 }
+
+/// Found by the soak: a stereo action hung while targetPos waited for the bench, and
+/// the operator, at the mission's end, dropped its `ensure` of the target still
+/// pending: the constraint and everything serving it stayed alive (fixed in the
+/// runtime: a mission constraint dropped unreleased is released).
+#[test]
+fn seed_1903_a_pending_tracking_request_dropped_at_the_end_is_released() {
+    keeps_every_invariant(1903);
+}
+
+/// The same leak with the tracking request holding: hangs of pos and 3DPath, laser2D
+/// down.
+#[test]
+fn seed_5247_a_holding_tracking_request_at_the_end_is_released() {
+    keeps_every_invariant(5247);
+}
