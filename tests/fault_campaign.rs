@@ -182,3 +182,21 @@ fn seed_1903_a_pending_tracking_request_dropped_at_the_end_is_released() {
 fn seed_5247_a_holding_tracking_request_at_the_end_is_released() {
     keeps_every_invariant(5247);
 }
+
+/// Found by the soak: the same leak, with a panic of pos's action at 35 s while
+/// targetPos held the bench.
+#[test]
+fn seed_9191_a_tracking_request_held_when_pos_panics_is_released() {
+    keeps_every_invariant(9191);
+}
+
+/// Found by the soak, not fixed yet: control's actions hang at 16.3 s and again at
+/// 42.7 s (with a `Blocked` between) on rough ground, and the mission does not end by
+/// its time limit: the operator's timeout releases the goal, but a task outlives the
+/// mission. Replay: `ROAR_FAULT_SEED=11937 cargo test --release --test fault_campaign
+/// replay_one_seed -- --ignored --nocapture`.
+#[test]
+#[ignore = "bug: the mission hangs after two hangs of control's actions (seed 11937)"]
+fn seed_11937_two_hangs_of_control_do_not_hang_the_mission() {
+    keeps_every_invariant(11937);
+}
