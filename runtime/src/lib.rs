@@ -29,6 +29,7 @@ pub mod description;
 mod directory;
 pub mod expr;
 pub mod failure;
+pub mod faults;
 pub mod goal;
 mod mailbox;
 mod mission;
