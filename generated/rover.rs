@@ -2650,6 +2650,7 @@ pub fn pos_model(
                     ("goalThreshold", "dist"),
                     ("mode", "terrain"),
                     ("legTimeout", "double"),
+                    ("onLeg", "bool"),
                 ],
             ),
         )
