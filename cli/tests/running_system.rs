@@ -280,6 +280,8 @@ async fn a_zenoh_configuration_file_is_loaded_as_the_systems_processes_load_it()
         text(&out.stderr)
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn graph_draws_the_live_constraints_as_the_report_does() {
     let system = running("cli-graph", false).await;

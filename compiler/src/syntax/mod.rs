@@ -52,16 +52,7 @@ pub fn parse(file: FileId, text: &str, sink: &mut Diagnostics) -> ast::File {
             Vec::new()
         }
     };
-    // Where each token starts, to name the recoveries; a valid file has none, so the
-    // tokens are lexed again (the same ones: lexing is deterministic) only then.
-    let starts: Vec<usize> = if state.has_recoveries() {
-        let mut scratch = lexer::LexReport::default();
-        lexer::Tokens::new(file, text, &mut scratch)
-            .map(|t| t.0)
-            .collect()
-    } else {
-        Vec::new()
-    };
+    let starts = token_starts(file, text, &state);
     let (items, mut diagnostics) = state.finish(tops, &starts, report.unterminated_comment);
     diagnostics.append(&mut report.diagnostics);
     diagnostics.sort_by_key(|d| (d.primary.span.start, d.primary.span.end));
@@ -71,6 +62,18 @@ pub fn parse(file: FileId, text: &str, sink: &mut Diagnostics) -> ast::File {
         items,
         span: crate::diagnostics::Span::new(file, 0, text.len()),
     }
+}
+
+/// Where each token starts, to name the recoveries; a valid text has none, so the
+/// tokens are lexed again (the same ones: lexing is deterministic) only then.
+fn token_starts(file: FileId, text: &str, state: &tree::ParseState<'_>) -> Vec<usize> {
+    if !state.has_recoveries() {
+        return Vec::new();
+    }
+    let mut scratch = lexer::LexReport::default();
+    lexer::Tokens::new(file, text, &mut scratch)
+        .map(|t| t.0)
+        .collect()
 }
 
 /// Parses a goal given on its own (one expression, as `make` takes it: the `roar`
@@ -88,14 +91,7 @@ pub fn parse_goal(file: FileId, text: &str, sink: &mut Diagnostics) -> ast::Expr
             ast::Expr::error(whole)
         }
     };
-    let starts: Vec<usize> = if state.has_recoveries() {
-        let mut scratch = lexer::LexReport::default();
-        lexer::Tokens::new(file, text, &mut scratch)
-            .map(|t| t.0)
-            .collect()
-    } else {
-        Vec::new()
-    };
+    let starts = token_starts(file, text, &state);
     let (_, mut diagnostics) = state.finish(Vec::new(), &starts, report.unterminated_comment);
     diagnostics.append(&mut report.diagnostics);
     diagnostics.sort_by_key(|d| (d.primary.span.start, d.primary.span.end));
