@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use roar_runtime::Failure;
+use roar_runtime::{Failure, Record};
 
 use crate::Shuttle;
 use crate::spec::job;
@@ -70,6 +70,8 @@ pub struct Outcome {
     pub elapsed: f64,
     /// What the agents decided, in order (the runtime's timeline).
     pub timeline: String,
+    /// The same decisions as the runtime's records (for a trace, a report, a monitor).
+    pub records: Vec<Record>,
 }
 
 /// Why an order did not complete.
@@ -110,6 +112,7 @@ pub async fn run(scenario: Scenario) -> Outcome {
         delivered,
         elapsed,
         timeline: system.recorder().timeline(),
+        records: system.recorder().records(),
     }
 }
 
