@@ -160,3 +160,27 @@ pub fn with_functional_layer(rover: &Rover) -> spec::Agents {
         travmap: layer,
     })
 }
+
+/// The agents of `specs/` whose every action goes through `forwarder` (to another
+/// process, or a layer that injects faults), with the functional layer's pure
+/// functions as their domain.
+pub fn with_forwarded_actions<F>(rover: Rover, forwarder: F) -> spec::Agents
+where
+    F: roar_runtime::remote::ActionForwarder + Clone,
+{
+    let f = spec::Forwarded(forwarder);
+    spec::agents(spec::Implementations {
+        domain: FunctionalLayer::new(rover),
+        _2dmap: f.clone(),
+        _2dpath: f.clone(),
+        _3dmap: f.clone(),
+        _3dpath: f.clone(),
+        control: f.clone(),
+        laser2d: f.clone(),
+        nav: f.clone(),
+        pos: f.clone(),
+        stereo: f.clone(),
+        target_pos: f.clone(),
+        travmap: f,
+    })
+}

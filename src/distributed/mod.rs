@@ -30,8 +30,8 @@ use roar_runtime::{ActionContext, Record, System, Value};
 use tokio::sync::watch;
 use tokio::time::Instant;
 
-use crate::agents::spec::{self, Forwarded};
-use crate::agents::{FunctionalLayer, with_functional_layer};
+use crate::agents::spec;
+use crate::agents::{FunctionalLayer, with_forwarded_actions, with_functional_layer};
 use crate::mission::{self, MissionOptions, MissionOutcome, Scenario};
 
 /// How long the other processes linger after the mission ended, for the last releases
@@ -241,21 +241,7 @@ pub async fn serve_agents(
         .forward_actions()
         .await
         .map_err(|e| format!("cannot forward the actions: {e}"))?;
-    let f = Forwarded(forwarder.clone());
-    let agents = spec::agents(spec::Implementations {
-        domain: FunctionalLayer::new(rover),
-        _2dmap: f.clone(),
-        _2dpath: f.clone(),
-        _3dmap: f.clone(),
-        _3dpath: f.clone(),
-        control: f.clone(),
-        laser2d: f.clone(),
-        nav: f.clone(),
-        pos: f.clone(),
-        stereo: f.clone(),
-        target_pos: f.clone(),
-        travmap: f,
-    });
+    let agents = with_forwarded_actions(rover, forwarder.clone());
     spawn_local(&system, agents, plan)?;
     let mut served = forwarder.served();
     let seen = tokio::time::timeout(

@@ -23,8 +23,8 @@ use roar_runtime::remote::{ActionCall, ActionFailure, ActionForwarder};
 use roar_runtime::{ActionContext, Value};
 use serde::Serialize;
 
-use crate::agents::spec::{self, Forwarded};
-use crate::agents::{FunctionalLayer, Rover};
+use crate::agents::spec;
+use crate::agents::{FunctionalLayer, Rover, with_forwarded_actions};
 use crate::sim::{Fault, FaultKind};
 
 /// What an injected panic's message starts with, so that a campaign can tell it from a
@@ -131,21 +131,7 @@ impl InjectedActions {
 
     /// The generated actions of every agent over this layer.
     pub fn agents(&self, rover: &Rover) -> spec::Agents {
-        let f = Forwarded(self.clone());
-        spec::agents(spec::Implementations {
-            domain: FunctionalLayer::new(rover.clone()),
-            _2dmap: f.clone(),
-            _2dpath: f.clone(),
-            _3dmap: f.clone(),
-            _3dpath: f.clone(),
-            control: f.clone(),
-            laser2d: f.clone(),
-            nav: f.clone(),
-            pos: f.clone(),
-            stereo: f.clone(),
-            target_pos: f.clone(),
-            travmap: f,
-        })
+        with_forwarded_actions(rover.clone(), self.clone())
     }
 }
 
