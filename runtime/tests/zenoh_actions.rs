@@ -19,8 +19,8 @@ use roar_runtime::expr::build::*;
 use roar_runtime::remote::{ActionCall, ActionFailure, ActionForwarder};
 use roar_runtime::transport::{LinkForwarder, ServedActions};
 use roar_runtime::{
-    ActionContext, AgentModel, Domain, Link, RecipeContext, RecipeDecl, System, TaskDecl, Value,
-    VarRef, ZenohConfig, recipe,
+    ActionContext, AgentModel, Domain, Link, MissionConstraint, RecipeContext, RecipeDecl, System,
+    TaskDecl, Value, VarRef, ZenohConfig, recipe,
 };
 use support::*;
 use zenoh_support::*;
@@ -256,6 +256,22 @@ async fn sides(name: &str) -> Sides {
     }
 }
 
+impl Sides {
+    /// Ensures `lamp::var` (a recipe that calls `hum()`) and waits until the call runs
+    /// in the serving process.
+    async fn hum_running(&self, var: &str) -> MissionConstraint {
+        let held = within(var, self.caller.ensure(is_true("lamp", var)))
+            .await
+            .expect("its recipe runs");
+        let (_, _, served) = self.server.as_ref().expect("serving");
+        eventually("hum runs there", async || {
+            served.calls_in_flight().len() == 1
+        })
+        .await;
+        held
+    }
+}
+
 async fn lamp_value(system: &System, var: &str) -> Option<Value> {
     system.value(&VarRef::new("lamp", var)).await
 }
@@ -300,14 +316,8 @@ async fn what_the_remote_action_sets_reaches_the_caller_and_wakes_its_wait() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_call_released_here_is_cancelled_there() {
     let sides = sides(&format!("actions-cancel-{}", std::process::id())).await;
-    let humming = within("hum", sides.caller.ensure(is_true("lamp", "humming")))
-        .await
-        .expect("buzz runs");
+    let humming = sides.hum_running("humming").await;
     let (_, _, served) = sides.server.as_ref().expect("serving");
-    eventually("hum runs there", async || {
-        served.calls_in_flight().len() == 1
-    })
-    .await;
     assert_eq!(
         served.calls_in_flight(),
         [("lamp".to_string(), Some("buzz".to_string()))]
@@ -331,14 +341,8 @@ async fn a_call_released_here_is_cancelled_there() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_pause_of_the_calling_recipe_pauses_the_call_there_until_the_resume() {
     let sides = sides(&format!("actions-pause-{}", std::process::id())).await;
-    let droning = within("drone", sides.caller.ensure(is_true("lamp", "droning")))
-        .await
-        .expect("drone runs");
+    let droning = sides.hum_running("droning").await;
     let (_, _, served) = sides.server.as_ref().expect("serving");
-    eventually("hum runs there", async || {
-        served.calls_in_flight().len() == 1
-    })
-    .await;
     let pauses = || {
         sides
             .seen
@@ -373,14 +377,7 @@ async fn a_pause_of_the_calling_recipe_pauses_the_call_there_until_the_resume() 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_server_that_goes_away_fails_the_call_in_bounded_time() {
     let mut sides = sides(&format!("actions-gone-{}", std::process::id())).await;
-    let humming = within("hum", sides.caller.ensure(is_true("lamp", "humming")))
-        .await
-        .expect("buzz runs");
-    let (_, _, served) = sides.server.as_ref().expect("serving");
-    eventually("hum runs there", async || {
-        served.calls_in_flight().len() == 1
-    })
-    .await;
+    let humming = sides.hum_running("humming").await;
     if let Some((system, link, served)) = sides.server.take() {
         drop(served);
         link.close().await;
