@@ -1338,7 +1338,7 @@ async fn _3dpath_arc_selection_end(ctx: rt::RecipeContext) -> Result<(), rt::Fai
 /// From `specs/control.roar:5`, agent `control`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ControlError {
-    /// From `specs/control.roar:7`, error `control::Blocked`.
+    /// From `specs/control.roar:11`, error `control::Blocked`.
     Blocked,
 }
 
@@ -1392,15 +1392,27 @@ impl ::std::ops::Deref for ControlContext {
 impl ControlContext {
     /// The current value of `tracker`.
     ///
-    /// From `specs/control.roar:6`, variable `tracker` of `control`.
+    /// From `specs/control.roar:7`, variable `tracker` of `control`.
     pub fn tracker(&self) -> Result<Follower, rt::value::EvalError> {
         rt::spec::current(&self.0, "tracker")
     }
     /// `set tracker value`, as the calling recipe's body would: through its gate, with the same events.
     ///
-    /// From `specs/control.roar:6`, variable `tracker` of `control`.
+    /// From `specs/control.roar:7`, variable `tracker` of `control`.
     pub async fn set_tracker(&self, value: Follower) -> Result<(), rt::Failure> {
         self.0.set("tracker", value.to_value()).await
+    }
+    /// The current value of `haltTimeout`.
+    ///
+    /// From `specs/control.roar:9`, variable `haltTimeout` of `control`.
+    pub fn halt_timeout(&self) -> Result<f64, rt::value::EvalError> {
+        rt::spec::current(&self.0, "haltTimeout")
+    }
+    /// `set haltTimeout value`, as the calling recipe's body would: through its gate, with the same events.
+    ///
+    /// From `specs/control.roar:9`, variable `haltTimeout` of `control`.
+    pub async fn set_halt_timeout(&self, value: f64) -> Result<(), rt::Failure> {
+        self.0.set("haltTimeout", value.to_value()).await
     }
 }
 
@@ -1408,17 +1420,17 @@ impl ControlContext {
 ///
 /// From `specs/control.roar:5`, agent `control`.
 pub trait ControlActions: Send + Sync + 'static {
-    /// From `specs/control.roar:11`, action `follow_arcs` of `control`.
+    /// From `specs/control.roar:15`, action `follow_arcs` of `control`.
     fn follow_arcs(
         &self,
         ctx: ControlContext,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send;
-    /// From `specs/control.roar:12`, action `follow_avoidance` of `control`.
+    /// From `specs/control.roar:16`, action `follow_avoidance` of `control`.
     fn follow_avoidance(
         &self,
         ctx: ControlContext,
     ) -> impl ::std::future::Future<Output = Result<bool, ControlError>> + Send;
-    /// From `specs/control.roar:14`, action `halt` of `control`.
+    /// From `specs/control.roar:19`, action `halt` of `control`.
     fn halt(
         &self,
         ctx: ControlContext,
@@ -1438,6 +1450,7 @@ pub trait ControlActions: Send + Sync + 'static {
 pub fn control_model(actions: &::std::sync::Arc<impl ControlActions>) -> rt::AgentModel {
     rt::AgentModel::new("control")
         .variable("tracker", rt::VarKind::Readable, Follower::Idle.to_value())
+        .variable("haltTimeout", rt::VarKind::Readable, 1f64.to_value())
         .task(
             rt::TaskDecl::new("follow_3d")
                 .post(
@@ -1547,12 +1560,12 @@ pub fn control_model(actions: &::std::sync::Arc<impl ControlActions>) -> rt::Age
                 ),
         )
         .error("Blocked")
-        .declared(spec_vocabulary(&[("tracker", "follower")]))
+        .declared(spec_vocabulary(&[("tracker", "follower"), ("haltTimeout", "double")]))
 }
 
 /// The body of the recipe.
 ///
-/// From `specs/control.roar:24`, recipe `track_arcs` of `control`.
+/// From `specs/control.roar:29`, recipe `track_arcs` of `control`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -1571,7 +1584,7 @@ async fn control_track_arcs(
 
 /// The `end` block of the recipe.
 ///
-/// From `specs/control.roar:24`, recipe `track_arcs` of `control`.
+/// From `specs/control.roar:29`, recipe `track_arcs` of `control`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -1583,14 +1596,18 @@ async fn control_track_arcs_end(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl ControlActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.action(|acting| Ok(actions.halt(ControlContext(acting)))).await?;
+    {
+        let within = ctx.within(rt::spec::get::<f64>(&ctx, "control", "haltTimeout")?)?;
+        let ctx = within.context();
+        within.run(ctx.action(|acting| Ok(actions.halt(ControlContext(acting))))).await?;
+    }
     ctx.set("tracker", Follower::Idle.to_value()).await?;
     Ok(())
 }
 
 /// The body of the recipe.
 ///
-/// From `specs/control.roar:36`, recipe `track_avoidance` of `control`.
+/// From `specs/control.roar:41`, recipe `track_avoidance` of `control`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -1609,7 +1626,7 @@ async fn control_track_avoidance(
 
 /// The `end` block of the recipe.
 ///
-/// From `specs/control.roar:36`, recipe `track_avoidance` of `control`.
+/// From `specs/control.roar:41`, recipe `track_avoidance` of `control`.
 #[allow(
     while_true,
     clippy::bool_comparison,
@@ -1621,7 +1638,11 @@ async fn control_track_avoidance_end(
     ctx: rt::RecipeContext,
     actions: ::std::sync::Arc<impl ControlActions>,
 ) -> Result<(), rt::Failure> {
-    ctx.action(|acting| Ok(actions.halt(ControlContext(acting)))).await?;
+    {
+        let within = ctx.within(rt::spec::get::<f64>(&ctx, "control", "haltTimeout")?)?;
+        let ctx = within.context();
+        within.run(ctx.action(|acting| Ok(actions.halt(ControlContext(acting))))).await?;
+    }
     ctx.set("tracker", Follower::Idle.to_value()).await?;
     Ok(())
 }
@@ -4811,9 +4832,15 @@ pub mod _3dpath {
 pub mod control {
     /// `control::tracker` as a term.
     ///
-    /// From `specs/control.roar:6`, readable variable `tracker` of `control`.
+    /// From `specs/control.roar:7`, readable variable `tracker` of `control`.
     pub fn tracker() -> super::rt::goal::Term<super::Follower> {
         super::rt::goal::Term::var("control", "tracker")
+    }
+    /// `control::haltTimeout` as a term.
+    ///
+    /// From `specs/control.roar:9`, readable variable `haltTimeout` of `control`.
+    pub fn halt_timeout() -> super::rt::goal::Term<f64> {
+        super::rt::goal::Term::var("control", "haltTimeout")
     }
 }
 

@@ -190,13 +190,12 @@ fn seed_9191_a_tracking_request_held_when_pos_panics_is_released() {
     keeps_every_invariant(9191);
 }
 
-/// Found by the soak, not fixed yet: control's actions hang at 16.3 s and again at
-/// 42.7 s (with a `Blocked` between) on rough ground, and the mission does not end by
-/// its time limit: the operator's timeout releases the goal, but a task outlives the
-/// mission. Replay: `ROAR_FAULT_SEED=11937 cargo test --release --test fault_campaign
-/// replay_one_seed -- --ignored --nocapture`.
+/// Found by the soak: control's arcs follower hangs at 16.3 s on rough ground (the
+/// mission runs to its time limit, nothing bounding it), and the operator's release at
+/// the limit cancels control's recipe, whose `end` block calls `halt()`, which hangs
+/// too: the release waited for the `end` block for ever (fixed in the runtime: an `end`
+/// block is bounded by its agent's end limit; and control's specs bound `halt()`).
 #[test]
-#[ignore = "bug: the mission hangs after two hangs of control's actions (seed 11937)"]
-fn seed_11937_two_hangs_of_control_do_not_hang_the_mission() {
+fn seed_11937_a_halt_that_hangs_in_an_end_block_does_not_hold_the_release() {
     keeps_every_invariant(11937);
 }

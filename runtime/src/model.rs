@@ -324,6 +324,14 @@ pub struct AgentModel {
     /// [`PlanOptions::DEFAULT_MAX_NODES`](crate::logic::PlanOptions::DEFAULT_MAX_NODES);
     /// set it with [`AgentModel::planner_budget()`].
     pub planner_budget: usize,
+    /// How long a recipe's `end` block may run, on the runtime's clock, before it is
+    /// cancelled and the recipe ends with a [`FailureKind::Timeout`](crate::failure::FailureKind)
+    /// (docs/LANGUAGE.md, §7): an `end` block is cleanup that runs however the recipe
+    /// ended, released or not, so one that never ends (an action of it that hangs)
+    /// would hold the release of what the recipe served, and everything waiting for
+    /// it, for ever. Defaults to [`AgentModel::DEFAULT_END_LIMIT`]; set it with
+    /// [`AgentModel::end_limit()`].
+    pub end_limit: std::time::Duration,
     /// The ways its actions can fail (the spec's `errors = { … }`), for its
     /// description.
     pub errors: Vec<Arc<str>>,
@@ -333,6 +341,10 @@ pub struct AgentModel {
 }
 
 impl AgentModel {
+    /// The default of [`AgentModel::end_limit`]: long for cleanup (a halt, a flag
+    /// reset), short against a mission's minutes.
+    pub const DEFAULT_END_LIMIT: std::time::Duration = std::time::Duration::from_secs(10);
+
     pub fn new(name: &str) -> Self {
         AgentModel {
             name: name.into(),
@@ -341,6 +353,7 @@ impl AgentModel {
             recipes: Vec::new(),
             rules: Vec::new(),
             planner_budget: crate::logic::PlanOptions::DEFAULT_MAX_NODES,
+            end_limit: Self::DEFAULT_END_LIMIT,
             errors: Vec::new(),
             vocabulary: None,
         }
@@ -416,6 +429,13 @@ impl AgentModel {
     /// bound the time a decision may take.
     pub fn planner_budget(mut self, nodes: usize) -> Self {
         self.planner_budget = nodes;
+        self
+    }
+
+    /// Sets how long a recipe's `end` block may run before it is cancelled (the field
+    /// `end_limit` says why it is bounded).
+    pub fn end_limit(mut self, limit: std::time::Duration) -> Self {
+        self.end_limit = limit;
         self
     }
 

@@ -1,5 +1,6 @@
 //! Failures and cancellation: abort with its `end` block (and the actions it
-//! cancels), `abort x`, an assertion violated, panics in a recipe and in an action.
+//! cancels), `abort x`, an assertion violated, panics in a recipe and in an action, an
+//! `end` block that hangs.
 
 mod support;
 
@@ -509,5 +510,88 @@ async fn a_mission_request_dropped_before_it_answers_is_released() {
     };
     drop(held.next_update());
     drop(held);
+    assert_no_leak(&system).await;
+}
+
+/// A crane whose `end` block parks the hook with an action that never returns (its
+/// hardware stopped answering): the release of what the recipe served must not wait
+/// for it for ever.
+fn crane_with_a_hanging_end() -> AgentModel {
+    AgentModel::new("crane")
+        .readable("lifting", false)
+        .task(TaskDecl::new("lift").post(is_true("crane", "lifting")))
+        .recipe(
+            RecipeDecl::new(
+                "lift_r",
+                recipe(|ctx: RecipeContext| async move { ctx.set("lifting", true).await }),
+            )
+            .implements("lift")
+            .end(recipe(|ctx: RecipeContext| async move {
+                ctx.action(|_| Ok(std::future::pending::<Result<(), &str>>()))
+                    .await?;
+                ctx.set("lifting", false).await
+            })),
+        )
+}
+
+#[tokio::test(start_paused = true)]
+async fn an_end_block_that_hangs_is_cancelled_at_the_end_limit_and_the_release_completes() {
+    let system = System::new(Domain::new());
+    system
+        .spawn(crane_with_a_hanging_end().end_limit(Duration::from_secs(2)))
+        .expect("valid");
+    let lifting = system
+        .ensure(is_true("crane", "lifting"))
+        .await
+        .expect("lifts");
+    let id = lifting.id();
+    let began = tokio::time::Instant::now();
+    tokio::time::timeout(Duration::from_secs(60), lifting.release())
+        .await
+        .expect("the release completes");
+    assert_eq!(
+        began.elapsed(),
+        Duration::from_secs(2),
+        "released once the end block was cancelled at its limit"
+    );
+    use LifeState::*;
+    assert_eq!(
+        system.recorder().states_of(id),
+        vec![Pending, Holding, Released]
+    );
+    // The run ends with the timeout in it, located at the recipe.
+    let ended = system
+        .recorder()
+        .records()
+        .into_iter()
+        .find_map(|r| match r.event {
+            roar_runtime::record::Event::RecipeEnded {
+                recipe, failure, ..
+            } if recipe == "lift_r" => Some(failure),
+            _ => None,
+        });
+    let failure = ended.flatten().expect("the run ended with a failure");
+    assert_eq!(failure.kind, FailureKind::Timeout);
+    assert_eq!(failure.recipe.as_deref(), Some("lift_r"));
+    assert_no_leak(&system).await;
+}
+
+#[tokio::test(start_paused = true)]
+async fn the_end_limit_defaults_to_ten_seconds() {
+    assert_eq!(
+        crane_with_a_hanging_end().end_limit,
+        AgentModel::DEFAULT_END_LIMIT
+    );
+    let system = System::new(Domain::new());
+    system.spawn(crane_with_a_hanging_end()).expect("valid");
+    let lifting = system
+        .ensure(is_true("crane", "lifting"))
+        .await
+        .expect("lifts");
+    let began = tokio::time::Instant::now();
+    tokio::time::timeout(Duration::from_secs(60), lifting.release())
+        .await
+        .expect("the release completes");
+    assert_eq!(began.elapsed(), Duration::from_secs(10));
     assert_no_leak(&system).await;
 }

@@ -280,7 +280,14 @@ impl Agent {
                         r.stage = Stage::End { outcome };
                         // `end` runs however the body ended, paused or not.
                         let ctx = r.ctx.with_gate(watch::Sender::new(true).subscribe());
-                        let handle = self.recipes.spawn(end(ctx));
+                        // Bounded: a cleanup that hangs must not hold the release.
+                        let timed_out = ctx.failure(FailureKind::Timeout);
+                        let limit = self.model.end_limit;
+                        let handle = self.recipes.spawn(async move {
+                            tokio::time::timeout(limit, end(ctx))
+                                .await
+                                .unwrap_or(Err(timed_out))
+                        });
                         self.stages.insert(handle.id(), run);
                     }
                     None => self.teardown(run, outcome),
