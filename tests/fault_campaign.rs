@@ -199,3 +199,54 @@ fn seed_9191_a_tracking_request_held_when_pos_panics_is_released() {
 fn seed_11937_a_halt_that_hangs_in_an_end_block_does_not_hold_the_release() {
     keeps_every_invariant(11937);
 }
+
+/// The message faults reach the agents they name: pos's messages held half a second
+/// while the mission starts (when they flow: constraints, updates, values), and the
+/// updates and values 2DPath receives delivered twice, change what the record says
+/// and when, and the mission still reaches its goal.
+#[test]
+fn delayed_and_duplicated_messages_reach_the_agent_and_the_mission_goes_on() {
+    use roar_rover::sim::{Fault, FaultKind};
+    let plain = roar_rover::mission::scenario("reach").expect("a scenario");
+    let mut disturbed = plain.clone();
+    disturbed.faults = vec![
+        Fault {
+            at: 0.0,
+            duration: Some(10.0),
+            kind: FaultKind::MessagesDelayed {
+                agent: "pos".into(),
+                delay: 0.5,
+            },
+        },
+        Fault {
+            at: 0.0,
+            duration: Some(30.0),
+            kind: FaultKind::MessagesDuplicated {
+                agent: "2DPath".into(),
+            },
+        },
+    ];
+    let run = |s| {
+        roar_rover::mission::run_mission_blocking(s, 1, &Default::default()).expect("a runtime")
+    };
+    let (before, after) = (run(&plain), run(&disturbed));
+    assert!(
+        before.succeeded() && after.succeeded(),
+        "{:?}",
+        after.failure
+    );
+    assert_eq!(before.message_faults, Default::default());
+    assert!(
+        after.message_faults.delayed > 0,
+        "{:?}",
+        after.message_faults
+    );
+    assert!(
+        after.message_faults.duplicated > 0,
+        "{:?}",
+        after.message_faults
+    );
+    assert_ne!(before.trace_json_lines(), after.trace_json_lines());
+    let report = campaign::run_case(0, false).expect("a runtime");
+    assert!(report.violations.is_empty(), "{}", report_line(&report));
+}

@@ -245,7 +245,9 @@ fn sensor_lost(kind: &FaultKind) -> Option<&str> {
         | FaultKind::ActionError { agent, .. }
         | FaultKind::ActionPanic { agent }
         | FaultKind::ActionHang { agent } => ["stereo", "laser2D"].into_iter().find(|s| s == agent),
-        FaultKind::PathNotFound => None,
+        FaultKind::PathNotFound
+        | FaultKind::MessagesDelayed { .. }
+        | FaultKind::MessagesDuplicated { .. } => None,
     }
 }
 

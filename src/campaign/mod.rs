@@ -8,8 +8,9 @@
 //! [`run_case`] runs it on a fresh paused runtime (as the CLI runs a mission) and
 //! checks it ([`invariants`]). The faults are the simulator's (a sensor blinded or
 //! degraded for a while, the laser down, no path found), the mission's (an agent
-//! stopped) and the injecting action layer's (an action error of the spec, a panic, a
-//! hang: [`crate::mission::injected`]). Nothing here is a test: the campaign test
+//! stopped), the injecting action layer's (an action error of the spec, a panic, a
+//! hang: [`crate::mission::injected`]) and the runtime's message faults (an agent's
+//! messages delayed or delivered twice for a while: [`crate::mission::messages`]). Nothing here is a test: the campaign test
 //! (`tests/fault_campaign.rs`) runs many cases and the figures in BENCHMARKS.md come
 //! from its summary ([`Tally`]).
 
@@ -47,6 +48,13 @@ pub const SPEC_ERRORS: [(&str, &[&str]); 11] = [
 /// At most this many faults are drawn for one mission, on top of the scenario's.
 pub const MAX_DRAWN_FAULTS: usize = 4;
 
+/// At most this many message faults are drawn for one mission, on top of the others.
+pub const MAX_DRAWN_MESSAGE_FAULTS: usize = 2;
+
+/// The longest a message fault delays an agent's messages, simulated seconds: a
+/// latency spike of several ticks, short against the recipes' own bounds.
+const MAX_MESSAGE_DELAY: f64 = 1.0;
+
 /// Faults start no later than this, simulated seconds: most missions without faults
 /// end within a minute, and a fault after the end hits nothing.
 const LATEST_START: f64 = 45.0;
@@ -59,7 +67,7 @@ const DEGRADING_GLARE: f64 = 3.0;
 pub const END_MARGIN: f64 = 5.0;
 
 /// The kinds of fault a campaign draws, for the tally.
-pub const FAULT_KINDS: [&str; 8] = [
+pub const FAULT_KINDS: [&str; 10] = [
     "action error",
     "action panic",
     "action hang",
@@ -68,6 +76,8 @@ pub const FAULT_KINDS: [&str; 8] = [
     "laser down",
     "path not found",
     "agent killed",
+    "messages delayed",
+    "messages duplicated",
 ];
 
 /// The tally's name of a fault's kind.
@@ -81,6 +91,8 @@ pub fn kind_name(kind: &FaultKind) -> &'static str {
         FaultKind::LaserDown => FAULT_KINDS[5],
         FaultKind::PathNotFound => FAULT_KINDS[6],
         FaultKind::AgentKilled { .. } => FAULT_KINDS[7],
+        FaultKind::MessagesDelayed { .. } => FAULT_KINDS[8],
+        FaultKind::MessagesDuplicated { .. } => FAULT_KINDS[9],
     }
 }
 
@@ -92,8 +104,36 @@ pub fn case(seed: u64) -> Scenario {
         unreachable!("scenario {name} is listed")
     });
     let drawn = draw_faults(&scenario, seed);
+    let messages = draw_message_faults(&scenario, seed);
     scenario.faults.extend(drawn);
+    scenario.faults.extend(messages);
     scenario
+}
+
+/// 0 to [`MAX_DRAWN_MESSAGE_FAULTS`] message faults for `scenario`, drawn from `seed`
+/// on their own stream: each delays, or duplicates, the messages one agent receives
+/// for a while.
+pub fn draw_message_faults(scenario: &Scenario, seed: u64) -> Vec<Fault> {
+    let mut rng = random::stream(seed, Stream::MessageFaults);
+    let count = rng.random_range(0..=MAX_DRAWN_MESSAGE_FAULTS);
+    let latest = LATEST_START.min(scenario.time_limit);
+    (0..count)
+        .map(|_| {
+            // From the start: messages flow most while the agents plan and commit.
+            let at = uniform(&mut rng, 0.0, latest);
+            let duration = Some(uniform(&mut rng, 2.0, 20.0));
+            let agent = SPEC_ERRORS[rng.random_range(0..SPEC_ERRORS.len())]
+                .0
+                .to_string();
+            let kind = if rng.random_bool(0.5) {
+                let delay = uniform(&mut rng, 0.05, MAX_MESSAGE_DELAY);
+                FaultKind::MessagesDelayed { agent, delay }
+            } else {
+                FaultKind::MessagesDuplicated { agent }
+            };
+            Fault { at, duration, kind }
+        })
+        .collect()
 }
 
 /// 1 to [`MAX_DRAWN_FAULTS`] faults for `scenario`, drawn from `seed`.
@@ -288,6 +328,9 @@ pub struct Tally {
     pub scheduled: std::collections::BTreeMap<&'static str, usize>,
     /// Action faults that hit a call, by kind.
     pub action_hits: std::collections::BTreeMap<&'static str, usize>,
+    /// Messages the message faults delayed, and asked to duplicate.
+    pub messages_delayed: usize,
+    pub messages_duplicated: usize,
     pub endings: std::collections::BTreeMap<String, usize>,
     /// Missions that ran to their time limit after an injected hang hit a call: no
     /// recipe of the rover bounds its actions' time (a spec's `wait ... timeout` would).
@@ -318,6 +361,8 @@ impl Tally {
         if let Some(outcome) = &report.outcome {
             self.ensures_checked += equality_ensures_held(&outcome.records);
             self.world_failures += world_failures(&outcome.records);
+            self.messages_delayed += outcome.message_faults.delayed;
+            self.messages_duplicated += outcome.message_faults.duplicated;
             for hit in &outcome.action_faults {
                 *self.action_hits.entry(kind_name(&hit.kind)).or_default() += 1;
             }

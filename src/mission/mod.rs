@@ -27,6 +27,7 @@
 
 pub mod active;
 pub mod injected;
+pub mod messages;
 pub mod scenario;
 
 use std::sync::{Arc, Mutex, PoisonError};
@@ -48,6 +49,7 @@ use crate::sim::{
 
 pub use active::{ActiveRecipes, RecipesElsewhere};
 pub use injected::{ActionFaultHit, INJECTED_PANIC, InjectedActions};
+pub use messages::{MessageFaultCounts, ScheduledMessageFaults};
 pub use scenario::{SCENARIO_NAMES, Scenario, scenario, scenarios};
 
 /// How many times the operator asks again after a change of navigation mode.
@@ -175,6 +177,9 @@ pub struct MissionOutcome {
     pub failure: Option<String>,
     /// The action faults of the schedule that hit a call (see [`injected`]).
     pub action_faults: Vec<ActionFaultHit>,
+    /// The messages the schedule's message faults delayed or duplicated (see
+    /// [`messages`]).
+    pub message_faults: MessageFaultCounts,
     /// Constraints still alive once the mission released everything (should be none).
     pub leaked: Vec<LiveConstraint>,
     /// The runtime's recorder.
@@ -275,7 +280,9 @@ pub async fn run_mission(
         Some(injected) => injected.agents(&rover),
         None => with_functional_layer(&rover),
     };
-    let system = match agents.spawn() {
+    let message_faults = Arc::new(Mutex::new(MessageFaultCounts::default()));
+    let system = match spawn_with_message_faults(agents, &scenario.faults, &rover, &message_faults)
+    {
         Ok(system) => system,
         Err(e) => {
             let e = format!("the generated agents do not run: {e}");
@@ -286,7 +293,29 @@ pub async fn run_mission(
     if let Some(injected) = injected {
         outcome.action_faults = injected.hits();
     }
+    outcome.message_faults = *message_faults
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner);
     outcome
+}
+
+/// Spawns `agents` on a new system, each agent a message fault of `faults` names
+/// behind the runtime's message-fault forwarder ([`messages`]), the others as
+/// `Agents::spawn` spawns them.
+fn spawn_with_message_faults(
+    agents: crate::agents::spec::Agents,
+    faults: &[Fault],
+    rover: &Rover,
+    counts: &Arc<Mutex<MessageFaultCounts>>,
+) -> Result<System, roar_runtime::model::ModelError> {
+    let system = System::new(agents.domain);
+    for model in agents.models {
+        match ScheduledMessageFaults::of(&model.name, faults, rover, counts) {
+            Some(faults) => system.spawn_with_message_faults(model, faults)?,
+            None => system.spawn(model)?,
+        }
+    }
+    Ok(system)
 }
 
 /// The outcome of a mission that could not start, for `failure`.
@@ -315,6 +344,7 @@ impl MissionOutcome {
             target_tracked: scenario.track_target_at.map(|_| false),
             failure: None,
             action_faults: Vec::new(),
+            message_faults: MessageFaultCounts::default(),
             leaked: Vec::new(),
             records: Vec::new(),
         }

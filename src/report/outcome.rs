@@ -17,6 +17,10 @@ pub fn fault_label(kind: &FaultKind) -> String {
         FaultKind::ActionError { agent, error } => format!("an action of {agent} fails: {error}"),
         FaultKind::ActionPanic { agent } => format!("an action of {agent} panics"),
         FaultKind::ActionHang { agent } => format!("an action of {agent} hangs"),
+        FaultKind::MessagesDelayed { agent, delay } => {
+            format!("the messages to {agent} delayed {delay:.2} s")
+        }
+        FaultKind::MessagesDuplicated { agent } => format!("the messages to {agent} duplicated"),
     }
 }
 

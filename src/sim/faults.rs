@@ -9,7 +9,9 @@
 //! action faults (an error, a panic, a hang) are flags too: the simulated hardware does
 //! not know the agents, so the mission's fault-injecting action layer
 //! (`crate::mission::injected`) applies them to the first call of the agent's actions
-//! running at or after their time, once.
+//! running at or after their time, once. The message faults (a link's messages
+//! delayed, or delivered twice) are flags as well: the mission spawns the agent they
+//! name behind the runtime's message-fault forwarder (`crate::mission::messages`).
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -38,6 +40,13 @@ pub enum FaultKind {
     ActionPanic { agent: String },
     /// An action of `agent` hangs: it never returns, until its recipe cancels it.
     ActionHang { agent: String },
+    /// Every message `agent` receives while the fault is active is held `delay`
+    /// seconds first, in order (a latency spike on its link).
+    MessagesDelayed { agent: String, delay: f64 },
+    /// Every message `agent` receives while the fault is active that means the same
+    /// twice (a value, an update, a pause, a resume) is delivered twice (a
+    /// retransmission).
+    MessagesDuplicated { agent: String },
 }
 
 impl FaultKind {
@@ -47,6 +56,16 @@ impl FaultKind {
             FaultKind::ActionError { agent, .. }
             | FaultKind::ActionPanic { agent }
             | FaultKind::ActionHang { agent } => Some(agent),
+            _ => None,
+        }
+    }
+
+    /// The agent whose incoming messages the fault hits, for the message faults.
+    pub fn message_agent(&self) -> Option<&str> {
+        match self {
+            FaultKind::MessagesDelayed { agent, .. } | FaultKind::MessagesDuplicated { agent } => {
+                Some(agent)
+            }
             _ => None,
         }
     }
@@ -125,9 +144,14 @@ impl Fault {
             | FaultKind::ActionError { agent, .. }
             | FaultKind::ActionPanic { agent }
             | FaultKind::ActionHang { agent }
+            | FaultKind::MessagesDelayed { agent, .. }
+            | FaultKind::MessagesDuplicated { agent }
                 if agent.trim().is_empty() =>
             {
                 bad("the agent name is empty")
+            }
+            FaultKind::MessagesDelayed { delay, .. } if !(delay.is_finite() && *delay > 0.0) => {
+                bad("the delay must be a finite, positive number of seconds")
             }
             FaultKind::ActionError { error, .. } if error.trim().is_empty() => {
                 bad("the error name is empty")
@@ -326,6 +350,17 @@ mod tests {
             }])
             .is_err()
         );
+        let delayed = |delay| Fault {
+            at: 1.0,
+            duration: Some(2.0),
+            kind: FaultKind::MessagesDelayed {
+                agent: "pos".into(),
+                delay,
+            },
+        };
+        assert!(FaultSchedule::new(vec![delayed(0.2)]).is_ok());
+        assert!(FaultSchedule::new(vec![delayed(0.0)]).is_err());
+        assert!(FaultSchedule::new(vec![delayed(f64::INFINITY)]).is_err());
         let bad_json = r#"[{"at": 1.0, "duration": 0.0, "kind": {"kind": "path_not_found"}}]"#;
         assert!(serde_json::from_str::<FaultSchedule>(bad_json).is_err());
     }

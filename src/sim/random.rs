@@ -19,6 +19,9 @@ pub enum Stream {
     Target = 5,
     /// The faults a campaign draws (`crate::campaign`), apart from the world's.
     Faults = 6,
+    /// The message faults a campaign draws, on a stream of their own so that adding
+    /// them left every earlier seed's other faults as they were.
+    MessageFaults = 7,
 }
 
 /// The generator of `stream` for `seed`.
