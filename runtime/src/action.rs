@@ -21,6 +21,11 @@
 //!   before; the context only lets what outlives a poll (a spawned task, a thread) know
 //!   that the call is over. A [`CallHandle`] is held by whoever runs the call: it says
 //!   the call returned, and dropping it before says the call was cancelled.
+//! - **Progress is said, not guessed.** A control loop has no end a `within` could
+//!   bound, so the runtime cannot tell a stuck one from a busy one unless it says so:
+//!   [`ActionContext::alive`] at every step arms the caller's watchdog (its agent's
+//!   stall limit); silence then fails the call. Only what the caller's process sees is
+//!   watched: over the action link the serving process's beats are not relayed.
 //! - **A pause is the recipe's gate.** While the recipe is suspended (docs/DESIGN.md,
 //!   §3.3) the action's future is not polled; [`ActionContext::is_paused`] and
 //!   [`ActionContext::paused`] tell what it handed work to, so that hardware can be
@@ -75,6 +80,8 @@ struct Inner {
     /// Open (true) while the calling recipe runs, closed while it is paused.
     gate: watch::Receiver<bool>,
     state: watch::Receiver<CallState>,
+    /// How many times the action said it is alive ([`ActionContext::alive`]).
+    beats: watch::Sender<u64>,
 }
 
 /// Held by whoever runs a call: [`CallHandle::returned`] when the action's future
@@ -128,6 +135,7 @@ impl ActionContext {
                 variables,
                 gate,
                 state,
+                beats: watch::Sender::new(0),
             }),
         };
         let handle = CallHandle {
@@ -211,6 +219,21 @@ impl ActionContext {
             _ = gate.wait_for(|open| *open) => {}
             _ = state.wait_for(|s| *s != CallState::Running) => {}
         }
+    }
+
+    /// Says the action is making progress: a loop that runs for as long as its recipe
+    /// (a controller following a path, a sensor streaming) calls it at every step.
+    /// Once it has, a silence longer than its agent's stall limit while the recipe is
+    /// not paused (`AgentModel::stall_limit`) cancels the call, which fails with
+    /// `roar::timeout`, as a stuck driver would otherwise hold its recipe for ever
+    /// without failing. An action that never calls it is never watched.
+    pub fn alive(&self) {
+        self.inner.beats.send_modify(|n| *n = n.wrapping_add(1));
+    }
+
+    /// Follows [`ActionContext::alive`], for the caller's watchdog.
+    pub(crate) fn beats(&self) -> watch::Receiver<u64> {
+        self.inner.beats.subscribe()
     }
 
     /// Where the call stands.

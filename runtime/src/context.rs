@@ -90,6 +90,8 @@ pub(crate) trait RecipeBook: Send + Sync {
     fn has_variable(&self, name: &str) -> bool;
     /// The body and `end` block of the recipe called `name`.
     fn recipe_named(&self, name: &str) -> Option<(RecipeFn, Option<RecipeFn>)>;
+    /// How long an action that said it is alive may stay silent (`AgentModel::stall_limit`).
+    fn stall_limit(&self) -> Duration;
 }
 
 /// The values an agent sees: its own variables and the remote ones it subscribed to.
@@ -613,25 +615,48 @@ impl RecipeContext {
             Arc::new(self.clone()),
             self.inner.gate.clone(),
         );
-        let out = self.while_open(start(acting)?).await;
+        let beats = acting.beats();
+        let out = self.while_open_and_alive(start(acting)?, beats).await;
         call.returned();
         out?.map_err(|e| self.fail(e.name()))
     }
 
-    /// Drives `work` only while the gate is open; waits at the gate, without polling
-    /// `work`, while it is closed. Dropping the result (cancellation) drops `work`.
-    async fn while_open<T>(&self, work: impl Future<Output = T>) -> Result<T, Failure> {
+    /// Drives an action's `work` only while the gate is open; waits at the gate,
+    /// without polling `work`, while it is closed. Dropping the result (cancellation)
+    /// drops `work`. With the action's stall watchdog: once the action said it is alive ([`ActionContext::alive`]), a silence of the agent's
+    /// stall limit while the gate is open cancels it with `roar::timeout`. A pause
+    /// starts the silence anew (the action is not polled meanwhile).
+    async fn while_open_and_alive<T>(
+        &self,
+        work: impl Future<Output = T>,
+        mut beats: watch::Receiver<u64>,
+    ) -> Result<T, Failure> {
+        let limit = self.inner.book.stall_limit();
         let mut gate = self.inner.gate.clone();
         let mut work = std::pin::pin!(work);
+        let mut armed = false;
         loop {
             if *gate.borrow_and_update() {
-                tokio::select! {
-                    biased;
-                    out = &mut work => return Ok(out),
-                    changed = gate.changed() => {
-                        // No one can close the gate any more (an `end` block's).
-                        if changed.is_err() {
-                            return Ok(work.await);
+                let stall = tokio::time::sleep(limit);
+                let mut stall = std::pin::pin!(stall);
+                loop {
+                    tokio::select! {
+                        biased;
+                        out = &mut work => return Ok(out),
+                        changed = gate.changed() => {
+                            // No one can close the gate any more (an `end` block's,
+                            // which its own limit bounds).
+                            if changed.is_err() {
+                                return Ok(work.await);
+                            }
+                            break;
+                        }
+                        Ok(()) = beats.changed() => {
+                            armed = true;
+                            stall.as_mut().reset(tokio::time::Instant::now() + limit);
+                        }
+                        () = &mut stall, if armed => {
+                            return Err(self.failure(FailureKind::Timeout));
                         }
                     }
                 }

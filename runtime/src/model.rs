@@ -332,6 +332,15 @@ pub struct AgentModel {
     /// it, for ever. Defaults to [`AgentModel::DEFAULT_END_LIMIT`]; set it with
     /// [`AgentModel::end_limit()`].
     pub end_limit: std::time::Duration,
+    /// How long an action that said it is alive ([`ActionContext::alive`](crate::ActionContext::alive))
+    /// may then stay silent, while its recipe is not paused, before the call is
+    /// cancelled and fails with a [`FailureKind::Timeout`](crate::failure::FailureKind)
+    /// (docs/LANGUAGE.md, §7.1): a loop that drives hardware for as long as its
+    /// recipe runs has no end to bound with `within`, but it does something at every
+    /// step, and one that stops doing it (the hardware or its driver hung) is stuck
+    /// even though nothing failed. Defaults to [`AgentModel::DEFAULT_STALL_LIMIT`];
+    /// set it with [`AgentModel::stall_limit()`].
+    pub stall_limit: std::time::Duration,
     /// The ways its actions can fail (the spec's `errors = { … }`), for its
     /// description.
     pub errors: Vec<Arc<str>>,
@@ -345,6 +354,10 @@ impl AgentModel {
     /// reset), short against a mission's minutes.
     pub const DEFAULT_END_LIMIT: std::time::Duration = std::time::Duration::from_secs(10);
 
+    /// The default of [`AgentModel::stall_limit`]: many steps of a control loop (they
+    /// run at a few hertz to a kilohertz), short against a mission's minutes.
+    pub const DEFAULT_STALL_LIMIT: std::time::Duration = std::time::Duration::from_secs(5);
+
     pub fn new(name: &str) -> Self {
         AgentModel {
             name: name.into(),
@@ -354,6 +367,7 @@ impl AgentModel {
             rules: Vec::new(),
             planner_budget: crate::logic::PlanOptions::DEFAULT_MAX_NODES,
             end_limit: Self::DEFAULT_END_LIMIT,
+            stall_limit: Self::DEFAULT_STALL_LIMIT,
             errors: Vec::new(),
             vocabulary: None,
         }
@@ -436,6 +450,13 @@ impl AgentModel {
     /// `end_limit` says why it is bounded).
     pub fn end_limit(mut self, limit: std::time::Duration) -> Self {
         self.end_limit = limit;
+        self
+    }
+
+    /// Sets how long an action that said it is alive may stay silent before it is
+    /// cancelled (the field `stall_limit` says why).
+    pub fn stall_limit(mut self, limit: std::time::Duration) -> Self {
+        self.stall_limit = limit;
         self
     }
 
@@ -610,5 +631,9 @@ impl RecipeBook for AgentModel {
     fn recipe_named(&self, name: &str) -> Option<(RecipeFn, Option<RecipeFn>)> {
         let recipe = self.recipes.iter().find(|r| &*r.name == name)?;
         Some((recipe.body.clone(), recipe.end.clone()))
+    }
+
+    fn stall_limit(&self) -> std::time::Duration {
+        self.stall_limit
     }
 }

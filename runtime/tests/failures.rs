@@ -595,3 +595,85 @@ async fn the_end_limit_defaults_to_ten_seconds() {
     assert_eq!(began.elapsed(), Duration::from_secs(10));
     assert_no_leak(&system).await;
 }
+
+/// A belt whose driver loop says it is alive every 100 ms for `beats` steps, then
+/// stops answering without returning (the driver hung), or, with `beats` at 0, never
+/// says anything and returns after 30 s.
+fn belt(beats: u32) -> AgentModel {
+    AgentModel::new("belt")
+        .readable("running", false)
+        .task(TaskDecl::new("run").post(is_true("belt", "running")))
+        .recipe(
+            RecipeDecl::new(
+                "drive",
+                recipe(move |ctx: RecipeContext| async move {
+                    ctx.set("running", true).await?;
+                    ctx.action(|acting| {
+                        Ok(async move {
+                            if beats == 0 {
+                                tokio::time::sleep(Duration::from_secs(30)).await;
+                                return Ok::<(), &str>(());
+                            }
+                            for _ in 0..beats {
+                                tokio::time::sleep(Duration::from_millis(100)).await;
+                                acting.alive();
+                            }
+                            std::future::pending().await
+                        })
+                    })
+                    .await
+                }),
+            )
+            .implements("run")
+            .end(recipe(|ctx: RecipeContext| async move {
+                ctx.set("running", false).await
+            })),
+        )
+        .stall_limit(Duration::from_secs(2))
+}
+
+#[tokio::test(start_paused = true)]
+async fn an_action_that_said_it_is_alive_and_falls_silent_fails_with_a_timeout_at_the_stall_limit()
+{
+    let system = System::new(Domain::new());
+    system.spawn(belt(10)).expect("valid");
+    let began = tokio::time::Instant::now();
+    let mut running = system
+        .ensure(is_true("belt", "running"))
+        .await
+        .expect("runs");
+    let failure = loop {
+        match tokio::time::timeout(Duration::from_secs(60), running.next_update()).await {
+            Ok(Some(Update::Failed(f))) => break f,
+            Ok(Some(_)) => {}
+            other => panic!("the stalled drive must fail the ensure, got {other:?}"),
+        }
+    };
+    // Ten beats (1 s), then the stall limit (2 s).
+    assert_eq!(began.elapsed(), Duration::from_secs(3));
+    let cause = failure.root_causes();
+    assert_eq!(cause.len(), 1, "{failure}");
+    assert_eq!(cause[0].kind, FailureKind::Timeout, "{failure}");
+    assert_eq!(cause[0].recipe.as_deref(), Some("drive"), "{failure}");
+    assert_no_leak(&system).await;
+}
+
+#[tokio::test(start_paused = true)]
+async fn an_action_that_never_says_it_is_alive_is_not_watched() {
+    let system = System::new(Domain::new());
+    system.spawn(belt(0)).expect("valid");
+    let mut running = system
+        .ensure(is_true("belt", "running"))
+        .await
+        .expect("runs");
+    // Well past the stall limit, the call (30 s, silent) is still running: nothing
+    // failed.
+    let update = tokio::time::timeout(Duration::from_secs(20), running.next_update()).await;
+    assert!(update.is_err(), "no update while it runs: {update:?}");
+    assert_eq!(
+        AgentModel::new("x").stall_limit,
+        AgentModel::DEFAULT_STALL_LIMIT
+    );
+    running.release().await;
+    assert_no_leak(&system).await;
+}

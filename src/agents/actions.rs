@@ -8,7 +8,7 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use roar_runtime::Failure;
+use roar_runtime::{ActionContext, Failure};
 
 use super::spec::{
     _2DMapActions, _2DMapContext, _2DMapError, _2DPathActions, _2DPathContext, _2DPathError,
@@ -67,10 +67,17 @@ impl FunctionalLayer {
         }
     }
 
-    /// Runs `step` on the robot at every tick until it returns a result.
-    async fn every_tick<T>(&self, mut step: impl FnMut(&mut RoverState) -> Option<T>) -> T {
+    /// Runs `step` on the robot at every tick until it returns a result, saying at
+    /// every step that the action is alive (a loop that stops stepping, its driver
+    /// hung, is then cancelled by its agent's stall limit).
+    async fn every_tick<T>(
+        &self,
+        ctx: &ActionContext,
+        mut step: impl FnMut(&mut RoverState) -> Option<T>,
+    ) -> T {
         loop {
             self.rover.next_tick().await;
+            ctx.alive();
             if let Some(out) = step(&mut self.rover.lock()) {
                 return out;
             }
@@ -125,6 +132,7 @@ impl FunctionalLayer {
         let mut tracked_before = false;
         loop {
             self.rover.next_tick().await;
+            ctx.alive();
             let (estimate, zone) = {
                 let s = self.rover.lock();
                 (s.estimate, terrain(s.mode))
@@ -185,6 +193,7 @@ impl NavActions for FunctionalLayer {
         let mut mode = None;
         loop {
             self.rover.next_tick().await;
+            ctx.alive();
             let zone = {
                 let mut s = self.rover.lock();
                 let goal = s.sim.world().goal;
@@ -210,9 +219,9 @@ fn new_depth(s: &RoverState, seen: &mut u64) -> Option<crate::sim::DepthPatch> {
 }
 
 impl TravmapActions for FunctionalLayer {
-    async fn merge_travmap(&self, _ctx: TravmapContext) -> Result<bool, TravmapError> {
+    async fn merge_travmap(&self, ctx: TravmapContext) -> Result<bool, TravmapError> {
         let mut seen = 0;
-        self.every_tick(|s| {
+        self.every_tick(&ctx, |s| {
             if let Some(patch) = new_depth(s, &mut seen) {
                 s.travmap.merge(&patch);
             }
@@ -242,9 +251,9 @@ impl _3DMapActions for FunctionalLayer {
         Ok(pose_point(&s.estimate))
     }
 
-    async fn merge_dtm(&self, _ctx: _3DMapContext) -> Result<bool, _3DMapError> {
+    async fn merge_dtm(&self, ctx: _3DMapContext) -> Result<bool, _3DMapError> {
         let mut seen = 0;
-        self.every_tick(|s| {
+        self.every_tick(&ctx, |s| {
             if let Some(patch) = new_depth(s, &mut seen)
                 && !s.bench_on_target
             {
@@ -259,14 +268,10 @@ impl _3DMapActions for FunctionalLayer {
 impl _3DPathActions for FunctionalLayer {
     /// `3DPath`: an arc towards the goal at every tick; `Path_not_found` after a second
     /// without one.
-    async fn select_arcs(
-        &self,
-        _ctx: _3DPathContext,
-        towards: Point,
-    ) -> Result<bool, _3DPathError> {
+    async fn select_arcs(&self, ctx: _3DPathContext, towards: Point) -> Result<bool, _3DPathError> {
         let goal = ground(&towards);
         let mut misses = 0;
-        self.every_tick(|s| {
+        self.every_tick(&ctx, |s| {
             match s.sim.select_arc(&s.planner, &s.dtm, &s.estimate, &goal) {
                 Ok(arc) => {
                     misses = 0;
@@ -307,10 +312,10 @@ impl FunctionalLayer {
 }
 
 impl _2DMapActions for FunctionalLayer {
-    async fn merge_depth_segments(&self, _ctx: _2DMapContext) -> Result<bool, _2DMapError> {
+    async fn merge_depth_segments(&self, ctx: _2DMapContext) -> Result<bool, _2DMapError> {
         let mut seen = 0;
         let mut felt = self.contacts_so_far();
-        self.every_tick(|s| {
+        self.every_tick(&ctx, |s| {
             merge_new_contacts(s, &mut felt);
             if let Some(patch) = new_depth(s, &mut seen)
                 && !s.bench_on_target
@@ -322,10 +327,10 @@ impl _2DMapActions for FunctionalLayer {
         .await
     }
 
-    async fn merge_scan_segments(&self, _ctx: _2DMapContext) -> Result<bool, _2DMapError> {
+    async fn merge_scan_segments(&self, ctx: _2DMapContext) -> Result<bool, _2DMapError> {
         let mut seen = 0;
         let mut felt = self.contacts_so_far();
-        self.every_tick(|s| {
+        self.every_tick(&ctx, |s| {
             merge_new_contacts(s, &mut felt);
             if let Some(scan) = s.scan.as_ref().filter(|d| d.tick > seen) {
                 seen = scan.tick;
@@ -340,9 +345,9 @@ impl _2DMapActions for FunctionalLayer {
 
 impl _2DPathActions for FunctionalLayer {
     /// `Avoid`: a velocity command towards the goal over the segment map, every tick.
-    async fn avoid(&self, _ctx: _2DPathContext, towards: Point) -> Result<bool, _2DPathError> {
+    async fn avoid(&self, ctx: _2DPathContext, towards: Point) -> Result<bool, _2DPathError> {
         let goal = ground(&towards);
-        self.every_tick(|s| {
+        self.every_tick(&ctx, |s| {
             let command = s.avoid.command(&s.segments, &s.estimate, &goal);
             s.command = Some(Stamped {
                 tick: s.tick,
@@ -355,9 +360,9 @@ impl _2DPathActions for FunctionalLayer {
 }
 
 impl ControlActions for FunctionalLayer {
-    async fn follow_arcs(&self, _ctx: ControlContext) -> Result<bool, ControlError> {
+    async fn follow_arcs(&self, ctx: ControlContext) -> Result<bool, ControlError> {
         let mut applied = 0;
-        self.every_tick(|s| {
+        self.every_tick(&ctx, |s| {
             match s.arc.clone() {
                 Some(arc) if arc.tick > applied => {
                     applied = arc.tick;
@@ -373,8 +378,8 @@ impl ControlActions for FunctionalLayer {
         .await
     }
 
-    async fn follow_avoidance(&self, _ctx: ControlContext) -> Result<bool, ControlError> {
-        self.every_tick(|s| {
+    async fn follow_avoidance(&self, ctx: ControlContext) -> Result<bool, ControlError> {
+        self.every_tick(&ctx, |s| {
             match s.command {
                 Some(Stamped { tick, value }) if s.tick <= tick + COMMAND_LIFETIME => {
                     if s.sim.command_velocity(value).is_err() {
@@ -422,7 +427,7 @@ impl StereoActions for FunctionalLayer {
 
     /// Depth at every tick. Fixed exposure fails on the first unusable frame;
     /// `adaptive` exposure re-aims at every frame and fails only when it cannot keep up.
-    async fn acquire(&self, _ctx: StereoContext, adaptive: bool) -> Result<bool, StereoError> {
+    async fn acquire(&self, ctx: StereoContext, adaptive: bool) -> Result<bool, StereoError> {
         if !adaptive {
             let mut s = self.rover.lock();
             s.sim
@@ -430,7 +435,7 @@ impl StereoActions for FunctionalLayer {
                 .map_err(|_| StereoError::BenchStuck)?;
         }
         let mut unusable = 0;
-        self.every_tick(|s| {
+        self.every_tick(&ctx, |s| {
             if s.bench_on_target
                 && let Some(pan) = target_pan(s)
             {
@@ -460,9 +465,9 @@ impl StereoActions for FunctionalLayer {
     }
 
     /// Aims the exposure at the light of the moment over a few frames.
-    async fn expose(&self, _ctx: StereoContext) -> Result<f64, StereoError> {
+    async fn expose(&self, ctx: StereoContext) -> Result<f64, StereoError> {
         let mut attempts = 0;
-        self.every_tick(|s| match s.sim.stereo_acquire() {
+        self.every_tick(&ctx, |s| match s.sim.stereo_acquire() {
             Ok(_) => Some(Ok(s.sim.stereo().exposure())),
             Err(e) => {
                 attempts += 1;
@@ -502,6 +507,7 @@ impl Laser2DActions for FunctionalLayer {
         let (mut down_for, mut scanning) = (0, true);
         loop {
             self.rover.next_tick().await;
+            ctx.alive();
             let up = {
                 let mut s = self.rover.lock();
                 match s.sim.laser_scan() {
@@ -534,6 +540,7 @@ impl TargetPosActions for FunctionalLayer {
         let _tracking = Tracking::start(&self.tracking);
         loop {
             self.rover.next_tick().await;
+            ctx.alive();
             let estimate = {
                 let mut s = self.rover.lock();
                 match s.sim.detect_target() {
