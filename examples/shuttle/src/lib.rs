@@ -14,7 +14,9 @@
 //! over another agent's variable (the fork picks only in front of the slot), a
 //! negotiation (the fork needs the mast that the driving rail keeps stowed: the rail
 //! switches to holding still with the mast up) and a recovery matched by `failure ==
-//! rail::Obstacle` (on at walking pace).
+//! rail::Obstacle` (on at walking pace), and a driver that hangs, caught by the rail's
+//! stall limit because the drive says it is alive at every step (`ctx.alive()`), and
+//! recovered by `failure == roar::timeout`.
 
 pub mod mission;
 pub mod world;
@@ -62,8 +64,9 @@ impl Shuttle {
         tokio::time::sleep(Duration::from_secs_f64(TICK)).await;
     }
 
-    /// Drives the carriage to `to`, publishing where it is at every tick, then holds
-    /// it there until the call is cancelled.
+    /// Drives the carriage to `to`, publishing where it is at every tick and saying the
+    /// drive is alive (so that a controller that hangs is cancelled at the rail's
+    /// stall limit), then holds it there until the call is cancelled.
     async fn run_carriage(
         &self,
         ctx: &spec::RailContext,
@@ -74,14 +77,17 @@ impl Shuttle {
             Self::tick().await;
             let step = self.world().drive(to, speed);
             let at = match step {
-                Drive::Moving(at) | Drive::Arrived(at) | Drive::Blocked(at) => at,
+                Drive::Moving(at) | Drive::Arrived(at) | Drive::Blocked(at) | Drive::Hung(at) => at,
             };
             // A failed publication means the call is over (its recipe was released).
             let _ = ctx.set_position(at).await;
             match step {
-                Drive::Moving(_) => {}
+                Drive::Moving(_) => ctx.alive(),
+                // Holding still is not a loop that steps: nothing to watch.
                 Drive::Arrived(_) => return std::future::pending().await,
                 Drive::Blocked(_) => return Err(spec::RailError::Obstacle),
+                // The driver hung: silent from now on, as a real one would be.
+                Drive::Hung(_) => return std::future::pending().await,
             }
         }
     }

@@ -31,16 +31,26 @@ pub enum Scenario {
     /// The mast jams at 0.6 m: nothing can lift the tote, and the order fails with a
     /// failure tree down to `lift::Jammed`.
     JammedMast,
+    /// The carriage's controller hangs 1 m down the aisle: the drive falls silent, the
+    /// rail's stall limit cancels it with `roar::timeout`, and the rail restarts it at
+    /// walking pace (`failure == roar::timeout`).
+    HungController,
 }
 
 impl Scenario {
-    pub const ALL: [Scenario; 3] = [Scenario::Nominal, Scenario::Obstacle, Scenario::JammedMast];
+    pub const ALL: [Scenario; 4] = [
+        Scenario::Nominal,
+        Scenario::Obstacle,
+        Scenario::JammedMast,
+        Scenario::HungController,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             Scenario::Nominal => "nominal",
             Scenario::Obstacle => "obstacle",
             Scenario::JammedMast => "jammed-mast",
+            Scenario::HungController => "hung-controller",
         }
     }
 
@@ -53,6 +63,10 @@ impl Scenario {
             },
             Scenario::JammedMast => Faults {
                 mast_jams_above: Some(0.6),
+                ..Faults::default()
+            },
+            Scenario::HungController => Faults {
+                controller_hangs_at: Some(1.0),
                 ..Faults::default()
             },
         }

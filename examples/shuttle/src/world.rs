@@ -34,6 +34,9 @@ pub struct Faults {
     pub obstacle_at: Option<f64>,
     /// The mast jams above this height.
     pub mast_jams_above: Option<f64>,
+    /// The carriage's motor controller stops answering when the carriage passes this
+    /// position, once (a driver that hangs: nothing fails, nothing moves).
+    pub controller_hangs_at: Option<f64>,
 }
 
 /// The hardware's state.
@@ -57,6 +60,9 @@ pub enum Drive {
     Moving(f64),
     Arrived(f64),
     Blocked(f64),
+    /// The controller stopped answering: this step and every one after it until the
+    /// driver is restarted (a new call) do nothing.
+    Hung(f64),
 }
 
 /// Where a step of the mast left it.
@@ -99,6 +105,13 @@ impl Warehouse {
                 // Pushed aside at walking pace.
                 self.faults.obstacle_at = None;
             }
+        }
+        if let Some(at) = self.faults.controller_hangs_at
+            && (self.carriage - at) * (next - at) <= 0.0
+        {
+            self.faults.controller_hangs_at = None;
+            self.carriage = next;
+            return Drive::Hung(next);
         }
         self.carriage = next;
         if next == to {

@@ -79,3 +79,30 @@ async fn a_jammed_mast_fails_the_order_with_a_tree_down_to_the_jam() {
     );
     assert!(outcome.delivered.is_empty());
 }
+
+#[tokio::test(start_paused = true)]
+async fn a_drive_whose_controller_hangs_is_cancelled_at_the_stall_limit_and_restarted() {
+    let outcome = mission::run(Scenario::HungController).await;
+    assert_delivered(&outcome);
+    // The hung drive failed with a timeout (nothing else failed it), and the rail's
+    // recovery for a timeout drove on.
+    assert!(
+        outcome.timeline.contains("timeout"),
+        "the timeout is in the record:\n{}",
+        outcome.timeline
+    );
+    assert!(
+        outcome.timeline.contains("restart_drive"),
+        "the recovery recipe ran:\n{}",
+        outcome.timeline
+    );
+    // The hang costs the stall limit (5 s) and the rest of the way out at walking
+    // pace, not the order's time limit.
+    let nominal = mission::run(Scenario::Nominal).await;
+    let lost = outcome.elapsed - nominal.elapsed;
+    assert!(
+        (5.0..30.0).contains(&lost),
+        "{lost} s lost\n{}",
+        outcome.timeline
+    );
+}
