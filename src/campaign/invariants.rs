@@ -218,8 +218,21 @@ fn explained(cause: &Failure, at: f64, scenario: &Scenario, outcome: &MissionOut
         }
         // The spec's own end of a navigation leg (`specs/pos.roar`): no failure.
         FailureKind::PostConditionNotReached { .. } if cause.agent == "pos" => true,
-        FailureKind::Timeout
-        | FailureKind::PostConditionNotReached { .. }
+        // A timeout is a wait that lasted: a call that hung (cut by a `within` or by
+        // the agent's stall limit), or messages held up on the way.
+        FailureKind::Timeout => {
+            hit(&|k| matches!(k, FaultKind::ActionHang { .. }))
+                || started(&|k| matches!(k, FaultKind::MessagesDelayed { .. }))
+        }
+        // No recipe left because each constrains an agent the error context names as
+        // failing: that agent's own failure, earlier in the record, is the next link
+        // of the chain (and is itself checked, as every failure of the record is).
+        FailureKind::Unsatisfiable { reasons } if !failing_agents(reasons).is_empty() => {
+            failing_agents(reasons)
+                .iter()
+                .all(|agent| failed_before(&outcome.records, agent, at))
+        }
+        FailureKind::PostConditionNotReached { .. }
         | FailureKind::Unsatisfiable { .. }
         | FailureKind::Conflict { .. }
         | FailureKind::PlannerBudgetExhausted { .. }
@@ -228,6 +241,27 @@ fn explained(cause: &Failure, at: f64, scenario: &Scenario, outcome: &MissionOut
         | FailureKind::UnknownName { .. }
         | FailureKind::WrongType { .. } => false,
     }
+}
+
+/// The agents a "no recipe left" names as failing (the recipes rejected because they
+/// constrain one: `constrains failing agent stereo`).
+fn failing_agents(reasons: &[String]) -> Vec<&str> {
+    let mut agents: Vec<&str> = reasons
+        .iter()
+        .flat_map(|r| r.split("; "))
+        .filter_map(|r| r.split("constrains failing agent ").nth(1))
+        .map(|a| a.split([';', ' ', ',']).next().unwrap_or(a))
+        .collect();
+    agents.sort_unstable();
+    agents.dedup();
+    agents
+}
+
+/// Whether a failure of the record at or before `at` (simulated s, within a tick)
+/// has a node at `agent`.
+fn failed_before(records: &[Record], agent: &str, at: f64) -> bool {
+    failures(records)
+        .any(|(r, f)| seconds(r.at_us) <= at && f.nodes().iter().any(|n| n.agent == agent))
 }
 
 /// The errors the simulated world raises of itself, without a fault: the 3D planner
@@ -542,6 +576,70 @@ mod tests {
             vec![left]
         );
         assert_eq!(recipe_runs_left(&[chosen], &["nav"]), vec![]);
+    }
+
+    #[test]
+    fn no_recipe_left_for_a_failing_agent_is_explained_by_that_agents_earlier_failure() {
+        let scenario = crate::mission::scenario("reach").expect("a scenario");
+        let mut outcome = crate::mission::run_mission_blocking(&scenario, 1, &Default::default())
+            .expect("a runtime");
+        let no_recipe = Failure::new(
+            "2DMap",
+            FailureKind::Unsatisfiable {
+                reasons: vec![
+                    "no recipe left for task build_segments; segments_from_stereo: \
+                     constrains failing agent stereo"
+                        .into(),
+                ],
+            },
+        );
+        assert_eq!(
+            failing_agents(match &no_recipe.kind {
+                FailureKind::Unsatisfiable { reasons } => reasons,
+                _ => unreachable!(),
+            }),
+            vec!["stereo"]
+        );
+        // No failure of stereo in the record: nothing explains it.
+        assert!(!explained(&no_recipe, 20.0, &scenario, &outcome));
+        outcome.records = vec![record(
+            0,
+            10.0,
+            "stereo",
+            Event::RecipeEnded {
+                task: "stream".into(),
+                recipe: "acquire".into(),
+                failure: Some(Failure::new(
+                    "stereo",
+                    FailureKind::ActionError {
+                        error: "stereo::Overexposed".into(),
+                    },
+                )),
+            },
+        )];
+        assert!(explained(&no_recipe, 20.0, &scenario, &outcome));
+        assert!(
+            !explained(&no_recipe, 5.0, &scenario, &outcome),
+            "not before it"
+        );
+    }
+
+    #[test]
+    fn a_timeout_is_explained_by_a_call_that_hung_before_it() {
+        let scenario = crate::mission::scenario("reach").expect("a scenario");
+        let mut outcome = crate::mission::run_mission_blocking(&scenario, 1, &Default::default())
+            .expect("a runtime");
+        let timeout = Failure::new("control", FailureKind::Timeout);
+        assert!(!explained(&timeout, 20.0, &scenario, &outcome));
+        outcome.action_faults = vec![crate::mission::ActionFaultHit {
+            time: 10.0,
+            call: "control.follow_arcs()".into(),
+            kind: FaultKind::ActionHang {
+                agent: "control".into(),
+            },
+        }];
+        assert!(explained(&timeout, 20.0, &scenario, &outcome));
+        assert!(!explained(&timeout, 5.0, &scenario, &outcome));
     }
 
     #[test]
