@@ -250,3 +250,20 @@ fn delayed_and_duplicated_messages_reach_the_agent_and_the_mission_goes_on() {
     let report = campaign::run_case(0, false).expect("a runtime");
     assert!(report.violations.is_empty(), "{}", report_line(&report));
 }
+
+/// Found by the soak: travmap's messages delayed (0.28 s) when the mission ended: the
+/// release of its ensure on stereo was still in flight when the mission looked for
+/// what was left, and read as a leak; and a delay held each message after the one
+/// before instead of after its arrival (fixed: the runtime's forwarder delays each
+/// message from its arrival; the mission waits for the releases to land, up to
+/// `RELEASES_LAND`).
+#[test]
+fn seed_1864_a_release_still_on_a_slow_link_at_the_end_lands() {
+    keeps_every_invariant(1864);
+}
+
+/// The same with pos stopped at 18.7 s and travmap's messages held 0.47 s.
+#[test]
+fn seed_3726_a_release_on_a_slow_link_after_pos_stopped_lands() {
+    keeps_every_invariant(3726);
+}

@@ -74,26 +74,51 @@ impl Msg {
 }
 
 /// Moves `agent`'s messages from `from` to `to`, as `faults` says; ends when either
-/// side closes.
+/// side closes. A message delayed by `d` is delivered `d` after it arrived, or right
+/// after the message before it if that one is later (the order is kept): a latency,
+/// as a network's, not one message per `d` (messages arriving meanwhile wait in the
+/// queue, they are not held back one after the other).
 pub(crate) async fn forward(
     agent: std::sync::Arc<str>,
     mut from: mpsc::UnboundedReceiver<Msg>,
     to: mpsc::UnboundedSender<Msg>,
     mut faults: Box<dyn MessageFaults>,
 ) {
-    while let Some(msg) = from.recv().await {
-        let fault = faults.next(&agent, msg.kind());
-        if !fault.delay.is_zero() {
-            tokio::time::sleep(fault.delay).await;
-        }
-        let copy = fault.duplicate.then(|| msg.duplicate()).flatten();
-        if to.send(msg).is_err() {
-            return;
-        }
-        if let Some(copy) = copy
-            && to.send(copy).is_err()
-        {
-            return;
+    use tokio::time::Instant;
+    // Due time, the message, its copy when it is delivered twice.
+    let mut queue: std::collections::VecDeque<(Instant, Msg, Option<Msg>)> =
+        std::collections::VecDeque::new();
+    let deliver = |msg: Msg, copy: Option<Msg>| {
+        to.send(msg).is_ok() && copy.is_none_or(|c| to.send(c).is_ok())
+    };
+    loop {
+        let next_due = queue.front().map(|(due, ..)| *due);
+        tokio::select! {
+            biased;
+            () = tokio::time::sleep_until(next_due.unwrap_or_else(Instant::now)), if next_due.is_some() => {
+                let now = Instant::now();
+                while let Some((_, msg, copy)) = queue.pop_front_if(|(due, ..)| *due <= now) {
+                    if !deliver(msg, copy) {
+                        return;
+                    }
+                }
+            }
+            msg = from.recv() => {
+                let Some(msg) = msg else { return };
+                let fault = faults.next(&agent, msg.kind());
+                let copy = fault.duplicate.then(|| msg.duplicate()).flatten();
+                if fault.delay.is_zero() && queue.is_empty() {
+                    if !deliver(msg, copy) {
+                        return;
+                    }
+                    continue;
+                }
+                let due = queue
+                    .back()
+                    .map_or(Instant::now(), |(last, ..)| *last)
+                    .max(Instant::now() + fault.delay);
+                queue.push_back((due, msg, copy));
+            }
         }
     }
 }

@@ -76,3 +76,34 @@ async fn a_delayed_agent_answers_that_much_later() {
         "{fast:?} then {delayed:?}"
     );
 }
+
+/// A delay is a latency, not a rate: twenty reads sent at once to an agent whose
+/// messages are each held 100 ms are all answered about 100 ms later, not one every
+/// 100 ms (two seconds for the last).
+#[tokio::test(start_paused = true)]
+async fn messages_arriving_together_are_each_delayed_once_not_one_after_the_other() {
+    let system = std::sync::Arc::new(System::new(roar_runtime::Domain::new()));
+    let lamp = roar_runtime::AgentModel::new("lamp").controllable("on", false);
+    system
+        .spawn_with_message_faults(lamp, faults(Duration::from_millis(100), 0))
+        .expect("valid model");
+    let on = roar_runtime::VarRef::new("lamp", "on");
+    let start = tokio::time::Instant::now();
+    let mut reads = tokio::task::JoinSet::new();
+    for _ in 0..20 {
+        let (system, on) = (system.clone(), on.clone());
+        reads.spawn(async move { system.value(&on).await });
+    }
+    let values = reads.join_all().await;
+    assert_eq!(values.len(), 20);
+    assert!(
+        values
+            .iter()
+            .all(|v| *v == Some(roar_runtime::Value::Bool(false)))
+    );
+    let took = start.elapsed();
+    assert!(
+        (Duration::from_millis(100)..Duration::from_millis(150)).contains(&took),
+        "{took:?}"
+    );
+}

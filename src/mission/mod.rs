@@ -410,9 +410,17 @@ pub async fn operate(
         }
         _ => {}
     }
-    // Let the releases reach every agent, then look for what is left.
+    // Let the releases reach every agent, then look for what is left: a release may
+    // be in flight a while (a slow link), so what is still alive is looked at again
+    // at every tick, up to RELEASES_LAND; what is alive then has leaked.
     rover.next_tick().await;
     rover.next_tick().await;
+    for _ in 0..(RELEASES_LAND / TICK).round() as usize {
+        if system.live_constraints().await.is_empty() {
+            break;
+        }
+        rover.next_tick().await;
+    }
     outcome.leaked = system.live_constraints().await;
     world_task.abort();
 
@@ -508,6 +516,11 @@ async fn kill_agents(
         system.stop(agent);
     }
 }
+
+/// How long, simulated seconds, the releases of a mission's end may take to reach
+/// every agent before what is still alive counts as leaked: longer than any message
+/// delay a campaign injects, short against a mission.
+pub const RELEASES_LAND: f64 = 3.0;
 
 /// What the operator asks of `targetPos`.
 pub fn tracked_goal() -> Goal {
