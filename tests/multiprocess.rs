@@ -3,221 +3,20 @@
 //! process killed mid-mission is an *agent down* that ends the mission cleanly (the
 //! specs have no recipe for driving on rough ground without 3DPath).
 //!
-//! Every child is killed when its guard drops, and every wait is bounded, so a failing
-//! test never leaves processes behind nor hangs. Ports are taken free from the OS and
-//! multicast scouting is off: nothing leaves loopback.
+//! The processes are `tests/common/processes.rs`'s: every child is killed when its guard
+//! drops, every wait is bounded, and nothing leaves loopback.
 #![cfg(feature = "zenoh")]
 
-use std::io::{BufRead, BufReader};
-use std::net::TcpListener;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::mpsc;
-use std::time::{Duration, Instant};
+mod common;
 
-use roar_runtime::record::{Event, Record};
+use std::process::ExitStatus;
+use std::time::Duration;
+
+use common::processes::Mission;
+use roar_runtime::record::Event;
 
 /// How long one whole mission may take, real time.
 const MISSION_DEADLINE: Duration = Duration::from_secs(60);
-
-/// A child process, killed when dropped; its stderr lines arrive on `lines`.
-struct Rover {
-    name: &'static str,
-    child: Child,
-    lines: mpsc::Receiver<String>,
-    stderr: Vec<String>,
-}
-
-impl Rover {
-    fn start(name: &'static str, args: &[String]) -> Rover {
-        let mut child = match Command::new(env!("CARGO_BIN_EXE_roar-rover"))
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-        {
-            Ok(child) => child,
-            Err(e) => panic!("{name}: the roar-rover binary runs: {e}"),
-        };
-        let (tx, lines) = mpsc::channel();
-        if let Some(stderr) = child.stderr.take() {
-            std::thread::spawn(move || {
-                for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-                    if tx.send(line).is_err() {
-                        break;
-                    }
-                }
-            });
-        }
-        Rover {
-            name,
-            child,
-            lines,
-            stderr: Vec::new(),
-        }
-    }
-
-    fn drain(&mut self) {
-        self.stderr.extend(self.lines.try_iter());
-    }
-
-    /// Waits until a stderr line satisfies `pred`, at most `limit`.
-    fn wait_line(&mut self, limit: Duration, pred: impl Fn(&str) -> bool) -> bool {
-        let deadline = Instant::now() + limit;
-        while Instant::now() < deadline {
-            match self.lines.recv_timeout(Duration::from_millis(100)) {
-                Ok(line) => {
-                    let hit = pred(&line);
-                    self.stderr.push(line);
-                    if hit {
-                        return true;
-                    }
-                }
-                Err(mpsc::RecvTimeoutError::Timeout) => {}
-                Err(mpsc::RecvTimeoutError::Disconnected) => return false,
-            }
-        }
-        false
-    }
-
-    /// Its exit status within `limit`, or `None` (it is then killed on drop).
-    fn wait_exit(&mut self, limit: Duration) -> Option<ExitStatus> {
-        let deadline = Instant::now() + limit;
-        while Instant::now() < deadline {
-            if let Ok(Some(status)) = self.child.try_wait() {
-                self.drain();
-                return Some(status);
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        None
-    }
-
-    fn stdout(&mut self) -> String {
-        let mut out = String::new();
-        if let Some(mut stdout) = self.child.stdout.take() {
-            let _ = std::io::Read::read_to_string(&mut stdout, &mut out);
-        }
-        out
-    }
-
-    fn log(&mut self) -> String {
-        self.drain();
-        format!("--- {} stderr ---\n{}", self.name, self.stderr.join("\n"))
-    }
-}
-
-impl Drop for Rover {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn free_port() -> u16 {
-    match TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()) {
-        Ok(addr) => addr.port(),
-        Err(e) => panic!("a free loopback port: {e}"),
-    }
-}
-
-fn endpoint(port: u16) -> String {
-    format!("tcp/127.0.0.1:{port}")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join("multiprocess")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    if let Err(e) = std::fs::create_dir_all(&dir) {
-        panic!("cannot create {}: {e}", dir.display());
-    }
-    dir
-}
-
-fn records(path: &Path) -> Vec<Record> {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
-    text.lines()
-        .filter_map(|l| serde_json::from_str(l).ok())
-        .collect()
-}
-
-/// Three processes of one mission: the robot's with `robot_agents`, then one per
-/// group of `others`, each listening on its own port and connecting to the earlier
-/// ones (a full mesh of peers).
-struct Mission {
-    robot: Rover,
-    others: Vec<Rover>,
-    dir: PathBuf,
-}
-
-impl Mission {
-    fn start(
-        test: &str,
-        scenario: &str,
-        robot_agents: &str,
-        others: &[(&'static str, &str)],
-    ) -> Mission {
-        let dir = scratch(test);
-        let system = format!("{test}-{}", std::process::id());
-        let mut listening: Vec<String> = Vec::new();
-        let mut start = |name: &'static str, agents: &str, robot: bool| {
-            let listen = endpoint(free_port());
-            let mut args: Vec<String> = [
-                "--transport",
-                "zenoh",
-                "--scenario",
-                scenario,
-                "--system",
-                &system,
-                "--agents",
-                agents,
-                "--listen",
-                &listen,
-                "--time-scale",
-                "10",
-                "--wait-agents",
-                "20",
-            ]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-            for peer in &listening {
-                args.extend(["--connect".to_string(), peer.clone()]);
-            }
-            args.extend([
-                "--trace".to_string(),
-                dir.join(format!("{name}.jsonl")).display().to_string(),
-            ]);
-            if robot {
-                args.extend([
-                    "--robot".to_string(),
-                    "--report".to_string(),
-                    dir.join("report.svg").display().to_string(),
-                ]);
-            }
-            listening.push(listen);
-            Rover::start(name, &args)
-        };
-        let robot = start("robot", robot_agents, true);
-        let others = others
-            .iter()
-            .map(|(name, agents)| start(name, agents, false))
-            .collect();
-        Mission { robot, others, dir }
-    }
-
-    fn logs(&mut self) -> String {
-        let mut out = self.robot.log();
-        for o in &mut self.others {
-            out.push('\n');
-            out.push_str(&o.log());
-        }
-        out
-    }
-}
 
 #[test]
 fn stereo_failure_across_three_processes_ends_as_in_one() {
@@ -267,7 +66,7 @@ fn stereo_failure_across_three_processes_ends_as_in_one() {
 
     // pos (robot process) sends 2DMap its constraint with stereo in the error context;
     // 2DMap (maps process) says why it did not take stereo.
-    let robot = records(&m.dir.join("robot.jsonl"));
+    let robot = m.records("robot");
     let avoid = robot.iter().find_map(|r| match &r.event {
         Event::ConstraintSent { to, avoid, .. } if to == "2DMap" && !avoid.is_empty() => {
             Some(avoid.clone())
@@ -289,7 +88,7 @@ fn stereo_failure_across_three_processes_ends_as_in_one() {
             .is_some_and(|c| c.contains("stereo::Overexposed")),
         "{cause:?}"
     );
-    let maps = records(&m.dir.join("maps.jsonl"));
+    let maps = m.records("maps");
     let on_laser = maps.iter().find(|r| {
         matches!(&r.event, Event::RecipeChosen { recipe, .. }
             if r.agent == "2DMap" && recipe == "segments_from_laser")
@@ -340,7 +139,7 @@ fn a_process_killed_mid_mission_is_an_agent_down_and_the_mission_ends_cleanly() 
         "the maps process ends with the mission\n{logs}"
     );
     // What depended on 3DPath learnt it is down.
-    let robot = records(&m.dir.join("robot.jsonl"));
+    let robot = m.records("robot");
     let down = robot.iter().any(|r| match &r.event {
         Event::RecipeEnded {
             failure: Some(f), ..

@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use super::END_MARGIN;
 use crate::agents::TICK;
-use crate::mission::{INJECTED_PANIC, MissionOutcome, Scenario};
+use crate::mission::{ActionFaultHit, INJECTED_PANIC, MissionOutcome, Scenario};
 use crate::sim::FaultKind;
 
 /// How long a holding ensure may be contradicted by its variable before its agent must
@@ -74,9 +74,11 @@ pub fn invariants(
                 .collect(),
         ));
     }
-    out.extend(recipe_runs_left(&outcome.records, &killed(scenario)));
-    out.extend(unexplained(scenario, outcome));
-    out.extend(contradictions(&outcome.records));
+    out.extend(record_invariants(
+        scenario,
+        &outcome.records,
+        &outcome.action_faults,
+    ));
     if let Some(replay) = replay {
         let first = outcome.trace_json_lines();
         let again = replay.map(MissionOutcome::trace_json_lines);
@@ -97,6 +99,22 @@ pub fn invariants(
             out.push(Violation::NotReplayed { first_difference });
         }
     }
+    out
+}
+
+/// The invariants of one record of a run of `scenario` on its own: no recipe run left,
+/// every failure explained by the scenario's faults or the action faults that hit
+/// (`action_faults`), no holding ensure contradicted. [`invariants`] checks them on a
+/// mission's record; a mission over several processes checks them on the record of
+/// each process that survived (`tests/multiprocess_campaign.rs`).
+pub fn record_invariants(
+    scenario: &Scenario,
+    records: &[Record],
+    action_faults: &[ActionFaultHit],
+) -> Vec<Violation> {
+    let mut out = recipe_runs_left(records, &killed(scenario));
+    out.extend(unexplained(scenario, records, action_faults));
+    out.extend(contradictions(records));
     out
 }
 
@@ -143,9 +161,13 @@ fn recipe_runs_left(records: &[Record], killed: &[&str]) -> Vec<Violation> {
 }
 
 /// Every root cause of every failure in the record that no fault explains.
-fn unexplained(scenario: &Scenario, outcome: &MissionOutcome) -> Vec<Violation> {
+fn unexplained(
+    scenario: &Scenario,
+    records: &[Record],
+    action_faults: &[ActionFaultHit],
+) -> Vec<Violation> {
     let mut out: Vec<Violation> = Vec::new();
-    for (r, failure) in failures(&outcome.records) {
+    for (r, failure) in failures(records) {
         let at = seconds(r.at_us);
         let id = match &r.event {
             Event::Transition { id, .. } => Some(*id),
@@ -154,12 +176,11 @@ fn unexplained(scenario: &Scenario, outcome: &MissionOutcome) -> Vec<Violation> 
         for cause in failure.root_causes() {
             let negotiated = match &cause.kind {
                 FailureKind::Conflict { with, .. } => {
-                    negotiated(&outcome.records, *with)
-                        || id.is_some_and(|id| negotiated(&outcome.records, id))
+                    negotiated(records, *with) || id.is_some_and(|id| negotiated(records, id))
                 }
                 _ => false,
             };
-            if !(negotiated || explained(cause, at, scenario, outcome)) {
+            if !(negotiated || explained(cause, at, scenario, action_faults)) {
                 let v = Violation::Unexplained {
                     at,
                     agent: cause.agent.clone(),
@@ -184,7 +205,12 @@ fn negotiated(records: &[Record], id: ConstraintId) -> bool {
 }
 
 /// Whether a fault of the mission explains root cause `cause`, met at `at`.
-fn explained(cause: &Failure, at: f64, scenario: &Scenario, outcome: &MissionOutcome) -> bool {
+fn explained(
+    cause: &Failure,
+    at: f64,
+    scenario: &Scenario,
+    action_faults: &[ActionFaultHit],
+) -> bool {
     // The simulator's time and the recorder's stamps are both on tokio's clock, but the
     // simulator's sums ticks of 0.1 s: they agree within a tick.
     let at = at + TICK;
@@ -192,10 +218,7 @@ fn explained(cause: &Failure, at: f64, scenario: &Scenario, outcome: &MissionOut
         scenario.faults.iter().any(|f| f.at <= at && pred(&f.kind))
     };
     let hit = |pred: &dyn Fn(&FaultKind) -> bool| {
-        outcome
-            .action_faults
-            .iter()
-            .any(|h| h.time <= at && pred(&h.kind))
+        action_faults.iter().any(|h| h.time <= at && pred(&h.kind))
     };
     // Something went wrong before: what the runtime names without a cause of its own
     // (a timeout, a plan that no longer exists) follows from it.
@@ -545,31 +568,27 @@ mod tests {
     #[test]
     fn an_error_is_explained_by_its_injected_fault_or_the_world_fault_raising_it() {
         let scenario = crate::mission::scenario("stereo-failure").expect("a scenario");
-        let outcome = crate::mission::run_mission_blocking(
-            &crate::mission::scenario("reach").expect("a scenario"),
-            1,
-            &Default::default(),
-        )
-        .expect("a runtime");
+        // No action fault hit a call.
+        let hits = &[];
         let error = |e: &str| Failure::new("stereo", FailureKind::ActionError { error: e.into() });
         // The scenario blinds the bench at 30 s.
         assert!(!explained(
             &error("stereo::Overexposed"),
             10.0,
             &scenario,
-            &outcome
+            hits
         ));
         assert!(explained(
             &error("stereo::Overexposed"),
             31.0,
             &scenario,
-            &outcome
+            hits
         ));
         assert!(!explained(
             &error("stereo::Bench_stuck"),
             31.0,
             &scenario,
-            &outcome
+            hits
         ));
         let down = Failure::new(
             "pos",
@@ -577,6 +596,6 @@ mod tests {
                 agent: "nav".into(),
             },
         );
-        assert!(!explained(&down, 31.0, &scenario, &outcome));
+        assert!(!explained(&down, 31.0, &scenario, hits));
     }
 }

@@ -25,7 +25,9 @@ use crate::sim::faults::BLINDING_GLARE;
 use crate::sim::random::{self, Stream, uniform};
 use crate::sim::{Fault, FaultKind};
 
-pub use invariants::{Violation, WORLD_ERRORS, equality_ensures_held, invariants, world_failures};
+pub use invariants::{
+    Violation, WORLD_ERRORS, equality_ensures_held, invariants, record_invariants, world_failures,
+};
 
 /// The spec errors of every agent with actions (`errors = {...}` in `specs/`): what an
 /// injected action error may be. `tests/fault_campaign.rs` checks each against the

@@ -19,6 +19,9 @@ pub enum Stream {
     Target = 5,
     /// The faults a campaign draws (`crate::campaign`), apart from the world's.
     Faults = 6,
+    /// The process faults and the split of the agents over processes that the
+    /// multi-process campaign draws (`tests/multiprocess_campaign.rs`).
+    Processes = 7,
 }
 
 /// The generator of `stream` for `seed`.
