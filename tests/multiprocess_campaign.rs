@@ -433,9 +433,9 @@ fn verdict(
     (ending, violations)
 }
 
-/// Runs case `seed` and checks it.
+/// Runs case `seed` and checks it; prints the processes' output when it broke one.
 fn run(seed: u64) -> MissionReport {
-    let began_wall = Instant::now();
+    let began = Instant::now();
     let case = case(seed);
     let others: Vec<(&'static str, String)> = (1..PROCESSES)
         .map(|p| (NAMES[p], case.groups[p].join(",")))
@@ -449,13 +449,24 @@ fn run(seed: u64) -> MissionReport {
         &others,
     );
     let mut report = MissionReport {
-        case: case.clone(),
+        case,
         injected: Vec::new(),
         ending: None,
         violations: Vec::new(),
         after_drop: Vec::new(),
         wall: Duration::ZERO,
     };
+    let stdout = fly(&mut mission, &mut report);
+    if !report.violations.is_empty() {
+        eprintln!("--- robot stdout ---\n{stdout}\n{}", mission.logs());
+    }
+    report.wall = began.elapsed();
+    report
+}
+
+/// Flies `report`'s case on `mission` and checks it into `report`; the robot's stdout.
+fn fly(mission: &mut Mission, report: &mut MissionReport) -> String {
+    let case = report.case.clone();
     let mut t0 = None;
     mission.robot.wait_line(STARTUP_LIMIT, |l| {
         if let Some(t) = progress_time(l) {
@@ -465,11 +476,10 @@ fn run(seed: u64) -> MissionReport {
     });
     let Some(t0) = t0 else {
         report.violations.push(ProcessViolation::NeverStarted);
-        report.wall = began_wall.elapsed();
-        return report;
+        return String::new();
     };
     let began = Instant::now();
-    report.injected = inject(&case, &mut mission, began, t0);
+    report.injected = inject(&case, mission, began, t0);
 
     let robot_limit =
         Duration::from_secs_f64((case.scenario.time_limit + END_MARGIN - t0) / TIME_SCALE)
@@ -479,8 +489,7 @@ fn run(seed: u64) -> MissionReport {
         .wait_exit(robot_limit.saturating_sub(began.elapsed()));
     let Some(status) = status else {
         report.violations.push(ProcessViolation::RobotDidNotEnd);
-        report.wall = began_wall.elapsed();
-        return report;
+        return String::new();
     };
     let stdout = mission.robot.stdout();
     let (ending, violations) = verdict(&case, &report.injected, status.code(), &stdout);
@@ -549,11 +558,7 @@ fn run(seed: u64) -> MissionReport {
                 violation,
             }));
     }
-    if !report.violations.is_empty() {
-        eprintln!("{}\n{}", stdout, mission.logs());
-    }
-    report.wall = began_wall.elapsed();
-    report
+    stdout
 }
 
 fn report_line(r: &MissionReport) -> String {
