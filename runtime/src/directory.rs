@@ -32,6 +32,9 @@ pub(crate) trait RemoteAgents: Send + Sync {
     fn inbox(&self, agent: &str) -> Option<Inbox>;
     /// The proxies of every remote agent alive, sorted by name.
     fn inboxes(&self) -> Vec<Inbox>;
+    /// Whether a remote agent of that name is alive or was: one whose process went
+    /// away still names an agent, as a stopped local one does ([`Directory::remove`]).
+    fn existed(&self, agent: &str) -> bool;
     /// A local agent was spawned after connecting: make it reachable.
     fn spawned(&self, inbox: &Inbox);
     /// The system is gone: leave the distributed system, end every task of the link.
@@ -196,14 +199,14 @@ impl Directory {
     }
 }
 
-/// A local agent's variables are known; a remote one only exists.
+/// A local agent's variables are known; a remote one only exists (or existed).
 impl Names for Directory {
     fn schemas(&self) -> Arc<Schemas> {
         self.schemas().clone()
     }
 
     fn exists_elsewhere(&self, name: &str) -> bool {
-        self.remote().and_then(|r| r.inbox(name)).is_some()
+        self.remote().is_some_and(|r| r.existed(name))
     }
 
     fn agents(&self) -> Vec<Arc<str>> {

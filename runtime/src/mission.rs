@@ -44,9 +44,18 @@ pub(crate) fn constrain(
     // A misspelt name is refused before anything is sent or recorded.
     schema::check(&goal, directory, &directory.domain)
         .map_err(|kind| Failure::new(MISSION, kind).on(id, &*goal_text))?;
-    let inbox = directory
-        .inbox(&target)
-        .ok_or_else(|| unsatisfiable(format!("no agent `{target}`")))?;
+    // The goal checked: its target exists or existed (docs/DESIGN.md, §6), so without
+    // an inbox it is down.
+    let down = || {
+        Failure::new(
+            MISSION,
+            FailureKind::AgentDown {
+                agent: target.to_string(),
+            },
+        )
+        .on(id, &*goal_text)
+    };
+    let inbox = directory.inbox(&target).ok_or_else(down)?;
     let mission: Arc<str> = MISSION.into();
     let (from, rx) = Inbox::open(AgentName::from(mission.clone()));
     directory.recorder.record_sent(
@@ -71,7 +80,7 @@ pub(crate) fn constrain(
     };
     let target_inbox = inbox.clone();
     if !inbox.send(Msg::Constrain(request)) {
-        return Err(unsatisfiable(format!("agent `{target}` is down")));
+        return Err(down());
     }
     Ok(MissionConstraint {
         id,

@@ -144,11 +144,67 @@ async fn the_missions_make_on_an_agent_whose_process_leaves_fails_with_agent_dow
     b.link.close().await;
     // The target is gone: no update ever comes, the mission's wait ends.
     assert_eq!(within("down", working.next_update()).await, None);
+    // slow existed: a new goal on it fails with agent down, as on a stopped local
+    // agent, not as a misspelt name (docs/DESIGN.md, §6).
     let err = within("make", a.system.make(is_true("slow", "done")))
         .await
         .expect_err("nobody runs slow any more");
     assert!(
-        matches!(&err.kind, FailureKind::UnknownName { name, .. } if name == "slow"),
+        matches!(&err.kind, FailureKind::AgentDown { agent } if agent == "slow"),
         "{err}"
     );
+}
+
+/// Found by the multi-process campaign (the rover's `tests/multiprocess_campaign.rs`,
+/// seeds 4, 12, 20, 36: nav's process stopped past the lease, then pos asked nav for a
+/// path): a constraint on a remote agent whose process had gone *before* it was made
+/// was refused as naming an *unknown agent*, a mistake of the goal no recipe recovers
+/// from, instead of failing with *agent down*, as on a stopped local agent. A remote
+/// agent seen once still names an agent: pos recovers through near.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_constraint_on_an_agent_whose_process_left_before_fails_with_agent_down() {
+    let (a, b) = pair("gone-before", vec![pos(), map("near")], vec![map("far")]).await;
+    b.link.close().await;
+    eventually("a sees far go", async || {
+        a.system.make(is_true("far", "fresh")).await.is_err()
+    })
+    .await;
+    let mut navigating = a
+        .system
+        .constrain(
+            roar_runtime::ConstraintKind::Ensure,
+            is_true("pos", "moving"),
+        )
+        .expect("sent");
+    assert_eq!(
+        within("holding", navigating.next_update()).await,
+        Some(Update::Holding),
+        "{}",
+        log(&a.system)
+    );
+    assert_eq!(
+        chosen(&a.system),
+        pairs(&[("pos", "via_far"), ("pos", "via_near")])
+    );
+    let via_far = a
+        .system
+        .recorder()
+        .records()
+        .into_iter()
+        .find_map(|r| match r.event {
+            Event::RecipeEnded {
+                recipe,
+                failure: Some(f),
+                ..
+            } if recipe == "via_far" => Some(f.to_string()),
+            _ => None,
+        });
+    assert!(
+        via_far
+            .as_deref()
+            .is_some_and(|f| f.ends_with("caused by: far: agent `far` is down")),
+        "{via_far:?}"
+    );
+    within("release", navigating.release()).await;
+    assert_no_leak(&a.system).await;
 }

@@ -129,6 +129,10 @@ struct Node {
     next_corr: AtomicU64,
     /// Remote agents whose liveliness token is up.
     alive: watch::Sender<BTreeSet<Arc<str>>>,
+    /// Remote agents whose token was ever up: one that went away (its process crashed,
+    /// or its link dropped past the lease) still names an agent, so a constraint on it
+    /// fails with *agent down*, not as a misspelt *unknown agent* (docs/DESIGN.md, §6).
+    seen: Mutex<BTreeSet<Arc<str>>>,
     /// Set once the link closes: tasks waiting on local agents end.
     closing: watch::Sender<bool>,
     /// Set once the link has closed its session, or started to.
@@ -186,6 +190,7 @@ impl LinkInner {
             counters: WireCounters::default(),
             next_corr: AtomicU64::new(0),
             alive: watch::Sender::new(BTreeSet::new()),
+            seen: Mutex::default(),
             closing: watch::Sender::new(false),
             session_closed: AtomicBool::new(false),
             state: Mutex::default(),
@@ -288,6 +293,13 @@ impl RemoteAgents for Node {
     fn inboxes(&self) -> Vec<Inbox> {
         let alive: Vec<Arc<str>> = self.alive.borrow().iter().cloned().collect();
         alive.into_iter().filter_map(|a| self.inbox(&a)).collect()
+    }
+
+    fn existed(&self, agent: &str) -> bool {
+        let seen = (self.seen.lock())
+            .unwrap_or_else(PoisonError::into_inner)
+            .contains(agent);
+        seen || self.inbox(agent).is_some()
     }
 
     fn spawned(&self, inbox: &Inbox) {
@@ -869,6 +881,9 @@ impl Node {
         match sample.kind() {
             SampleKind::Put => {
                 tracing::debug!(target: "roar::transport", %agent, "agent up");
+                (self.seen.lock())
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .insert(agent.clone());
                 self.alive.send_modify(|a| {
                     a.insert(agent);
                 });
