@@ -13,11 +13,12 @@ mod support;
 mod zenoh_support;
 
 use std::sync::{Arc, Mutex, PoisonError};
+use std::time::Duration;
 
 use roar_runtime::action::CallState;
 use roar_runtime::expr::build::*;
 use roar_runtime::remote::{ActionCall, ActionFailure, ActionForwarder};
-use roar_runtime::transport::{LinkForwarder, ServedActions};
+use roar_runtime::transport::{LinkForwarder, SERVER_PATIENCE, ServedActions};
 use roar_runtime::{
     ActionContext, AgentModel, Domain, Link, MissionConstraint, RecipeContext, RecipeDecl, System,
     TaskDecl, Value, VarRef, ZenohConfig, recipe,
@@ -413,4 +414,32 @@ async fn a_server_that_goes_away_fails_the_call_in_bounded_time() {
             .contains("no process serves the actions of `lamp`"),
         "{failure}"
     );
+}
+
+/// Found by the rover's multi-process campaign (`tests/multiprocess_campaign.rs`, seed
+/// 36: a process whose link dropped found the robot gone, and control's `end` block
+/// called `halt()`): a call waiting for a server went on waiting the whole
+/// [`SERVER_PATIENCE`] after its link closed, so the recipe run outlived its process's
+/// last record. A closing link ends it at once.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_call_waiting_for_a_server_ends_when_its_link_closes() {
+    let sides = sides(&format!("actions-closing-{}", std::process::id())).await;
+    let forwarder = within("a forwarder", sides.caller_link.forward_actions())
+        .await
+        .expect("forwarding");
+    let (ctx, _call) = ActionContext::relayed("nobody", None, [], |_, _| {});
+    let waiting = tokio::spawn(async move {
+        let call = ActionCall::new("nobody", "work", Vec::new());
+        forwarder.call(call, ctx).await
+    });
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    assert!(!waiting.is_finished(), "nobody serves `nobody` yet");
+    within("close", sides.caller_link.close()).await;
+    let ended = tokio::time::timeout(SERVER_PATIENCE / 5, waiting).await;
+    match ended {
+        Ok(Ok(Err(ActionFailure::Transport(reason)))) => {
+            assert!(reason.contains("closed"), "{reason}")
+        }
+        other => panic!("the call ends with the link, as a transport failure: {other:?}"),
+    }
 }

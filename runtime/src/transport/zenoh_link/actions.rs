@@ -19,7 +19,7 @@
 //!   `alive/serve/<agent>` and `alive/caller/<node>` are the liveliness tokens of
 //!   both sides.
 //! - **Nothing waits for ever.** A call waits at most [`SERVER_PATIENCE`] for a server
-//!   of its agent to be seen; when the server's token goes away (its process stopped
+//!   of its agent to be seen, and not at all once the link is closing; when the server's token goes away (its process stopped
 //!   serving, closed, or crashed: Zenoh's lease), every pending call for that agent
 //!   ends with a `Transport` failure, as when the link closes. When the caller's token
 //!   goes away, the server aborts its calls.
@@ -541,10 +541,19 @@ impl ActionForwarder for LinkForwarder {
         let closed = || ActionFailure::Transport("the link is closed".into());
         let node = caller.node.upgrade().ok_or_else(closed)?;
         let agent = call.agent.clone();
-        // Right after start-up the server's token may not have reached this process.
+        // Right after start-up the server's token may not have reached this process;
+        // once the link closes no server can be seen (the process is leaving: its
+        // recipes' `end` blocks must not wait for a server that went away).
+        let mut closing = node.closing.subscribe();
         let mut served = caller.servers.subscribe();
-        let seen = tokio::time::timeout(SERVER_PATIENCE, served.wait_for(|s| s.contains(&agent)));
-        if !matches!(seen.await, Ok(Ok(_))) {
+        let seen = tokio::select! {
+            biased;
+            _ = closing.wait_for(|c| *c) => return Err(closed()),
+            seen = tokio::time::timeout(SERVER_PATIENCE, served.wait_for(|s| s.contains(&agent))) => {
+                matches!(seen, Ok(Ok(_)))
+            }
+        };
+        if !seen {
             return Err(ActionFailure::Transport(format!(
                 "no process serves the actions of `{agent}`"
             )));
@@ -588,7 +597,6 @@ impl ActionForwarder for LinkForwarder {
             )));
         }
         relay_pauses(&node, &key, id, &ctx);
-        let mut closing = node.closing.subscribe();
         drop(node);
         loop {
             let reply = tokio::select! {
