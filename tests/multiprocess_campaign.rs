@@ -420,10 +420,11 @@ fn verdict(
         }));
     }
     if let (Some(Ending::Failed), Some(tree)) = (ending, tree) {
-        let faulted = injected.iter().flat_map(|f| &case.groups[f.process]);
-        let names_down = faulted
-            .clone()
-            .any(|a| tree.contains(&format!("agent `{a}` is down")));
+        let mut faulted = injected.iter().flat_map(|f| &case.groups[f.process]);
+        // The runtime's *agent down*, or the operator's own word for it (`pos is down`).
+        let names_down = faulted.any(|a| {
+            tree.contains(&format!("agent `{a}` is down")) || tree.contains(&format!("{a} is down"))
+        });
         // The scenario's own faults are checked against the record: each failure
         // explained by one (`record_invariants`).
         if !(names_down || !case.scenario.faults.is_empty()) {
@@ -504,7 +505,7 @@ fn fly(mission: &mut Mission, report: &mut MissionReport) -> String {
             .any(|f| f.process == p && matches!(f.kind, ProcessFaultKind::LinkDropped { .. }))
     };
     let others_until = Instant::now() + OTHERS_END_LIMIT;
-    let mut records: Vec<(usize, Vec<Record>)> = vec![(0, mission.records(NAMES[0]))];
+    let mut records: Vec<(usize, Option<Vec<Record>>)> = vec![(0, mission.trace(NAMES[0]))];
     for p in 1..PROCESSES {
         if killed(p) {
             continue;
@@ -515,7 +516,7 @@ fn fly(mission: &mut Mission, report: &mut MissionReport) -> String {
                 .violations
                 .push(ProcessViolation::LeftRunning(NAMES[p])),
             Some(status) if matches!(status.code(), Some(0 | 1)) => {
-                records.push((p, mission.records(NAMES[p])));
+                records.push((p, mission.trace(NAMES[p])));
             }
             Some(status) => report.violations.push(ProcessViolation::Crashed {
                 process: NAMES[p],
@@ -536,10 +537,10 @@ fn fly(mission: &mut Mission, report: &mut MissionReport) -> String {
     }
     let on_mission_clock = explaining(&case, &report.injected);
     for (p, records) in &records {
-        if records.is_empty() {
+        let Some(records) = records else {
             report.violations.push(ProcessViolation::NoTrace(NAMES[*p]));
             continue;
-        }
+        };
         let scenario = if dropped(*p) {
             explaining_dropped(&case, *p)
         } else {

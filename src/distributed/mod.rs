@@ -259,6 +259,16 @@ pub async fn serve_agents(
     }
     let until = until_ended(&forwarder).await;
     let ended_at = Instant::now();
+    // The robot gone, nothing serves this process's actions any more: the link closed
+    // first, the calls of its recipes' `end` blocks end at once instead of waiting for
+    // a server, and its recipe runs end before its record is taken.
+    let open = match until {
+        ServedUntil::RobotGone => {
+            link.close().await;
+            None
+        }
+        ServedUntil::MissionEnded(_) => Some(link),
+    };
     tokio::time::sleep(LINGER).await;
     let mut records = system.recorder().records();
     if let ServedUntil::MissionEnded(ended) = &until {
@@ -266,7 +276,9 @@ pub async fn serve_agents(
         let late = began.saturating_duration_since(recorder_started);
         mission::to_simulated_time(&mut records, late, plan.time_scale);
     }
-    link.close().await;
+    if let Some(link) = open {
+        link.close().await;
+    }
     drop(system);
     Ok((until, records))
 }

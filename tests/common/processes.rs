@@ -162,12 +162,14 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// The records of a `--trace` file (none when it was not written).
-pub fn records(path: &Path) -> Vec<Record> {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
-    text.lines()
-        .filter_map(|l| serde_json::from_str(l).ok())
-        .collect()
+/// The records of a `--trace` file; `None` when it was not written.
+pub fn trace(path: &Path) -> Option<Vec<Record>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    Some(
+        text.lines()
+            .filter_map(|l| serde_json::from_str(l).ok())
+            .collect(),
+    )
 }
 
 /// The processes of one mission: the robot's with its agents, then one per group of
@@ -249,9 +251,14 @@ impl Mission {
         Mission { robot, others, dir }
     }
 
-    /// The trace of process `name`.
+    /// The trace of process `name`; `None` when it wrote none.
+    pub fn trace(&self, name: &str) -> Option<Vec<Record>> {
+        trace(&self.dir.join(format!("{name}.jsonl")))
+    }
+
+    /// The records of process `name` (none when it wrote no trace).
     pub fn records(&self, name: &str) -> Vec<Record> {
-        records(&self.dir.join(format!("{name}.jsonl")))
+        self.trace(name).unwrap_or_default()
     }
 
     pub fn logs(&mut self) -> String {
