@@ -15,17 +15,21 @@
 //! - **a dropped link** (SIGSTOP for longer than the lease, then SIGCONT): the process
 //!   says nothing and hears nothing, exactly as if its link had gone, and comes back.
 //!   What the runtime does then: once the lease expires the others drop its agents'
-//!   proxies and their constraints on them fail with *agent down* (the robot's
-//!   recipes take another strategy or the mission fails with that cause in its tree),
-//!   and the actions it forwarded to the robot end (their caller's token went away).
-//!   When it resumes, its session finds its peers gone (the lease expired on its side
-//!   too): its agents see the robot's agents down and release what they served, its
-//!   call waiting for the mission's end fails, and it ends as a process whose robot
-//!   went away, unless Zenoh reconnected first and it hears the end. It is right
-//!   because a link lost for longer than the lease cannot be told from a crash, by the
-//!   others or by itself: the constraints both sides held were failed or released when
-//!   the lease expired, so nothing may silently carry on from before the drop, and
-//!   every process still ends with the mission.
+//!   proxies, their constraints on them fail with *agent down* and so do new ones
+//!   (the names stay known: docs/DESIGN.md §6), so the robot's recipes take another
+//!   strategy or the mission fails with that cause in its tree; the actions it
+//!   forwarded to the robot end (their caller's token went away), and the constraints
+//!   its agents held on the others' are released. When it resumes (at its instant, or
+//!   at once if the mission ended meanwhile), its session finds its peers gone (the
+//!   lease expired on its side too): its agents see the others' down and release
+//!   what they served, its call waiting for the mission's end fails, and it ends as a
+//!   process whose robot went away (`roar_rover::distributed`: it closes its link
+//!   first, so that its recipes' `end` blocks do not wait for a server), unless Zenoh
+//!   reconnected first and it hears the end. It is right because a link lost for
+//!   longer than the lease cannot be told from a crash, by the others or by itself:
+//!   what both sides held was failed or released when the lease expired, so nothing
+//!   silently carries on from before the drop, and every process still ends with the
+//!   mission.
 //!
 //! Invariants of every mission, from the exit statuses, stdout and `--trace` records:
 //! the robot process ends (success or a failure tree) within its time limit plus a
@@ -291,14 +295,15 @@ fn explaining_dropped(case: &ProcessCase, process: usize) -> Scenario {
 }
 
 /// Whether `cause` is a forwarded action that ended because the process serving it
-/// went away: a `Transport` failure, which the generated actions cannot express in the
-/// spec's errors and so end as a panic naming it (docs/LANGUAGE.md §10). The robot's
-/// process serves every action, so a process whose link dropped meets it for the calls
-/// in flight: its fault explains it there.
+/// went away, or because this process then closed its link: a `Transport` failure,
+/// which the generated actions cannot express in the spec's errors and so end as a
+/// panic naming it (docs/LANGUAGE.md §10). The robot's process serves every action, so
+/// a process whose link dropped meets it for the calls in flight and those of its
+/// recipes' `end` blocks: its fault explains it there.
 fn server_gone(cause: &str) -> bool {
     cause.starts_with("panic: remote action `")
         && cause.contains("failed outside its spec: the call did not complete:")
-        && cause.ends_with("went away")
+        && (cause.ends_with("went away") || cause.ends_with("the link is closed"))
 }
 
 /// One step of the fault schedule, real seconds after the mission began.
@@ -427,7 +432,7 @@ fn verdict(
         });
         // The scenario's own faults are checked against the record: each failure
         // explained by one (`record_invariants`).
-        if !(names_down || !case.scenario.faults.is_empty()) {
+        if !names_down && case.scenario.faults.is_empty() {
             violations.push(ProcessViolation::FailureNamesNoFault(tree.to_string()));
         }
     }
@@ -506,20 +511,18 @@ fn fly(mission: &mut Mission, report: &mut MissionReport) -> String {
     };
     let others_until = Instant::now() + OTHERS_END_LIMIT;
     let mut records: Vec<(usize, Option<Vec<Record>>)> = vec![(0, mission.trace(NAMES[0]))];
-    for p in 1..PROCESSES {
+    for (p, &name) in NAMES.iter().enumerate().skip(1) {
         if killed(p) {
             continue;
         }
         let process = &mut mission.others[p - 1];
         match process.wait_exit(others_until.saturating_duration_since(Instant::now())) {
-            None => report
-                .violations
-                .push(ProcessViolation::LeftRunning(NAMES[p])),
+            None => report.violations.push(ProcessViolation::LeftRunning(name)),
             Some(status) if matches!(status.code(), Some(0 | 1)) => {
-                records.push((p, mission.trace(NAMES[p])));
+                records.push((p, mission.trace(name)));
             }
             Some(status) => report.violations.push(ProcessViolation::Crashed {
-                process: NAMES[p],
+                process: name,
                 code: status.code(),
             }),
         }
@@ -690,4 +693,24 @@ fn the_same_seed_draws_the_same_case_and_the_draws_cover_every_fault() {
         .map(|s| case(*s).faults[0].kind.name())
         .collect();
     assert_eq!(short, ["process killed", "link dropped"]);
+}
+
+/// Found by the campaign, not fixed: two races of the rover's distributed mission,
+/// outside the runtime, on this seed (the processes run on the real clock: the first
+/// run of the campaign met the start race, the next two the end race).
+///
+/// - The start (`roar_rover::distributed`): the robot begins the mission once *it*
+///   sees every agent, but a process may not see a third's yet: pos (p1) asked nav
+///   (p2) for a path 7 ms in, before nav's token reached p1, and was refused with
+///   *unknown agent `nav`*; the mission failed at once, before any fault.
+/// - The end (`roar_rover::mission::operate`): with p2 stopped (a dropped link) and
+///   p1 killed, the mission failed (*pos is down*) while p2's lease still ran: the
+///   leak check counted the two constraints 3DMap (in p2) held on stereo as alive
+///   (the runtime released them when the lease expired, 3 s later), and the record
+///   was taken at the instant of that release, before the run of stereo's `capture`
+///   serving them had ended.
+#[test]
+#[ignore = "bug: the distributed start and end race with Zenoh's discovery and lease (seed 25)"]
+fn seed_25_a_dropped_link_then_a_kill_keep_every_invariant() {
+    campaign([25]);
 }
