@@ -14,12 +14,17 @@
 //! Time. Zenoh needs a multi-thread runtime, so the mission runs on the real clock at
 //! a time scale of simulated seconds per second (see [`crate::mission`]).
 //!
-//! Ending. The runtime knows no end of a mission, so the robot serves one more action,
-//! [`MISSION_ENDED`] of the pseudo-agent [`MISSION_AGENT`]: every other process calls
-//! it once it runs, and the call answers when the mission is over, with its outcome
-//! ([`MissionEnded`]). A process whose call fails instead (the robot's token went away:
-//! it crashed or quit) ends too, with a failure, so no process outlives the mission.
+//! Starting and ending. The runtime knows no start nor end of a mission, so the robot
+//! serves one more action, [`MISSION_ENDED`] of the pseudo-agent [`MISSION_AGENT`]:
+//! every other process calls it once it sees every agent of the mission, naming its
+//! own, and the call answers when the mission is over, with its outcome
+//! ([`MissionEnded`]). The robot starts the mission once every agent was named so:
+//! seeing every agent itself is not enough, since a process that does not see a third
+//! yet would take an agent of it for a misspelt name. A process whose call fails
+//! instead (the robot's token went away: it crashed or quit) ends too, with a failure,
+//! so no process outlives the mission.
 
+use std::collections::BTreeSet;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -40,7 +45,8 @@ const LINGER: Duration = Duration::from_millis(300);
 
 /// The pseudo-agent whose one action says the mission ended (module docs).
 pub const MISSION_AGENT: &str = "mission";
-/// Its action: answers once the mission is over.
+/// Its action, `ended(agents)`: the caller's agents (comma-separated) are ready, and
+/// the answer comes once the mission is over.
 pub const MISSION_ENDED: &str = "ended";
 
 /// How this process takes part.
@@ -155,14 +161,18 @@ pub async fn run_robot(
     spawn_local(&system, agents, plan)?;
     let link = connect(&system, plan).await?;
     let (ended_tx, ended) = watch::channel(None::<MissionEnded>);
+    let ready = Arc::new(watch::Sender::new(BTreeSet::<String>::new()));
     let layer = FunctionalLayer::new(rover.clone());
-    let handler = move |call: ActionCall, ctx: ActionContext| {
-        let (layer, ended) = (layer.clone(), ended.clone());
-        async move {
-            if call.agent == MISSION_AGENT {
-                return answer_when_ended(&call, ended).await;
+    let handler = {
+        let ready = ready.clone();
+        move |call: ActionCall, ctx: ActionContext| {
+            let (layer, ended, ready) = (layer.clone(), ended.clone(), ready.clone());
+            async move {
+                if call.agent == MISSION_AGENT {
+                    return answer_when_ended(&call, &ready, ended).await;
+                }
+                spec::dispatch(&layer, ctx, call).await
             }
-            spec::dispatch(&layer, ctx, call).await
         }
     };
     let mut served: Vec<&str> = plan.others.iter().map(String::as_str).collect();
@@ -176,6 +186,22 @@ pub async fn run_robot(
     link.wait_for(&others, plan.wait_agents)
         .await
         .map_err(|e| e.to_string())?;
+    let mut named = ready.subscribe();
+    let all_ready = named.wait_for(|r| plan.others.iter().all(|a| r.contains(a)));
+    if !matches!(
+        tokio::time::timeout(plan.wait_agents, all_ready).await,
+        Ok(Ok(_))
+    ) {
+        let missing: Vec<&str> = (plan.others.iter())
+            .filter(|a| !named.borrow().contains(*a))
+            .map(String::as_str)
+            .collect();
+        return Err(format!(
+            "the processes of {} did not see every agent of the mission within {:?}",
+            missing.join(", "),
+            plan.wait_agents
+        ));
+    }
     let options = MissionOptions {
         recorder_started: Some(Instant::now()),
         time_scale: Some(plan.time_scale),
@@ -209,16 +235,22 @@ fn recipes_elsewhere(served: &Arc<ServedActions>) -> mission::RecipesElsewhere {
     })
 }
 
-/// The answer of [`MISSION_ENDED`]: the outcome, once there is one.
+/// The answer of [`MISSION_ENDED`]: the caller's agents marked `ready`, then the
+/// outcome, once there is one.
 async fn answer_when_ended(
     call: &ActionCall,
+    ready: &watch::Sender<BTreeSet<String>>,
     mut ended: watch::Receiver<Option<MissionEnded>>,
 ) -> Result<Value, ActionFailure> {
-    if call.action != MISSION_ENDED || !call.args.is_empty() {
-        return Err(ActionFailure::BadCall(format!(
-            "`{MISSION_AGENT}` has one action, `{MISSION_ENDED}()`, not {call}"
-        )));
-    }
+    let agents = match call.args.as_slice() {
+        [Value::Str(agents)] if call.action == MISSION_ENDED => agents.to_string(),
+        _ => {
+            return Err(ActionFailure::BadCall(format!(
+                "`{MISSION_AGENT}` has one action, `{MISSION_ENDED}(agents)`, not {call}"
+            )));
+        }
+    };
+    ready.send_modify(|r| r.extend(agents.split(',').map(str::to_string)));
     let gone = || ActionFailure::Transport("the mission was dropped".into());
     let ended = ended.wait_for(Option::is_some).await.map_err(|_| gone())?;
     ended.as_ref().map(MissionEnded::to_value).ok_or_else(gone)
@@ -257,7 +289,13 @@ pub async fn serve_agents(
             plan.system, plan.wait_agents
         ));
     }
-    let until = until_ended(&forwarder).await;
+    // Ready once every agent is seen here too (module docs).
+    let others: Vec<&str> = plan.others.iter().map(String::as_str).collect();
+    if let Err(e) = link.wait_for(&others, plan.wait_agents).await {
+        link.close().await;
+        return Err(e.to_string());
+    }
+    let until = until_ended(&forwarder, &plan.agents).await;
     let ended_at = Instant::now();
     // The robot gone, nothing serves this process's actions any more: the link closed
     // first, the calls of its recipes' `end` blocks end at once instead of waiting for
@@ -283,11 +321,13 @@ pub async fn serve_agents(
     Ok((until, records))
 }
 
-/// Waits for the robot to say the mission ended, or to go away.
-async fn until_ended(forwarder: &LinkForwarder) -> ServedUntil {
+/// Tells the robot that `agents` are ready, and waits for it to say the mission ended,
+/// or to go away.
+async fn until_ended(forwarder: &LinkForwarder, agents: &[String]) -> ServedUntil {
     // Nothing of the mission's agent is read or set: a context that keeps nothing.
     let (ctx, _call) = ActionContext::relayed(MISSION_AGENT, None, [], |_, _| {});
-    let call = ActionCall::new(MISSION_AGENT, MISSION_ENDED, Vec::new());
+    let agents = vec![Value::str(&agents.join(","))];
+    let call = ActionCall::new(MISSION_AGENT, MISSION_ENDED, agents);
     match forwarder.call(call, ctx).await {
         Ok(value) => match MissionEnded::from_value(&value) {
             Ok(ended) => ServedUntil::MissionEnded(ended),
