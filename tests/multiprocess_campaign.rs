@@ -695,22 +695,28 @@ fn the_same_seed_draws_the_same_case_and_the_draws_cover_every_fault() {
     assert_eq!(short, ["process killed", "link dropped"]);
 }
 
-/// Found by the campaign, not fixed: two races of the rover's distributed mission,
-/// outside the runtime, on this seed (the processes run on the real clock: the first
-/// run of the campaign met the start race, the next two the end race).
-///
-/// - The start (`roar_rover::distributed`): the robot begins the mission once *it*
-///   sees every agent, but a process may not see a third's yet: pos (p1) asked nav
-///   (p2) for a path 7 ms in, before nav's token reached p1, and was refused with
-///   *unknown agent `nav`*; the mission failed at once, before any fault.
-/// - The end (`roar_rover::mission::operate`): with p2 stopped (a dropped link) and
-///   p1 killed, the mission failed (*pos is down*) while p2's lease still ran: the
-///   leak check counted the two constraints 3DMap (in p2) held on stereo as alive
-///   (the runtime released them when the lease expired, 3 s later), and the record
-///   was taken at the instant of that release, before the run of stereo's `capture`
-///   serving them had ended.
+/// Found by the campaign, not fixed: the mission may end while the lease of a process
+/// whose link dropped still runs, and then what that silent process's agents hold on
+/// the others' is still alive when the survivors end (the runtime releases it when the
+/// lease expires, but the robot's leak check, in `roar_rover::mission::operate`, and
+/// the other processes' lingering, in `roar_rover::distributed`, do not wait for it).
+/// Seed 25: p2 stopped, then p1 killed; the mission failed (*pos is down*) within p2's
+/// lease: the robot counted the two constraints 3DMap (in p2) held on stereo as alive,
+/// and its record was taken at the instant of their release, before the run of
+/// stereo's `capture` serving them had ended (in two runs of three; the first met a
+/// race of the start instead, fixed since: pos refused *unknown agent `nav`* 7 ms in,
+/// before nav's token reached its process).
 #[test]
-#[ignore = "bug: the distributed start and end race with Zenoh's discovery and lease (seed 25)"]
+#[ignore = "bug: the mission ends before the lease of a stopped process releases what it held (seed 25)"]
 fn seed_25_a_dropped_link_then_a_kill_keep_every_invariant() {
     campaign([25]);
+}
+
+/// The same end within a lease (see seed 25), met in one run of four: p1 stopped at 44
+/// s and the mission failed within its lease; the robot counted one constraint alive,
+/// and p2 ended with travmap's `from_stereo_depth` still serving p1's request.
+#[test]
+#[ignore = "bug: the mission ends before the lease of a stopped process releases what it held (seed 36)"]
+fn seed_36_a_link_dropped_late_keeps_every_invariant() {
+    campaign([36]);
 }
