@@ -35,9 +35,12 @@
 //! the robot process ends (success or a failure tree) within its time limit plus a
 //! margin, real time; every process exits by itself (none is left to be killed); no
 //! constraint is left alive; a failed mission's tree names an injected fault (*agent
-//! down* of an agent of a faulted process, or a fault of the scenario); the record of
-//! every surviving process keeps `campaign::record_invariants` (no recipe run left,
-//! every failure explained by a fault, no holding ensure contradicted).
+//! down* of an agent of a faulted process; in a scenario with faults of its own, the
+//! records' check explains every failure instead); the record of every surviving
+//! process keeps `campaign::record_invariants` (no recipe run left, every failure
+//! explained by a fault, no holding ensure contradicted). Known and not fixed: a
+//! mission that ends within the lease of a stopped process (seeds 25 and 36, kept as
+//! ignored tests).
 //!
 //! What a seed replays is the draw, not the interleaving: the processes run on the real
 //! clock. `cargo test --release --features zenoh --test multiprocess_campaign fifty --
