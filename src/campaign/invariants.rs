@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use super::END_MARGIN;
 use crate::agents::TICK;
-use crate::mission::{INJECTED_PANIC, MissionOutcome, Scenario};
+use crate::mission::{ActionFaultHit, INJECTED_PANIC, MissionOutcome, Scenario};
 use crate::sim::FaultKind;
 
 /// How long a holding ensure may be contradicted by its variable before its agent must
@@ -74,9 +74,12 @@ pub fn invariants(
                 .collect(),
         ));
     }
-    out.extend(recipe_runs_left(&outcome.records, &killed(scenario)));
-    out.extend(unexplained(scenario, outcome));
-    out.extend(contradictions(&outcome.records));
+    out.extend(record_invariants(
+        scenario,
+        &outcome.records,
+        &[],
+        &outcome.action_faults,
+    ));
     if let Some(replay) = replay {
         let first = outcome.trace_json_lines();
         let again = replay.map(MissionOutcome::trace_json_lines);
@@ -97,6 +100,25 @@ pub fn invariants(
             out.push(Violation::NotReplayed { first_difference });
         }
     }
+    out
+}
+
+/// The invariants of one record of a run of `scenario` on its own: no recipe run left,
+/// every failure explained by the scenario's faults or the action faults that hit
+/// (`action_faults`), no holding ensure contradicted. [`invariants`] checks them on a
+/// mission's record; a mission over several processes checks them on the record of
+/// each process that survived (`tests/multiprocess_campaign.rs`), with the records of
+/// the others as `elsewhere`: the next link of a cause chain (a negotiation, a failing
+/// agent's own failure) may have been recorded by the process of another agent.
+pub fn record_invariants(
+    scenario: &Scenario,
+    records: &[Record],
+    elsewhere: &[Record],
+    action_faults: &[ActionFaultHit],
+) -> Vec<Violation> {
+    let mut out = recipe_runs_left(records, &killed(scenario));
+    out.extend(unexplained(scenario, records, elsewhere, action_faults));
+    out.extend(contradictions(records));
     out
 }
 
@@ -143,9 +165,15 @@ fn recipe_runs_left(records: &[Record], killed: &[&str]) -> Vec<Violation> {
 }
 
 /// Every root cause of every failure in the record that no fault explains.
-fn unexplained(scenario: &Scenario, outcome: &MissionOutcome) -> Vec<Violation> {
+fn unexplained(
+    scenario: &Scenario,
+    records: &[Record],
+    elsewhere: &[Record],
+    action_faults: &[ActionFaultHit],
+) -> Vec<Violation> {
+    let chain = [records, elsewhere];
     let mut out: Vec<Violation> = Vec::new();
-    for (r, failure) in failures(&outcome.records) {
+    for (r, failure) in failures(records) {
         let at = seconds(r.at_us);
         let id = match &r.event {
             Event::Transition { id, .. } => Some(*id),
@@ -153,13 +181,15 @@ fn unexplained(scenario: &Scenario, outcome: &MissionOutcome) -> Vec<Violation> 
         };
         for cause in failure.root_causes() {
             let negotiated = match &cause.kind {
+                // Negotiated, or sent by an agent whose record is lost (its process was
+                // killed): the negotiation, in that record, cannot be seen.
                 FailureKind::Conflict { with, .. } => {
-                    negotiated(&outcome.records, *with)
-                        || id.is_some_and(|id| negotiated(&outcome.records, id))
+                    negotiated(&chain, *with)
+                        || id.is_some_and(|id| negotiated(&chain, id) || !sent(&chain, id))
                 }
                 _ => false,
             };
-            if !(negotiated || explained(cause, at, scenario, outcome)) {
+            if !(negotiated || explained(cause, at, scenario, &chain, action_faults)) {
                 let v = Violation::Unexplained {
                     at,
                     agent: cause.agent.clone(),
@@ -177,14 +207,28 @@ fn unexplained(scenario: &Scenario, outcome: &MissionOutcome) -> Vec<Violation> 
 /// Whether the runtime negotiated constraint `id` (blocked by a conflict, or blocking
 /// one): the paper's answer to a conflict (its Figure 6), not a failure a fault must
 /// explain.
-fn negotiated(records: &[Record], id: ConstraintId) -> bool {
+fn negotiated(records: &[&[Record]], id: ConstraintId) -> bool {
     records
         .iter()
+        .flat_map(|r| r.iter())
         .any(|r| matches!(&r.event, Event::NegotiationAsked { blocked, .. } if *blocked == id))
 }
 
-/// Whether a fault of the mission explains root cause `cause`, met at `at`.
-fn explained(cause: &Failure, at: f64, scenario: &Scenario, outcome: &MissionOutcome) -> bool {
+/// Whether some record says constraint `id` was sent.
+fn sent(records: &[&[Record]], id: ConstraintId) -> bool {
+    (records.iter().flat_map(|r| r.iter()))
+        .any(|r| matches!(&r.event, Event::ConstraintSent { id: sent, .. } if *sent == id))
+}
+
+/// Whether a fault of the mission explains root cause `cause`, met at `at`, in a
+/// mission that recorded `records` (one record per process).
+fn explained(
+    cause: &Failure,
+    at: f64,
+    scenario: &Scenario,
+    records: &[&[Record]],
+    action_faults: &[ActionFaultHit],
+) -> bool {
     // The simulator's time and the recorder's stamps are both on tokio's clock, but the
     // simulator's sums ticks of 0.1 s: they agree within a tick.
     let at = at + TICK;
@@ -192,10 +236,7 @@ fn explained(cause: &Failure, at: f64, scenario: &Scenario, outcome: &MissionOut
         scenario.faults.iter().any(|f| f.at <= at && pred(&f.kind))
     };
     let hit = |pred: &dyn Fn(&FaultKind) -> bool| {
-        outcome
-            .action_faults
-            .iter()
-            .any(|h| h.time <= at && pred(&h.kind))
+        action_faults.iter().any(|h| h.time <= at && pred(&h.kind))
     };
     // Something went wrong before: what the runtime names without a cause of its own
     // (a timeout, a plan that no longer exists) follows from it.
@@ -230,7 +271,7 @@ fn explained(cause: &Failure, at: f64, scenario: &Scenario, outcome: &MissionOut
         FailureKind::Unsatisfiable { reasons } if !failing_agents(reasons).is_empty() => {
             failing_agents(reasons)
                 .iter()
-                .all(|agent| failed_before(&outcome.records, agent, at))
+                .all(|agent| failed_before(records, agent, at))
         }
         FailureKind::PostConditionNotReached { .. }
         | FailureKind::Unsatisfiable { .. }
@@ -259,9 +300,11 @@ fn failing_agents(reasons: &[String]) -> Vec<&str> {
 
 /// Whether a failure of the record at or before `at` (simulated s, within a tick)
 /// has a node at `agent`.
-fn failed_before(records: &[Record], agent: &str, at: f64) -> bool {
-    failures(records)
-        .any(|(r, f)| seconds(r.at_us) <= at && f.nodes().iter().any(|n| n.agent == agent))
+fn failed_before(records: &[&[Record]], agent: &str, at: f64) -> bool {
+    records.iter().any(|records| {
+        failures(records)
+            .any(|(r, f)| seconds(r.at_us) <= at && f.nodes().iter().any(|n| n.agent == agent))
+    })
 }
 
 /// The errors the simulated world raises of itself, without a fault: the 3D planner
@@ -581,8 +624,6 @@ mod tests {
     #[test]
     fn no_recipe_left_for_a_failing_agent_is_explained_by_that_agents_earlier_failure() {
         let scenario = crate::mission::scenario("reach").expect("a scenario");
-        let mut outcome = crate::mission::run_mission_blocking(&scenario, 1, &Default::default())
-            .expect("a runtime");
         let no_recipe = Failure::new(
             "2DMap",
             FailureKind::Unsatisfiable {
@@ -593,16 +634,13 @@ mod tests {
                 ],
             },
         );
-        assert_eq!(
-            failing_agents(match &no_recipe.kind {
-                FailureKind::Unsatisfiable { reasons } => reasons,
-                _ => unreachable!(),
-            }),
-            vec!["stereo"]
-        );
+        let FailureKind::Unsatisfiable { reasons } = &no_recipe.kind else {
+            unreachable!("built above")
+        };
+        assert_eq!(failing_agents(reasons), vec!["stereo"]);
         // No failure of stereo in the record: nothing explains it.
-        assert!(!explained(&no_recipe, 20.0, &scenario, &outcome));
-        outcome.records = vec![record(
+        assert!(!explained(&no_recipe, 20.0, &scenario, &[], &[]));
+        let stereo_failed = [record(
             0,
             10.0,
             "stereo",
@@ -617,9 +655,15 @@ mod tests {
                 )),
             },
         )];
-        assert!(explained(&no_recipe, 20.0, &scenario, &outcome));
+        assert!(explained(
+            &no_recipe,
+            20.0,
+            &scenario,
+            &[&stereo_failed],
+            &[]
+        ));
         assert!(
-            !explained(&no_recipe, 5.0, &scenario, &outcome),
+            !explained(&no_recipe, 5.0, &scenario, &[&stereo_failed], &[]),
             "not before it"
         );
     }
@@ -627,49 +671,46 @@ mod tests {
     #[test]
     fn a_timeout_is_explained_by_a_call_that_hung_before_it() {
         let scenario = crate::mission::scenario("reach").expect("a scenario");
-        let mut outcome = crate::mission::run_mission_blocking(&scenario, 1, &Default::default())
-            .expect("a runtime");
         let timeout = Failure::new("control", FailureKind::Timeout);
-        assert!(!explained(&timeout, 20.0, &scenario, &outcome));
-        outcome.action_faults = vec![crate::mission::ActionFaultHit {
+        assert!(!explained(&timeout, 20.0, &scenario, &[], &[]));
+        let hung = [crate::mission::ActionFaultHit {
             time: 10.0,
             call: "control.follow_arcs()".into(),
             kind: FaultKind::ActionHang {
                 agent: "control".into(),
             },
         }];
-        assert!(explained(&timeout, 20.0, &scenario, &outcome));
-        assert!(!explained(&timeout, 5.0, &scenario, &outcome));
+        assert!(explained(&timeout, 20.0, &scenario, &[], &hung));
+        assert!(!explained(&timeout, 5.0, &scenario, &[], &hung));
     }
 
     #[test]
     fn an_error_is_explained_by_its_injected_fault_or_the_world_fault_raising_it() {
         let scenario = crate::mission::scenario("stereo-failure").expect("a scenario");
-        let outcome = crate::mission::run_mission_blocking(
-            &crate::mission::scenario("reach").expect("a scenario"),
-            1,
-            &Default::default(),
-        )
-        .expect("a runtime");
+        // No action fault hit a call.
+        let hits = &[];
         let error = |e: &str| Failure::new("stereo", FailureKind::ActionError { error: e.into() });
         // The scenario blinds the bench at 30 s.
         assert!(!explained(
             &error("stereo::Overexposed"),
             10.0,
             &scenario,
-            &outcome
+            &[],
+            hits
         ));
         assert!(explained(
             &error("stereo::Overexposed"),
             31.0,
             &scenario,
-            &outcome
+            &[],
+            hits
         ));
         assert!(!explained(
             &error("stereo::Bench_stuck"),
             31.0,
             &scenario,
-            &outcome
+            &[],
+            hits
         ));
         let down = Failure::new(
             "pos",
@@ -677,6 +718,6 @@ mod tests {
                 agent: "nav".into(),
             },
         );
-        assert!(!explained(&down, 31.0, &scenario, &outcome));
+        assert!(!explained(&down, 31.0, &scenario, &[], hits));
     }
 }

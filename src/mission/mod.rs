@@ -91,6 +91,11 @@ pub struct MissionOptions {
     /// The recipes of the agents of other processes, for the active strategy (see
     /// [`active`]).
     pub recipes_elsewhere: Option<RecipesElsewhere>,
+    /// How long, on tokio's clock, the releases of the mission's end may take to land
+    /// before what is still alive counts as leaked (`None`: [`RELEASES_LAND`]
+    /// simulated seconds). Over a network, what a silent peer held is released only
+    /// when its lease expires: a distributed robot waits that long.
+    pub releases_land: Option<Duration>,
 }
 
 impl MissionOptions {
@@ -411,17 +416,18 @@ pub async fn operate(
         _ => {}
     }
     // Let the releases reach every agent, then look for what is left: a release may
-    // be in flight a while (a slow link), so what is still alive is looked at again
-    // at every tick, up to RELEASES_LAND; what is alive then has leaked.
+    // be in flight a while (a slow link, a silent peer's lease), so what is still
+    // alive is looked at again at every tick, up to `releases_land`; what is alive
+    // then has leaked.
     rover.next_tick().await;
     rover.next_tick().await;
-    for _ in 0..(RELEASES_LAND / TICK).round() as usize {
-        if system.live_constraints().await.is_empty() {
-            break;
-        }
-        rover.next_tick().await;
-    }
+    let land_by = tokio::time::Instant::now()
+        + (options.releases_land).unwrap_or_else(|| options.clock(RELEASES_LAND));
     outcome.leaked = system.live_constraints().await;
+    while !outcome.leaked.is_empty() && tokio::time::Instant::now() < land_by {
+        rover.next_tick().await;
+        outcome.leaked = system.live_constraints().await;
+    }
     world_task.abort();
 
     let s = rover.lock();

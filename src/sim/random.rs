@@ -22,6 +22,9 @@ pub enum Stream {
     /// The message faults a campaign draws, on a stream of their own so that adding
     /// them left every earlier seed's other faults as they were.
     MessageFaults = 7,
+    /// The process faults and the split of the agents over processes that the
+    /// multi-process campaign draws (`tests/multiprocess_campaign.rs`).
+    Processes = 8,
 }
 
 /// The generator of `stream` for `seed`.
