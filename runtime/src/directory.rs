@@ -35,6 +35,9 @@ pub(crate) trait RemoteAgents: Send + Sync {
     /// Whether a remote agent of that name is alive or was: one whose process went
     /// away still names an agent, as a stopped local one does ([`Directory::remove`]).
     fn existed(&self, agent: &str) -> bool;
+    /// Every remote agent seen, alive or gone: what still names an agent once the
+    /// remote half is unplugged.
+    fn seen(&self) -> Vec<Arc<str>>;
     /// A local agent was spawned after connecting: make it reachable.
     fn spawned(&self, inbox: &Inbox);
     /// The system is gone: leave the distributed system, end every task of the link.
@@ -51,6 +54,9 @@ pub(crate) struct Directory {
     /// What a tool outside the process sees of each local agent.
     descriptions: Mutex<BTreeMap<AgentName, Arc<AgentDescription>>>,
     remote: Mutex<Option<Arc<dyn RemoteAgents>>>,
+    /// The remote agents seen before the remote half was unplugged (the link closed):
+    /// they still name agents, down ones, as a stopped local agent's name does.
+    departed: Mutex<std::collections::BTreeSet<Arc<str>>>,
     next_id: AtomicU64,
     /// Added to every id: a range of its own per process once connected.
     id_base: AtomicU64,
@@ -65,6 +71,7 @@ impl Directory {
             schemas: Mutex::default(),
             descriptions: Mutex::default(),
             remote: Mutex::default(),
+            departed: Mutex::default(),
             next_id: AtomicU64::new(0),
             id_base: AtomicU64::new(0),
             recorder: Recorder::new(),
@@ -136,8 +143,17 @@ impl Directory {
         if slot.is_some() && remote.is_some() {
             return false;
         }
-        *slot = remote;
+        if let Some(old) = std::mem::replace(&mut *slot, remote) {
+            self.depart(old.as_ref());
+        }
         true
+    }
+
+    /// Keeps the names `remote` saw, as it is unplugged.
+    fn depart(&self, remote: &dyn RemoteAgents) {
+        (self.departed.lock())
+            .unwrap_or_else(PoisonError::into_inner)
+            .extend(remote.seen());
     }
 
     #[cfg_attr(not(feature = "zenoh"), allow(dead_code))]
@@ -153,6 +169,7 @@ impl Directory {
             .unwrap_or_else(PoisonError::into_inner)
             .take();
         if let Some(remote) = remote {
+            self.depart(remote.as_ref());
             remote.disconnect();
         }
     }
@@ -207,6 +224,9 @@ impl Names for Directory {
 
     fn exists_elsewhere(&self, name: &str) -> bool {
         self.remote().is_some_and(|r| r.existed(name))
+            || (self.departed.lock())
+                .unwrap_or_else(PoisonError::into_inner)
+                .contains(name)
     }
 
     fn agents(&self) -> Vec<Arc<str>> {

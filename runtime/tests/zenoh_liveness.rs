@@ -208,3 +208,32 @@ async fn a_constraint_on_an_agent_whose_process_left_before_fails_with_agent_dow
     within("release", navigating.release()).await;
     assert_no_leak(&a.system).await;
 }
+
+/// A process that closed its own link (its mission ended, its peers went away) still
+/// has agents that may plan: a constraint of theirs on a remote agent it saw is an
+/// agent down, not a misspelt name (the directory keeps the names its link saw).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn after_its_own_link_closed_a_process_still_knows_the_remote_agents_it_saw() {
+    let (a, _b) = pair("closed-here", vec![pos(), map("near")], vec![map("far")]).await;
+    eventually("a sees far", async || {
+        a.system.make(is_true("far", "fresh")).await.is_ok()
+    })
+    .await;
+    a.link.close().await;
+    let refused = within("refused", a.system.make(is_true("far", "fresh"))).await;
+    let Err(failure) = refused else {
+        panic!("far is gone for a: the make must fail")
+    };
+    assert!(
+        matches!(&failure.kind, FailureKind::AgentDown { agent } if agent == "far"),
+        "{failure}"
+    );
+    let typo = within("refused", a.system.make(is_true("fra", "fresh"))).await;
+    assert!(
+        matches!(
+            typo.as_ref().map_err(|f| &f.kind),
+            Err(FailureKind::UnknownName { .. })
+        ),
+        "a name never seen is still refused as unknown"
+    );
+}

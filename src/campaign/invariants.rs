@@ -116,7 +116,7 @@ pub fn record_invariants(
     elsewhere: &[Record],
     action_faults: &[ActionFaultHit],
 ) -> Vec<Violation> {
-    let mut out = recipe_runs_left(records, &killed(scenario));
+    let mut out = recipe_runs_left(records, &crate::mission::stopped_agents(&scenario.faults));
     out.extend(unexplained(scenario, records, elsewhere, action_faults));
     out.extend(contradictions(records));
     out
@@ -126,41 +126,12 @@ fn seconds(at_us: u64) -> f64 {
     at_us as f64 / 1e6
 }
 
-/// The agents the scenario's faults stop.
-fn killed(scenario: &Scenario) -> Vec<&str> {
-    scenario
-        .faults
-        .iter()
-        .filter_map(|f| match &f.kind {
-            FaultKind::AgentKilled { agent } => Some(agent.as_str()),
-            _ => None,
-        })
-        .collect()
-}
-
 /// Recipes chosen and never ended: a recipe run left behind. A stopped agent's runs
 /// end with it, unrecorded (its tasks are aborted; the runner counts the tasks left).
 fn recipe_runs_left(records: &[Record], killed: &[&str]) -> Vec<Violation> {
-    let mut running: BTreeMap<(String, String), usize> = BTreeMap::new();
-    for r in records {
-        match &r.event {
-            Event::RecipeChosen { recipe, .. } => {
-                *running
-                    .entry((r.agent.clone(), recipe.clone()))
-                    .or_default() += 1;
-            }
-            Event::RecipeEnded { recipe, .. } => {
-                if let Some(n) = running.get_mut(&(r.agent.clone(), recipe.clone())) {
-                    *n = n.saturating_sub(1);
-                }
-            }
-            _ => {}
-        }
-    }
-    running
+    crate::mission::open_recipe_runs(records, killed)
         .into_iter()
-        .filter(|((agent, _), n)| *n > 0 && !killed.contains(&agent.as_str()))
-        .map(|((agent, recipe), _)| Violation::RecipeRunLeft { agent, recipe })
+        .map(|(agent, recipe)| Violation::RecipeRunLeft { agent, recipe })
         .collect()
 }
 

@@ -419,12 +419,18 @@ pub async fn operate(
     // be in flight a while (a slow link, a silent peer's lease), so what is still
     // alive is looked at again at every tick, up to `releases_land`; what is alive
     // then has leaked.
+    // So may a recipe run still ending (its teardown waits for the acknowledgements of
+    // its own releases): the mission is over once none is left, but a stopped agent's.
     rover.next_tick().await;
     rover.next_tick().await;
     let land_by = tokio::time::Instant::now()
         + (options.releases_land).unwrap_or_else(|| options.clock(RELEASES_LAND));
+    let stopped = stopped_agents(&scenario.faults);
+    let settled = |leaked: &[LiveConstraint]| {
+        leaked.is_empty() && open_recipe_runs(&system.recorder().records(), &stopped).is_empty()
+    };
     outcome.leaked = system.live_constraints().await;
-    while !outcome.leaked.is_empty() && tokio::time::Instant::now() < land_by {
+    while !settled(&outcome.leaked) && tokio::time::Instant::now() < land_by {
         rover.next_tick().await;
         outcome.leaked = system.live_constraints().await;
     }
@@ -521,6 +527,41 @@ async fn kill_agents(
         tracing::info!(agent, at, "fault: agent killed");
         system.stop(agent);
     }
+}
+
+/// The recipe runs `records` show chosen and not ended, as (agent, recipe), but those of
+/// the agents in `stopped` (a stopped agent's runs end with it, unrecorded).
+pub fn open_recipe_runs(records: &[Record], stopped: &[&str]) -> Vec<(String, String)> {
+    let mut running: std::collections::BTreeMap<(&str, &str), usize> = Default::default();
+    for r in records {
+        match &r.event {
+            Event::RecipeChosen { recipe, .. } => {
+                *running.entry((&r.agent, recipe)).or_default() += 1;
+            }
+            Event::RecipeEnded { recipe, .. } => {
+                if let Some(n) = running.get_mut(&(r.agent.as_str(), recipe.as_str())) {
+                    *n = n.saturating_sub(1);
+                }
+            }
+            _ => {}
+        }
+    }
+    running
+        .into_iter()
+        .filter(|((agent, _), n)| *n > 0 && !stopped.contains(agent))
+        .map(|((agent, recipe), _)| (agent.to_string(), recipe.to_string()))
+        .collect()
+}
+
+/// The agents `faults` stop.
+pub fn stopped_agents(faults: &[Fault]) -> Vec<&str> {
+    faults
+        .iter()
+        .filter_map(|f| match &f.kind {
+            FaultKind::AgentKilled { agent } => Some(agent.as_str()),
+            _ => None,
+        })
+        .collect()
 }
 
 /// How long, simulated seconds, the releases of a mission's end may take to reach

@@ -302,6 +302,11 @@ impl RemoteAgents for Node {
         seen || self.inbox(agent).is_some()
     }
 
+    fn seen(&self) -> Vec<Arc<str>> {
+        let seen = self.seen.lock().unwrap_or_else(PoisonError::into_inner);
+        seen.iter().cloned().collect()
+    }
+
     fn spawned(&self, inbox: &Inbox) {
         let Some(node) = self.me() else { return };
         let inbox = inbox.clone();
