@@ -39,9 +39,8 @@
 //! records' check explains every failure instead); the record of every surviving
 //! process keeps `campaign::record_invariants` (no recipe run left, every failure
 //! explained by a fault, no holding ensure contradicted; a cause chain may cross
-//! processes, so the survivors' records are each other's context). Known and not
-//! fixed: seed 13 once left a recipe run of the robot's process open (kept as an
-//! ignored test; it did not come back in its replays).
+//! processes, so the survivors' records are each other's context). The seeds that
+//! broke an invariant are kept as ignored replays (seed 13).
 //!
 //! What a seed replays is the draw, not the interleaving: the processes run on the real
 //! clock. `cargo test --release --features zenoh --test multiprocess_campaign fifty --
@@ -707,13 +706,14 @@ fn the_same_seed_draws_the_same_case_and_the_draws_cover_every_fault() {
     assert_eq!(short, ["process killed", "link dropped"]);
 }
 
-/// Found by the campaign, not fixed: p2's link dropped at 6.4 s (stereo and 3DMap),
-/// p1 killed at 28 s; the mission failed, and the robot's record ended with travmap's
-/// `from_stereo_depth` (in the robot's process) still running, its constraint on
-/// stereo released. Met once in 50 missions; two replays kept every invariant (the
-/// interleaving is the real clock's).
+/// Found by the campaign: p2's link dropped at 6.4 s (stereo and 3DMap), p1 killed at
+/// 28 s; the mission failed, and the robot's record was taken with travmap's
+/// `from_stereo_depth` (in the robot's process) still ending, its constraint on stereo
+/// released but its teardown not over (fixed: the mission's end waits for the recipe
+/// runs still ending, up to `releases_land`). Met once in 50 missions, a race of the
+/// real clock: ignored, as the campaign it belongs to.
 #[test]
-#[ignore = "bug: a recipe run left open after a dropped link and a kill (seed 13, rare)"]
+#[ignore = "a replay on the real clock (seed 13 of the campaign)"]
 fn seed_13_a_dropped_link_then_a_kill_leave_no_recipe_run_open() {
     campaign([13]);
 }
