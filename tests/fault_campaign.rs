@@ -9,6 +9,8 @@
 //! fewer seeds, so that CI stays in its time. The soak of 20,000 is `--ignored`. A case
 //! that breaks an invariant prints its seed and the command that replays it alone.
 
+mod common;
+
 use std::time::Instant;
 
 use roar_rover::agents::spec;
@@ -100,10 +102,7 @@ fn soak_of_20000_missions_keeps_every_invariant() {
 #[test]
 #[ignore = "replays the case ROAR_FAULT_SEED names"]
 fn replay_one_seed() {
-    let seed: u64 = std::env::var("ROAR_FAULT_SEED")
-        .expect("ROAR_FAULT_SEED=<seed>")
-        .parse()
-        .expect("ROAR_FAULT_SEED is a number");
+    let seed = common::replayed_seed();
     quiet_injected_panics();
     let report = campaign::run_case(seed, true).expect("a runtime");
     if let Some(outcome) = &report.outcome {

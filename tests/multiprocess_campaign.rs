@@ -16,7 +16,7 @@
 //!   says nothing and hears nothing, exactly as if its link had gone, and comes back.
 //!   What the runtime does then: once the lease expires the others drop its agents'
 //!   proxies, their constraints on them fail with *agent down* and so do new ones
-//!   (the names stay known: docs/DESIGN.md §6), so the robot's recipes take another
+//!   (the names stay known: docs/DESIGN.md, §6), so the robot's recipes take another
 //!   strategy or the mission fails with that cause in its tree; the actions it
 //!   forwarded to the robot end (their caller's token went away), and the constraints
 //!   its agents held on the others' are released. When it resumes (at its instant, or
@@ -668,10 +668,7 @@ fn fifty_missions_over_three_processes_under_process_faults_keep_every_invariant
 #[test]
 #[ignore = "replays the case ROAR_FAULT_SEED names"]
 fn replay_one_seed() {
-    let seed: u64 = std::env::var("ROAR_FAULT_SEED")
-        .expect("ROAR_FAULT_SEED=<seed>")
-        .parse()
-        .expect("ROAR_FAULT_SEED is a number");
+    let seed = common::replayed_seed();
     campaign([seed]);
 }
 

@@ -3,3 +3,12 @@
 #![allow(dead_code)]
 
 pub mod processes;
+
+/// The seed a `replay_one_seed` test replays: `ROAR_FAULT_SEED`, which its campaign's
+/// failure message names.
+pub fn replayed_seed() -> u64 {
+    std::env::var("ROAR_FAULT_SEED")
+        .expect("ROAR_FAULT_SEED=<seed>")
+        .parse()
+        .expect("ROAR_FAULT_SEED is a number")
+}
