@@ -94,7 +94,7 @@ fn missions_under_random_faults_keep_every_invariant() {
 }
 
 #[test]
-#[ignore = "the soak: 20,000 missions (`--release`, hours on a loaded machine)"]
+#[ignore = "the soak: 20,000 missions (`--release`, about 45 min)"]
 fn soak_of_20000_missions_keeps_every_invariant() {
     campaign(RELEASE_MISSIONS..RELEASE_MISSIONS + SOAK_MISSIONS);
 }
