@@ -10,9 +10,9 @@
 //! degraded for a while, the laser down, no path found), the mission's (an agent
 //! stopped), the injecting action layer's (an action error of the spec, a panic, a
 //! hang: [`crate::mission::injected`]) and the runtime's message faults (an agent's
-//! messages delayed or delivered twice for a while: [`crate::mission::messages`]). Nothing here is a test: the campaign test
-//! (`tests/fault_campaign.rs`) runs many cases and the figures in BENCHMARKS.md come
-//! from its summary ([`Tally`]).
+//! messages delayed or delivered twice for a while: [`crate::mission::messages`]).
+//! Nothing here is a test: the campaign test (`tests/fault_campaign.rs`) runs many
+//! cases and the figures in BENCHMARKS.md come from its summary ([`Tally`]).
 
 mod invariants;
 
@@ -21,7 +21,9 @@ use std::time::{Duration, Instant};
 use rand::RngExt;
 use serde::Serialize;
 
-use crate::mission::{MissionOptions, MissionOutcome, SCENARIO_NAMES, Scenario, run_mission};
+use crate::mission::{
+    MessageFaultCounts, MissionOptions, MissionOutcome, SCENARIO_NAMES, Scenario, run_mission,
+};
 use crate::sim::faults::BLINDING_GLARE;
 use crate::sim::random::{self, Stream, uniform};
 use crate::sim::{Fault, FaultKind};
@@ -54,8 +56,10 @@ pub const MAX_DRAWN_FAULTS: usize = 4;
 pub const MAX_DRAWN_MESSAGE_FAULTS: usize = 2;
 
 /// The longest a message fault delays an agent's messages, simulated seconds: a
-/// latency spike of several ticks, short against the recipes' own bounds.
+/// latency spike of several ticks, short against the recipes' own bounds, and
+/// shorter than the mission waits for its last releases to land.
 const MAX_MESSAGE_DELAY: f64 = 1.0;
+const _: () = assert!(MAX_MESSAGE_DELAY < crate::mission::RELEASES_LAND);
 
 /// Faults start no later than this, simulated seconds: most missions without faults
 /// end within a minute, and a fault after the end hits nothing.
@@ -331,11 +335,11 @@ pub struct Tally {
     /// Action faults that hit a call, by kind.
     pub action_hits: std::collections::BTreeMap<&'static str, usize>,
     /// Messages the message faults delayed, and asked to duplicate.
-    pub messages_delayed: usize,
-    pub messages_duplicated: usize,
+    pub messages: MessageFaultCounts,
     pub endings: std::collections::BTreeMap<String, usize>,
-    /// Missions that ran to their time limit after an injected hang hit a call: no
-    /// recipe of the rover bounds its actions' time (a spec's `wait ... timeout` would).
+    /// Missions that ran to their time limit after an injected hang hit a call: the
+    /// hung call was cut (by its agent's stall limit, or a `within`), but the recovery
+    /// that followed did not end in time.
     pub time_limit_after_hang: usize,
     pub violations: usize,
     /// Holding ensures checked against their variable (`agent::var == value`).
@@ -363,8 +367,7 @@ impl Tally {
         if let Some(outcome) = &report.outcome {
             self.ensures_checked += equality_ensures_held(&outcome.records);
             self.world_failures += world_failures(&outcome.records);
-            self.messages_delayed += outcome.message_faults.delayed;
-            self.messages_duplicated += outcome.message_faults.duplicated;
+            self.messages += outcome.message_faults;
             for hit in &outcome.action_faults {
                 *self.action_hits.entry(kind_name(&hit.kind)).or_default() += 1;
             }

@@ -27,6 +27,13 @@ pub struct MessageFaultCounts {
     pub duplicated: usize,
 }
 
+impl std::ops::AddAssign for MessageFaultCounts {
+    fn add_assign(&mut self, other: Self) {
+        self.delayed += other.delayed;
+        self.duplicated += other.duplicated;
+    }
+}
+
 /// The [`MessageFaults`] of one agent: the schedule's message faults that name it.
 pub struct ScheduledMessageFaults {
     rover: Rover,
